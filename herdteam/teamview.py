@@ -1,0 +1,141 @@
+"""The team's shared picture of the world, merged from all six local perceptions.
+
+The server only gives each agent a 17x17 window; the team may pool what it sees. A
+:class:`TeamView` keeps, on ``[x, y]``-indexed grids of the simulation's size:
+
+- ``obstacles``: obstacles ever seen (obstacles never move);
+- ``last_seen``: the step each cell was last perceived (-1: never), for exploration;
+- cows by id with the step they were last seen (their *age* is ``step - seen``); a
+  remembered cow is forgotten as soon as its remembered cell is seen again without it;
+- ally positions this step, and enemy agents seen this step.
+
+It is pure bookkeeping (no I/O, no randomness) and vectorised over cells, so it costs a
+fraction of a millisecond per step even for six 289-cell perceptions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.protocol.messages import Content, Perception, SimStart
+
+BoolGrid = npt.NDArray[np.bool_]
+IntGrid = npt.NDArray[np.int32]
+
+_UNKNOWN = np.uint8(Content.UNKNOWN)
+_OBSTACLE = np.uint8(Content.OBSTACLE)
+_COW = np.uint8(Content.COW)
+_ENEMY = np.uint8(Content.ENEMY)
+
+
+@dataclass(frozen=True, slots=True)
+class CowSighting:
+    cow_id: str
+    x: int
+    y: int
+    seen_step: int
+
+
+class TeamView:
+    """Team-wide map knowledge; call :meth:`update` once per step with all perceptions."""
+
+    def __init__(self, sim: SimStart) -> None:
+        self.sim = sim
+        self.width = sim.gsizex
+        self.height = sim.gsizey
+        shape = (self.width, self.height)
+        self.obstacles: BoolGrid = np.zeros(shape, dtype=np.bool_)
+        self.last_seen: IntGrid = np.full(shape, -1, dtype=np.int32)
+        self.step = -1
+        self.allies: dict[str, tuple[int, int]] = {}
+        self.enemies: list[tuple[int, int]] = []
+        # Cows live in growable parallel arrays indexed through ``_cow_index`` so that
+        # forgetting stale sightings is one vectorised pass.
+        self._cow_index: dict[str, int] = {}
+        self._cow_ids: list[str] = []
+        self._cow_xy = np.zeros((0, 2), dtype=np.int32)
+        self._cow_seen = np.zeros(0, dtype=np.int32)
+
+    # --- updating ---------------------------------------------------------------------
+
+    def update(self, perceptions: Mapping[str, Perception]) -> None:
+        """Fold one step's perceptions (agent name -> perception) into the view."""
+        if not perceptions:
+            return
+        step = max(p.step for p in perceptions.values())
+        self.step = step
+        self.allies = {name: p.position for name, p in perceptions.items()}
+        seen_now = np.zeros((self.width, self.height), dtype=np.bool_)
+        cow_now = np.zeros_like(seen_now)
+        enemies: set[tuple[int, int]] = set()
+        for p in perceptions.values():
+            known = (p.contents & _UNKNOWN) == 0
+            xs, ys, cs = p.xs[known], p.ys[known], p.contents[known]
+            inside = (xs >= 0) & (xs < self.width) & (ys >= 0) & (ys < self.height)
+            xs, ys, cs = xs[inside], ys[inside], cs[inside]
+            seen_now[xs, ys] = True
+            self.obstacles[xs, ys] |= (cs & _OBSTACLE) != 0
+            cow_now[xs, ys] |= (cs & _COW) != 0
+            em = (cs & _ENEMY) != 0
+            enemies.update(zip(xs[em].tolist(), ys[em].tolist(), strict=True))
+            for cow_id, cx, cy in p.cows:
+                self._remember_cow(cow_id, cx, cy, p.step)
+        self.last_seen[seen_now] = step
+        self.enemies = sorted(enemies)
+        self._forget_moved_cows(step, seen_now, cow_now)
+
+    def _remember_cow(self, cow_id: str, x: int, y: int, step: int) -> None:
+        idx = self._cow_index.get(cow_id)
+        if idx is None:
+            idx = len(self._cow_ids)
+            self._cow_index[cow_id] = idx
+            self._cow_ids.append(cow_id)
+            self._cow_xy = np.vstack([self._cow_xy, np.zeros((1, 2), dtype=np.int32)])
+            self._cow_seen = np.append(self._cow_seen, np.int32(-1))
+        self._cow_xy[idx] = (x, y)
+        self._cow_seen[idx] = step
+
+    def _forget_moved_cows(self, step: int, seen_now: BoolGrid, cow_now: BoolGrid) -> None:
+        if not len(self._cow_seen):
+            return
+        alive = self._cow_seen >= 0
+        cx, cy = self._cow_xy[:, 0], self._cow_xy[:, 1]
+        inside = (cx >= 0) & (cx < self.width) & (cy >= 0) & (cy < self.height)
+        cxc = np.clip(cx, 0, self.width - 1)
+        cyc = np.clip(cy, 0, self.height - 1)
+        # A cow not re-seen this step whose old cell was seen empty of cows has moved on.
+        stale = alive & inside & (self._cow_seen < step) & seen_now[cxc, cyc]
+        stale &= ~cow_now[cxc, cyc]
+        self._cow_seen[stale] = -1
+
+    # --- queries ----------------------------------------------------------------------
+
+    def cows(self, max_age: int | None = None) -> list[CowSighting]:
+        """Remembered cows, newest knowledge only; ``max_age`` drops older sightings."""
+        out = []
+        for idx in np.flatnonzero(self._cow_seen >= 0).tolist():
+            seen = int(self._cow_seen[idx])
+            if max_age is not None and self.step - seen > max_age:
+                continue
+            x, y = self._cow_xy[idx].tolist()
+            out.append(CowSighting(self._cow_ids[idx], x, y, seen))
+        return out
+
+    def cow_positions(self, max_age: int | None = None) -> npt.NDArray[np.int32]:
+        """(n, 2) array of remembered cow positions (same filter as :meth:`cows`)."""
+        keep = self._cow_seen >= 0
+        if max_age is not None:
+            keep &= (self.step - self._cow_seen) <= max_age
+        return self._cow_xy[keep].copy()
+
+    def in_corral(self, x: int, y: int) -> bool:
+        s = self.sim
+        return s.corralx0 <= x <= s.corralx1 and s.corraly0 <= y <= s.corraly1
+
+    def is_free(self, x: int, y: int) -> bool:
+        """Inside the grid and not a known obstacle (agents and cows not considered)."""
+        return 0 <= x < self.width and 0 <= y < self.height and not self.obstacles[x, y]
