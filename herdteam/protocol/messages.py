@@ -109,7 +109,7 @@ FlagArray = npt.NDArray[np.uint8]
 
 
 def _frozen_array(values: Any, dtype: type) -> npt.NDArray[Any]:
-    arr = np.array(values, dtype=dtype).reshape(-1)
+    arr: npt.NDArray[Any] = np.array(values, dtype=dtype).reshape(-1)
     arr.flags.writeable = False
     return arr
 
