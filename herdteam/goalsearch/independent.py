@@ -1,0 +1,14 @@
+"""The floor: the proposed learners (same state, same per-area tables) with no sharing."""
+
+from __future__ import annotations
+
+from herdteam.goalsearch.config import LearningConfig, ProposedConfig
+from herdteam.goalsearch.env import GoalSearchEnv, RandomStream
+from herdteam.goalsearch.proposed import AreaQTeam
+
+
+def independent_team(
+    env: GoalSearchEnv, learning: LearningConfig, proposed: ProposedConfig, rs: RandomStream
+) -> AreaQTeam:
+    """Each agent learns only from its own steps; no coordinator, no merge."""
+    return AreaQTeam(env, learning, proposed, rs, share=False)

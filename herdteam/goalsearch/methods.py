@@ -1,0 +1,54 @@
+"""The three compared methods and how one trial of each is built and run."""
+
+from __future__ import annotations
+
+from enum import Enum
+
+import numpy as np
+
+from herdteam.goalsearch.config import GoalSearchConfig
+from herdteam.goalsearch.env import GoalSearchEnv, RandomStream
+from herdteam.goalsearch.independent import independent_team
+from herdteam.goalsearch.proposed import AreaQTeam
+from herdteam.goalsearch.ref2 import Ref2Team
+from herdteam.goalsearch.trial import Team, run_trial
+
+
+class Method(Enum):
+    PROPOSED = "proposed"  # the paper: polar state, per-area tables, Eq. 5 merge
+    REF2 = "ref2"  # reference [2]: model learning, replay, sharing and fusing
+    INDEPENDENT = "independent"  # the proposed learners without any sharing
+
+    @property
+    def label(self) -> str:
+        return _LABELS[self]
+
+
+_LABELS = {
+    Method.PROPOSED: "proposed (paper)",
+    Method.REF2: "incremental model learning [2]",
+    Method.INDEPENDENT: "independent Q-learning",
+}
+
+
+def make_team(method: Method, env: GoalSearchEnv, cfg: GoalSearchConfig, rs: RandomStream) -> Team:
+    if method is Method.PROPOSED:
+        return AreaQTeam(env, cfg.learning, cfg.proposed, rs, share=True)
+    if method is Method.REF2:
+        return Ref2Team(env, cfg.learning, cfg.ref2, rs)
+    return independent_team(env, cfg.learning, cfg.proposed, rs)
+
+
+def trial_seed(base_seed: int, trial: int) -> np.random.SeedSequence:
+    """Trial k's seed depends only on (base seed, k): results do not depend on --jobs."""
+    return np.random.SeedSequence([base_seed, trial])
+
+
+def run_method_trial(
+    method: Method, cfg: GoalSearchConfig, episodes: int, base_seed: int, trial: int
+) -> list[list[int]]:
+    """Steps per (agent, episode) of one trial; a pure function of its arguments."""
+    rs = RandomStream(np.random.default_rng(trial_seed(base_seed, trial)))
+    env = GoalSearchEnv(cfg.env)
+    team = make_team(method, env, cfg, rs)
+    return run_trial(env, team, cfg.learning, episodes, rs)

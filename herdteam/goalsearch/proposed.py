@@ -1,0 +1,151 @@
+"""The paper's method for goal search: polar state, per-area Q-tables, Eq. 5 merge.
+
+State (paper, Section 4, second objective): ``(floor(D / d), floor(theta / a))`` with D
+the distance from the agent to the goal (the goal region's centre) and theta the angle
+between the direction agent -> goal and the positive x-axis, in [0, 360) degrees.
+
+Each agent keeps one Q-table per area and fills the table of the area it is in. After
+every world step the coordinator merges, per area, the agents' tables with the visit
+counts as weights (Eq. 5, :func:`herdteam.learning.transfer.merge_count_weighted`) and
+sends the result back, so after each step all agents hold identical tables (their own
+visit counts stay their own).
+
+Why the merge is cheap but still exactly Eq. 5 every step: right after a merge all
+agents' tables are equal. During the next step each agent changes at most one entry, so
+for every other entry the agents' values agree and Eq. 5 of equal values (any weights,
+or the fallback for all-zero counts) returns that same value. Hence merging only the
+entries touched in this step gives the same tables as merging everything; the
+``full_merge`` option does the latter and a test checks both give identical results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from herdteam.goalsearch.config import LearningConfig, ProposedConfig
+from herdteam.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
+from herdteam.goalsearch.qlearn import epsilon_greedy, new_table
+from herdteam.learning.transfer import merge_count_weighted
+
+
+class PolarState:
+    """Index of the (distance bin, angle bin) state of a position."""
+
+    def __init__(self, goal: tuple[float, float], size: float, cfg: ProposedConfig) -> None:
+        self.gx, self.gy = goal
+        self._inv_d = 1.0 / cfg.d
+        self._inv_a = 1.0 / cfg.a
+        self.n_angle = math.ceil(360.0 / cfg.a - 1e-9)
+        self.n_dist = int(size * math.sqrt(2.0) / cfg.d) + 1
+        self.n_states = self.n_dist * self.n_angle
+
+    def bins(self, x: float, y: float) -> tuple[int, int]:
+        dx = self.gx - x
+        dy = self.gy - y
+        angle = math.degrees(math.atan2(dy, dx)) % 360.0
+        ai = int(angle * self._inv_a)
+        if ai >= self.n_angle:  # 360 - tiny after the modulo, or a not dividing 360
+            ai = self.n_angle - 1
+        di = min(int(math.hypot(dx, dy) * self._inv_d), self.n_dist - 1)
+        return di, ai
+
+    def index(self, x: float, y: float) -> int:
+        di, ai = self.bins(x, y)
+        return di * self.n_angle + ai
+
+
+class AreaQTeam:
+    """Per-area tabular Q-learners; ``share`` turns the coordinator's merge on."""
+
+    def __init__(
+        self,
+        env: GoalSearchEnv,
+        learning: LearningConfig,
+        proposed: ProposedConfig,
+        rs: RandomStream,
+        share: bool = True,
+        full_merge: bool = False,
+    ) -> None:
+        self.env = env
+        self.state = PolarState(env.goal_point, env.size, proposed)
+        self.rs = rs
+        self.share = share
+        self.full_merge = full_merge
+        self.alpha = learning.alpha
+        self.gamma = learning.gamma
+        n, ns = env.n_agents, self.state.n_states
+        self.q = [[new_table(ns, learning.q_init) for _ in range(env.n_areas)] for _ in range(n)]
+        self.m = [
+            [[[0] * N_ACTIONS for _ in range(ns)] for _ in range(env.n_areas)] for _ in range(n)
+        ]
+        self._touched: list[tuple[int, int, int]] = []
+        # (x, y, area, state) of each agent's last next-position, to skip recomputing it
+        self._cache: list[tuple[float, float, int, int] | None] = [None] * n
+
+    def _locate(self, agent: int, x: float, y: float) -> tuple[int, int]:
+        c = self._cache[agent]
+        if c is not None and c[0] == x and c[1] == y:
+            return c[2], c[3]
+        return self.env.area_of(x, y), self.state.index(x, y)
+
+    def act(self, agent: int, x: float, y: float, epsilon: float) -> int:
+        area, s = self._locate(agent, x, y)
+        return epsilon_greedy(self.q[agent][area][s], epsilon, self.rs)
+
+    def learn(
+        self,
+        agent: int,
+        x: float,
+        y: float,
+        action: int,
+        reward: float,
+        nx: float,
+        ny: float,
+        done: bool,
+    ) -> None:
+        area, s = self._locate(agent, x, y)
+        row = self.q[agent][area][s]
+        target = reward
+        if not done:
+            n_area, n_s = self.env.area_of(nx, ny), self.state.index(nx, ny)
+            self._cache[agent] = (nx, ny, n_area, n_s)
+            # the next value comes from the table of the area the agent is now in
+            target += self.gamma * max(self.q[agent][n_area][n_s])
+        row[action] += self.alpha * (target - row[action])
+        self.m[agent][area][s][action] += 1
+        if self.share:
+            self._touched.append((area, s, action))
+
+    def end_step(self) -> None:
+        if not self.share or not self._touched:
+            return
+        if self.full_merge:
+            self._touched.clear()
+            self.merge_all()
+            return
+        keys = list(dict.fromkeys(self._touched))
+        self._touched.clear()
+        n = self.env.n_agents
+        qs = [[self.q[j][ar][s][a] for ar, s, a in keys] for j in range(n)]
+        ms = [[self.m[j][ar][s][a] for ar, s, a in keys] for j in range(n)]
+        merged = merge_count_weighted(np.array(qs), np.array(ms, dtype=np.int64)).tolist()
+        for (ar, s, a), value in zip(keys, merged, strict=True):
+            for j in range(n):
+                self.q[j][ar][s][a] = value
+
+    def merge_all(self) -> None:
+        """Eq. 5 over whole tables, area by area (the literal coordinator step)."""
+        for ar in range(self.env.n_areas):
+            merged = merge_count_weighted(self.table_stack(ar), self.count_stack(ar))
+            rows = merged.tolist()
+            for j in range(self.env.n_agents):
+                self.q[j][ar] = [list(r) for r in rows]
+
+    def table_stack(self, area: int) -> np.ndarray:
+        """Agents' Q-tables of one area as an (agents, states, actions) array."""
+        return np.array([self.q[j][area] for j in range(self.env.n_agents)])
+
+    def count_stack(self, area: int) -> np.ndarray:
+        return np.array([self.m[j][area] for j in range(self.env.n_agents)], dtype=np.int64)

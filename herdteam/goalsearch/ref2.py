@@ -1,0 +1,198 @@
+"""Baseline [2]: model learning, model-based replay, knowledge sharing and fusing.
+
+Reconstructed from what is known of Jiang, Narayanan & Li (IEEE TCYB 2021); every
+assumed value is a field of :class:`~herdteam.goalsearch.config.Ref2Config`.
+
+Per agent i: a Q-table over grid cells s = phi(x) (``cell`` x ``cell`` units) and a
+model M^i (:mod:`herdteam.goalsearch.ref2_model`). After each real step:
+
+1. direct Q-learning on (phi(x), a, r, phi(x'));
+2. ModelLearning (Algorithm 2) adds (dx, dy, r) to M^i(phi(x), a);
+3. replay: K virtual Q-updates from the model. ``CURRENT``: rollouts of depth H from
+   the real position, virtual actions epsilon-greedy (``replay_epsilon``), the outcome
+   cluster sampled by N_l / sum N with probability ``outcome_sample_prob`` and the most
+   probable one otherwise (exploration vs exploitation); x~' = x~ + mean dx of the
+   cluster, clipped to the outer walls only (the model does not know the obstacles).
+   A rollout stops at a terminal outcome or an unknown (s, a). ``RANDOM``: Dyna-Q style
+   one-step updates from random known pairs, starting at the cell centre.
+
+Knowledge sharing, on demand ("as needed"): when agent i enters a cell, and whenever
+replay meets an unknown pair, each (s, a) whose own count is below ``share_min_count``
+is requested from the teammates; each teammate that has clusters for it replies and
+agent i fuses them. A given teammate's (s, a) is fused at most once (prevents double
+counting of the same experience; the receiver's own later experience adds to it).
+"""
+
+from __future__ import annotations
+
+import math
+
+from herdteam.goalsearch.config import LearningConfig, Ref2Config, ReplayStart
+from herdteam.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
+from herdteam.goalsearch.qlearn import epsilon_greedy, new_table
+from herdteam.goalsearch.ref2_model import (
+    Cluster,
+    ModelScale,
+    fuse_cell,
+    learn_transition,
+    total_count,
+)
+
+
+class Ref2Team:
+    def __init__(
+        self, env: GoalSearchEnv, learning: LearningConfig, cfg: Ref2Config, rs: RandomStream
+    ) -> None:
+        self.env = env
+        self.cfg = cfg
+        self.rs = rs
+        self.alpha = learning.alpha
+        self.gamma = learning.gamma
+        self.size = env.size
+        self.n_side = math.ceil(env.size / cfg.cell - 1e-9)
+        self._inv_cell = 1.0 / cfg.cell
+        n_cells = self.n_side * self.n_side
+        n = env.n_agents
+        self.q = [new_table(n_cells, learning.q_init) for _ in range(n)]
+        self.models: list[dict[int, list[Cluster]]] = [{} for _ in range(n)]
+        self.known: list[list[int]] = [[] for _ in range(n)]  # keys in order of creation
+        self.fused: list[set[tuple[int, int]]] = [set() for _ in range(n)]
+        self.scale = ModelScale(env.cfg.step, cfg.reward_scale, cfg.dist_threshold)
+        self._last_cell = [-1] * n
+        self.shared_pairs = 0  # (teammate, pair) fusions performed, for the report
+
+    def cell(self, x: float, y: float) -> int:
+        n = self.n_side
+        ix = min(int(x * self._inv_cell), n - 1)
+        iy = min(int(y * self._inv_cell), n - 1)
+        return ix * n + iy
+
+    def cell_centre(self, s: int) -> tuple[float, float]:
+        ix, iy = divmod(s, self.n_side)
+        c = self.cfg.cell
+        return (min((ix + 0.5) * c, self.size), min((iy + 0.5) * c, self.size))
+
+    # -- acting and real learning -------------------------------------------------------
+
+    def act(self, agent: int, x: float, y: float, epsilon: float) -> int:
+        s = self.cell(x, y)
+        if self.cfg.share and s != self._last_cell[agent]:
+            self._last_cell[agent] = s
+            for a in range(N_ACTIONS):
+                self.request(agent, s * N_ACTIONS + a)
+        return epsilon_greedy(self.q[agent][s], epsilon, self.rs)
+
+    def learn(
+        self,
+        agent: int,
+        x: float,
+        y: float,
+        action: int,
+        reward: float,
+        nx: float,
+        ny: float,
+        done: bool,
+    ) -> None:
+        s = self.cell(x, y)
+        self._q_update(agent, s, action, reward, nx, ny, done)
+        key = s * N_ACTIONS + action
+        model = self.models[agent]
+        if key not in model:
+            self.known[agent].append(key)
+        learn_transition(model, key, nx - x, ny - y, reward, done, self.scale)
+        if self.cfg.replay_steps > 0:
+            if done:  # plan from where the agent was, not from inside the goal
+                nx, ny = x, y
+            self._replay(agent, nx, ny)
+
+    def end_step(self) -> None:
+        """No coordinator: [2] shares model cells between agents on demand instead."""
+
+    def _q_update(
+        self, agent: int, s: int, a: int, r: float, nx: float, ny: float, done: bool
+    ) -> None:
+        row = self.q[agent][s]
+        target = r if done else r + self.gamma * max(self.q[agent][self.cell(nx, ny)])
+        row[a] += self.alpha * (target - row[a])
+
+    # -- sharing and fusing -------------------------------------------------------------
+
+    def request(self, agent: int, key: int) -> bool:
+        """Ask teammates for pair ``key`` if own knowledge of it is weak; True if fused."""
+        model = self.models[agent]
+        if total_count(model.get(key)) >= self.cfg.share_min_count:
+            return False
+        got = False
+        fused = self.fused[agent]
+        for j, theirs in enumerate(self.models):
+            if j == agent or (j, key) in fused:
+                continue
+            clusters = theirs.get(key)
+            if not clusters:
+                continue
+            own = model.get(key)
+            if own is None:
+                own = model[key] = []
+                self.known[agent].append(key)
+            fuse_cell(own, clusters, self.scale, self.cfg.share_weight)
+            fused.add((j, key))
+            self.shared_pairs += 1
+            got = True
+        return got
+
+    # -- model-based replay -------------------------------------------------------------
+
+    def _replay(self, agent: int, x: float, y: float) -> None:
+        budget = self.cfg.replay_steps
+        if self.cfg.replay_start is ReplayStart.RANDOM:
+            known = self.known[agent]
+            for _ in range(budget):
+                key = known[self.rs.below(len(known))]
+                s, a = divmod(key, N_ACTIONS)
+                cx, cy = self.cell_centre(s)
+                self._virtual_step(agent, cx, cy, a)
+            return
+        depth = self.cfg.rollout_depth
+        eps = self.cfg.replay_epsilon
+        while budget > 0:
+            vx, vy = x, y
+            for _ in range(min(depth, budget)):
+                budget -= 1
+                a = epsilon_greedy(self.q[agent][self.cell(vx, vy)], eps, self.rs)
+                out = self._virtual_step(agent, vx, vy, a)
+                if out is None:
+                    break
+                vx, vy, terminal = out
+                if terminal:
+                    break
+
+    def _virtual_step(
+        self, agent: int, x: float, y: float, a: int
+    ) -> tuple[float, float, bool] | None:
+        """One model-generated transition and its Q update; None if the pair is unknown."""
+        s = self.cell(x, y)
+        key = s * N_ACTIONS + a
+        clusters = self.models[agent].get(key)
+        if not clusters and self.cfg.share:
+            self.request(agent, key)
+            clusters = self.models[agent].get(key)
+        if not clusters:
+            return None
+        c = self._pick(clusters)
+        terminal = c.n_terminal > self.cfg.terminal_threshold * c.n
+        nx = min(max(x + c.mean[0], 0.0), self.size)
+        ny = min(max(y + c.mean[1], 0.0), self.size)
+        self._q_update(agent, s, a, c.mean[2], nx, ny, terminal)
+        return nx, ny, terminal
+
+    def _pick(self, clusters: list[Cluster]) -> Cluster:
+        if len(clusters) == 1:
+            return clusters[0]
+        if self.rs.uniform() < self.cfg.outcome_sample_prob:
+            u = self.rs.uniform() * sum(c.n for c in clusters)
+            for c in clusters:
+                u -= c.n
+                if u < 0.0:
+                    return c
+            return clusters[-1]
+        return max(clusters, key=lambda c: c.n)
