@@ -1,0 +1,108 @@
+"""The proposed method: polar state, per-area tables, the Eq. 5 area merge."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from herdteam.goalsearch.config import EnvConfig, GoalSearchConfig, LearningConfig, ProposedConfig
+from herdteam.goalsearch.env import Action, GoalSearchEnv, RandomStream
+from herdteam.goalsearch.proposed import AreaQTeam, PolarState
+from herdteam.goalsearch.trial import run_trial
+
+GOAL = (150.0, 260.0)  # centre of the default goal region
+
+
+def team(share: bool = True, full_merge: bool = False, seed: int = 0) -> AreaQTeam:
+    env = GoalSearchEnv(EnvConfig())
+    rs = RandomStream(np.random.default_rng(seed))
+    return AreaQTeam(env, LearningConfig(), ProposedConfig(), rs, share, full_merge)
+
+
+@pytest.mark.parametrize(
+    ("pos", "bins"),
+    [
+        ((150.0, 200.0), (3, 9)),  # 60 below the goal: goal is at 90 degrees
+        ((100.0, 260.0), (2, 0)),  # 50 left: 0 degrees
+        ((170.0, 270.0), (1, 20)),  # up-right: goal at 180 + 26.6 degrees, distance 22.4
+        ((150.0, 300.0), (2, 27)),  # 40 above: 270 degrees
+        ((190.0, 259.999), (2, 17)),  # goal to the left, a hair above: 179.999 degrees
+        ((190.0, 260.001), (2, 18)),  # a hair below: 180.001 degrees
+        ((110.0, 260.001), (2, 35)),  # goal to the right, a hair below: 359.999, last bin
+    ],
+)
+def test_polar_state_bins(pos: tuple[float, float], bins: tuple[int, int]) -> None:
+    ps = PolarState(GOAL, 300.0, ProposedConfig(d=20.0, a=10.0))
+    assert ps.bins(*pos) == bins
+
+
+def test_polar_state_space_size() -> None:
+    ps = PolarState(GOAL, 300.0, ProposedConfig(d=20.0, a=10.0))
+    assert (ps.n_dist, ps.n_angle, ps.n_states) == (22, 36, 792)
+    assert ps.index(300.0, 0.0) < ps.n_states
+
+
+def test_learning_fills_the_table_of_the_agents_area() -> None:
+    t = team(share=False)
+    s = t.state.index(50.0, 50.0)  # area 1 (index 0)
+    t.learn(0, 50.0, 50.0, int(Action.UP), -1.0, 50.0, 54.0, False)
+    assert t.m[0][0][s][Action.UP] == 1
+    assert t.q[0][0][s][Action.UP] == pytest.approx(-0.5)  # alpha 0.5 * (-1 + 0.99 * 0)
+    assert all(sum(map(sum, t.m[0][k])) == 0 for k in (1, 2))
+    assert sum(map(sum, t.m[1][0])) == 0  # other agents untouched
+
+
+def test_next_value_comes_from_the_next_areas_table() -> None:
+    t = team(share=False)
+    s2 = t.state.index(101.0, 50.0)
+    t.q[0][1][s2] = [10.0, 0.0, 0.0, 0.0]  # area 2 knows something
+    s = t.state.index(99.0, 50.0)
+    t.learn(0, 99.0, 50.0, int(Action.RIGHT), -1.0, 101.0, 50.0, False)
+    assert t.q[0][0][s][Action.RIGHT] == pytest.approx(0.5 * (-1.0 + 0.99 * 10.0))
+
+
+def test_area_merge_by_hand() -> None:
+    t = team()
+    s = t.state.index(150.0, 100.0)  # area 2
+    up = int(Action.UP)
+    # agent 1 has seen the pair 3 times before, agent 3 once; all tables agree on -2
+    for j in range(3):
+        t.q[j][1][s][up] = -2.0
+    t.m[0][1][s][up], t.m[2][1][s][up] = 3, 1
+    t.learn(0, 150.0, 100.0, up, -1.0, 150.0, 104.0, False)  # agent 1: -2 + .5(-1+0+2) = -1.5
+    t.learn(1, 150.0, 100.0, up, -1.0, 150.0, 104.0, False)  # agent 2: -1.5 too, first visit
+    t.end_step()
+    # Eq. 5: (-1.5 * 4 + -1.5 * 1 + -2 * 1) / (4 + 1 + 1) = -9.5 / 6
+    for j in range(3):
+        assert t.q[j][1][s][up] == pytest.approx(-9.5 / 6)
+    assert [t.m[j][1][s][up] for j in range(3)] == [4, 1, 1]  # counts stay per agent
+
+
+def test_incremental_merge_equals_full_eq5_every_step() -> None:
+    cfg = GoalSearchConfig()
+    env = GoalSearchEnv(dataclasses.replace(cfg.env, max_steps=150))
+    results = []
+    teams = []
+    for full in (False, True):
+        rs = RandomStream(np.random.default_rng(11))
+        t = AreaQTeam(env, cfg.learning, cfg.proposed, rs, share=True, full_merge=full)
+        results.append(run_trial(env, t, cfg.learning, 3, rs))
+        teams.append(t)
+    assert results[0] == results[1]
+    for area in range(env.n_areas):
+        np.testing.assert_array_equal(teams[0].table_stack(area), teams[1].table_stack(area))
+        stack = teams[0].table_stack(area)
+        assert (stack == stack[0]).all()  # after each merge all agents hold the same table
+    assert teams[0].count_stack(1).sum() > 0
+
+
+def test_without_sharing_tables_stay_private() -> None:
+    cfg = GoalSearchConfig()
+    env = GoalSearchEnv(dataclasses.replace(cfg.env, max_steps=100))
+    rs = RandomStream(np.random.default_rng(2))
+    t = AreaQTeam(env, cfg.learning, cfg.proposed, rs, share=False)
+    run_trial(env, t, cfg.learning, 2, rs)
+    stack = t.table_stack(0)
+    assert not (stack == stack[0]).all()
