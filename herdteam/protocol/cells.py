@@ -56,9 +56,10 @@ def render_children(flags: int, cow_id: str | None = None) -> bytes:
 
 
 def _escape_attr(value: str) -> str:
-    return (
-        value.replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;").replace(">", "&gt;")
-    )
+    value = value.replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
+    value = value.replace(">", "&gt;")
+    # a parser normalises raw tabs and newlines in attributes to spaces: keep them exact
+    return value.replace("\t", "&#9;").replace("\n", "&#10;").replace("\r", "&#13;")
 
 
 def render_cell(rx: int, ry: int, flags: int, cow_id: str | None = None) -> bytes:
@@ -153,7 +154,7 @@ def fast_cells(region: bytes) -> CellArrays | None:
     pieces.pop()
     table = _piece_table()
     # C-speed lookups; -1 marks a piece that is not a cow-free canonical cell.
-    arr = np.array(list(map(table.get, pieces, repeat(-1))), dtype=np.int32)
+    arr = np.fromiter(map(table.get, pieces, repeat(-1)), dtype=np.int32, count=len(pieces))
     cows: list[tuple[int, str]] = []
     for i in np.flatnonzero(arr < 0).tolist():
         m = _COW_PIECE.fullmatch(pieces[i])

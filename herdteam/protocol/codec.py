@@ -278,7 +278,10 @@ def _fast_request_action(frame: bytes) -> RequestAction | None:
     decoded = _cells.fast_cells(frame[start:end])
     if decoded is None:
         return None
-    root = _parse(head + tail)  # the envelope alone: small, fully checked
+    try:
+        root = _parse(head + tail)  # the envelope alone: small, fully checked
+    except ProtocolError:
+        return None  # let the tree parser report it, with the whole frame
     f = _Fields(frame)
     if _message_type(root, frame) != "request-action":
         return None

@@ -1,0 +1,47 @@
+"""Policy registry: the names users type (``--policy``, ``--opponent``) to policy objects."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+from herdteam.errors import ConfigError
+from herdteam.policy import RandomPolicy, TeamPolicy
+
+
+def _random(options: dict[str, Any]) -> TeamPolicy:
+    return RandomPolicy()
+
+
+def _baseline(options: dict[str, Any]) -> TeamPolicy:
+    from herdteam.baseline import BaselinePolicy
+
+    return BaselinePolicy()
+
+
+def _learning(options: dict[str, Any]) -> TeamPolicy:
+    # imported by name: the learning package is the heaviest layer, loaded only when used
+    module = importlib.import_module("herdteam.learning.team")
+    policy: TeamPolicy = module.make_learning_policy(options)
+    return policy
+
+
+POLICIES: dict[str, Callable[[dict[str, Any]], TeamPolicy]] = {
+    "random": _random,
+    "baseline": _baseline,
+    "learning": _learning,
+}
+
+
+def make_policy(name: str, options: dict[str, Any] | None = None) -> TeamPolicy:
+    """A fresh policy by name; ``options`` is the ``[policy]`` table of a team file."""
+    try:
+        factory = POLICIES[name]
+    except KeyError:
+        known = ", ".join(sorted(POLICIES))
+        raise ConfigError(f"policy: unknown policy {name!r} (known: {known})") from None
+    try:
+        return factory(dict(options or {}))
+    except ImportError as exc:
+        raise ConfigError(f"policy: {name!r} is not available ({exc})") from None
