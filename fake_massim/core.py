@@ -1,0 +1,439 @@
+"""The pure, seeded simulator core of the fake MASSIM server: the world of the 2008 scenario.
+
+No I/O and no clock: a :class:`World` is built from a :class:`~fake_massim.config.WorldConfig`
+and a ``numpy.random.Generator``; the same seed gives the same trajectory. The TCP server and
+the in-process experiment runner drive it the same way, so both see identical perceptions::
+
+    world = World(config, np.random.default_rng(config.seed))
+    starts = [world.sim_start_for(a.index) for a in world.agents]
+    while not world.finished:
+        views = world.perceptions(deadline=0)      # one Perception per agent, step s
+        report = world.step([choose(v) for v in views])
+
+One step, in the real server's order: actions are collected; each fails (becomes skip) with
+probability ``p_fail``; the agents move in random order into cells that were free (no
+agent, cow or obstacle; corrals never block) at the start of the step and are still free,
+so contested cells get one random winner, swaps and following fail; then the cows due this
+step (``step % cow_period == phase``) all compute their move from the same board (after the
+agents moved), a blocked cow picking at random among its free neighbours and staying, and
+move in random order into cells free at that moment; then the score is counted.
+
+Grids are ``[x, y]``; see ``fake_massim.board`` for the bit codes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import numpy.typing as npt
+
+from fake_massim import board as B
+from fake_massim.config import ScoringProfile, WorldConfig
+from fake_massim.perceive import PerceptionBuilder
+from herdteam.cowmodel import (
+    DIRECTION_OFFSETS,
+    direction_indices,
+    vectors_from_codes,
+    weight_tables,
+)
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception, SimStart
+
+IntArray = npt.NDArray[np.intp]
+_DIR_INDEX: dict[Direction, int] = {d: i for i, d in enumerate(ALL_DIRECTIONS)}
+_NEIGHBOUR_OFFSETS = DIRECTION_OFFSETS[1:]  # the eight moves
+Actions = Sequence[Direction | None] | Mapping[int, Direction]
+
+
+class AgentOutcome(IntEnum):
+    SKIPPED = 0  # asked to skip (or no answer)
+    MOVED = 1
+    FAILED = 2  # the random action failure turned the move into a skip
+    BLOCKED = 3  # target off-grid, occupied at the start, or lost to another agent
+
+
+@dataclass(frozen=True, slots=True)
+class AgentInfo:
+    index: int  # global agent index: team 0's agents first, in account order
+    team: int  # team index (= corral index)
+    team_name: str
+    username: str
+    number: int  # index inside the team
+
+
+@dataclass(frozen=True, slots=True)
+class StepReport:
+    step: int  # the step just played
+    outcomes: tuple[AgentOutcome, ...]
+    cows_moved: int
+    removed: tuple[int, int]  # cows removed into each corral this step (protocol2008)
+    scores: tuple[int, int]
+
+
+def simulation_rng(config: WorldConfig, simulation: int = 0) -> np.random.Generator:
+    """The generator for simulation ``simulation`` of a match, derived from the config seed."""
+    return np.random.default_rng([config.seed, simulation])
+
+
+class World:
+    """Mutable state of one simulation; everything else is derived from the config."""
+
+    def __init__(self, config: WorldConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        # Separate streams: building perceptions (fog) must not change the dynamics.
+        dyn, fog = rng.spawn(2)
+        self._rng = dyn
+        self._fog_rng = fog
+        self._pad = max(B.DEFAULT_PAD, config.weights.radius, 1)
+        w, h = config.width, config.height
+        self.width, self.height = w, h
+        self._step = 0
+        self.agents = tuple(self._agent_infos())
+        self._init_board()
+        self._init_agents()
+        self._init_cows()
+        far, near = weight_tables(
+            config.weights,
+            size=B.N_CODES,
+            agent_bits=B.ANY_AGENT,
+            cow_bits=B.COW,
+            obstacle_bits=B.OBSTACLE,
+            offgrid_bits=B.OFFGRID,
+        )
+        self._far, self._near = far, near
+        self._scores = [0, 0]
+        self._removed_total = [0, 0]
+        self._viewer = PerceptionBuilder(config, self._pad)
+        self._fog_step = -1
+        self._fog: npt.NDArray[np.bool_] | None = None
+
+    # --- construction -----------------------------------------------------------------
+
+    def _agent_infos(self) -> list[AgentInfo]:
+        infos: list[AgentInfo] = []
+        for t, team in enumerate(self.config.teams):
+            for k, acc in enumerate(team.accounts):
+                infos.append(AgentInfo(len(infos), t, team.name, acc.username, k))
+        return infos
+
+    def _init_board(self) -> None:
+        cfg, p = self.config, self._pad
+        self.board = B.empty_board(cfg.width, cfg.height, p)
+        inner = self.board[p : p + cfg.width, p : p + cfg.height]
+        self.corral_id = np.full((cfg.width, cfg.height), -1, dtype=np.int8)
+        for t, rect in enumerate(cfg.corrals):
+            inner[rect.x0 : rect.x1 + 1, rect.y0 : rect.y1 + 1] |= B.CORRAL_BITS[t]
+            self.corral_id[rect.x0 : rect.x1 + 1, rect.y0 : rect.y1 + 1] = t
+        for x, y in cfg.obstacles:
+            inner[x, y] |= B.OBSTACLE
+
+    def _init_agents(self) -> None:
+        p = self._pad
+        starts = [c for team in self.config.teams for c in team.starts]
+        self.agent_pos = np.array(starts, dtype=np.intp).reshape(-1, 2)
+        self.agent_team = np.array([a.team for a in self.agents], dtype=np.intp)
+        self._agent_bits = np.array([B.AGENT_BITS[t] for t in self.agent_team], dtype=np.uint8)
+        for (x, y), bit in zip(starts, self._agent_bits.tolist(), strict=True):
+            self.board[x + p, y + p] |= bit
+
+    def _init_cows(self) -> None:
+        cfg, p = self.config, self._pad
+        n = len(cfg.cows)
+        self.cow_ids = tuple(str(i) for i in range(n))
+        self.cow_pos = np.array(cfg.cows, dtype=np.intp).reshape(-1, 2)
+        self.cow_alive = np.ones(n, dtype=bool)
+        self.cow_phase = self._rng.integers(0, cfg.cow_period, size=n).astype(np.intp)
+        self.cow_at = np.full((cfg.width, cfg.height), -1, dtype=np.int32)
+        self.cow_count = np.zeros((cfg.width, cfg.height), dtype=np.int16)
+        for i, (x, y) in enumerate(cfg.cows):
+            # Shared start cells show the last cow of the config, as the server's board does.
+            self.cow_at[x, y] = i
+            self.cow_count[x, y] += 1
+            self.board[x + p, y + p] |= B.COW
+        self._stacked = int((self.cow_count > 1).sum())
+
+    # --- read-only views --------------------------------------------------------------
+
+    @property
+    def step_index(self) -> int:
+        """The step about to be played (0-based); equals the number of steps played."""
+        return self._step
+
+    @property
+    def finished(self) -> bool:
+        return self._step >= self.config.steps
+
+    @property
+    def scores(self) -> tuple[int, int]:
+        return (self._scores[0], self._scores[1])
+
+    @property
+    def removed_total(self) -> tuple[int, int]:
+        return (self._removed_total[0], self._removed_total[1])
+
+    @property
+    def n_cows(self) -> int:
+        return len(self.cow_ids)
+
+    def inner_board(self) -> npt.NDArray[np.uint8]:
+        """The unpadded ``[x, y]`` code grid (a read-only view)."""
+        p = self._pad
+        view = self.board[p : p + self.width, p : p + self.height]
+        view.flags.writeable = False
+        return view
+
+    def agent_index(self, agent: int | str) -> int:
+        if isinstance(agent, int):
+            if not 0 <= agent < len(self.agents):
+                raise KeyError(agent)
+            return agent
+        for info in self.agents:
+            if info.username == agent:
+                return info.index
+        raise KeyError(agent)
+
+    def cows_in_corrals(self) -> tuple[int, int]:
+        """Live cows standing in each corral now."""
+        live = self.cow_pos[self.cow_alive]
+        cid = self.corral_id[live[:, 0], live[:, 1]]
+        counts = np.bincount(cid[cid >= 0], minlength=2)
+        return (int(counts[0]), int(counts[1]))
+
+    def herded(self) -> tuple[float, float]:
+        """Fraction of the initial cows herded per corral, the experiments' "% of cows".
+
+        massim2011: cows standing in the corral now; protocol2008: cows removed so far.
+        """
+        n = max(1, self.n_cows)
+        if self.config.scoring is ScoringProfile.PROTOCOL2008:
+            got = self.removed_total
+        else:
+            got = self.cows_in_corrals()
+        return (got[0] / n, got[1] / n)
+
+    # --- protocol-facing ----------------------------------------------------------------
+
+    def sim_start_for(self, agent: int | str, sim_id: str = "0", timestamp: int = 0) -> SimStart:
+        info = self.agents[self.agent_index(agent)]
+        cfg = self.config
+        rect = cfg.corrals[info.team]
+        others = [t.name for i, t in enumerate(cfg.teams) if i != info.team]
+        return SimStart(
+            sim_id=sim_id,
+            opponent=others[0] if others else "",
+            steps=cfg.steps,
+            gsizex=cfg.width,
+            gsizey=cfg.height,
+            corralx0=rect.x0,
+            corralx1=rect.x1,
+            corraly0=rect.y0,
+            corraly1=rect.y1,
+            line_of_sight=cfg.line_of_sight,
+            timestamp=timestamp,
+        )
+
+    def _fog_mask(self) -> npt.NDArray[np.bool_] | None:
+        """This step's distortion draws, one full sight square per agent, drawn once."""
+        if self.config.p_distort <= 0.0:
+            return None
+        if self._fog_step != self._step:
+            los = self.config.line_of_sight
+            draws = self._fog_rng.random((len(self.agents), los, los))
+            self._fog = draws < self.config.p_distort
+            self._fog_step = self._step
+        return self._fog
+
+    def perception(self, agent: int | str, deadline: int = 0) -> Perception:
+        """What ``agent`` perceives at the current step (same result however often asked)."""
+        i = self.agent_index(agent)
+        fog = self._fog_mask()
+        team = int(self.agent_team[i])
+        x, y = int(self.agent_pos[i, 0]), int(self.agent_pos[i, 1])
+        return self._viewer.build(
+            self.board,
+            self.cow_at,
+            self.cow_ids,
+            team,
+            x,
+            y,
+            step=self._step,
+            deadline=deadline,
+            score=self._scores[team],
+            fog=None if fog is None else fog[i],
+        )
+
+    def perceptions(self, deadline: int = 0) -> tuple[Perception, ...]:
+        """One perception per agent (in agent index order) for the current step."""
+        return tuple(self.perception(i, deadline) for i in range(len(self.agents)))
+
+    # --- the step -----------------------------------------------------------------------
+
+    def step(self, actions: Actions) -> StepReport:
+        """Play one step with the agents' actions (missing or None = skip)."""
+        if self.finished:
+            raise RuntimeError(f"the simulation is over ({self.config.steps} steps)")
+        acts = self._action_indices(actions)
+        outcomes = self._move_agents(acts)
+        moved = self._move_cows()
+        removed = self._count_score()
+        report = StepReport(
+            self._step,
+            tuple(AgentOutcome(int(o)) for o in outcomes.tolist()),
+            moved,
+            removed,
+            self.scores,
+        )
+        self._step += 1
+        return report
+
+    def _action_indices(self, actions: Actions) -> IntArray:
+        n = len(self.agents)
+        out = np.zeros(n, dtype=np.intp)
+        items: list[tuple[int, Direction | None]]
+        if isinstance(actions, Mapping):
+            items = list(actions.items())
+        else:
+            if len(actions) > n:
+                raise ValueError(f"{len(actions)} actions for {n} agents")
+            items = list(enumerate(actions))
+        for i, d in items:
+            if d is not None:
+                out[self.agent_index(i)] = _DIR_INDEX[d]
+        return out
+
+    def _move_agents(self, acts: IntArray) -> npt.NDArray[np.int8]:
+        p, h = self._pad, self.board.shape[1]
+        n = len(acts)
+        fail = self._rng.random(n) < self.config.p_fail
+        outcomes = np.zeros(n, dtype=np.int8)
+        wants = acts != 0
+        outcomes[wants & fail] = AgentOutcome.FAILED
+        idx = np.flatnonzero(wants & ~fail)
+        if len(idx) == 0:
+            return outcomes
+        outcomes[idx] = AgentOutcome.BLOCKED
+        old = self.agent_pos[idx]
+        new = old + DIRECTION_OFFSETS[acts[idx]]
+        flat = self.board.ravel()
+        tflat = (new[:, 0] + p) * h + (new[:, 1] + p)
+        free = (flat[tflat] & B.BLOCKING) == 0
+        cand, tflat = idx[free], tflat[free]
+        if len(cand) == 0:
+            return outcomes
+        winners = cand[_first_claims(tflat, self._rng)]
+        wold = self.agent_pos[winners]
+        wnew = wold + DIRECTION_OFFSETS[acts[winners]]
+        bits = self._agent_bits[winners]
+        self.board[wold[:, 0] + p, wold[:, 1] + p] &= ~bits
+        self.board[wnew[:, 0] + p, wnew[:, 1] + p] |= bits
+        self.agent_pos[winners] = wnew
+        outcomes[winners] = AgentOutcome.MOVED
+        return outcomes
+
+    def _cow_choices(self, due: IntArray) -> IntArray:
+        """Direction index per due cow after the blocked rule (0 = stay)."""
+        p, h = self._pad, self.board.shape[1]
+        pos = self.cow_pos[due]
+        k = self.config.weights.kernel
+        vec = vectors_from_codes(self.board, p, pos[:, 0], pos[:, 1], k, self._far, self._near)
+        d = direction_indices(vec)
+        flat = self.board.ravel()
+        base = (pos[:, 0] + p) * h + (pos[:, 1] + p)
+        step_flat = DIRECTION_OFFSETS[:, 0] * h + DIRECTION_OFFSETS[:, 1]
+        blocked = (d != 0) & ((flat[base + step_flat[d]] & B.BLOCKING) != 0)
+        if blocked.any():
+            b = np.flatnonzero(blocked)
+            nb_free = (flat[base[b, None] + step_flat[None, 1:]] & B.BLOCKING) == 0
+            counts = nb_free.sum(axis=1)
+            # Uniform over the free neighbours plus "stay" (pick == count).
+            pick = np.floor(self._rng.random(len(b)) * (counts + 1)).astype(np.intp)
+            ranks = np.cumsum(nb_free, axis=1)
+            chosen = np.argmax(ranks > pick[:, None], axis=1) + 1
+            d[b] = np.where(pick < counts, chosen, 0)
+        return d
+
+    def _move_cows(self) -> int:
+        period = self.config.cow_period
+        due = np.flatnonzero(self.cow_alive & (self.cow_phase == self._step % period))
+        if len(due) == 0:
+            return 0
+        d = self._cow_choices(due)
+        movers = due[d != 0]
+        if len(movers) == 0:
+            return 0
+        new = self.cow_pos[movers] + DIRECTION_OFFSETS[d[d != 0]]
+        # Every target was free when the cows decided, so the only conflict left is two
+        # cows wanting the same cell: the first in a random order gets it.
+        keys = new[:, 0] * self.height + new[:, 1]
+        win = _first_claims(keys, self._rng)
+        movers, new = movers[win], new[win]
+        self._lift_cows(movers)
+        self._place_cows(movers, new)
+        return len(movers)
+
+    def _lift_cows(self, cows: IntArray) -> None:
+        p = self._pad
+        old = self.cow_pos[cows]
+        if self._stacked == 0:
+            self.board[old[:, 0] + p, old[:, 1] + p] &= np.uint8(~B.COW & 0xFF)
+            self.cow_at[old[:, 0], old[:, 1]] = -1
+            self.cow_count[old[:, 0], old[:, 1]] = 0
+            return
+        # Rare path: cows sharing a cell (only from a hand-made map).
+        for i, (x, y) in zip(cows.tolist(), old.tolist(), strict=True):
+            left = int(self.cow_count[x, y]) - 1
+            self.cow_count[x, y] = left
+            if left == 0:
+                self.board[x + p, y + p] &= np.uint8(~B.COW & 0xFF)
+                self.cow_at[x, y] = -1
+                continue
+            if left == 1:
+                self._stacked -= 1
+            if self.cow_at[x, y] == i:
+                self.cow_at[x, y] = self._top_cow(x, y, exclude=i)
+
+    def _top_cow(self, x: int, y: int, exclude: int) -> int:
+        here = np.flatnonzero(
+            self.cow_alive & (self.cow_pos[:, 0] == x) & (self.cow_pos[:, 1] == y)
+        )
+        here = here[here != exclude]
+        return int(here.max()) if len(here) else -1
+
+    def _place_cows(self, cows: IntArray, new: IntArray) -> None:
+        p = self._pad
+        self.board[new[:, 0] + p, new[:, 1] + p] |= B.COW
+        self.cow_at[new[:, 0], new[:, 1]] = cows
+        self.cow_count[new[:, 0], new[:, 1]] = 1
+        self.cow_pos[cows] = new
+
+    def _count_score(self) -> tuple[int, int]:
+        if self.config.scoring is ScoringProfile.MASSIM2011:
+            self._scores = list(self.cows_in_corrals())
+            return (0, 0)
+        live = np.flatnonzero(self.cow_alive)
+        cid = self.corral_id[self.cow_pos[live, 0], self.cow_pos[live, 1]]
+        caught = live[cid >= 0]
+        if len(caught) == 0:
+            return (0, 0)
+        counts = np.bincount(cid[cid >= 0], minlength=2)
+        self._lift_cows(caught)
+        self.cow_alive[caught] = False
+        removed = (int(counts[0]), int(counts[1]))
+        for t in (0, 1):
+            self._removed_total[t] += removed[t]
+            self._scores[t] += removed[t]
+        return removed
+
+
+def _first_claims(keys: IntArray, rng: np.random.Generator) -> IntArray:
+    """Indices into ``keys`` of one random claimant per distinct key."""
+    if len(keys) == 1:
+        return np.zeros(1, dtype=np.intp)
+    order = rng.permutation(len(keys))
+    _, first = np.unique(keys[order], return_index=True)
+    return order[first]
+
+
+__all__ = ["AgentInfo", "AgentOutcome", "StepReport", "World", "simulation_rng"]

@@ -1,0 +1,310 @@
+"""The 2008 cow-movement algorithm as pure, vectorised numpy functions.
+
+Shared by the fake server (``fake_massim.core``), which moves the cows with it, and by the
+learning agents, which use it to *predict* cow moves from what they believe the board is.
+
+The model (scenario document section 1.7, protocol document section 5, and the observed
+server, see ``real-server-notes.md``): a cow sums, over the cells of the square of width
+``sight`` around it (its own cell excluded, off-grid cells ignored), the unit vector to the
+cell times the cell's weight::
+
+    agent                                   -> w(agent)        (-200)
+    cow within Chebyshev distance private//2 -> w(cowprivate)  (-5)
+    cow farther away                        -> w(cow)          (5)
+    obstacle (tree)                         -> w(tree) = -w(empty)
+    empty or corral                         -> w(empty)        (1)
+
+A cell holding several things takes the first that applies in that order (the server's
+``weight`` method). The sum's components are truncated to two decimals ("number precision of
+two digits after decimal point without rounding"), and its angle, measured counter-clockwise
+from east with y growing *south* (a vector to smaller y points north), picks one of eight
+45-degree sectors, east being [-22.5, 22.5). A vector shorter than 0.01 means "stay".
+
+Grids are indexed ``[x, y]`` (x the column, y the row), like the server's ``board[x][y]``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.errors import ConfigError
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Below this length the vector counts as zero and the cow stays (the server's ``hyp < 0.01``).
+MIN_LENGTH = 0.01
+
+# Bit codes of the generic cell-code grid used by :func:`cow_vectors`.
+CODE_OBSTACLE = 1
+CODE_COW = 2
+CODE_AGENT = 4
+CODE_OFFGRID = 8
+
+
+def _check_range(name: str, value: float, lo: float, hi: float, strict: bool) -> None:
+    """Signs are always enforced; the documented ranges only when ``strict``."""
+    if not math.isfinite(value):
+        raise ConfigError(f"cow weight {name}: must be a finite number, got {value!r}")
+    sign_ok = value > 0 if lo > 0 else value < 0
+    if not sign_ok:
+        want = "positive" if lo > 0 else "negative"
+        raise ConfigError(f"cow weight {name}: must be {want}, got {value!r}")
+    if strict and not (min(lo, hi) <= value <= max(lo, hi)):
+        raise ConfigError(
+            f"cow weight {name}: {value!r} is outside the documented range [{lo}, {hi}] "
+            "(pass strict=False to allow it)"
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class CowWeights:
+    """Weights and ranges of the cow algorithm, checked against the documents.
+
+    ``sight`` and ``private`` are square *widths* (odd): 9 means the cow sees 4 cells each
+    way, 3 means cows at Chebyshev distance 1 are "too close". ``strict`` enforces the ranges
+    of the protocol document's section 5; the signs and ``obstacle == -empty`` always hold.
+    """
+
+    agent: float = -200.0
+    cow_attract: float = 5.0
+    cow_scare: float = -5.0
+    empty: float = 1.0
+    obstacle: float = -1.0
+    sight: int = 9
+    private: int = 3
+    strict: bool = True
+
+    def __post_init__(self) -> None:
+        _check_range("agent", self.agent, -100.0, -300.0, self.strict)
+        _check_range("cow_attract", self.cow_attract, 1.0, 10.0, self.strict)
+        _check_range("cow_scare", self.cow_scare, -1.0, -10.0, self.strict)
+        _check_range("empty", self.empty, 1.0, 10.0, self.strict)
+        _check_range("obstacle", self.obstacle, -1.0, -10.0, False)
+        if self.obstacle != -self.empty:
+            raise ConfigError(
+                f"cow weight obstacle: must equal -empty (w(tree) = -w(empty)), "
+                f"got obstacle={self.obstacle!r}, empty={self.empty!r}"
+            )
+        if self.strict and abs(self.cow_attract) >= abs(self.agent):
+            raise ConfigError("cow weight cow_attract: |w(cow)| must be below |w(agent)|")
+        for name, width in (("sight", self.sight), ("private", self.private)):
+            if isinstance(width, bool) or not isinstance(width, int) or width < 1 or width % 2 == 0:
+                raise ConfigError(f"cow weight {name}: must be an odd positive int, got {width!r}")
+        if self.private > self.sight:
+            raise ConfigError(
+                f"cow weight private: {self.private} is wider than sight {self.sight}"
+            )
+
+    @property
+    def radius(self) -> int:
+        """How many cells the cow sees each way (4 for a 9-wide square)."""
+        return self.sight // 2
+
+    @property
+    def private_radius(self) -> int:
+        return self.private // 2
+
+    @property
+    def kernel(self) -> SightKernel:
+        """The sight square's offsets and unit vectors (built once per distinct weights)."""
+        return SightKernel.build(self)
+
+
+# slots=True dataclasses have no __dict__ for functools.cached_property; keep a side cache.
+_KERNELS: dict[CowWeights, SightKernel] = {}
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SightKernel:
+    """Precomputed offsets of the sight square (own cell excluded) and their unit vectors."""
+
+    dx: IntArray
+    dy: IntArray
+    units: FloatArray  # (K, 2): unit vector (x, y) towards each offset
+    near: BoolArray  # (K,): offset inside the private square
+    radius: int
+
+    @staticmethod
+    def build(weights: CowWeights) -> SightKernel:
+        cached = _KERNELS.get(weights)
+        if cached is not None:
+            return cached
+        r = weights.radius
+        # x outer, y inner, like the server's loops (the order does not change the sum much,
+        # but keeping it makes float results reproducible against a straight loop).
+        gx, gy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        dx, dy = gx.ravel(), gy.ravel()
+        keep = (dx != 0) | (dy != 0)
+        dx, dy = dx[keep].astype(np.intp), dy[keep].astype(np.intp)
+        length = np.hypot(dx, dy)
+        units = np.stack([dx / length, dy / length], axis=1)
+        near = np.maximum(np.abs(dx), np.abs(dy)) <= weights.private_radius
+        kernel = SightKernel(dx, dy, units, near, r)
+        for arr in (dx, dy, units, near):
+            arr.flags.writeable = False
+        _KERNELS[weights] = kernel
+        return kernel
+
+
+def weight_tables(
+    weights: CowWeights,
+    *,
+    size: int,
+    agent_bits: int,
+    cow_bits: int,
+    obstacle_bits: int,
+    offgrid_bits: int,
+) -> tuple[FloatArray, FloatArray]:
+    """Look-up tables code -> weight (far cows, near cows) for any bit-coded board.
+
+    A code with any ``offgrid_bits`` weighs 0 (off-grid cells are ignored); otherwise agent
+    beats cow beats obstacle beats empty, as in the server. Everything else (corral bits,
+    team bits) counts as empty.
+    """
+    codes = np.arange(size)
+    far = np.full(size, weights.empty)
+    far[(codes & obstacle_bits) != 0] = weights.obstacle
+    near = far.copy()
+    is_cow = (codes & cow_bits) != 0
+    far[is_cow] = weights.cow_attract
+    near[is_cow] = weights.cow_scare
+    for table in (far, near):
+        table[(codes & agent_bits) != 0] = weights.agent
+        table[(codes & offgrid_bits) != 0] = 0.0
+    return far, near
+
+
+def vectors_from_codes(
+    padded: npt.NDArray[np.uint8],
+    pad: int,
+    xs: IntArray,
+    ys: IntArray,
+    kernel: SightKernel,
+    far: FloatArray,
+    near: FloatArray,
+) -> FloatArray:
+    """Weighted vectors (n, 2) of the cows at (xs, ys) on a padded code board.
+
+    ``padded`` is the ``[x, y]`` board with ``pad >= kernel.radius`` off-grid cells around
+    it (their codes must weigh 0). All cows' windows are gathered in one fancy index.
+    """
+    if pad < kernel.radius:
+        raise ValueError(f"pad {pad} is smaller than the cow sight radius {kernel.radius}")
+    height = padded.shape[1]
+    flat = padded.ravel()
+    base = (xs + pad) * height + (ys + pad)
+    offsets = kernel.dx * height + kernel.dy
+    codes = flat[base[:, None] + offsets[None, :]]
+    w = far[codes]
+    if kernel.near.any():
+        near_cols = np.flatnonzero(kernel.near)
+        w[:, near_cols] = near[codes[:, near_cols]]
+    return w @ kernel.units
+
+
+def cow_vectors(
+    positions: npt.ArrayLike,
+    obstacles: npt.ArrayLike,
+    agents: npt.ArrayLike,
+    cows: npt.ArrayLike,
+    weights: CowWeights | None = None,
+) -> FloatArray:
+    """Weighted vectors (n, 2) for the cows at ``positions`` ((n, 2) of x, y).
+
+    ``obstacles``, ``agents`` and ``cows`` are same-shaped ``[x, y]`` grids (bool, or ints
+    read as "non-zero"). A cow's own cell is excluded whatever it holds.
+    """
+    w = weights or CowWeights()
+    kernel = w.kernel
+    obst = np.asarray(obstacles) != 0
+    codes = (
+        obst.astype(np.uint8) * CODE_OBSTACLE
+        | (np.asarray(cows) != 0).astype(np.uint8) * CODE_COW
+        | (np.asarray(agents) != 0).astype(np.uint8) * CODE_AGENT
+    ).astype(np.uint8)
+    r = kernel.radius
+    padded = np.pad(codes, r, constant_values=CODE_OFFGRID)
+    far, near = weight_tables(
+        w,
+        size=16,
+        agent_bits=CODE_AGENT,
+        cow_bits=CODE_COW,
+        obstacle_bits=CODE_OBSTACLE,
+        offgrid_bits=CODE_OFFGRID,
+    )
+    pos = np.asarray(positions, dtype=np.intp).reshape(-1, 2)
+    if len(pos) and (
+        (pos < 0).any() or (pos[:, 0] >= obst.shape[0]).any() or (pos[:, 1] >= obst.shape[1]).any()
+    ):
+        raise ValueError("cow positions must lie inside the grid")
+    return vectors_from_codes(padded, r, pos[:, 0], pos[:, 1], kernel, far, near)
+
+
+def truncate2(vectors: npt.ArrayLike) -> FloatArray:
+    """Cut components to two decimals towards zero (no rounding).
+
+    Scaling by 100 first rounds at the 1e-6 level so that float noise such as
+    0.29 * 100 == 28.999999999999996 does not lose a hundredth.
+    """
+    v = np.asarray(vectors, dtype=np.float64)
+    return np.trunc(np.round(v * 100.0, 6)) / 100.0
+
+
+def direction_indices(vectors: npt.ArrayLike) -> IntArray:
+    """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
+    raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
+    v = truncate2(raw)
+    # Angle with y growing south: negate y to get the usual counter-clockwise angle.
+    angle = np.degrees(np.arctan2(-v[:, 1], v[:, 0])) % 360.0
+    sector = np.floor((angle + 22.5) / 45.0).astype(np.intp) % 8
+    still = (np.hypot(raw[:, 0], raw[:, 1]) < MIN_LENGTH) | ((v[:, 0] == 0) & (v[:, 1] == 0))
+    return np.where(still, 0, sector + 1)
+
+
+def direction_of(vector: npt.ArrayLike) -> Direction:
+    """The compass move a cow makes for one weighted vector (x, y), y growing south."""
+    return ALL_DIRECTIONS[int(direction_indices(np.asarray(vector).reshape(1, 2))[0])]
+
+
+def predict_directions(
+    positions: npt.ArrayLike,
+    obstacles: npt.ArrayLike,
+    agents: npt.ArrayLike,
+    cows: npt.ArrayLike,
+    weights: CowWeights | None = None,
+) -> list[Direction]:
+    """Preferred move of each cow (before blocking), from the given belief of the board."""
+    idx = direction_indices(cow_vectors(positions, obstacles, agents, cows, weights))
+    return [ALL_DIRECTIONS[i] for i in idx.tolist()]
+
+
+#: (dx, dy) per entry of :data:`ALL_DIRECTIONS`, as an array for vectorised moves.
+DIRECTION_OFFSETS: npt.NDArray[np.intp] = np.array(
+    [d.offset for d in ALL_DIRECTIONS], dtype=np.intp
+)
+DIRECTION_OFFSETS.flags.writeable = False
+
+__all__ = [
+    "CODE_AGENT",
+    "CODE_COW",
+    "CODE_OBSTACLE",
+    "CODE_OFFGRID",
+    "DIRECTION_OFFSETS",
+    "MIN_LENGTH",
+    "CowWeights",
+    "SightKernel",
+    "cow_vectors",
+    "direction_indices",
+    "direction_of",
+    "predict_directions",
+    "truncate2",
+    "vectors_from_codes",
+    "weight_tables",
+]

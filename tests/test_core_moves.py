@@ -1,0 +1,203 @@
+"""Action resolution and cow movement of the simulator core."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fake_massim.config import Account, Cell, Rect, TeamConfig, WorldConfig
+from fake_massim.core import AgentOutcome, World
+from herdteam.cowmodel import CowWeights
+from herdteam.protocol.messages import Direction
+
+E, W, N, S, SKIP = Direction.EAST, Direction.WEST, Direction.NORTH, Direction.SOUTH, Direction.SKIP
+CORNERS = (Rect(0, 0, 0, 0), Rect(19, 4, 19, 4))
+SIGHT3 = CowWeights(sight=3)  # cows see only their 8 neighbours: easy to reason about
+
+
+def make_world(
+    *,
+    size: tuple[int, int] = (10, 10),
+    team: tuple[Cell, ...] = ((1, 1),),
+    enemies: tuple[Cell, ...] = (),
+    cows: tuple[Cell, ...] = (),
+    obstacles: tuple[Cell, ...] = (),
+    corrals: tuple[Rect, Rect] = (Rect(0, 8, 1, 9), Rect(8, 0, 9, 1)),
+    seed: int = 0,
+    **kw: Any,
+) -> World:
+    teams = [TeamConfig("a", tuple(Account(f"a{i}", "p") for i in range(len(team))), team)]
+    if enemies:
+        accs = tuple(Account(f"b{i}", "p") for i in range(len(enemies)))
+        teams.append(TeamConfig("b", accs, enemies))
+    kw.setdefault("p_fail", 0.0)
+    kw.setdefault("p_distort", 0.0)
+    kw.setdefault("cow_period", 1)
+    kw.setdefault("weights", SIGHT3)
+    cfg = WorldConfig(
+        width=size[0],
+        height=size[1],
+        obstacles=obstacles,
+        corrals=corrals,
+        teams=tuple(teams),
+        cows=cows,
+        seed=seed,
+        **kw,
+    )
+    return World(cfg, np.random.default_rng(seed))
+
+
+def positions(world: World) -> list[Cell]:
+    return [(x, y) for x, y in world.agent_pos.tolist()]
+
+
+def test_simple_move_and_skip() -> None:
+    w = make_world(team=((1, 1), (5, 5)))
+    rep = w.step([E, SKIP])
+    assert positions(w) == [(2, 1), (5, 5)]
+    assert rep.outcomes == (AgentOutcome.MOVED, AgentOutcome.SKIPPED)
+    w.step({1: Direction.NORTHWEST})
+    assert positions(w) == [(2, 1), (4, 4)]
+
+
+def test_contested_cell_has_exactly_one_random_winner() -> None:
+    winners: Counter[int] = Counter()
+    for seed in range(200):
+        w = make_world(team=((2, 2), (4, 2)), seed=seed)
+        rep = w.step([E, W])
+        moved = [i for i, o in enumerate(rep.outcomes) if o is AgentOutcome.MOVED]
+        assert len(moved) == 1, f"seed {seed}: {rep.outcomes}"
+        assert positions(w)[moved[0]] == (3, 2)
+        assert rep.outcomes[1 - moved[0]] is AgentOutcome.BLOCKED
+        winners[moved[0]] += 1
+    assert 60 < winners[0] < 140  # both win, about equally often
+
+
+def test_swap_fails() -> None:
+    for seed in range(20):
+        w = make_world(team=((2, 2), (3, 2)), seed=seed)
+        rep = w.step([E, W])
+        assert positions(w) == [(2, 2), (3, 2)]
+        assert rep.outcomes == (AgentOutcome.BLOCKED, AgentOutcome.BLOCKED)
+
+
+def test_cannot_follow_into_a_cell_vacated_in_the_same_step() -> None:
+    for seed in range(50):
+        w = make_world(team=((2, 2),), enemies=((3, 2),), seed=seed)
+        rep = w.step([E, E])
+        assert positions(w) == [(2, 2), (4, 2)]
+        assert rep.outcomes == (AgentOutcome.BLOCKED, AgentOutcome.MOVED)
+
+
+def test_off_grid_obstacle_and_cow_block() -> None:
+    w = make_world(team=((0, 0), (5, 5), (7, 7)), obstacles=((6, 5),), cows=((7, 6),))
+    rep = w.step([W, E, N])
+    assert positions(w) == [(0, 0), (5, 5), (7, 7)]
+    assert set(rep.outcomes) == {AgentOutcome.BLOCKED}
+
+
+def test_corral_cells_never_block() -> None:
+    w = make_world(team=((2, 9), (7, 1)), enemies=((2, 1),))
+    w.step([W, E, SKIP])  # into own corral, into the other team's corral
+    assert positions(w)[:2] == [(1, 9), (8, 1)]
+
+
+def test_failure_rate_is_p_fail() -> None:
+    w = make_world(
+        size=(20, 5), team=((10, 2),), p_fail=0.10, corrals=CORNERS, steps=20_000, seed=7
+    )
+    failed = 0
+    for k in range(20_000):
+        rep = w.step([E if k % 2 == 0 else W])
+        failed += rep.outcomes[0] is AgentOutcome.FAILED
+    assert 0.08 <= failed / 20_000 <= 0.12
+
+
+def test_no_failures_without_p_fail() -> None:
+    w = make_world(size=(20, 5), team=((10, 2),), corrals=CORNERS, steps=1000)
+    outcomes = {w.step([E if k % 2 == 0 else W]).outcomes[0] for k in range(1000)}
+    assert outcomes == {AgentOutcome.MOVED}
+
+
+def test_cow_flees_an_adjacent_agent() -> None:
+    w = make_world(team=((4, 5),), cows=((5, 5),))
+    w.step([SKIP])
+    assert tuple(w.cow_pos[0]) == (6, 5)
+
+
+def test_cows_decide_after_the_agents_moved() -> None:
+    # The agent steps next to the cow in this very step: the cow already sees it.
+    w = make_world(team=((3, 5),), cows=((5, 5),))
+    w.step([E])
+    assert positions(w) == [(4, 5)]
+    assert tuple(w.cow_pos[0]) == (6, 5)
+
+
+def test_blocked_cow_picks_a_free_neighbour_or_stays() -> None:
+    # Agent west of the cow, obstacle east of it: the preferred cell is blocked.
+    free = {(1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3), (2, 2)}
+    seen: Counter[Cell] = Counter()
+    for seed in range(700):
+        w = make_world(size=(5, 5), team=((1, 2),), cows=((2, 2),), obstacles=((3, 2),),
+                       corrals=(Rect(0, 0, 0, 0), Rect(4, 4, 4, 4)), seed=seed)  # fmt: skip
+        w.step([SKIP])
+        seen[(int(w.cow_pos[0, 0]), int(w.cow_pos[0, 1]))] += 1
+    assert set(seen) == free
+    assert all(60 <= n <= 140 for n in seen.values()), seen
+
+
+def test_two_cows_wanting_one_cell_one_gets_it() -> None:
+    winners: Counter[int] = Counter()
+    for seed in range(100):
+        w = make_world(team=((1, 5),), enemies=((5, 5),), cows=((2, 5), (4, 5)), seed=seed)
+        w.step([SKIP, SKIP])
+        at = [(int(x), int(y)) for x, y in w.cow_pos.tolist()]
+        assert at.count((3, 5)) == 1, f"seed {seed}: {at}"
+        loser = 1 - at.index((3, 5))
+        assert at[loser] == [(2, 5), (4, 5)][loser]
+        winners[at.index((3, 5))] += 1
+    assert winners[0] > 20 and winners[1] > 20
+
+
+def test_cows_move_only_in_their_phase() -> None:
+    w = make_world(size=(30, 30), team=((15, 15),), cows=tuple((x, 3) for x in range(2, 28, 3)),
+                   cow_period=3, steps=300, seed=3, weights=CowWeights())  # fmt: skip
+    rng = np.random.default_rng(0)
+    moves = list(Direction)
+    moved_at: dict[int, set[int]] = {i: set() for i in range(w.n_cows)}
+    for step in range(300):
+        before = w.cow_pos.copy()
+        w.step([moves[int(rng.integers(0, 9))]])
+        for i in np.flatnonzero((w.cow_pos != before).any(axis=1)).tolist():
+            moved_at[i].add(step % 3)
+    assert any(moved_at.values())
+    for i, residues in moved_at.items():
+        assert residues <= {int(w.cow_phase[i])}
+
+
+def test_board_stays_consistent_on_a_busy_map() -> None:
+    cows = tuple((x, y) for x in range(1, 19, 2) for y in range(1, 19, 3))
+    w = make_world(size=(20, 20), team=((0, 0), (19, 0), (0, 10)), enemies=((19, 19),),
+                   cows=cows, obstacles=((10, 10), (10, 11)), weights=CowWeights(),
+                   p_fail=0.1, steps=500, seed=5)  # fmt: skip
+    rng = np.random.default_rng(1)
+    moves = list(Direction)
+    for _ in range(500):
+        w.step([moves[int(rng.integers(0, 9))] for _ in range(4)])
+        board = w.inner_board()
+        cells = {tuple(p) for p in w.cow_pos[w.cow_alive].tolist()}
+        assert len(cells) == int(w.cow_alive.sum())  # never two cows on one cell
+        assert int(((board & 2) != 0).sum()) == len(cells)
+        assert not cells & {tuple(p) for p in w.agent_pos.tolist()}
+        assert not cells & {(10, 10), (10, 11)}
+
+
+def test_step_after_the_end_raises() -> None:
+    w = make_world(steps=1)
+    w.step([])
+    assert w.finished
+    with pytest.raises(RuntimeError):
+        w.step([])
