@@ -1,0 +1,65 @@
+"""What every player agent may read during one step (built once by the team policy)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from herdteam.cowmodel import CowWeights
+from herdteam.learning.actionmap import CowBoard
+from herdteam.learning.config import LearningConfig
+from herdteam.learning.entrances import Corral
+from herdteam.learning.state import StateSpace
+from herdteam.teamview import TeamView
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    """Fixed for a simulation."""
+
+    config: LearningConfig
+    space: StateSpace
+    corral: Corral
+    width: int
+    height: int
+    sight_radius: int  # the agents' line of sight (8 for a 17-wide view)
+    total_steps: int  # the paper's Total-iteration
+    weights: CowWeights
+
+
+@dataclass(slots=True)
+class StepContext:
+    """Per-step facts shared by the six players (mutable only inside the team policy)."""
+
+    settings: Settings
+    step: int
+    view: TeamView
+    rng: np.random.Generator
+    occupied: set[tuple[int, int]]
+    cow_cells: list[tuple[int, int]]
+    agent_cells: list[tuple[int, int]]
+    reward: float
+    epsilon: float
+    herd_holders: list[tuple[int, int]] = field(default_factory=list)
+    _board: CowBoard | None = None
+
+    def is_blocked(self, x: int, y: int) -> bool:
+        """Would a move into (x, y) fail? Off-grid, a known obstacle, or occupied now."""
+        s = self.settings
+        if not (0 <= x < s.width and 0 <= y < s.height):
+            return True
+        return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
+
+    def cow_board(self) -> CowBoard:
+        """The cow-algorithm board of this step, built on first use."""
+        if self._board is None:
+            self._board = CowBoard(
+                self.settings.weights, self.view.obstacles, self.cow_cells, self.agent_cells
+            )
+        return self._board
+
+    @property
+    def blocked(self) -> Callable[[int, int], bool]:
+        return self.is_blocked

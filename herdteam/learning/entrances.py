@@ -1,0 +1,312 @@
+"""Corral geometry: entrances, their discovery lap (FullRound), the target and zones A/B.
+
+An *entrance* is a corral border cell that is obstacle-free and whose outside neighbour
+across that border side is obstacle-free and reachable from outside (from where the scout
+walked). The scout agent chosen by the coordinator walks a lap around the corral through
+waypoints two cells outside its borders (taken from the sim-start); its perceptions fill
+the team's map, and when the lap is done (or its step budget runs out, or a waypoint is
+unreachable and skipped) the entrances are read off the map. The lap always terminates:
+every waypoint has a step budget and the whole lap a total budget.
+
+Zones (Fig. 4): relative to the side of the corral the target entrance is on, zone A is
+the half-plane in front of that side (facing the target: x > x1 for the east side ...),
+zone B everything behind it, from where a herd must be transferred round the corral.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from herdteam.learning.navigation import (
+    UNREACHED,
+    BoolGrid,
+    IntGrid,
+    distance_field,
+    greedy_step,
+    step_down,
+)
+from herdteam.protocol.messages import MOVES, Direction, SimStart
+
+
+class Side(Enum):
+    """A corral side, valued by its outward normal (dx, dy); y grows south."""
+
+    NORTH = (0, -1)
+    EAST = (1, 0)
+    SOUTH = (0, 1)
+    WEST = (-1, 0)
+
+
+class Zone(Enum):
+    A = "A"  # in front of the target's corral side
+    B = "B"  # behind it
+
+
+@dataclass(frozen=True, slots=True)
+class Corral:
+    """Inclusive corral bounds, as the sim-start gives them."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+
+    @classmethod
+    def of(cls, sim: SimStart) -> Corral:
+        return cls(
+            min(sim.corralx0, sim.corralx1),
+            min(sim.corraly0, sim.corraly1),
+            max(sim.corralx0, sim.corralx1),
+            max(sim.corraly0, sim.corraly1),
+        )
+
+    @property
+    def center(self) -> tuple[float, float]:
+        return ((self.x0 + self.x1) / 2.0, (self.y0 + self.y1) / 2.0)
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.x0 <= x <= self.x1 and self.y0 <= y <= self.y1
+
+    def beyond(self, side: Side, x: float, y: float) -> bool:
+        """Is (x, y) in the open half-plane in front of ``side``?"""
+        if side is Side.EAST:
+            return x > self.x1
+        if side is Side.WEST:
+            return x < self.x0
+        if side is Side.NORTH:
+            return y < self.y0
+        return y > self.y1
+
+    def border_cells(self) -> list[tuple[int, int, Side]]:
+        """(x, y, side) of each border cell per side it lies on (corners twice)."""
+        out: list[tuple[int, int, Side]] = []
+        for x in range(self.x0, self.x1 + 1):
+            out.append((x, self.y0, Side.NORTH))
+            out.append((x, self.y1, Side.SOUTH))
+        for y in range(self.y0, self.y1 + 1):
+            out.append((self.x1, y, Side.EAST))
+            out.append((self.x0, y, Side.WEST))
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class Entrance:
+    x: int
+    y: int
+    sides: tuple[Side, ...]
+
+    @property
+    def position(self) -> tuple[int, int]:
+        return (self.x, self.y)
+
+
+def provisional_entrances(corral: Corral) -> tuple[Entrance, ...]:
+    """The four side midpoints: the target set until the scout reports real entrances."""
+    cx, cy = round(corral.center[0]), round(corral.center[1])
+    return (
+        Entrance(cx, corral.y0, (Side.NORTH,)),
+        Entrance(corral.x1, cy, (Side.EAST,)),
+        Entrance(cx, corral.y1, (Side.SOUTH,)),
+        Entrance(corral.x0, cy, (Side.WEST,)),
+    )
+
+
+def find_entrances(
+    corral: Corral, obstacles: BoolGrid, seen: BoolGrid, outside_reachable: BoolGrid
+) -> tuple[Entrance, ...]:
+    """Entrances per the module docstring; ``outside_reachable`` marks reachable cells."""
+    w, h = obstacles.shape
+    sides: dict[tuple[int, int], list[Side]] = {}
+    for x, y, side in corral.border_cells():
+        ox, oy = x + side.value[0], y + side.value[1]
+        if not (0 <= ox < w and 0 <= oy < h):
+            continue
+        if obstacles[x, y] or not seen[x, y] or obstacles[ox, oy] or not seen[ox, oy]:
+            continue
+        if not outside_reachable[ox, oy]:
+            continue
+        got = sides.setdefault((x, y), [])
+        if side not in got:
+            got.append(side)
+    return tuple(Entrance(x, y, tuple(s)) for (x, y), s in sorted(sides.items()))
+
+
+def nearest_entrance(entrances: Sequence[Entrance], point: tuple[float, float]) -> Entrance:
+    """The target: the entrance nearest (Euclidean) to the herd's centre."""
+    if not entrances:
+        raise ValueError("no entrances")
+    return min(entrances, key=lambda e: math.hypot(e.x - point[0], e.y - point[1]))
+
+
+def zone_of(corral: Corral, entrance: Entrance, point: tuple[float, float]) -> Zone:
+    """Zone A if ``point`` is in front of (one of) the target entrance's sides."""
+    for side in entrance.sides:
+        if corral.beyond(side, point[0], point[1]):
+            return Zone.A
+    return Zone.B
+
+
+# --- discovery lap (FullRound) -----------------------------------------------------------
+
+
+def lap_waypoints(
+    corral: Corral, width: int, height: int, margin: int = 2, spacing: int = 8
+) -> list[tuple[int, int]]:
+    """Cells on the ring ``margin`` outside the corral, clockwise from the north-west
+    corner, at most ``spacing`` apart (so the scout sees every border cell), clipped to
+    the grid and deduplicated."""
+    x0, y0 = max(0, corral.x0 - margin), max(0, corral.y0 - margin)
+    x1, y1 = min(width - 1, corral.x1 + margin), min(height - 1, corral.y1 + margin)
+    corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+    pts: list[tuple[int, int]] = []
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
+        n = max(1, math.ceil(max(abs(bx - ax), abs(by - ay)) / spacing))
+        for k in range(n):
+            p = (round(ax + (bx - ax) * k / n), round(ay + (by - ay) * k / n))
+            if not pts or pts[-1] != p:
+                pts.append(p)
+    return list(dict.fromkeys(pts))
+
+
+class EntranceScout:
+    """Walks the lap; :meth:`full_round` is the paper's FullRound()."""
+
+    def __init__(
+        self,
+        corral: Corral,
+        width: int,
+        height: int,
+        start: tuple[int, int],
+        line_of_sight: int = 8,
+        total_budget: int | None = None,
+    ) -> None:
+        self.corral = corral
+        self.width, self.height = width, height
+        wps = lap_waypoints(corral, width, height, spacing=max(2, line_of_sight))
+        first = min(range(len(wps)), key=lambda i: math.dist(wps[i], start))
+        # Start at the nearest waypoint and end back on it: a closed lap.
+        self.waypoints = [*wps[first:], *wps[:first], wps[first]]
+        self._index = 0
+        perimeter = 2 * (corral.x1 - corral.x0 + corral.y1 - corral.y0 + 8)
+        self.total_budget = total_budget or 2 * (width + height) + 4 * perimeter
+        self._wp_budget = 0
+        self.steps = 0
+        self._field: IntGrid | None = None
+        self._box = self._make_box(margin=6)
+        self.skipped: list[tuple[int, int]] = []
+
+    def _make_box(self, margin: int) -> tuple[int, int, int, int]:
+        c = self.corral
+        return (
+            max(0, c.x0 - margin),
+            max(0, c.y0 - margin),
+            min(self.width, c.x1 + margin + 1),
+            min(self.height, c.y1 + margin + 1),
+        )
+
+    def full_round(self) -> bool:
+        return self._index >= len(self.waypoints) or self.steps >= self.total_budget
+
+    def _advance(self, skipped: bool) -> None:
+        if skipped:
+            self.skipped.append(self.waypoints[self._index])
+        self._index += 1
+        self._field = None
+
+    def action(
+        self,
+        pos: tuple[int, int],
+        obstacles: BoolGrid,
+        is_blocked: Callable[[int, int], bool],
+        rng: np.random.Generator,
+    ) -> Direction:
+        """Algorithm 2 line 14: the next move of the lap (SKIP once the lap is done)."""
+        self.steps += 1
+        while not self.full_round():
+            goal = self.waypoints[self._index]
+            if max(abs(goal[0] - pos[0]), abs(goal[1] - pos[1])) <= 1:
+                self._advance(skipped=False)
+                continue
+            if self._wp_budget <= 0 and self._field is not None:
+                self._advance(skipped=True)  # took too long: take what was seen
+                continue
+            move = self._move_towards(goal, pos, obstacles, is_blocked, rng)
+            if move is None:
+                self._advance(skipped=True)  # unreachable from here
+                continue
+            return move
+        return Direction.SKIP
+
+    def _move_towards(
+        self,
+        goal: tuple[int, int],
+        pos: tuple[int, int],
+        obstacles: BoolGrid,
+        is_blocked: Callable[[int, int], bool],
+        rng: np.random.Generator,
+    ) -> Direction | None:
+        bx0, by0, bx1, by1 = self._box
+        inside = bx0 <= pos[0] < bx1 and by0 <= pos[1] < by1
+        if not inside:
+            # Far from the corral: walk greedily until the BFS box is reached.
+            if self._field is None:
+                self._field = np.zeros((1, 1), dtype=np.int32)
+                self._wp_budget = 3 * int(math.dist(goal, pos)) + 20
+            self._wp_budget -= 1
+            return greedy_step(pos, goal, is_blocked, rng)
+        local = (pos[0] - bx0, pos[1] - by0)
+        if self._field is None or self._field.shape != (bx1 - bx0, by1 - by0):
+            self._field = self._compute_field(goal, local, obstacles)
+            reach = int(self._field[local])
+            if reach == UNREACHED:
+                return None
+            self._wp_budget = 2 * reach + 10
+        self._wp_budget -= 1
+
+        def blocked_local(x: int, y: int) -> bool:
+            return is_blocked(x + bx0, y + by0)
+
+        move = step_down(self._field, local, blocked_local)
+        if move is None:
+            # New obstacles or an agent in the way: recompute once, else side-step.
+            self._field = self._compute_field(goal, local, obstacles)
+            if int(self._field[local]) == UNREACHED:
+                return None
+            move = step_down(self._field, local, blocked_local)
+        if move is None:
+            free = [m for m in MOVES if not is_blocked(pos[0] + m.dx, pos[1] + m.dy)]
+            return free[int(rng.integers(len(free)))] if free else Direction.SKIP
+        return move
+
+    def _compute_field(
+        self, goal: tuple[int, int], local: tuple[int, int], obstacles: BoolGrid
+    ) -> IntGrid:
+        bx0, by0, bx1, by1 = self._box
+        passable = ~obstacles[bx0:bx1, by0:by1]
+        c = self.corral
+        passable[
+            max(0, c.x0 - bx0) : max(0, c.x1 - bx0 + 1), max(0, c.y0 - by0) : max(0, c.y1 - by0 + 1)
+        ] = False
+        lg = (min(max(goal[0] - bx0, 0), bx1 - bx0 - 1), min(max(goal[1] - by0, 0), by1 - by0 - 1))
+        return distance_field(passable, lg, stop_at=local)
+
+    def entrances(
+        self, obstacles: BoolGrid, seen: BoolGrid, pos: tuple[int, int]
+    ) -> tuple[Entrance, ...]:
+        """The entrances found: border cells reachable from where the scout stands."""
+        bx0, by0, bx1, by1 = self._make_box(margin=3)
+        passable = ~obstacles[bx0:bx1, by0:by1]
+        c = self.corral
+        passable[c.x0 - bx0 : c.x1 - bx0 + 1, c.y0 - by0 : c.y1 - by0 + 1] = False
+        reach = np.zeros_like(obstacles)
+        # Flood from the box cell nearest the scout (it stands outside the corral).
+        sx = min(max(pos[0], bx0), bx1 - 1) - bx0
+        sy = min(max(pos[1], by0), by1 - 1) - by0
+        field = distance_field(passable, (sx, sy))
+        reach[bx0:bx1, by0:by1] = (field != UNREACHED) & passable
+        return find_entrances(c, obstacles, seen, reach)

@@ -1,0 +1,107 @@
+"""What an agent without a herd does (outside the paper's six behaviours).
+
+The paper's behaviours only apply to an agent that sees a herd. An agent that sees no cows
+(outside its own corral) heads for the nearest cow the *team* remembers (TeamView) that no
+herd-holding ally is already next to; with no such cow it explores: it heads for the
+centre of the coarse block of the map seen least recently (ties: nearest), so the team
+sweeps the map. Targets are kept for a few steps to avoid dithering.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from herdteam.learning.entrances import Corral
+from herdteam.learning.navigation import greedy_step
+from herdteam.protocol.messages import Direction
+from herdteam.teamview import TeamView
+
+BLOCK = 10
+KEEP_TARGET_STEPS = 15
+COW_MAX_AGE = 40
+CLAIM_RADIUS = 6
+
+
+@dataclass(frozen=True, slots=True)
+class ExploreTarget:
+    x: float
+    y: float
+    chosen_step: int
+    is_cow: bool
+
+
+def least_recent_block(
+    view: TeamView, pos: tuple[int, int], block: int = BLOCK
+) -> tuple[float, float]:
+    """Centre of the block with the oldest ``last_seen`` (never seen counts as oldest);
+    ties go to the nearest block."""
+    w, h = view.width, view.height
+    nbx, nby = math.ceil(w / block), math.ceil(h / block)
+    pad = np.full((nbx * block, nby * block), np.iinfo(np.int32).max, dtype=np.int64)
+    pad[:w, :h] = view.last_seen
+    ages = pad.reshape(nbx, block, nby, block).min(axis=(1, 3))
+    cx = (np.arange(nbx) * block + block / 2.0).clip(0, w - 1)
+    cy = (np.arange(nby) * block + block / 2.0).clip(0, h - 1)
+    dist = np.hypot(cx[:, None] - pos[0], cy[None, :] - pos[1])
+    # Oldest first; distance breaks ties (scaled below one step of age).
+    score = ages.astype(np.float64) + dist / (2.0 * (w + h))
+    i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+    return (float(cx[i]), float(cy[j]))
+
+
+class Explorer:
+    """Per-agent exploration state."""
+
+    def __init__(self) -> None:
+        self.target: ExploreTarget | None = None
+
+    def choose_target(
+        self,
+        view: TeamView,
+        pos: tuple[int, int],
+        corral: Corral,
+        claimed: Sequence[tuple[int, int]],
+    ) -> ExploreTarget:
+        cows = view.cow_positions(max_age=COW_MAX_AGE)
+        if len(cows):
+            c = corral
+            outside = ~(
+                (cows[:, 0] >= c.x0)
+                & (cows[:, 0] <= c.x1)
+                & (cows[:, 1] >= c.y0)
+                & (cows[:, 1] <= c.y1)
+            )
+            cows = cows[outside]
+            if len(cows) and len(claimed):
+                cl = np.asarray(claimed, dtype=np.int64).reshape(-1, 2)
+                cheb = np.abs(cows[:, None, :] - cl[None, :, :]).max(axis=2)
+                cows = cows[(cheb > CLAIM_RADIUS).all(axis=1)]
+            if len(cows):
+                d = np.hypot(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
+                k = int(np.argmin(d))
+                return ExploreTarget(float(cows[k, 0]), float(cows[k, 1]), view.step, True)
+        x, y = least_recent_block(view, pos)
+        return ExploreTarget(x, y, view.step, False)
+
+    def action(
+        self,
+        view: TeamView,
+        pos: tuple[int, int],
+        corral: Corral,
+        claimed: Sequence[tuple[int, int]],
+        is_blocked: Callable[[int, int], bool],
+        rng: np.random.Generator,
+    ) -> Direction:
+        t = self.target
+        stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
+        if not stale and t is not None and math.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0:
+            stale = True
+        if stale:
+            t = self.choose_target(view, pos, corral, claimed)
+            self.target = t
+        assert t is not None
+        return greedy_step(pos, (t.x, t.y), is_blocked, rng)

@@ -1,0 +1,114 @@
+"""Small movement helpers: feasible moves, greedy steps, a vectorised BFS distance field.
+
+Agents move one cell a step; a move into an obstacle, off the grid or into an occupied
+cell fails (it becomes a skip), so every helper here filters those out first.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.protocol.messages import ALL_DIRECTIONS, MOVES, Direction
+
+BoolGrid = npt.NDArray[np.bool_]
+IntGrid = npt.NDArray[np.int32]
+
+#: Unreached cells of a distance field.
+UNREACHED = np.iinfo(np.int32).max
+
+
+def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool]) -> list[Direction]:
+    """The eight moves whose destination ``is_blocked`` says is enterable."""
+    x, y = pos
+    return [m for m in MOVES if not is_blocked(x + m.dx, y + m.dy)]
+
+
+def greedy_step(
+    pos: tuple[int, int],
+    goal: tuple[float, float],
+    is_blocked: Callable[[int, int], bool],
+    rng: np.random.Generator,
+) -> Direction:
+    """The feasible move that gets closest to ``goal``; a random one when none gets closer.
+
+    The random escape keeps agents from freezing in front of an obstacle (a greedy rule has
+    no memory; a few random steps usually get round the sparse obstacles of the maps).
+    """
+    x, y = pos
+    here = math.hypot(goal[0] - x, goal[1] - y)
+    if here < 0.5:
+        return Direction.SKIP
+    moves = feasible_moves(pos, is_blocked)
+    if not moves:
+        return Direction.SKIP
+    best, best_d = moves[0], math.inf
+    for m in moves:
+        dist = math.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
+        if dist < best_d:
+            best, best_d = m, dist
+    if best_d >= here:
+        return moves[int(rng.integers(len(moves)))]
+    return best
+
+
+def distance_field(
+    passable: BoolGrid, goal: tuple[int, int], stop_at: tuple[int, int] | None = None
+) -> IntGrid:
+    """8-connected BFS step counts from ``goal`` over ``passable`` cells (numpy dilation).
+
+    ``stop_at``: stop as soon as that cell is reached (the rest stays UNREACHED). The goal
+    itself counts as passable. Cost: one whole-array pass per BFS layer, so keep the grid
+    small (callers crop to a box).
+    """
+    w, h = passable.shape
+    dist = np.full((w, h), UNREACHED, dtype=np.int32)
+    gx, gy = goal
+    if not (0 <= gx < w and 0 <= gy < h):
+        return dist
+    dist[gx, gy] = 0
+    frontier = np.zeros((w, h), dtype=np.bool_)
+    frontier[gx, gy] = True
+    seen = frontier.copy()
+    layer = 0
+    while frontier.any():
+        layer += 1
+        grown = frontier.copy()
+        grown[1:, :] |= frontier[:-1, :]
+        grown[:-1, :] |= frontier[1:, :]
+        g2 = grown.copy()
+        g2[:, 1:] |= grown[:, :-1]
+        g2[:, :-1] |= grown[:, 1:]
+        frontier = g2 & passable & ~seen
+        seen |= frontier
+        dist[frontier] = layer
+        if stop_at is not None and seen[stop_at]:
+            break
+    return dist
+
+
+def step_down(
+    dist: IntGrid, pos: tuple[int, int], is_blocked: Callable[[int, int], bool]
+) -> Direction | None:
+    """The feasible move to the neighbour with the smallest distance (None: no progress)."""
+    w, h = dist.shape
+    x, y = pos
+    here = int(dist[x, y]) if 0 <= x < w and 0 <= y < h else UNREACHED
+    best: Direction | None = None
+    best_d = here
+    for m in MOVES:
+        nx, ny = x + m.dx, y + m.dy
+        if not (0 <= nx < w and 0 <= ny < h) or is_blocked(nx, ny):
+            continue
+        dv = int(dist[nx, ny])
+        if dv < best_d:
+            best, best_d = m, dv
+    return best
+
+
+def random_direction(rng: np.random.Generator) -> Direction:
+    """RandomAction() of Algorithm 2: one of the nine actions, uniformly."""
+    return ALL_DIRECTIONS[int(rng.integers(len(ALL_DIRECTIONS)))]

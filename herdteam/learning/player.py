@@ -1,0 +1,262 @@
+"""The player agent (Fig. 3) and its Algorithm 2.
+
+Units of Fig. 3 and where they live:
+
+- percept analysis: :meth:`PlayerAgent.perceive` (own cows outside the corral, position);
+- herd detector: :func:`herdteam.learning.herd.detect_herd`, called in :meth:`detect`;
+- herd aggregator: :meth:`PlayerAgent.get_message` on cooperation messages +
+  :func:`herdteam.learning.herd.aggregate_herds`;
+- behavioural decomposer: :func:`herdteam.learning.behaviours.decompose`;
+- state abstractor: :class:`herdteam.learning.state.StateSpace` (Eq. 3 / Eq. 4);
+- action selection: :meth:`PlayerAgent._select` (IsExploring + Q-table / heuristics);
+- action mapper: :func:`herdteam.learning.actionmap.map_action`;
+- reward calculation: :meth:`PlayerAgent._learn` (Algorithm 2 line 23);
+- communication unit: :meth:`PlayerAgent.send` / :meth:`PlayerAgent.get_message`.
+
+The team policy drives the phases of a step in this order: :meth:`perceive` (lines 5-10),
+bus delivery (closer, entrances), :meth:`detect`, cooperation (:meth:`join`,
+:meth:`publish_group`, deliveries), :meth:`decide` (lines 11-31), :meth:`report` (the
+end-of-step Q-table message), delivery of the merged tables (lines 40-41).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from herdteam.learning.actionmap import frame_for, map_action
+from herdteam.learning.behaviours import Behaviour, decompose
+from herdteam.learning.context import StepContext
+from herdteam.learning.entrances import (
+    Entrance,
+    EntranceScout,
+    nearest_entrance,
+    zone_of,
+)
+from herdteam.learning.explore import Explorer
+from herdteam.learning.herd import Herd, aggregate_herds, detect_herd
+from herdteam.learning.heuristics import exploration_action
+from herdteam.learning.messages import (
+    COORDINATOR,
+    AnyMessage,
+    Closer,
+    Cooperation,
+    CooperationKind,
+    Coordinate,
+    Entrances,
+    MergedQTable,
+    MessageBus,
+    QTableReport,
+)
+from herdteam.learning.navigation import random_direction
+from herdteam.learning.qlearning import QTables, is_exploring
+from herdteam.learning.state import features
+from herdteam.protocol.messages import MOVES, Direction, Perception
+
+
+@dataclass(frozen=True, slots=True)
+class Pending:
+    """The last step's (behaviour, state, action), to be updated at this step."""
+
+    behaviour: Behaviour
+    state: int
+    action: int
+    potential: float
+
+
+class PlayerAgent:
+    def __init__(
+        self,
+        name: str,
+        index: int,
+        bus: MessageBus,
+        tables: QTables,
+        entrances: tuple[Entrance, ...],
+    ) -> None:
+        self.name = name
+        self.index = index
+        self.bus = bus
+        self.q = tables
+        # Algorithm 2 lines 1-6 (the six tables are the rows of ``q``).
+        self.detector = 0
+        self.entrances: tuple[Entrance, ...] = entrances
+        self.herd: Herd | None = None
+        self.behaviour: Behaviour | None = None
+        self.state: int | None = None
+        self.exploration = False
+        self.pos = (0, 0)
+        self.perception: Perception | None = None
+        self.scout: EntranceScout | None = None
+        self.explorer = Explorer()
+        self.pending: Pending | None = None
+        self.changed: list[tuple[int, int, int, float, int]] = []
+        # Cooperation state: the flag suppresses duplicate cooperation messages (Section 5).
+        self.cooperating = False
+        self.members: tuple[tuple[str, int, int], ...] = ()
+        self._joins: list[Cooperation] = []
+        self.last_action_rel: int | None = None
+
+    # --- communication unit ---------------------------------------------------------
+
+    def send(self, recipient: str, message: AnyMessage) -> None:
+        self.bus.send(recipient, message)
+
+    def get_message(self, message: AnyMessage) -> None:
+        """Algorithm 2 lines 33-46."""
+        if isinstance(message, Closer):  # line 34
+            self.detector = 1  # line 35
+        elif isinstance(message, Entrances):  # line 37
+            if message.entrances:
+                self.entrances = message.entrances  # line 38
+        elif isinstance(message, MergedQTable):  # line 40
+            self.q.assign(
+                message.behaviours, message.states, message.actions, message.values
+            )  # line 41
+        elif isinstance(message, Cooperation):  # line 43
+            self._on_cooperation(message)  # line 44
+
+    def _on_cooperation(self, message: Cooperation) -> None:
+        if message.kind is CooperationKind.JOIN:
+            self._joins.append(message)
+        else:
+            self.herd = message.herd  # line 44: the aggregated herd of the group
+            self.members = message.members
+            self.cooperating = True
+
+    # --- per-step phases --------------------------------------------------------------
+
+    def perceive(self, ctx: StepContext, perception: Perception) -> None:
+        """Percept analysis and Algorithm 2 lines 5-10."""
+        self.perception = perception
+        self.pos = perception.position
+        self.exploration = is_exploring(ctx.epsilon, ctx.rng)  # line 7
+        self.herd = None
+        self.members = ()
+        self.cooperating = False
+        self._joins.clear()
+        if ctx.step == 1:  # line 8 (Step counts this team's steps from 1)
+            self.send(COORDINATOR, Coordinate(self.name, self.pos[0], self.pos[1]))  # line 9
+
+    def detect(self, ctx: StepContext) -> None:
+        """Line 21, first half: herd <- detecting herd (own view, corral cows excluded)."""
+        if self.detector or self.perception is None:
+            return
+        c = ctx.settings.corral
+        cows = [cw for cw in self.perception.cows if not c.contains(cw[1], cw[2])]
+        self.herd = detect_herd(cows, ctx.settings.config.cluster_threshold, self.pos)
+
+    def join(self, leader: str) -> None:
+        """Ask ``leader`` to cooperate on our herd (once per step: the flag)."""
+        if self.cooperating or self.herd is None:
+            return
+        self.cooperating = True
+        me = ((self.name, self.pos[0], self.pos[1]),)
+        self.send(leader, Cooperation(self.name, leader, CooperationKind.JOIN, self.herd, me))
+
+    def publish_group(self) -> None:
+        """Leader: aggregate the joiners' herds with ours, tell every member (line 44)."""
+        if not self._joins or self.herd is None:
+            return
+        herd = aggregate_herds([self.herd, *(j.herd for j in self._joins)])
+        members = ((self.name, self.pos[0], self.pos[1]), *(j.members[0] for j in self._joins))
+        self.herd = herd
+        self.members = members
+        self.cooperating = True
+        for j in self._joins:
+            self.send(
+                j.sender, Cooperation(self.name, j.sender, CooperationKind.GROUP, herd, members)
+            )
+        self._joins.clear()
+
+    def decide(self, ctx: StepContext) -> Direction:
+        """Algorithm 2 lines 8-31 for this step; returns the action to submit."""
+        if ctx.step <= 1:  # lines 8-10: step 1 only reports coordinates
+            return random_direction(ctx.rng)  # line 5: Action <- RandomAction()
+        if ctx.step >= ctx.settings.total_steps:  # line 11
+            return Direction.SKIP
+        if self.detector == 1:  # line 12
+            return self._scouting(ctx)
+        if self.herd is None:
+            self._learn(ctx, None, None, 0.0)
+            self.behaviour = None
+            return self.explorer.action(
+                ctx.view, self.pos, ctx.settings.corral, ctx.herd_holders, ctx.is_blocked, ctx.rng
+            )
+        return self._herd_step(ctx, self.herd)
+
+    def _scouting(self, ctx: StepContext) -> Direction:
+        s = ctx.settings
+        if self.scout is None:
+            self.scout = EntranceScout(s.corral, s.width, s.height, self.pos, s.sight_radius)
+        self._learn(ctx, None, None, 0.0)  # the scout does not learn while scouting
+        if not self.scout.full_round():  # line 13
+            return self.scout.action(
+                self.pos, ctx.view.obstacles, ctx.is_blocked, ctx.rng
+            )  # line 14
+        self.detector = 0  # line 17
+        seen = ctx.view.last_seen >= 0
+        found = self.scout.entrances(ctx.view.obstacles, seen, self.pos)
+        self.send(COORDINATOR, Entrances(self.name, found))  # line 17
+        return random_direction(ctx.rng)  # line 5's random action (no submit in 16-18)
+
+    def _herd_step(self, ctx: StepContext, herd: Herd) -> Direction:
+        s = ctx.settings
+        cfg = s.config
+        target = nearest_entrance(self.entrances, herd.gcm)
+        tpos = (float(target.x), float(target.y))
+        zone = zone_of(s.corral, target, herd.gcm)
+        group = len(self.members) >= 2
+        mine = features(self.pos, herd.gcm, tpos)
+        if group:
+            feats = [features((x, y), herd.gcm, tpos) for _, x, y in self.members]
+            angle = sum(f.angle for f in feats) / len(feats)
+        else:
+            feats, angle = [mine], mine.angle
+        behaviour = decompose(
+            zone, angle, group, self.behaviour, cfg.angle_threshold, cfg.angle_hysteresis
+        )  # line 21
+        state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
+        potential = -mine.d_target if cfg.shaping else 0.0
+        self._learn(ctx, behaviour, state, potential)  # line 23
+        self.behaviour, self.state = behaviour, state
+        frame = frame_for(self.pos, herd.gcm, tpos)
+        if self.exploration:  # lines 24-25
+            rel = exploration_action(
+                behaviour, frame, self.pos, herd.gcm, herd.radius, cfg.heuristics, ctx.rng
+            )
+        else:  # lines 27-28
+            rel = self.q.greedy(behaviour.index, state, ctx.rng)
+        moves = [m for m in MOVES if not ctx.is_blocked(self.pos[0] + m.dx, self.pos[1] + m.dy)]
+        base = ctx.cow_board().vectors(herd.positions)
+        action = map_action(rel, frame, self.pos, herd, tpos, base, moves, s.weights)
+        self.pending = Pending(behaviour, state, rel, potential)
+        self.last_action_rel = rel
+        return action  # line 30
+
+    def _learn(
+        self, ctx: StepContext, behaviour: Behaviour | None, state: int | None, potential: float
+    ) -> None:
+        """Reward calculation + line 23: update the *previous* behaviour's table."""
+        p = self.pending
+        self.pending = None
+        cfg = ctx.settings.config
+        if p is None or not cfg.learn:
+            return
+        reward = ctx.reward
+        if behaviour is None or state is None:
+            next_value = 0.0  # the herd is gone (captured or lost): end of the episode
+        else:
+            next_value = self.q.value(behaviour.index, state)
+            if cfg.shaping:
+                # Potential-based shaping on the herd's distance to the target, normalised
+                # by the grid; only between two herd states (no bonus for losing a herd).
+                scale = cfg.shaping_weight / ctx.settings.space.grid_side
+                reward += scale * (cfg.gamma * potential - p.potential)
+        cell = self.q.update(
+            p.behaviour.index, p.state, p.action, reward, next_value, cfg.alpha, cfg.gamma
+        )
+        self.changed.append((cell.behaviour, cell.state, cell.action, cell.q, cell.m))
+
+    def report(self) -> None:
+        """End of step: the changed Q-table cells to the coordinator (Fig. 2)."""
+        self.send(COORDINATOR, QTableReport.of(self.name, self.changed))
+        self.changed = []

@@ -1,0 +1,88 @@
+"""Action selection and reward calculation units: tabular Q-learning with visit counts.
+
+The update is the standard one-step Q-learning rule (the paper's Eq. 1 is garbled in
+print; with its Eq. 2, V(s') = max_a Q(s', a)):
+
+    Q(s, a) <- Q(s, a) + alpha * (r + gamma * V(s') - Q(s, a))
+
+Each agent keeps one (S, A) table per behaviour, stacked as ``q[b, s, a]``, and a parallel
+count ``m[b, s, a]`` of its *own* updates of the pair: the weights M_i(s, a) of Eq. 5.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+CountArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True, slots=True)
+class CellUpdate:
+    """One changed (behaviour, state, action) cell and its new value and count."""
+
+    behaviour: int
+    state: int
+    action: int
+    q: float
+    m: int
+
+
+class QTables:
+    """An agent's six Q-tables and visit counts."""
+
+    def __init__(self, n_behaviours: int, n_states: int, n_actions: int) -> None:
+        self.q: FloatArray = np.zeros((n_behaviours, n_states, n_actions), dtype=np.float64)
+        self.m: CountArray = np.zeros((n_behaviours, n_states, n_actions), dtype=np.int64)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        b, s, a = self.q.shape
+        return (b, s, a)
+
+    def value(self, behaviour: int, state: int) -> float:
+        """V(s) of Eq. 2: the best action value of the state in that behaviour's table."""
+        return float(self.q[behaviour, state].max())
+
+    def update(
+        self,
+        behaviour: int,
+        state: int,
+        action: int,
+        reward: float,
+        next_value: float,
+        alpha: float,
+        gamma: float,
+    ) -> CellUpdate:
+        """One Q-learning step on the pair; returns the changed cell for the coordinator."""
+        old = float(self.q[behaviour, state, action])
+        new = old + alpha * (reward + gamma * next_value - old)
+        self.q[behaviour, state, action] = new
+        self.m[behaviour, state, action] += 1
+        return CellUpdate(behaviour, state, action, new, int(self.m[behaviour, state, action]))
+
+    def greedy(self, behaviour: int, state: int, rng: np.random.Generator) -> int:
+        """argmax_a Q(s, a), ties broken uniformly at random (an all-zero row is random)."""
+        row = self.q[behaviour, state]
+        best = np.flatnonzero(row == row.max())
+        if len(best) == 1:
+            return int(best[0])
+        return int(best[int(rng.integers(len(best)))])
+
+    def assign(
+        self,
+        behaviours: npt.NDArray[np.intp],
+        states: npt.NDArray[np.intp],
+        actions: npt.NDArray[np.intp],
+        values: FloatArray,
+    ) -> None:
+        """Algorithm 2 line 41: take the coordinator's merged values (counts stay own)."""
+        self.q[behaviours, states, actions] = values
+
+
+def is_exploring(epsilon: float, rng: np.random.Generator) -> bool:
+    """IsExploring() of Algorithm 2: epsilon-greedy's coin."""
+    return bool(rng.random() < epsilon)
