@@ -21,6 +21,7 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from herdteam.learning.actionmap import frame_for, map_action
@@ -215,7 +216,7 @@ class PlayerAgent:
             zone, angle, group, self.behaviour, cfg.angle_threshold, cfg.angle_hysteresis
         )  # line 21
         state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
-        potential = -mine.d_target if cfg.shaping else 0.0
+        potential = -math.dist(herd.gcm, tpos) if cfg.shaping else 0.0
         self._learn(ctx, behaviour, state, potential)  # line 23
         self.behaviour, self.state = behaviour, state
         frame = frame_for(self.pos, herd.gcm, tpos)

@@ -1,0 +1,251 @@
+"""The learning team: six player agents and a coordinator behind the TeamPolicy interface.
+
+Construct with a :class:`~herdteam.learning.config.LearningConfig`::
+
+    policy = LearningTeamPolicy(LearningConfig(d=20, a=10, qtables=Path("q.npz")))
+    policy.start(sim_start, agent_names, rng)      # loads q.npz if it exists
+    actions = policy.act(view, perceptions)         # every step
+    policy.end(score)                               # saves q.npz
+
+One step of :meth:`LearningTeamPolicy.act`, message by message:
+
+1. every player analyses its perception (step 1: sends its coordinate, Algorithm 2 l. 9);
+   the bus delivers (Algorithm 1: closer chosen, the closer agent told);
+2. herd detection; cooperation between allies in sight that push the same herd: each
+   joiner sends one JOIN to its group's leader (the flag stops duplicates), the leader
+   aggregates and answers each member once: O(M) messages for M cooperating agents;
+3. every player decides (behaviour, state, Q update of the previous step, action);
+4. every player reports its changed Q-table cells; when all have, the coordinator merges
+   them with Eq. 5 and sends the merged cells back (transfer on only).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from herdteam.cowmodel import CowWeights
+from herdteam.errors import QTableFileError
+from herdteam.learning import qtable_io
+from herdteam.learning.actionmap import N_ACTIONS
+from herdteam.learning.behaviours import BEHAVIOURS
+from herdteam.learning.config import LearningConfig, RewardKind
+from herdteam.learning.context import Settings, StepContext
+from herdteam.learning.coordinator import ConflictManager, Coordinator, KnowledgeTransferUnit
+from herdteam.learning.entrances import Corral, provisional_entrances
+from herdteam.learning.herd import herds_overlap
+from herdteam.learning.messages import COORDINATOR, AnyMessage, MessageBus
+from herdteam.learning.player import PlayerAgent
+from herdteam.learning.qlearning import QTables
+from herdteam.learning.state import state_space_for
+from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.teamview import TeamView
+
+
+class LearningTeamPolicy:
+    """The paper's framework (Section 3) as a :class:`~herdteam.policy.TeamPolicy`."""
+
+    name = "learning"
+
+    def __init__(
+        self, config: LearningConfig | None = None, weights: CowWeights | None = None
+    ) -> None:
+        self.config = config or LearningConfig()
+        self.weights = weights or CowWeights()
+        self.trained_steps = 0
+        self.decision_seconds: list[float] = []
+        self.record_timing = False
+        self._started = False
+
+    # --- lifecycle ------------------------------------------------------------------------
+
+    def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
+        cfg = self.config
+        self.sim = sim
+        self.agent_names = tuple(agents)
+        self.rng = rng
+        space = state_space_for(cfg.d, cfg.a, sim.gsizex, sim.gsizey)
+        corral = Corral.of(sim)
+        los = sim.line_of_sight or 17
+        self.settings = Settings(
+            cfg, space, corral, sim.gsizex, sim.gsizey, los // 2, sim.steps, self.weights
+        )
+        shape = (len(BEHAVIOURS), space.size, N_ACTIONS)
+        self.bus = MessageBus()
+        tables = [QTables(*shape) for _ in self.agent_names]
+        loaded = self._load(tables)
+        provisional = provisional_entrances(corral)
+        self.players = [
+            PlayerAgent(name, i, self.bus, tables[i], provisional)
+            for i, name in enumerate(self.agent_names)
+        ]
+        self.transfer_unit: KnowledgeTransferUnit | None = None
+        if cfg.transfer:
+            cm = ConflictManager(len(self.players), shape)
+            self.transfer_unit = KnowledgeTransferUnit(cm, self.bus, self.agent_names)
+            if loaded:
+                merged = cm.load(np.stack([t.q for t in tables]), np.stack([t.m for t in tables]))
+                for t in tables:
+                    t.assign(merged.behaviours, merged.states, merged.actions, merged.values)
+        self.coordinator = Coordinator(
+            self.agent_names, corral.center, self.bus, self.transfer_unit
+        )
+        self._handlers = {p.name: p.get_message for p in self.players}
+        self._handlers[COORDINATOR] = self.coordinator.receive
+        self._by_name = {p.name: p for p in self.players}
+        self.step = 0
+        self._score = 0
+        self._cow_ids: set[str] = set()
+        self._started = True
+
+    def end(self, score: int | None) -> None:
+        if self._started and self.config.qtables is not None and self.config.save_qtables:
+            self.save(self.config.qtables)
+
+    # --- Q-table files -------------------------------------------------------------------
+
+    def _meta(self) -> qtable_io.QTableMeta:
+        s = self.settings
+        return qtable_io.QTableMeta(
+            qtable_io.FORMAT_VERSION,
+            s.space.d,
+            s.space.a,
+            s.space.grid_side,
+            s.width,
+            s.height,
+            tuple(b.name for b in BEHAVIOURS),
+            N_ACTIONS,
+            qtable_io.ACTION_FRAME,
+            len(self.agent_names),
+            self.trained_steps,
+        )
+
+    def _load(self, tables: list[QTables]) -> bool:
+        path = self.config.qtables
+        if path is None or not Path(path).exists():
+            return False
+        data = qtable_io.load(path)
+        qtable_io.check(path, data.meta, self._meta())
+        if data.q.shape[2] != tables[0].q.shape[1]:
+            raise QTableFileError(
+                f"Q-table file {path}: {data.q.shape[2]} states, expected {tables[0].q.shape[1]}"
+            )
+        for i, t in enumerate(tables):
+            t.q[...] = data.q[i]
+            t.m[...] = data.m[i]
+        self.trained_steps = data.meta.trained_steps
+        return True
+
+    def save(self, path: Path) -> None:
+        q = np.stack([p.q.q for p in self.players])
+        m = np.stack([p.q.m for p in self.players])
+        qtable_io.save(Path(path), qtable_io.QTableFile(self._meta(), q, m))
+
+    # --- one step ---------------------------------------------------------------------------
+
+    def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
+        t0 = time.perf_counter()
+        self.step += 1
+        ctx = self._context(view, perceptions)
+        present = [p for p in self.players if p.name in perceptions]
+        for p in present:
+            p.perceive(ctx, perceptions[p.name])
+        self.bus.deliver(self._handlers)
+        for p in present:
+            p.detect(ctx)
+        self._cooperate(present, ctx)
+        ctx.herd_holders = [p.pos for p in present if p.herd is not None]
+        actions = {p.name: p.decide(ctx) for p in present}
+        self.bus.deliver(self._handlers)  # entrances found this step
+        if self.config.transfer:
+            for p in self.players:
+                p.report()
+            self.bus.deliver(self._handlers)
+        else:
+            for p in self.players:
+                p.changed = []
+        if self.config.learn:
+            self.trained_steps += 1
+        if self.record_timing:
+            self.decision_seconds.append(time.perf_counter() - t0)
+        return actions
+
+    def _context(self, view: TeamView, perceptions: Mapping[str, Perception]) -> StepContext:
+        cfg = self.config
+        score = max((p.score for p in perceptions.values()), default=self._score)
+        cow_cells: list[tuple[int, int]] = []
+        for p in perceptions.values():
+            for cow_id, x, y in p.cows:
+                self._cow_ids.add(cow_id)
+                cow_cells.append((x, y))
+        total = cfg.total_cows or max(1, len(self._cow_ids))
+        if cfg.reward is RewardKind.GAIN:
+            reward = 100.0 * (score - self._score) / total
+        else:
+            reward = 100.0 * score / total
+        self._score = score
+        agent_cells = [p.position for p in perceptions.values()] + list(view.enemies)
+        occupied = set(cow_cells)
+        occupied.update(agent_cells)
+        epsilon = cfg.epsilon.at(self.trained_steps)
+        return StepContext(
+            self.settings,
+            self.step,
+            view,
+            self.rng,
+            occupied,
+            cow_cells,
+            agent_cells,
+            reward,
+            epsilon,
+        )
+
+    def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:
+        """Form groups of allies in sight that push the same herd; one JOIN per joiner."""
+        holders = [p for p in present if p.herd is not None]
+        if len(holders) < 2:
+            return
+        leader = {p.name: p for p in holders}
+        r = ctx.settings.sight_radius
+        thr = ctx.settings.config.cluster_threshold
+
+        def find(p: PlayerAgent) -> PlayerAgent:
+            while leader[p.name] is not p:
+                p = leader[p.name]
+            return p
+
+        for i, a in enumerate(holders):
+            for b in holders[i + 1 :]:
+                if max(abs(a.pos[0] - b.pos[0]), abs(a.pos[1] - b.pos[1])) > r:
+                    continue
+                assert a.herd is not None and b.herd is not None
+                if not herds_overlap(a.herd, b.herd, thr):
+                    continue
+                ra, rb = find(a), find(b)
+                if ra is not rb:
+                    lo, hi = (ra, rb) if ra.index < rb.index else (rb, ra)
+                    leader[hi.name] = lo
+        roots = set()
+        for p in holders:
+            root = find(p)
+            if root is not p:
+                p.join(root.name)
+                roots.add(root.name)
+        if not roots:
+            return
+        self.bus.deliver(self._handlers)
+        for name in sorted(roots):
+            self._by_name[name].publish_group()
+        self.bus.deliver(self._handlers)
+
+    # --- introspection ------------------------------------------------------------------
+
+    def handlers(self) -> Mapping[str, object]:
+        return self._handlers
+
+    def deliver(self, message: AnyMessage, recipient: str) -> None:
+        self.bus.send(recipient, message)
+        self.bus.deliver(self._handlers)
