@@ -141,8 +141,14 @@ def test_blocked_cow_picks_a_free_neighbour_or_stays() -> None:
     free = {(1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3), (2, 2)}
     seen: Counter[Cell] = Counter()
     for seed in range(700):
-        w = make_world(size=(5, 5), team=((1, 2),), cows=((2, 2),), obstacles=((3, 2),),
-                       corrals=(Rect(0, 0, 0, 0), Rect(4, 4, 4, 4)), seed=seed)  # fmt: skip
+        w = make_world(
+            size=(5, 5),
+            team=((1, 2),),
+            cows=((2, 2),),
+            obstacles=((3, 2),),
+            corrals=(Rect(0, 0, 0, 0), Rect(4, 4, 4, 4)),
+            seed=seed,
+        )
         w.step([SKIP])
         seen[(int(w.cow_pos[0, 0]), int(w.cow_pos[0, 1]))] += 1
     assert set(seen) == free
@@ -163,8 +169,15 @@ def test_two_cows_wanting_one_cell_one_gets_it() -> None:
 
 
 def test_cows_move_only_in_their_phase() -> None:
-    w = make_world(size=(30, 30), team=((15, 15),), cows=tuple((x, 3) for x in range(2, 28, 3)),
-                   cow_period=3, steps=300, seed=3, weights=CowWeights())  # fmt: skip
+    w = make_world(
+        size=(30, 30),
+        team=((15, 15),),
+        cows=tuple((x, 3) for x in range(2, 28, 3)),
+        cow_period=3,
+        steps=300,
+        seed=3,
+        weights=CowWeights(),
+    )
     rng = np.random.default_rng(0)
     moves = list(Direction)
     moved_at: dict[int, set[int]] = {i: set() for i in range(w.n_cows)}
@@ -180,9 +193,17 @@ def test_cows_move_only_in_their_phase() -> None:
 
 def test_board_stays_consistent_on_a_busy_map() -> None:
     cows = tuple((x, y) for x in range(1, 19, 2) for y in range(1, 19, 3))
-    w = make_world(size=(20, 20), team=((0, 0), (19, 0), (0, 10)), enemies=((19, 19),),
-                   cows=cows, obstacles=((10, 10), (10, 11)), weights=CowWeights(),
-                   p_fail=0.1, steps=500, seed=5)  # fmt: skip
+    w = make_world(
+        size=(20, 20),
+        team=((0, 0), (19, 0), (0, 10)),
+        enemies=((19, 19),),
+        cows=cows,
+        obstacles=((10, 10), (10, 11)),
+        weights=CowWeights(),
+        p_fail=0.1,
+        steps=500,
+        seed=5,
+    )
     rng = np.random.default_rng(1)
     moves = list(Direction)
     for _ in range(500):

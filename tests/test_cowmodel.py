@@ -38,9 +38,15 @@ def test_figure2_worked_example() -> None:
     obst[0, 0] = True  # north-west of (1, 1): smaller x and smaller y
     agents[2, 0] = True  # north-east
     w = CowWeights(
-        agent=-2.0, cow_attract=1.0, cow_scare=-1.0, empty=1.0, obstacle=-1.0,
-        sight=3, private=1, strict=False,
-    )  # fmt: skip
+        agent=-2.0,
+        cow_attract=1.0,
+        cow_scare=-1.0,
+        empty=1.0,
+        obstacle=-1.0,
+        sight=3,
+        private=1,
+        strict=False,
+    )
     v = cow_vectors([[1, 1]], obst, agents, cows, w)[0]
     assert v == pytest.approx([-1 / S2, 5 / S2])
     angle = math.degrees(math.atan2(-v[1], v[0])) % 360
@@ -160,8 +166,9 @@ def test_truncation_before_the_angle() -> None:
     # Raw angle 22.71 degrees would be northeast; truncated (0.92, -0.38) is 22.44: east.
     assert math.degrees(math.atan2(0.389, 0.929)) > 22.5
     assert direction_of((0.929, -0.389)) is Direction.EAST
-    np.testing.assert_array_equal(truncate2([[0.929, -0.389], [0.29, -0.57]]),
-                                  [[0.92, -0.38], [0.29, -0.57]])  # fmt: skip
+    np.testing.assert_array_equal(
+        truncate2([[0.929, -0.389], [0.29, -0.57]]), [[0.92, -0.38], [0.29, -0.57]]
+    )
 
 
 def test_direction_indices_index_all_directions() -> None:
