@@ -1,14 +1,140 @@
-"""``fake-massim``: the bundled MASSIM-compatible server (placeholder until it lands)."""
+"""``fake-massim``: serve one match of the 2008 scenario on loopback.
+
+    fake-massim --config configs/map2008.toml [--port 12300] [--host 127.0.0.1] [--json]
+
+The config is one of ours (TOML) or a real MASSIM server config (XML, e.g.
+``../shared/reference/massim2008-conf/serverconfig.xml``). The match starts when every
+account has connected (or after ``--start-wait`` seconds); the real config's
+``launch-sync-type="key"`` (wait for ENTER) is deliberately not honoured, so unattended
+runs never hang on a terminal. At the end a summary goes to stdout (one JSON object with
+``--json``).
+"""
 
 from __future__ import annotations
 
+import argparse
+import asyncio
+import json
+import logging
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from fake_massim.config import WorldConfig
+from fake_massim.server import MatchResult, MatchServer, ServerOptions
+from herdteam.errors import HerdteamError
+
+
+def load_any_config(path: Path, **overrides: Any) -> WorldConfig:
+    """A TOML config of ours or a real server's XML config, by suffix."""
+    if path.suffix.lower() == ".xml":
+        from fake_massim.massimxml import load_server_config
+
+        return load_server_config(path, **overrides)
+    from fake_massim.tomlconfig import load_config
+
+    config = load_config(path)
+    return config.with_changes(**overrides) if overrides else config
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="fake-massim", description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True, type=Path, help="TOML or MASSIM XML config")
+    ap.add_argument("--host", default="127.0.0.1", help="address to listen on (loopback)")
+    ap.add_argument("--port", type=int, default=12300)
+    ap.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    ap.add_argument("--steps", type=int, help="override the number of steps")
+    ap.add_argument("--simulations", type=int, help="override the simulations per match")
+    ap.add_argument("--seed", type=int, help="override the seed")
+    ap.add_argument(
+        "--start-wait",
+        type=float,
+        default=None,
+        help="start after this many seconds even if not every account connected",
+    )
+    ap.add_argument("--timeout-ms", type=int, help="override the step timeout")
+    ap.add_argument(
+        "--loose", action="store_true", help='write a loss as result="loose" (as the real server)'
+    )
+    ap.add_argument(
+        "--no-ping", action="store_true", help="do not answer pings (as the real server)"
+    )
+    ap.add_argument("--world-log", type=Path, help="write the world state per step (JSON lines)")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log connections and steps")
+    return ap
+
+
+def format_result(result: MatchResult) -> str:
+    lines = []
+    for s in result.simulations:
+        scores = ", ".join(f"{t} {v}" for t, v in zip(result.teams, s.scores, strict=True))
+        lines.append(
+            f"simulation {s.index}: {scores} after {s.steps} steps; "
+            f"winner {s.winner or 'none (draw)'}"
+        )
+    totals = ", ".join(f"{t} {v}" for t, v in zip(result.teams, result.totals, strict=True))
+    rate = result.steps / result.seconds if result.seconds else 0.0
+    lines.append(
+        f"match: {totals}; winner {result.winner or 'none (draw)'}; "
+        f"{result.steps} steps at {rate:.0f} steps/s; "
+        f"{result.missed_actions} missed actions"
+    )
+    return "\n".join(lines)
+
+
+async def _serve(config: WorldConfig, options: ServerOptions) -> MatchResult:
+    server = MatchServer(config, options)
+    port = await server.start()
+    print(
+        f"fake-massim: serving {config.name} on {options.host}:{port}; waiting for "
+        f"{sum(t.size for t in config.teams)} agents",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        return await server.run()
+    finally:
+        await server.close()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    print("fake-massim: not built yet", file=sys.stderr)
-    return 1
+    args = _parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
+    overrides = {
+        k: v
+        for k, v in (("steps", args.steps), ("simulations", args.simulations), ("seed", args.seed))
+        if v is not None
+    }
+    try:
+        config = load_any_config(args.config, **overrides)
+        options = ServerOptions(
+            host=args.host,
+            port=args.port,
+            loose=args.loose,
+            ping=not args.no_ping,
+            start_wait=args.start_wait,
+            step_timeout_ms=args.timeout_ms,
+            world_log=args.world_log,
+        )
+        result = asyncio.run(_serve(config, options))
+    except HerdteamError as exc:
+        print(f"fake-massim: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(
+            f"fake-massim: error: cannot listen on {args.host}:{args.port}: {exc.strerror}",
+            file=sys.stderr,
+        )
+        return 1
+    except KeyboardInterrupt:
+        print("fake-massim: interrupted", file=sys.stderr)
+        return 130
+    print(json.dumps(result.to_json()) if args.json else format_result(result))
+    return 0
 
 
 if __name__ == "__main__":

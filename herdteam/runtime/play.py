@@ -1,0 +1,209 @@
+"""Wiring for ``herdteam run`` (against any server) and ``herdteam match`` (local).
+
+``match`` starts the bundled fake server in this process on a free loopback port and
+plays our team against a bundled opponent team, both over real TCP, in one event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from herdteam.errors import ConfigError, HerdteamError
+from herdteam.policies import make_policy
+from herdteam.runtime.connection import LinkOptions
+from herdteam.runtime.team import TeamRunner, TeamStats, TimingOptions
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_MATCH_CONFIG = ROOT / "configs" / "map2008.toml"
+
+
+def _progress(prefix: str, quiet: bool) -> Any:
+    if quiet:
+        return None
+
+    def say(text: str) -> None:
+        print(f"{prefix}{text}", file=sys.stderr, flush=True)
+
+    return say
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def stats_json(stats: TeamStats) -> dict[str, Any]:
+    pol = stats.policy_seconds
+    ovh = stats.overhead_seconds
+    return {
+        "steps": stats.steps,
+        "decisions": stats.decisions,
+        "fallbacks": stats.fallbacks,
+        "late_perceptions": stats.late_perceptions,
+        "missed_deadlines": stats.missed_deadlines,
+        "reconnects": stats.reconnects,
+        "policy_ms_median": round(statistics.median(pol) * 1000, 3) if pol else None,
+        "policy_ms_p99": round((_percentile(pol, 0.99) or 0) * 1000, 3) if pol else None,
+        "overhead_ms_median": round(statistics.median(ovh) * 1000, 3) if ovh else None,
+        "overhead_ms_p99": round((_percentile(ovh, 0.99) or 0) * 1000, 3) if ovh else None,
+        "simulations": [
+            {"id": s.sim_id, "opponent": s.opponent, "result": s.result, "score": s.score}
+            for s in stats.simulations
+        ],
+    }
+
+
+def record_dir_for(base: Path | None, label: str) -> Path | None:
+    if base is None:
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = base / f"{stamp}-{label}"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+# --- herdteam run ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class RunRequest:
+    team_file: Path
+    host: str | None = None
+    port: int | None = None
+    policy: str | None = None
+    qtables: Path | None = None
+    seed: int = 0
+    record: Path | None = Path("runs")
+    quiet: bool = False
+
+
+async def run_team(req: RunRequest) -> TeamStats:
+    from herdteam.runtime.teamfile import load_team_file
+
+    team = load_team_file(req.team_file)
+    options = dict(team.policy_options)
+    if req.qtables is not None:
+        options["qtables"] = str(req.qtables)
+    policy = make_policy(req.policy or team.policy, options)
+    link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
+    runner = TeamRunner(
+        team.accounts,
+        policy,
+        link,
+        timing=team.timing,
+        seed=req.seed,
+        record_dir=record_dir_for(req.record, team.name),
+        progress=_progress("", req.quiet),
+    )
+    return await runner.run()
+
+
+# --- herdteam match --------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class MatchRequest:
+    config: Path | None = None
+    steps: int | None = None
+    seed: int = 0
+    policy: str = "learning"
+    opponent: str = "baseline"
+    policy_options: tuple[tuple[str, Any], ...] = ()
+    qtables: Path | None = None
+    record: Path | None = Path("runs")
+    quiet: bool = False
+    timing: TimingOptions = field(default_factory=TimingOptions)
+
+
+async def play_match(req: MatchRequest) -> dict[str, Any]:
+    from fake_massim.cli import load_any_config
+    from fake_massim.server import MatchServer, ServerOptions
+
+    path = req.config or DEFAULT_MATCH_CONFIG
+    if not path.exists():
+        raise ConfigError(f"{path}: no such match config")
+    overrides: dict[str, Any] = {"seed": req.seed}
+    if req.steps is not None:
+        overrides["steps"] = req.steps
+    config = load_any_config(path, **overrides)
+    if len(config.teams) != 2:
+        raise ConfigError(f"{path}: a match needs two teams, the config has {len(config.teams)}")
+    server = MatchServer(config, ServerOptions(host="127.0.0.1", port=0, start_wait=30.0))
+    port = await server.start()
+    ours_cfg, theirs_cfg = config.teams
+    options = dict(req.policy_options)
+    if req.qtables is not None:
+        options["qtables"] = str(req.qtables)
+    record = req.record
+    runners = []
+    for team, name, opts, seed in (
+        (ours_cfg, req.policy, options, req.seed),
+        (theirs_cfg, req.opponent, {}, req.seed + 1),
+    ):
+        runners.append(
+            TeamRunner(
+                [(a.username, a.password) for a in team.accounts],
+                make_policy(name, opts),
+                LinkOptions(host="127.0.0.1", port=port),
+                timing=req.timing,
+                seed=seed,
+                record_dir=record_dir_for(record, team.name) if record else None,
+                progress=_progress(f"[{team.name}] ", req.quiet or team is theirs_cfg),
+            )
+        )
+    server_task = asyncio.create_task(server.run())
+    team_tasks = [asyncio.create_task(r.run()) for r in runners]
+    try:
+        result = await server_task
+        stats = await asyncio.gather(*team_tasks)
+    except BaseException:
+        for t in team_tasks:
+            t.cancel()
+        raise
+    finally:
+        await server.close()
+        for t in team_tasks:
+            if not t.done():
+                t.cancel()
+                with contextlib.suppress(BaseException):
+                    await t
+    ours, theirs = stats
+    totals = result.totals
+    winner = result.winner
+    return {
+        "config": str(path),
+        "steps": result.steps,
+        "simulations": len(result.simulations),
+        "teams": {"ours": ours_cfg.name, "theirs": theirs_cfg.name},
+        "policy": req.policy,
+        "opponent": req.opponent,
+        "score": {"ours": totals[0], "theirs": totals[1]},
+        "winner": "ours" if winner == ours_cfg.name else "theirs" if winner else "draw",
+        "seconds": round(result.seconds, 3),
+        "steps_per_second": round(result.steps / result.seconds, 1) if result.seconds else None,
+        # actions of ours the server did not get in time (what a real server would skip)
+        "missed_deadlines": result.missed_by_team[0],
+        "missed_deadlines_theirs": result.missed_by_team[1],
+        "reconnects": ours.reconnects,
+        "ours": stats_json(ours),
+        "theirs": stats_json(theirs),
+    }
+
+
+def run_sync(coro: Any) -> Any:
+    """Run a coroutine; Ctrl-C stops cleanly (recordings are flushed line by line)."""
+    try:
+        return asyncio.run(coro)
+    except KeyboardInterrupt:
+        raise
+    except HerdteamError:
+        raise

@@ -1,0 +1,318 @@
+"""Runs a team of agent links with one policy: gathering, timing, fallbacks, results.
+
+Per step the runner gathers the perceptions of the team's agents (the server sends them
+within a few milliseconds of each other), folds them into the shared
+:class:`~herdteam.teamview.TeamView`, and calls the policy once for the whole team in a
+worker thread under a time budget derived from the request's deadline (measured on our
+own clock from the arrival, so server clock skew does not matter). If the policy overruns
+its budget, or an agent's perception arrives after the team has decided, that agent gets
+its fallback action (skip, or its last move) in time instead. The policy itself never
+sees a socket or a clock.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from herdteam.errors import AuthenticationFailed
+from herdteam.policy import TeamPolicy
+from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.runtime.connection import (
+    AgentLink,
+    AuthFailedEvent,
+    ByeEvent,
+    LinkClosedEvent,
+    LinkEvent,
+    LinkOptions,
+    RequestEvent,
+    SimEndEvent,
+    SimStartEvent,
+)
+from herdteam.teamview import TeamView
+
+log = logging.getLogger("herdteam.runtime")
+
+
+@dataclass(frozen=True, slots=True)
+class TimingOptions:
+    gather_ms: float = 60.0  # wait at most this long for the rest of a step's perceptions
+    safety: float = 0.35  # keep this share of the step timeout as a reserve
+    max_budget_ms: float = 1500.0  # never think longer than this per step
+    fallback: str = "skip"  # or "last": repeat the agent's last move
+
+
+@dataclass(slots=True)
+class SimulationRecord:
+    sim_id: str
+    opponent: str
+    steps: int
+    result: str | None = None
+    score: int | None = None
+
+
+@dataclass(slots=True)
+class TeamStats:
+    steps: int = 0
+    decisions: int = 0
+    fallbacks: int = 0  # actions sent because the policy was late or busy
+    late_perceptions: int = 0  # perceptions that came after the team decided
+    missed_deadlines: int = 0  # actions we sent after the request's deadline
+    policy_seconds: list[float] = field(default_factory=list)
+    overhead_seconds: list[float] = field(default_factory=list)
+    simulations: list[SimulationRecord] = field(default_factory=list)
+    auth_failed: list[str] = field(default_factory=list)
+    reconnects: int = 0
+
+
+@dataclass(slots=True)
+class _Pending:
+    step: int
+    first_arrival: float
+    timeout_ms: float
+    requests: dict[str, RequestEvent] = field(default_factory=dict)
+    decided: bool = False
+
+
+ProgressFn = Callable[[str], None]
+
+
+class TeamRunner:
+    """One team: its links, its policy and the step loop."""
+
+    def __init__(
+        self,
+        accounts: Sequence[tuple[str, str]],
+        policy: TeamPolicy,
+        link_options: LinkOptions,
+        *,
+        timing: TimingOptions | None = None,
+        seed: int = 0,
+        record_dir: Path | None = None,
+        progress: ProgressFn | None = None,
+    ) -> None:
+        self.policy = policy
+        self.timing = timing or TimingOptions()
+        self.agents = [name for name, _ in accounts]
+        self.events: asyncio.Queue[LinkEvent] = asyncio.Queue()
+        self.links = {
+            name: AgentLink(
+                name,
+                password,
+                self.events,
+                link_options,
+                record_dir / f"{name}.session.jsonl" if record_dir else None,
+            )
+            for name, password in accounts
+        }
+        self.seed = seed
+        self.stats = TeamStats()
+        self.progress = progress
+        self._view: TeamView | None = None
+        self._sim_running = False
+        self._sim_count = 0
+        self._pending: _Pending | None = None
+        self._last: dict[str, Direction] = {}
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="policy")
+        self._busy = False
+        self._open_links = set(self.agents)
+
+    async def run(self) -> TeamStats:
+        """Play until every link is done (bye, auth failure, or given up)."""
+        tasks = [asyncio.create_task(link.run()) for link in self.links.values()]
+        try:
+            while self._open_links:
+                timeout = self._gather_timeout()
+                try:
+                    event = await asyncio.wait_for(self.events.get(), timeout)
+                except TimeoutError:
+                    await self._decide()
+                    continue
+                await self._on_event(event)
+        finally:
+            for link in self.links.values():
+                link.stop()
+            for task in tasks:
+                task.cancel()
+            with contextlib.suppress(Exception):
+                await asyncio.gather(*tasks, return_exceptions=True)
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self.stats.reconnects = sum(link.reconnects for link in self.links.values())
+        if self.stats.auth_failed:
+            raise AuthenticationFailed(", ".join(self.stats.auth_failed))
+        return self.stats
+
+    def stop(self) -> None:
+        for link in self.links.values():
+            link.stop()
+        self._open_links.clear()
+
+    # --- events -------------------------------------------------------------------------
+
+    async def _on_event(self, event: LinkEvent) -> None:
+        if isinstance(event, RequestEvent):
+            await self._on_request(event)
+        elif isinstance(event, SimStartEvent):
+            self._on_sim_start(event.sim)
+        elif isinstance(event, SimEndEvent):
+            self._on_sim_end(event)
+        elif isinstance(event, AuthFailedEvent):
+            self.stats.auth_failed.append(event.agent)
+            log.error("the server rejected the credentials of account %r", event.agent)
+            self.stop()
+        elif isinstance(event, ByeEvent | LinkClosedEvent):
+            self._open_links.discard(event.agent)
+
+    def _on_sim_start(self, sim: SimStart) -> None:
+        if self._sim_running:
+            return  # another agent's copy, or a reconnect re-sending the running one
+        self._sim_running = True
+        self._sim_count += 1
+        self._view = TeamView(sim)
+        self._pending = None
+        self._last.clear()
+        rng = np.random.default_rng([self.seed, self._sim_count - 1])
+        self.policy.start(sim, list(self.agents), rng)
+        self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
+        self._say(
+            f"simulation {sim.sim_id} vs {sim.opponent}: {sim.gsizex}x{sim.gsizey}, "
+            f"{sim.steps} steps"
+        )
+
+    def _on_sim_end(self, event: SimEndEvent) -> None:
+        if not self._sim_running:
+            return
+        self._sim_running = False
+        self._pending = None
+        record = self.stats.simulations[-1]
+        record.result, record.score = event.end.result.value, event.end.score
+        self.policy.end(event.end.score)
+        self._say(f"simulation {record.sim_id} ended: {record.result}, score {record.score}")
+
+    async def _on_request(self, event: RequestEvent) -> None:
+        p = event.request.perception
+        pending = self._pending
+        if pending is not None and p.step < pending.step:
+            self.stats.late_perceptions += 1  # a straggler from a step already decided
+            self._fallback(event)
+            return
+        if pending is not None and p.step == pending.step:
+            if pending.decided:
+                self.stats.late_perceptions += 1
+                self._fallback(event)
+                return
+            pending.requests.setdefault(event.agent, event)
+        else:
+            if pending is not None and not pending.decided:
+                await self._decide()  # a new step began: decide the old one now
+            timeout_ms = float(p.deadline - event.request.timestamp)
+            pending = _Pending(p.step, event.arrived, timeout_ms, {event.agent: event})
+            self._pending = pending
+        if len(pending.requests) >= self._expected_agents():
+            await self._decide()
+
+    def _expected_agents(self) -> int:
+        return sum(1 for name in self.agents if name in self._open_links)
+
+    def _gather_timeout(self) -> float | None:
+        pending = self._pending
+        if pending is None or pending.decided:
+            return None
+        waited = time.monotonic() - pending.first_arrival
+        return max(0.0, self.timing.gather_ms / 1000.0 - waited)
+
+    # --- deciding -----------------------------------------------------------------------
+
+    def _budget(self, pending: _Pending) -> float:
+        timeout = pending.timeout_ms if pending.timeout_ms > 0 else 1000.0
+        spent = (time.monotonic() - pending.first_arrival) * 1000.0
+        ms = min(self.timing.max_budget_ms, timeout * (1.0 - self.timing.safety) - spent)
+        return max(0.0, ms) / 1000.0
+
+    async def _decide(self) -> None:
+        pending = self._pending
+        if pending is None or pending.decided:
+            return
+        pending.decided = True
+        view = self._view
+        if view is None or not self._sim_running:
+            return
+        started = time.perf_counter()
+        perceptions = {name: ev.request.perception for name, ev in pending.requests.items()}
+        self.stats.steps += 1
+        if self._busy:
+            self._fallback_all(pending)  # the last overrun is still thinking
+            return
+        self._busy = True
+        loop = asyncio.get_running_loop()
+        future = loop.run_in_executor(self._executor, self._think, view, perceptions)
+        future.add_done_callback(self._not_busy)
+        try:
+            actions, policy_seconds = await asyncio.wait_for(
+                asyncio.shield(future), self._budget(pending)
+            )
+        except TimeoutError:
+            log.warning("step %d: the policy overran its budget; fallback sent", pending.step)
+            self._fallback_all(pending)
+            return
+        except Exception:
+            log.exception("step %d: the policy failed; fallback sent", pending.step)
+            self._fallback_all(pending)
+            return
+        self.stats.decisions += 1
+        self.stats.policy_seconds.append(policy_seconds)
+        for name, ev in pending.requests.items():
+            direction = actions.get(name, Direction.SKIP)
+            self._send(ev, direction)
+        total = time.perf_counter() - started
+        self.stats.overhead_seconds.append(max(0.0, total - policy_seconds))
+        if self.progress and pending.step % 50 == 0:
+            score = max((p.score for p in perceptions.values()), default=0)
+            self._say(f"  step {pending.step}: score {score}")
+
+    def _think(
+        self, view: TeamView, perceptions: dict[str, Perception]
+    ) -> tuple[dict[str, Direction], float]:
+        """Runs in the worker thread: the team view update and the policy, timed."""
+        t = time.perf_counter()
+        view.update(perceptions)
+        actions = self.policy.act(view, perceptions)
+        return actions, time.perf_counter() - t
+
+    def _not_busy(self, _: object) -> None:
+        self._busy = False
+
+    def _send(self, event: RequestEvent, direction: Direction) -> None:
+        p = event.request.perception
+        link = self.links[event.agent]
+        if link.send_action(p.request_id, direction):
+            self._last[event.agent] = direction
+            elapsed_ms = (time.monotonic() - event.arrived) * 1000.0
+            if p.deadline > event.request.timestamp and elapsed_ms > (
+                p.deadline - event.request.timestamp
+            ):
+                self.stats.missed_deadlines += 1
+
+    def _fallback(self, event: RequestEvent) -> None:
+        self.stats.fallbacks += 1
+        if self.timing.fallback == "last":
+            direction = self._last.get(event.agent, Direction.SKIP)
+        else:
+            direction = Direction.SKIP
+        self._send(event, direction)
+
+    def _fallback_all(self, pending: _Pending) -> None:
+        for ev in pending.requests.values():
+            self._fallback(ev)
+
+    def _say(self, text: str) -> None:
+        if self.progress is not None:
+            self.progress(text)
