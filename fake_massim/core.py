@@ -33,12 +33,7 @@ import numpy.typing as npt
 from fake_massim import board as B
 from fake_massim.config import ScoringProfile, WorldConfig
 from fake_massim.perceive import PerceptionBuilder
-from herdteam.cowmodel import (
-    DIRECTION_OFFSETS,
-    direction_indices,
-    vectors_from_codes,
-    weight_tables,
-)
+from herdteam.cowmodel import DIRECTION_OFFSETS, BoardSight, direction_indices, weight_tables
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception, SimStart
 
 IntArray = npt.NDArray[np.intp]
@@ -102,7 +97,10 @@ class World:
             obstacle_bits=B.OBSTACLE,
             offgrid_bits=B.OFFGRID,
         )
-        self._far, self._near = far, near
+        self._sight = BoardSight(self.board, self._pad, config.weights, far, near)
+        h = self.board.shape[1]
+        # Flat-index step of each direction on the padded board.
+        self._step_flat = DIRECTION_OFFSETS[:, 0] * h + DIRECTION_OFFSETS[:, 1]
         self._scores = [0, 0]
         self._removed_total = [0, 0]
         self._viewer = PerceptionBuilder(config, self._pad)
@@ -336,12 +334,10 @@ class World:
         """Direction index per due cow after the blocked rule (0 = stay)."""
         p, h = self._pad, self.board.shape[1]
         pos = self.cow_pos[due]
-        k = self.config.weights.kernel
-        vec = vectors_from_codes(self.board, p, pos[:, 0], pos[:, 1], k, self._far, self._near)
-        d = direction_indices(vec)
+        d = direction_indices(self._sight.vectors(pos[:, 0], pos[:, 1]))
         flat = self.board.ravel()
         base = (pos[:, 0] + p) * h + (pos[:, 1] + p)
-        step_flat = DIRECTION_OFFSETS[:, 0] * h + DIRECTION_OFFSETS[:, 1]
+        step_flat = self._step_flat
         blocked = (d != 0) & ((flat[base + step_flat[d]] & B.BLOCKING) != 0)
         if blocked.any():
             b = np.flatnonzero(blocked)
@@ -428,9 +424,15 @@ class World:
 
 
 def _first_claims(keys: IntArray, rng: np.random.Generator) -> IntArray:
-    """Indices into ``keys`` of one random claimant per distinct key."""
+    """Indices into ``keys`` of one random claimant per distinct key.
+
+    Without a shared key everybody wins and no random number is drawn (the usual case).
+    """
     if len(keys) == 1:
         return np.zeros(1, dtype=np.intp)
+    ordered = np.sort(keys)
+    if not (ordered[1:] == ordered[:-1]).any():
+        return np.arange(len(keys))
     order = rng.permutation(len(keys))
     _, first = np.unique(keys[order], return_index=True)
     return order[first]

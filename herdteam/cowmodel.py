@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from numpy.lib.stride_tricks import sliding_window_view
 
 from herdteam.errors import ConfigError
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
@@ -123,13 +124,22 @@ _KERNELS: dict[CowWeights, SightKernel] = {}
 
 @dataclass(frozen=True, slots=True, eq=False)
 class SightKernel:
-    """Precomputed offsets of the sight square (own cell excluded) and their unit vectors."""
+    """The sight square, flattened x outer / y inner like the server's loops.
+
+    ``units`` holds the unit vector towards each cell of the square, the cow's own cell
+    being (0, 0) so that whatever stands there adds nothing; ``near`` marks the private
+    square.
+    """
 
     dx: IntArray
     dy: IntArray
-    units: FloatArray  # (K, 2): unit vector (x, y) towards each offset
-    near: BoolArray  # (K,): offset inside the private square
+    units: FloatArray  # (S*S, 2)
+    near: BoolArray  # (S*S,)
     radius: int
+
+    @property
+    def width(self) -> int:
+        return 2 * self.radius + 1
 
     @staticmethod
     def build(weights: CowWeights) -> SightKernel:
@@ -137,13 +147,10 @@ class SightKernel:
         if cached is not None:
             return cached
         r = weights.radius
-        # x outer, y inner, like the server's loops (the order does not change the sum much,
-        # but keeping it makes float results reproducible against a straight loop).
         gx, gy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-        dx, dy = gx.ravel(), gy.ravel()
-        keep = (dx != 0) | (dy != 0)
-        dx, dy = dx[keep].astype(np.intp), dy[keep].astype(np.intp)
+        dx, dy = gx.ravel().astype(np.intp), gy.ravel().astype(np.intp)
         length = np.hypot(dx, dy)
+        length[length == 0] = 1.0  # the own cell: its offset is (0, 0), so its unit is too
         units = np.stack([dx / length, dy / length], axis=1)
         near = np.maximum(np.abs(dx), np.abs(dy)) <= weights.private_radius
         kernel = SightKernel(dx, dy, units, near, r)
@@ -181,32 +188,53 @@ def weight_tables(
     return far, near
 
 
+class BoardSight:
+    """Gathers the sight squares of many cows at once on one padded, bit-coded board.
+
+    ``padded`` is an ``[x, y]`` code board with ``pad >= radius`` off-grid cells around the
+    grid (codes that weigh 0 in ``far``/``near``). The window view is made once and stays
+    valid while the board is changed in place, so the simulator keeps one per world.
+    Near and far weights share one table: near cells look up ``code + len(far)``.
+    """
+
+    def __init__(
+        self,
+        padded: npt.NDArray[np.uint8],
+        pad: int,
+        weights: CowWeights,
+        far: FloatArray,
+        near: FloatArray,
+    ) -> None:
+        kernel = weights.kernel
+        if pad < kernel.radius:
+            raise ValueError(f"pad {pad} is smaller than the cow sight radius {kernel.radius}")
+        if len(far) != len(near) or len(far) > 128:
+            raise ValueError("far and near tables must have the same size, at most 128")
+        self._windows = sliding_window_view(padded, (kernel.width, kernel.width))
+        self._shift = pad - kernel.radius
+        self._table = np.concatenate([far, near])
+        self._near_add = np.where(kernel.near, len(far), 0).astype(np.uint8)
+        self._units = kernel.units
+        self._cells = kernel.width * kernel.width
+
+    def vectors(self, xs: IntArray, ys: IntArray) -> FloatArray:
+        """Weighted vectors (n, 2) of the cows at grid cells (xs, ys)."""
+        codes = self._windows[xs + self._shift, ys + self._shift].reshape(len(xs), self._cells)
+        codes += self._near_add
+        return self._table.take(codes) @ self._units
+
+
 def vectors_from_codes(
     padded: npt.NDArray[np.uint8],
     pad: int,
     xs: IntArray,
     ys: IntArray,
-    kernel: SightKernel,
+    weights: CowWeights,
     far: FloatArray,
     near: FloatArray,
 ) -> FloatArray:
-    """Weighted vectors (n, 2) of the cows at (xs, ys) on a padded code board.
-
-    ``padded`` is the ``[x, y]`` board with ``pad >= kernel.radius`` off-grid cells around
-    it (their codes must weigh 0). All cows' windows are gathered in one fancy index.
-    """
-    if pad < kernel.radius:
-        raise ValueError(f"pad {pad} is smaller than the cow sight radius {kernel.radius}")
-    height = padded.shape[1]
-    flat = padded.ravel()
-    base = (xs + pad) * height + (ys + pad)
-    offsets = kernel.dx * height + kernel.dy
-    codes = flat[base[:, None] + offsets[None, :]]
-    w = far[codes]
-    if kernel.near.any():
-        near_cols = np.flatnonzero(kernel.near)
-        w[:, near_cols] = near[codes[:, near_cols]]
-    return w @ kernel.units
+    """One-off :class:`BoardSight` query (keep a BoardSight when asking every step)."""
+    return BoardSight(padded, pad, weights, far, near).vectors(xs, ys)
 
 
 def cow_vectors(
@@ -244,7 +272,7 @@ def cow_vectors(
         (pos < 0).any() or (pos[:, 0] >= obst.shape[0]).any() or (pos[:, 1] >= obst.shape[1]).any()
     ):
         raise ValueError("cow positions must lie inside the grid")
-    return vectors_from_codes(padded, r, pos[:, 0], pos[:, 1], kernel, far, near)
+    return vectors_from_codes(padded, r, pos[:, 0], pos[:, 1], w, far, near)
 
 
 def truncate2(vectors: npt.ArrayLike) -> FloatArray:
@@ -298,6 +326,7 @@ __all__ = [
     "CODE_OFFGRID",
     "DIRECTION_OFFSETS",
     "MIN_LENGTH",
+    "BoardSight",
     "CowWeights",
     "SightKernel",
     "cow_vectors",

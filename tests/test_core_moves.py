@@ -222,3 +222,62 @@ def test_step_after_the_end_raises() -> None:
     assert w.finished
     with pytest.raises(RuntimeError):
         w.step([])
+
+
+def test_world_cows_follow_the_cow_model() -> None:
+    # Every due cow heads where herdteam.cowmodel predicts from the board after the agents
+    # moved; it gets there unless the cell was taken or contested.
+    from herdteam.cowmodel import predict_directions
+
+    rng = np.random.default_rng(8)
+    cells = rng.choice(30 * 30, size=120, replace=False)
+    cows = tuple((int(c) // 30, int(c) % 30) for c in cells[:100])
+    obstacles = tuple((int(c) // 30, int(c) % 30) for c in cells[100:116])
+    team = tuple((int(c) // 30, int(c) % 30) for c in cells[116:])
+    w = make_world(
+        size=(30, 30),
+        team=team,
+        cows=cows,
+        obstacles=obstacles,
+        corrals=(Rect(0, 0, 0, 0), Rect(29, 29, 29, 29)),
+        weights=CowWeights(),
+    )
+    checked = 0
+    for _ in range(20):
+        board = w.inner_board()
+        grids = [(board & bit) != 0 for bit in (1, 12, 2)]  # obstacle, agents, cows
+        before = [(int(x), int(y)) for x, y in w.cow_pos.tolist()]
+        predicted = predict_directions(before, *grids, w.config.weights)
+        targets = [(x + d.dx, y + d.dy) for (x, y), d in zip(before, predicted, strict=True)]
+        w.step([SKIP] * len(team))
+        after = [(int(x), int(y)) for x, y in w.cow_pos.tolist()]
+        occupied = set(before) | {tuple(p) for p in w.agent_pos.tolist()} | set(obstacles)
+        for i, d in enumerate(predicted):
+            t = targets[i]
+            if d is SKIP:
+                assert after[i] == before[i]
+            elif t not in occupied and 0 <= t[0] < 30 and 0 <= t[1] < 30:
+                # A free target is reached unless another cow (one wanting the same cell,
+                # or a blocked cow picking it at random) won it.
+                assert after[i] == t or (after[i] == before[i] and t in after), (
+                    f"cow {i} went {before[i]}->{after[i]}, not {t}"
+                )
+                checked += after[i] == t
+            else:  # blocked: a free neighbour or stay
+                assert max(abs(after[i][0] - before[i][0]), abs(after[i][1] - before[i][1])) <= 1
+    assert checked > 100
+
+
+def test_cows_sharing_a_start_cell_show_the_last_and_separate_cleanly() -> None:
+    for seed in range(10):
+        w = make_world(size=(10, 10), team=((3, 5),), cows=((4, 5), (4, 5), (8, 8)), seed=seed)
+        p = w.perception(0)
+        assert [c for c in p.cows if c[1:] == (4, 5)] == [("1", 4, 5)]  # the later cow only
+        w.step([SKIP])  # both flee east to (5, 5): one gets it, the other stays
+        at = [(int(x), int(y)) for x, y in w.cow_pos.tolist()[:2]]
+        assert sorted(at) == [(4, 5), (5, 5)]
+        for i, cell in enumerate(at):
+            assert int(w.cow_at[cell]) == i and int(w.cow_count[cell]) == 1
+            assert w.inner_board()[cell] & 2
+        seen = {c[0] for c in w.perception(0).cows}
+        assert {"0", "1"} <= seen
