@@ -209,6 +209,14 @@ class MatchServer:
         for task in list(self._tasks):
             task.cancel()
 
+    def drop(self, username: str) -> bool:
+        """Close an account's connection (for fault-injection tests and operators)."""
+        client = self.clients.get(username)
+        if client is None:
+            return False
+        client.close()
+        return True
+
     async def run(self) -> MatchResult:
         """Wait for the agents, play every simulation, say bye, close."""
         await self._wait_for_agents()
@@ -336,6 +344,8 @@ class MatchServer:
             await self._serve(client, reader)
         except (ConnectionError, OSError) as exc:
             log.info("%s (%s): connection error: %s", client.peer, client.account, exc)
+        except asyncio.CancelledError:
+            pass  # the server is closing: end this connection quietly (a top-level task)
         finally:
             self._forget(client)
             client.close()

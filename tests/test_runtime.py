@@ -1,0 +1,245 @@
+"""The team runtime over real TCP on 127.0.0.1 against the fake server."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fake_massim.server import MatchResult, MatchServer, ServerOptions
+from herdteam.errors import AuthenticationFailed
+from herdteam.policy import RandomPolicy
+from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.recording import read_session
+from herdteam.replay import summarise
+from herdteam.runtime.connection import LinkOptions
+from herdteam.runtime.team import TeamRunner, TeamStats, TimingOptions
+from herdteam.teamview import TeamView
+from tests.massim_client import HOST, small_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class SleepyPolicy(RandomPolicy):
+    """Sleeps past any budget on chosen steps."""
+
+    name = "sleepy"
+
+    def __init__(self, sleep_steps: set[int], seconds: float) -> None:
+        super().__init__()
+        self.sleep_steps = sleep_steps
+        self.seconds = seconds
+
+    def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
+        step = next(iter(perceptions.values())).step
+        if step in self.sleep_steps:
+            time.sleep(self.seconds)
+        return super().act(view, perceptions)
+
+
+def runner_for(config: Any, team: int, port: int, policy: Any = None, **kw: Any) -> TeamRunner:
+    accounts = [(a.username, a.password) for a in config.teams[team].accounts]
+    return TeamRunner(
+        accounts,
+        policy or RandomPolicy(),
+        LinkOptions(host=HOST, port=port, backoff_initial=0.05),
+        **kw,
+    )
+
+
+async def play(
+    config: Any, make_runners: Any, during: Any = None, **server_opts: Any
+) -> tuple[MatchResult, list[TeamStats]]:
+    server = MatchServer(config, ServerOptions(host=HOST, port=0, **server_opts))
+    port = await server.start()
+    runners = make_runners(port)
+    task = asyncio.create_task(server.run())
+    team_tasks = [asyncio.create_task(r.run()) for r in runners]
+    if during is not None:
+        await during(server)
+    result = await asyncio.wait_for(task, 60)
+    stats = await asyncio.wait_for(asyncio.gather(*team_tasks), 30)
+    return result, list(stats)
+
+
+def test_whole_match_of_two_teams_with_recordings(tmp_path: Path) -> None:
+    config = small_config(steps=25, team_size=3)
+    rec = tmp_path / "rec"
+
+    result, (ours, theirs) = asyncio.run(
+        play(
+            config,
+            lambda port: [
+                runner_for(config, 0, port, record_dir=rec),
+                runner_for(config, 1, port, seed=1),
+            ],
+        )
+    )
+    assert result.steps == 25 and result.missed_actions == 0
+    assert ours.steps == 25 and ours.decisions == 25 and ours.fallbacks == 0
+    assert [s.result for s in ours.simulations] in (["win"], ["lose"], ["draw"])
+    files = sorted(rec.glob("*.session.jsonl"))
+    assert [f.name for f in files] == [f"red{i}.session.jsonl" for i in (1, 2, 3)]
+    summary = summarise(read_session(files[0]))
+    assert summary.steps == 25 and summary.errors == 0 and summary.byes == 1
+    assert all(line.action for line in summary.step_lines)
+
+
+def test_dropped_connection_reconnects_and_keeps_playing() -> None:
+    config = small_config(steps=40, team_size=2, teams=1, step_timeout_ms=500, grace_ms=50)
+
+    async def during(server: MatchServer) -> None:
+        while server.result.steps < 8:
+            await asyncio.sleep(0.005)
+        assert server.drop("red2")
+
+    result, (stats,) = asyncio.run(play(config, lambda port: [runner_for(config, 0, port)], during))
+    assert stats.reconnects >= 1
+    assert result.logins == 3
+    assert result.steps == 40
+    # at most a couple of steps are lost around the drop; the agent acts again after
+    assert result.missed_actions <= 3
+    assert [s.result for s in stats.simulations] == ["win"]
+
+
+def test_policy_overrun_sends_fallbacks_in_time() -> None:
+    config = small_config(steps=12, team_size=2, teams=1, step_timeout_ms=400, grace_ms=0)
+    policy = SleepyPolicy({3, 4}, seconds=0.6)
+
+    result, (stats,) = asyncio.run(
+        play(
+            config,
+            lambda port: [runner_for(config, 0, port, policy, timing=TimingOptions(safety=0.5))],
+        )
+    )
+    assert stats.fallbacks >= 2  # the overrun step and the one after, while it still thinks
+    assert result.missed_actions == 0  # every fallback arrived before the deadline
+    assert result.steps == 12
+
+
+def test_wrong_password_is_a_clear_error() -> None:
+    config = small_config(steps=3, team_size=1, teams=1)
+
+    async def main() -> None:
+        server = MatchServer(config, ServerOptions(host=HOST, port=0, start_wait=2.0))
+        port = await server.start()
+        runner = TeamRunner([("red1", "wrong")], RandomPolicy(), LinkOptions(host=HOST, port=port))
+        try:
+            await asyncio.wait_for(runner.run(), 20)
+        finally:
+            await server.close()
+
+    with pytest.raises(AuthenticationFailed) as info:
+        asyncio.run(main())
+    assert "red1" in str(info.value)
+
+
+def _team_file(tmp_path: Path, password: str) -> Path:
+    path = tmp_path / "team.toml"
+    accs = ",\n".join(f'  {{ username = "red{i}", password = "{password or i}" }}' for i in (1, 2))
+    path.write_text(f'[team]\npolicy = "random"\naccounts = [\n{accs}\n]\n')
+    return path
+
+
+def _config_file(tmp_path: Path, steps: int) -> Path:
+    path = tmp_path / "world.toml"
+    path.write_text(
+        f'name = "tiny"\nsteps = {steps}\np_distort = 0.0\n'
+        '[map]\nkind = "random"\nwidth = 20\nheight = 20\ncows = 5\nobstacles = 4\n'
+        "corral_width = 4\ncorral_height = 4\n"
+        '[[teams]]\nname = "red"\nagents = 2\n'
+    )
+    return path
+
+
+@pytest.mark.parametrize("password", ["", "wrong"])
+def test_herdteam_run_against_a_separate_fake_massim(tmp_path: Path, password: str) -> None:
+    server = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fake_massim.cli",
+            "--config",
+            str(_config_file(tmp_path, 15)),
+            "--port",
+            "0",
+            "--json",
+            "--start-wait",
+            "20",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert server.stderr is not None
+        port = int(server.stderr.readline().split("127.0.0.1:")[1].split(";")[0])
+        team = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "herdteam.cli",
+                "run",
+                "--team",
+                str(_team_file(tmp_path, password)),
+                "--port",
+                str(port),
+                "--json",
+                "--record-dir",
+                str(tmp_path / "runs"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        if password == "wrong":
+            assert team.returncode == 1
+            assert "red1" in team.stderr and "Traceback" not in team.stderr
+            server.kill()
+            return
+        out, _ = server.communicate(timeout=30)
+    finally:
+        server.kill()
+    assert team.returncode == 0, team.stderr
+    stats = json.loads(team.stdout)
+    assert stats["steps"] == 15 and stats["simulations"][0]["result"] == "win"
+    assert json.loads(out)["steps"] == 15
+    assert len(list((tmp_path / "runs").glob("*/*.session.jsonl"))) == 2
+
+
+def test_herdteam_match_json() -> None:
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "herdteam.cli",
+            "match",
+            "--steps",
+            "30",
+            "--policy",
+            "random",
+            "--opponent",
+            "random",
+            "--json",
+            "--no-record",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["steps"] == 30 and out["winner"] in ("ours", "theirs", "draw")
+    assert set(out["score"]) == {"ours", "theirs"}
+    for key in ("steps_per_second", "missed_deadlines", "reconnects"):
+        assert key in out
+    assert out["missed_deadlines"] == 0
