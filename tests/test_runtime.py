@@ -7,17 +7,16 @@ import json
 import subprocess
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import AuthenticationFailed
 from herdteam.policy import RandomPolicy
-from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.protocol.messages import Direction, Perception
 from herdteam.recording import read_session
 from herdteam.replay import summarise
 from herdteam.runtime.connection import LinkOptions
