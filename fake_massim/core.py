@@ -26,6 +26,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -39,7 +40,7 @@ from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception, Si
 IntArray = npt.NDArray[np.intp]
 _DIR_INDEX: dict[Direction, int] = {d: i for i, d in enumerate(ALL_DIRECTIONS)}
 _NEIGHBOUR_OFFSETS = DIRECTION_OFFSETS[1:]  # the eight moves
-Actions = Sequence[Direction | None] | Mapping[int, Direction]
+Actions = Sequence[Direction | None] | Mapping[int, Direction] | Mapping[str, Direction]
 
 
 class AgentOutcome(IntEnum):
@@ -172,6 +173,20 @@ class World:
         return (self._removed_total[0], self._removed_total[1])
 
     @property
+    def agent_positions(self) -> IntArray:
+        """(n_agents, 2) x, y per agent, read-only view (agent index order)."""
+        return _read_only(self.agent_pos)
+
+    @property
+    def cow_positions(self) -> IntArray:
+        """(n_cows, 2) x, y per cow id (removed cows keep their last cell), read-only."""
+        return _read_only(self.cow_pos)
+
+    @property
+    def cows_alive(self) -> npt.NDArray[np.bool_]:
+        return _read_only(self.cow_alive)
+
+    @property
     def n_cows(self) -> int:
         return len(self.cow_ids)
 
@@ -289,7 +304,7 @@ class World:
     def _action_indices(self, actions: Actions) -> IntArray:
         n = len(self.agents)
         out = np.zeros(n, dtype=np.intp)
-        items: list[tuple[int, Direction | None]]
+        items: list[tuple[int | str, Direction | None]]
         if isinstance(actions, Mapping):
             items = list(actions.items())
         else:
@@ -421,6 +436,12 @@ class World:
             self._removed_total[t] += removed[t]
             self._scores[t] += removed[t]
         return removed
+
+
+def _read_only(arr: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    view = arr.view()
+    view.flags.writeable = False
+    return view
 
 
 def _first_claims(keys: IntArray, rng: np.random.Generator) -> IntArray:

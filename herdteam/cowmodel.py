@@ -201,11 +201,12 @@ class BoardSight:
         self,
         padded: npt.NDArray[np.uint8],
         pad: int,
-        weights: CowWeights,
+        kernel: SightKernel | CowWeights,
         far: FloatArray,
         near: FloatArray,
     ) -> None:
-        kernel = weights.kernel
+        if isinstance(kernel, CowWeights):
+            kernel = kernel.kernel
         if pad < kernel.radius:
             raise ValueError(f"pad {pad} is smaller than the cow sight radius {kernel.radius}")
         if len(far) != len(near) or len(far) > 128:
@@ -229,12 +230,15 @@ def vectors_from_codes(
     pad: int,
     xs: IntArray,
     ys: IntArray,
-    weights: CowWeights,
+    kernel: SightKernel | CowWeights,
     far: FloatArray,
     near: FloatArray,
 ) -> FloatArray:
-    """One-off :class:`BoardSight` query (keep a BoardSight when asking every step)."""
-    return BoardSight(padded, pad, weights, far, near).vectors(xs, ys)
+    """Weighted vectors (n, 2) of the cows at (xs, ys) on a padded code board.
+
+    A one-off :class:`BoardSight` query; keep a BoardSight when asking every step.
+    """
+    return BoardSight(padded, pad, kernel, far, near).vectors(xs, ys)
 
 
 def cow_vectors(
@@ -272,7 +276,7 @@ def cow_vectors(
         (pos < 0).any() or (pos[:, 0] >= obst.shape[0]).any() or (pos[:, 1] >= obst.shape[1]).any()
     ):
         raise ValueError("cow positions must lie inside the grid")
-    return vectors_from_codes(padded, r, pos[:, 0], pos[:, 1], w, far, near)
+    return vectors_from_codes(padded, r, pos[:, 0], pos[:, 1], kernel, far, near)
 
 
 def truncate2(vectors: npt.ArrayLike) -> FloatArray:

@@ -222,3 +222,36 @@ def test_non_strict_relaxes_ranges_but_not_signs() -> None:
         CowWeights(agent=5.0, strict=False)
     with pytest.raises(ConfigError, match="cow_scare"):
         CowWeights(cow_scare=1.0, strict=False)
+
+
+def test_board_sight_accepts_weights_or_kernel() -> None:
+    from herdteam.cowmodel import (
+        CODE_AGENT,
+        CODE_COW,
+        CODE_OBSTACLE,
+        CODE_OFFGRID,
+        BoardSight,
+        vectors_from_codes,
+        weight_tables,
+    )
+
+    w = CowWeights()
+    rng = np.random.default_rng(2)
+    codes = (rng.random((20, 20)) < 0.2).astype(np.uint8) * CODE_COW
+    padded = np.pad(codes, 5, constant_values=CODE_OFFGRID)
+    far, near = weight_tables(
+        w,
+        size=16,
+        agent_bits=CODE_AGENT,
+        cow_bits=CODE_COW,
+        obstacle_bits=CODE_OBSTACLE,
+        offgrid_bits=CODE_OFFGRID,
+    )
+    xs, ys = np.array([0, 5, 19]), np.array([0, 7, 19])
+    a = vectors_from_codes(padded, 5, xs, ys, w.kernel, far, near)
+    b = BoardSight(padded, 5, w, far, near).vectors(xs, ys)
+    c = cow_vectors(np.stack([xs, ys], 1), codes * 0, codes * 0, codes, w)
+    np.testing.assert_allclose(a, b)
+    np.testing.assert_allclose(a, c)  # same board given as grids
+    with pytest.raises(ValueError):
+        BoardSight(padded, 3, w, far, near)  # pad smaller than the sight radius
