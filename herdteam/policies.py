@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from typing import Any
 
@@ -21,10 +20,10 @@ def _baseline(options: dict[str, Any]) -> TeamPolicy:
 
 
 def _learning(options: dict[str, Any]) -> TeamPolicy:
-    # imported by name: the learning package is the heaviest layer, loaded only when used
-    module = importlib.import_module("herdteam.learning.team")
-    policy: TeamPolicy = module.make_learning_policy(options)
-    return policy
+    from herdteam.learning.config import LearningConfig
+    from herdteam.learning.team import LearningTeamPolicy
+
+    return LearningTeamPolicy(LearningConfig.from_mapping(options))
 
 
 POLICIES: dict[str, Callable[[dict[str, Any]], TeamPolicy]] = {

@@ -246,7 +246,12 @@ class TeamRunner:
         if view is None or not self._sim_running:
             return
         started = time.perf_counter()
-        perceptions = {name: ev.request.perception for name, ev in pending.requests.items()}
+        # account order, not arrival order: the policy must see what in-process runs see
+        perceptions = {
+            name: pending.requests[name].request.perception
+            for name in self.agents
+            if name in pending.requests
+        }
         self.stats.steps += 1
         if self._busy:
             self._fallback_all(pending)  # the last overrun is still thinking
