@@ -293,10 +293,12 @@ def direction_indices(vectors: npt.ArrayLike) -> IntArray:
     """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
     raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
     v = truncate2(raw)
-    # Angle with y growing south: negate y to get the usual counter-clockwise angle.
-    angle = np.degrees(np.arctan2(-v[:, 1], v[:, 0])) % 360.0
-    sector = np.floor((angle + 22.5) / 45.0).astype(np.intp) % 8
-    still = (np.hypot(raw[:, 0], raw[:, 1]) < MIN_LENGTH) | ((v[:, 0] == 0) & (v[:, 1] == 0))
+    # The angle with y growing south is atan2(-y, x); in units of 45 degrees, shifted by
+    # half a sector, its floor is the sector counted counter-clockwise from east, so east
+    # is [-22.5, 22.5). (A two-decimal vector never lies exactly on a sector boundary.)
+    turns = np.arctan2(-v[:, 1], v[:, 0]) * (4.0 / np.pi) + 0.5
+    sector = np.floor(turns).astype(np.intp) % 8
+    still = ~v.any(axis=1) | (np.hypot(raw[:, 0], raw[:, 1]) < MIN_LENGTH)
     return np.where(still, 0, sector + 1)
 
 

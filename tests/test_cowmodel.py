@@ -255,3 +255,14 @@ def test_board_sight_accepts_weights_or_kernel() -> None:
     np.testing.assert_allclose(a, c)  # same board given as grids
     with pytest.raises(ValueError):
         BoardSight(padded, 3, w, far, near)  # pad smaller than the sight radius
+
+
+def test_sectors_match_the_degree_definition_on_many_vectors() -> None:
+    rng = np.random.default_rng(0)
+    v = np.round(rng.uniform(-3, 3, (20_000, 2)), 2)
+    v[:50] = 0.0
+    got = direction_indices(v)
+    angle = np.degrees(np.arctan2(-v[:, 1], v[:, 0])) % 360  # y grows south
+    want = np.floor((angle + 22.5) / 45).astype(int) % 8 + 1  # sector from east, CCW
+    want[(v == 0).all(axis=1)] = 0
+    np.testing.assert_array_equal(got, want)
