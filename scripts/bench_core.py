@@ -29,16 +29,17 @@ from fake_massim.tomlconfig import load_config  # noqa: E402
 from herdteam.protocol.messages import ALL_DIRECTIONS  # noqa: E402
 
 
-def run(steps: int, seed: int) -> float:
+def run(steps: int, seed: int) -> tuple[float, float]:
+    """(steps per wall-clock second, steps per CPU second of this process)."""
     cfg = load_config(ROOT / "configs" / "scenario2.toml").with_changes(steps=steps, seed=seed)
     world = World(cfg, simulation_rng(cfg))
     n = cfg.n_agents
     picks = np.random.default_rng(seed).integers(0, 9, size=(steps, n)).tolist()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for row in picks:
         world.perceptions(deadline=0)
         world.step([ALL_DIRECTIONS[i] for i in row])
-    return steps / (time.perf_counter() - start)
+    return steps / (time.perf_counter() - start), steps / (time.process_time() - cpu)
 
 
 def main() -> None:
@@ -53,7 +54,9 @@ def main() -> None:
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
         return
     run(200, 99)  # warm caches and imports
-    rates = [run(args.steps, seed) for seed in range(args.repeats)]
+    results = [run(args.steps, seed) for seed in range(args.repeats)]
+    rates = [wall for wall, _ in results]
+    cpu_rates = [cpu for _, cpu in results]
     print(
         f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
         f"cpu_count={os.cpu_count()} | python {platform.python_version()} | "
@@ -63,7 +66,12 @@ def main() -> None:
         f"scenario2 (100x100, 400 cows, 6 agents, 6 perceptions/step), {args.steps} steps "
         f"x {args.repeats}: " + ", ".join(f"{r:.0f}" for r in rates)
     )
-    print(f"median: {statistics.median(rates):.0f} steps/s (target >= 2000)")
+    print(
+        f"median: {statistics.median(rates):.0f} steps/s wall-clock (target >= 2000); "
+        f"{statistics.median(cpu_rates):.0f} steps per CPU-second "
+        f"(differs from wall-clock when other processes share the cores; load average "
+        f"{os.getloadavg()[0]:.2f})"
+    )
 
 
 if __name__ == "__main__":
