@@ -69,35 +69,42 @@ class TeamView:
         step = max(p.step for p in perceptions.values())
         self.step = step
         self.allies = {name: p.position for name, p in perceptions.items()}
+        # All perceived cells of the step at once: one concatenation, then grid writes.
+        xs = np.concatenate([p.xs for p in perceptions.values()])
+        ys = np.concatenate([p.ys for p in perceptions.values()])
+        cs = np.concatenate([p.contents for p in perceptions.values()])
+        keep = ((cs & _UNKNOWN) == 0) & (xs >= 0) & (xs < self.width)
+        keep &= (ys >= 0) & (ys < self.height)
+        xs, ys, cs = xs[keep], ys[keep], cs[keep]
         seen_now = np.zeros((self.width, self.height), dtype=np.bool_)
+        seen_now[xs, ys] = True
+        obstacle = (cs & _OBSTACLE) != 0
+        self.obstacles[xs[obstacle], ys[obstacle]] = True
         cow_now = np.zeros_like(seen_now)
-        enemies: set[tuple[int, int]] = set()
-        for p in perceptions.values():
-            known = (p.contents & _UNKNOWN) == 0
-            xs, ys, cs = p.xs[known], p.ys[known], p.contents[known]
-            inside = (xs >= 0) & (xs < self.width) & (ys >= 0) & (ys < self.height)
-            xs, ys, cs = xs[inside], ys[inside], cs[inside]
-            seen_now[xs, ys] = True
-            self.obstacles[xs, ys] |= (cs & _OBSTACLE) != 0
-            cow_now[xs, ys] |= (cs & _COW) != 0
-            em = (cs & _ENEMY) != 0
-            enemies.update(zip(xs[em].tolist(), ys[em].tolist(), strict=True))
-            for cow_id, cx, cy in p.cows:
-                self._remember_cow(cow_id, cx, cy, p.step)
+        cow = (cs & _COW) != 0
+        cow_now[xs[cow], ys[cow]] = True
+        em = (cs & _ENEMY) != 0
+        self.enemies = sorted(set(zip(xs[em].tolist(), ys[em].tolist(), strict=True)))
         self.last_seen[seen_now] = step
-        self.enemies = sorted(enemies)
+        self._remember_cows(perceptions)
         self._forget_moved_cows(step, seen_now, cow_now)
 
-    def _remember_cow(self, cow_id: str, x: int, y: int, step: int) -> None:
-        idx = self._cow_index.get(cow_id)
-        if idx is None:
-            idx = len(self._cow_ids)
-            self._cow_index[cow_id] = idx
-            self._cow_ids.append(cow_id)
-            self._cow_xy = np.vstack([self._cow_xy, np.zeros((1, 2), dtype=np.int32)])
-            self._cow_seen = np.append(self._cow_seen, np.int32(-1))
-        self._cow_xy[idx] = (x, y)
-        self._cow_seen[idx] = step
+    def _remember_cows(self, perceptions: Mapping[str, Perception]) -> None:
+        sightings = [(c, p.step) for p in perceptions.values() for c in p.cows]
+        if not sightings:
+            return
+        index = self._cow_index
+        new = [c[0] for c, _ in sightings if c[0] not in index]
+        if new:
+            for cid in dict.fromkeys(new):  # first-seen order, no repeats
+                index[cid] = len(self._cow_ids)
+                self._cow_ids.append(cid)
+            grow = len(self._cow_ids) - len(self._cow_seen)
+            self._cow_xy = np.vstack([self._cow_xy, np.zeros((grow, 2), dtype=np.int32)])
+            self._cow_seen = np.concatenate([self._cow_seen, np.full(grow, -1, np.int32)])
+        idx = np.fromiter((index[c[0]] for c, _ in sightings), dtype=np.intp, count=len(sightings))
+        self._cow_xy[idx] = [(c[1], c[2]) for c, _ in sightings]
+        self._cow_seen[idx] = [s for _, s in sightings]
 
     def _forget_moved_cows(self, step: int, seen_now: BoolGrid, cow_now: BoolGrid) -> None:
         if not len(self._cow_seen):
