@@ -14,16 +14,16 @@ from herdteam.learning.messages import (
     MessageBus,
     QTableReport,
 )
-from herdteam.learning.qlearning import QTables
+from herdteam.learning.qlearning import CellUpdate, QTables
 from herdteam.learning.transfer import merge_count_weighted
 
 
 def test_eq5_by_hand_with_unvisited_pairs_and_one_dominant_agent() -> None:
     cm = ConflictManager(3, (1, 2, 2))
     # Agent 0 visited (0,0) three times (Q=1), agent 1 once (Q=5); agent 2 owns (1,1) alone.
-    cm.record(0, QTableReport.of("a0", [(0, 0, 0, 1.0, 3)]))
-    cm.record(1, QTableReport.of("a1", [(0, 0, 0, 5.0, 1)]))
-    cm.record(2, QTableReport.of("a2", [(0, 1, 1, -2.0, 7)]))
+    cm.record(0, QTableReport("a0", (CellUpdate(0, 0, 0, 1.0, 3),)))
+    cm.record(1, QTableReport("a1", (CellUpdate(0, 0, 0, 5.0, 1),)))
+    cm.record(2, QTableReport("a2", (CellUpdate(0, 1, 1, -2.0, 7),)))
     merged = cm.merge()
     got = dict(
         zip(
@@ -62,8 +62,8 @@ def test_incremental_merge_equals_full_eq5_every_step(seed: int) -> None:
                 c = t.update(
                     b, s, a, float(rng.normal()), t.value(b, int(rng.integers(40))), 0.3, 0.9
                 )
-                cells.append((c.behaviour, c.state, c.action, c.q, c.m))
-            cm.record(i, QTableReport.of(f"a{i}", cells))
+                cells.append(c)
+            cm.record(i, QTableReport(f"a{i}", tuple(cells)))
         qs = np.stack([t.q for t in agents]).reshape(n, -1, 9)
         ms = np.stack([t.m for t in agents]).reshape(n, -1, 9)
         full = merge_count_weighted(qs, ms).reshape(shape)
@@ -102,11 +102,11 @@ def test_algorithm1_broadcasts_merged_tables_when_all_reported() -> None:
     coord, bus, inbox = _coordinator()
     handlers = {"coordinator": coord.receive}
     handlers.update({f"a{i}": inbox[i].append for i in range(3)})
-    bus.send("coordinator", QTableReport.of("a0", [(1, 2, 3, 4.0, 2)]))
-    bus.send("coordinator", QTableReport.of("a1", []))
+    bus.send("coordinator", QTableReport("a0", (CellUpdate(1, 2, 3, 4.0, 2),)))
+    bus.send("coordinator", QTableReport("a1"))
     bus.deliver(handlers)
     assert coord.counter2 == 2 and all(not box for box in inbox)
-    bus.send("coordinator", QTableReport.of("a2", [(1, 2, 3, 1.0, 2)]))
+    bus.send("coordinator", QTableReport("a2", (CellUpdate(1, 2, 3, 1.0, 2),)))
     bus.deliver(handlers)
     assert coord.counter2 == 0  # line 20
     for box in inbox:

@@ -129,6 +129,17 @@ def test_clusters_by_chebyshev_threshold() -> None:
     assert cluster_labels(pos, 2).tolist() == [0, 1, 2, 3, 3, 5]
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_cluster_labels_match_brute_force_components(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    pos = rng.integers(0, 40, size=(150, 2))  # with shared cells
+    adj = np.abs(pos[:, None, :] - pos[None, :, :]).max(axis=2) <= 3
+    want = np.arange(len(pos))
+    for _ in range(len(pos)):
+        want = np.where(adj, want[None, :], len(pos)).min(axis=1)
+    assert cluster_labels(pos, 3).tolist() == want.tolist()
+
+
 def test_most_populous_cluster_is_the_herd() -> None:
     cows = [("a", 0, 0), ("b", 1, 1), ("c", 30, 30), ("d", 31, 30), ("e", 32, 31)]
     herd = detect_herd(cows, 3, (0, 0))

@@ -32,13 +32,13 @@ from herdteam.cowmodel import (
     CODE_OBSTACLE,
     CODE_OFFGRID,
     DIRECTION_OFFSETS,
+    BoardSight,
     CowWeights,
     direction_indices,
-    vectors_from_codes,
     weight_tables,
 )
 from herdteam.learning.herd import Herd
-from herdteam.protocol.messages import Direction
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -110,31 +110,17 @@ def frame_for(
 
 
 class CowBoard:
-    """The team's belief of the board as cow-algorithm codes, padded, built once a step."""
+    """The team's belief of the board as cow-algorithm codes, padded; one per simulation,
+    refreshed in place each step (so the cow-sight window view is made only once)."""
 
-    def __init__(
-        self,
-        weights: CowWeights,
-        obstacles: npt.NDArray[np.bool_],
-        cow_cells: Sequence[tuple[int, int]],
-        agent_cells: Sequence[tuple[int, int]],
-    ) -> None:
+    def __init__(self, weights: CowWeights, width: int, height: int) -> None:
         self.weights = weights
-        self.kernel = weights.kernel
-        r = self.kernel.radius
+        r = weights.radius
         self.pad = r
-        w, h = obstacles.shape
-        codes = np.full((w + 2 * r, h + 2 * r), CODE_OFFGRID, dtype=np.uint8)
-        inner = codes[r : r + w, r : r + h]
-        inner[...] = obstacles.astype(np.uint8) * CODE_OBSTACLE
-        for cells, code in ((cow_cells, CODE_COW), (agent_cells, CODE_AGENT)):
-            if len(cells):
-                arr = np.asarray(cells, dtype=np.intp).reshape(-1, 2)
-                ok = (arr[:, 0] >= 0) & (arr[:, 0] < w) & (arr[:, 1] >= 0) & (arr[:, 1] < h)
-                arr = arr[ok]
-                inner[arr[:, 0], arr[:, 1]] |= np.uint8(code)
-        self.codes = codes
-        self.far, self.near = weight_tables(
+        self.codes = np.full((width + 2 * r, height + 2 * r), CODE_OFFGRID, dtype=np.uint8)
+        self._inner = self.codes[r : r + width, r : r + height]
+        self._inner[...] = 0
+        far, near = weight_tables(
             weights,
             size=16,
             agent_bits=CODE_AGENT,
@@ -142,62 +128,147 @@ class CowBoard:
             obstacle_bits=CODE_OBSTACLE,
             offgrid_bits=CODE_OFFGRID,
         )
+        self._sight = BoardSight(self.codes, r, weights, far, near)
+
+    @classmethod
+    def of(
+        cls,
+        weights: CowWeights,
+        obstacles: npt.NDArray[np.bool_],
+        cow_cells: Sequence[tuple[int, int]],
+        agent_cells: Sequence[tuple[int, int]],
+    ) -> CowBoard:
+        board = cls(weights, *obstacles.shape)
+        board.update(obstacles, cow_cells, agent_cells)
+        return board
+
+    def update(
+        self,
+        obstacles: npt.NDArray[np.bool_],
+        cow_cells: Sequence[tuple[int, int]],
+        agent_cells: Sequence[tuple[int, int]],
+    ) -> None:
+        inner = self._inner
+        np.multiply(obstacles, np.uint8(CODE_OBSTACLE), out=inner, casting="unsafe")
+        w, h = inner.shape
+        for cells, code in ((cow_cells, CODE_COW), (agent_cells, CODE_AGENT)):
+            if len(cells):
+                arr = np.asarray(cells, dtype=np.intp).reshape(-1, 2)
+                ok = (arr[:, 0] >= 0) & (arr[:, 0] < w) & (arr[:, 1] >= 0) & (arr[:, 1] < h)
+                arr = arr[ok]
+                inner[arr[:, 0], arr[:, 1]] |= np.uint8(code)
 
     def vectors(self, positions: npt.NDArray[np.int64]) -> FloatArray:
+        """Cow-algorithm vectors (n, 2) of cows at ``positions`` on this board."""
         xs = positions[:, 0].astype(np.intp)
         ys = positions[:, 1].astype(np.intp)
-        return vectors_from_codes(self.codes, self.pad, xs, ys, self.kernel, self.far, self.near)
+        return self._sight.vectors(xs, ys)
 
 
-def _predict_features(
+@dataclass(frozen=True, slots=True, eq=False)
+class MapRequest:
+    """One agent's Q-table action waiting to be mapped (batched over the team per step).
+
+    ``feasible[j]``: may the agent take ``ALL_DIRECTIONS[j]`` (skip is always feasible).
+    """
+
+    rel: int
+    frame: Frame
+    agent: tuple[int, int]
+    gcm: tuple[float, float]
+    herd_positions: npt.NDArray[np.int64]
+    target: tuple[float, float]
+    feasible: tuple[bool, ...]
+
+
+def map_actions(
+    requests: Sequence[MapRequest], board: CowBoard, weights: CowWeights
+) -> list[Direction]:
+    """MapAction() of Algorithm 2 line 28 for several agents at once.
+
+    For each request, candidate 0 is the intended continuous move ``agent + u`` and
+    candidates 1..9 the compass moves in ``ALL_DIRECTIONS`` order. The herd's reaction is
+    predicted for the cows within the agent's influence (Chebyshev <= cow sight + 1): their
+    cow-algorithm vector on the current board, minus the agent's current cell, plus the
+    agent at the candidate cell. Cows farther away react the same to every candidate and
+    are taken as static. A cow moves one step in three, so a predicted cow move shifts the
+    GCM by a third of a cell over the herd size.
+    """
+    out: list[Direction] = [Direction.SKIP] * len(requests)
+    todo = [i for i, r in enumerate(requests) if r.rel != REL_SKIP]
+    if not todo:
+        return out
+    reqs = [requests[i] for i in todo]
+    n = len(reqs)
+    agent = np.array([r.agent for r in reqs], dtype=np.float64)
+    gcm = np.array([r.gcm for r in reqs], dtype=np.float64)
+    target = np.array([r.target for r in reqs], dtype=np.float64)
+    size = np.array([len(r.herd_positions) for r in reqs], dtype=np.float64)
+    ideal = np.array([r.frame.world(r.rel) for r in reqs], dtype=np.float64)
+    cand = np.empty((n, 10, 2), dtype=np.float64)
+    cand[:, 0] = agent + ideal
+    cand[:, 1:] = agent[:, None, :] + DIRECTION_OFFSETS[None, :, :]
+    shift = _herd_shift(reqs, agent, cand, board, weights)
+    gcm2 = gcm[:, None, :] + shift * (_COW_MOVE_SHARE / size)[:, None, None]
+    d_at = np.hypot(cand[..., 0] - target[:, None, 0], cand[..., 1] - target[:, None, 1])
+    va = cand - gcm2
+    vt = target[:, None, :] - gcm2
+    d_ac = np.hypot(va[..., 0], va[..., 1])
+    nt = np.hypot(vt[..., 0], vt[..., 1])
+    den = d_ac * nt
+    cosang = (va * vt).sum(axis=2) / np.where(den > 0, den, 1.0)
+    ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+    # Angle differences as arc length at the herd distance: cells, like the distances.
+    arc = np.maximum(1.0, d_ac[:, :1])
+    cost = (
+        (d_at[:, 1:] - d_at[:, :1]) ** 2
+        + (d_ac[:, 1:] - d_ac[:, :1]) ** 2
+        + ((ang[:, 1:] - ang[:, :1]) * arc) ** 2
+    )
+    feasible = np.array([r.feasible for r in reqs], dtype=np.bool_)
+    cost = np.where(feasible, cost, np.inf)
+    best = np.argmin(cost, axis=1).tolist()
+    for k, i in enumerate(todo):
+        out[i] = ALL_DIRECTIONS[best[k]]
+    return out
+
+
+def _herd_shift(
+    reqs: Sequence[MapRequest],
+    agent: FloatArray,
     cand: FloatArray,
-    agent: tuple[int, int],
-    herd: Herd,
-    base: FloatArray,
-    target: tuple[float, float],
+    board: CowBoard,
     weights: CowWeights,
 ) -> FloatArray:
-    """(K, 3) predicted (D_at, D_ac, alpha_rad) after the agent goes to each candidate."""
-    pos = herd.positions.astype(np.float64)
+    """(n, 10, 2) summed predicted cow displacement (cells) of each agent's herd."""
+    n = len(reqs)
+    shift = np.zeros((n, 10, 2), dtype=np.float64)
     r = weights.radius
-    ax, ay = agent
-    cheb = np.maximum(np.abs(pos[:, 0] - ax), np.abs(pos[:, 1] - ay))
-    near = np.flatnonzero(cheb <= r + 1)
-    base_idx = direction_indices(base)
-    shift_all = DIRECTION_OFFSETS[base_idx].sum(axis=0).astype(np.float64)
-    k = len(cand)
-    shift = np.broadcast_to(shift_all, (k, 2)).copy()
-    if len(near):
-        np_ = pos[near]
-        dw = weights.agent - weights.empty
-        # Leaving the current cell: its agent weight becomes an empty cell's weight.
-        d_old = np.array([ax, ay], dtype=np.float64) - np_
-        n_old = np.hypot(d_old[:, 0], d_old[:, 1])
-        in_old = (np.abs(d_old).max(axis=1) <= r) & (n_old > 0)
-        old_term = np.where(
-            in_old[:, None], -dw * d_old / np.where(n_old > 0, n_old, 1)[:, None], 0
-        )
-        d_new = cand[:, None, :] - np_[None, :, :]
-        n_new = np.hypot(d_new[..., 0], d_new[..., 1])
-        in_new = (np.abs(d_new).max(axis=2) <= r) & (n_new > 1e-9)
-        new_term = np.where(
-            in_new[..., None], dw * d_new / np.where(n_new > 1e-9, n_new, 1)[..., None], 0
-        )
-        stay = np.hypot(cand[:, 0] - ax, cand[:, 1] - ay) < 1e-9
-        v = base[near][None, :, :] + np.where(stay[:, None, None], 0.0, old_term[None] + new_term)
-        idx = direction_indices(v.reshape(-1, 2)).reshape(k, len(near))
-        moved = DIRECTION_OFFSETS[idx].sum(axis=1)
-        shift += moved - DIRECTION_OFFSETS[base_idx[near]].sum(axis=0)
-    gcm = np.asarray(herd.gcm) + shift * (_COW_MOVE_SHARE / herd.size)
-    tx, ty = target
-    d_at = np.hypot(cand[:, 0] - tx, cand[:, 1] - ty)
-    va = cand - gcm
-    vt = np.array([tx, ty]) - gcm
-    d_ac = np.hypot(va[:, 0], va[:, 1])
-    nt = np.hypot(vt[:, 0], vt[:, 1])
-    cosang = (va * vt).sum(axis=1) / np.where((d_ac * nt) > 0, d_ac * nt, 1.0)
-    ang = np.arccos(np.clip(cosang, -1.0, 1.0))
-    return np.stack([d_at, d_ac, ang], axis=1)
+    pos = np.concatenate([q.herd_positions for q in reqs])
+    owner = np.repeat(np.arange(n), [len(q.herd_positions) for q in reqs])
+    cheb = np.abs(pos - agent[owner]).max(axis=1)
+    near = cheb <= r + 1
+    if not near.any():
+        return shift
+    pos, owner = pos[near], owner[near]
+    base = board.vectors(pos)
+    base_off = DIRECTION_OFFSETS[direction_indices(base)]
+    dw = weights.agent - weights.empty
+    cows = pos.astype(np.float64)
+    d_old = agent[owner] - cows
+    n_old = np.hypot(d_old[:, 0], d_old[:, 1])
+    in_old = (np.abs(d_old).max(axis=1) <= r) & (n_old > 0)
+    old_term = np.where(in_old[:, None], -dw * d_old / np.maximum(n_old, 1e-9)[:, None], 0.0)
+    d_new = cand[owner] - cows[:, None, :]
+    n_new = np.hypot(d_new[..., 0], d_new[..., 1])
+    in_new = (np.abs(d_new).max(axis=2) <= r) & (n_new > 1e-9)
+    new_term = np.where(in_new[..., None], dw * d_new / np.maximum(n_new, 1e-9)[..., None], 0.0)
+    v = base[:, None, :] + old_term[:, None, :] + new_term
+    v[:, 1] = base  # candidate 1 is skip: the board as it is
+    idx = direction_indices(v.reshape(-1, 2)).reshape(len(pos), 10)
+    moved = DIRECTION_OFFSETS[idx] - base_off[:, None, :]
+    np.add.at(shift, owner, moved.astype(np.float64))
+    return shift
 
 
 def map_action(
@@ -206,29 +277,13 @@ def map_action(
     agent: tuple[int, int],
     herd: Herd,
     target: tuple[float, float],
-    base: FloatArray,
+    board: CowBoard,
     moves: Sequence[Direction],
     weights: CowWeights,
 ) -> Direction:
-    """MapAction() of Algorithm 2 line 28.
-
-    ``base``: the cow-algorithm vectors of ``herd``'s cows on the current board (the agent
-    at its current cell), from :meth:`CowBoard.vectors`. ``moves``: feasible compass moves
-    (skip is always added).
-    """
-    if rel == REL_SKIP:
-        return Direction.SKIP
-    options = [Direction.SKIP, *[m for m in moves if m is not Direction.SKIP]]
-    ux, uy = frame.world(rel)
-    ax, ay = agent
-    cand = np.empty((len(options) + 1, 2), dtype=np.float64)
-    cand[0] = (ax + ux, ay + uy)
-    for i, m in enumerate(options, start=1):
-        cand[i] = (ax + m.dx, ay + m.dy)
-    feats = _predict_features(cand, agent, herd, base, target, weights)
-    want = feats[0]
-    diff = feats[1:] - want
-    # Angle difference as arc length at the herd distance: cells, like the other two.
-    diff[:, 2] *= max(1.0, float(want[1]))
-    cost = (diff * diff).sum(axis=1)
-    return options[int(np.argmin(cost))]
+    """One agent's MapAction(); ``moves`` are the feasible compass moves."""
+    ok = set(moves) | {Direction.SKIP}
+    req = MapRequest(
+        rel, frame, agent, herd.gcm, herd.positions, target, tuple(d in ok for d in ALL_DIRECTIONS)
+    )
+    return map_actions([req], board, weights)[0]

@@ -11,6 +11,7 @@ from herdteam.cowmodel import CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.entrances import Corral
+from herdteam.learning.herd import TeamSightings
 from herdteam.learning.state import StateSpace
 from herdteam.teamview import TeamView
 
@@ -42,8 +43,11 @@ class StepContext:
     agent_cells: list[tuple[int, int]]
     reward: float
     epsilon: float
+    cows: dict[str, tuple[int, int]]  # this step's sightings outside the own corral
+    board: CowBoard  # the team's persistent board, refreshed on first use in a step
     herd_holders: list[tuple[int, int]] = field(default_factory=list)
-    _board: CowBoard | None = None
+    _board_fresh: bool = False
+    _sightings: TeamSightings | None = None
 
     def is_blocked(self, x: int, y: int) -> bool:
         """Would a move into (x, y) fail? Off-grid, a known obstacle, or occupied now."""
@@ -53,12 +57,17 @@ class StepContext:
         return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
 
     def cow_board(self) -> CowBoard:
-        """The cow-algorithm board of this step, built on first use."""
-        if self._board is None:
-            self._board = CowBoard(
-                self.settings.weights, self.view.obstacles, self.cow_cells, self.agent_cells
-            )
-        return self._board
+        """The cow-algorithm board of this step (refreshed on first use)."""
+        if not self._board_fresh:
+            self.board.update(self.view.obstacles, self.cow_cells, self.agent_cells)
+            self._board_fresh = True
+        return self.board
+
+    def sightings(self) -> TeamSightings:
+        """This step's cows clustered once for every herd detector."""
+        if self._sightings is None:
+            self._sightings = TeamSightings(self.cows, self.settings.config.cluster_threshold)
+        return self._sightings
 
     @property
     def blocked(self) -> Callable[[int, int], bool]:

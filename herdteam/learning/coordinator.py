@@ -53,7 +53,7 @@ class ConflictManager:
         self.q: FloatArray = np.zeros((n_agents, *shape), dtype=np.float64)
         self.m: CountArray = np.zeros((n_agents, *shape), dtype=np.int64)
         self.merged: FloatArray = np.zeros(shape, dtype=np.float64)
-        self._touched: list[tuple[npt.NDArray[np.intp], ...]] = []
+        self._touched: list[tuple[int, int, int]] = []
 
     def load(self, q: FloatArray, m: CountArray) -> MergedQTable:
         """Start from given per-agent tables: one full Eq. 5 over everything."""
@@ -70,23 +70,21 @@ class ConflictManager:
 
     def record(self, agent: int, report: QTableReport) -> None:
         """Algorithm 1 line 17: fold one agent's changed cells into the tables."""
-        if not len(report):
-            return
-        idx = (report.behaviours, report.states, report.actions)
-        self.q[(agent, *idx)] = report.q
-        self.m[(agent, *idx)] = report.m
-        self._touched.append(idx)
+        q, m = self.q[agent], self.m[agent]
+        for c in report.cells:
+            key = (c.behaviour, c.state, c.action)
+            q[key] = c.q
+            m[key] = c.m
+            self._touched.append(key)
 
     def merge(self) -> MergedQTable:
         """Eq. 5 on every cell touched since the last merge; all mirrors adopt the result."""
         if not self._touched:
             e = np.zeros(0, dtype=np.intp)
             return MergedQTable(e, e, e, np.zeros(0))
-        b = np.concatenate([t[0] for t in self._touched])
-        s = np.concatenate([t[1] for t in self._touched])
-        a = np.concatenate([t[2] for t in self._touched])
+        cells = np.array(self._touched, dtype=np.intp).T
         self._touched.clear()
-        flat = np.unique(np.ravel_multi_index((b, s, a), self.shape))
+        flat = np.unique(np.ravel_multi_index((cells[0], cells[1], cells[2]), self.shape))
         b, s, a = np.unravel_index(flat, self.shape)
         q = self.q[:, b, s, a]
         m = self.m[:, b, s, a]

@@ -140,7 +140,13 @@ def nearest_entrance(entrances: Sequence[Entrance], point: tuple[float, float]) 
     """The target: the entrance nearest (Euclidean) to the herd's centre."""
     if not entrances:
         raise ValueError("no entrances")
-    return min(entrances, key=lambda e: math.hypot(e.x - point[0], e.y - point[1]))
+    best, best_d = entrances[0], math.inf
+    px, py = point
+    for e in entrances:
+        d = (e.x - px) ** 2 + (e.y - py) ** 2
+        if d < best_d:
+            best, best_d = e, d
+    return best
 
 
 def zone_of(corral: Corral, entrance: Entrance, point: tuple[float, float]) -> Zone:

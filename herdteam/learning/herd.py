@@ -48,24 +48,55 @@ class Herd:
 def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     """Connected-component labels (label = smallest member index) under Chebyshev <= t.
 
-    Label propagation with pointer jumping on the n x n adjacency matrix: n is what one
-    agent sees (tens of cows), so this is a handful of small array passes.
+    Neighbours come from one gather on a scratch grid of cow indices (a (2t+1)^2 window
+    per cow, so the cost grows with n, not n^2); components by min-label propagation with
+    pointer jumping, a handful of passes.
     """
     pos = np.asarray(positions, dtype=np.int64).reshape(-1, 2)
     n = len(pos)
     labels = np.arange(n, dtype=np.int64)
     if n <= 1:
         return labels
-    dx = np.abs(pos[:, None, 0] - pos[None, :, 0])
-    dy = np.abs(pos[:, None, 1] - pos[None, :, 1])
-    adj = np.maximum(dx, dy) <= threshold
-    big = np.int64(n)
+    t = int(threshold)
+    lo = pos.min(axis=0) - t
+    rel = pos - lo
+    w, h = int(rel[:, 0].max()) + t + 1, int(rel[:, 1].max()) + t + 1
+    grid = np.full((w, h), -1, dtype=np.int64)
+    grid[rel[:, 0], rel[:, 1]] = labels
+    if (grid[rel[:, 0], rel[:, 1]] != labels).any():
+        # Several cows on one cell (start cells may be shared): cluster the cells.
+        key = rel[:, 0] * h + rel[:, 1]
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        cell_labels = cluster_labels(pos[first], threshold)
+        comp = np.asarray(first[cell_labels][inverse.reshape(-1)], dtype=np.int64)
+        smallest = np.full(n, n, dtype=np.int64)
+        np.minimum.at(smallest, comp, labels)
+        return smallest[comp]
+    off = _window_offsets(t, h)
+    flat = grid.reshape(-1)
+    nb = flat[(rel[:, 0] * h + rel[:, 1])[:, None] + off[None, :]]
+    nb = np.where(nb >= 0, nb, labels[:, None])
     while True:
-        new = np.where(adj, labels[None, :], big).min(axis=1)
+        new = labels[nb].min(axis=1)
         new = new[new]  # pointer jumping: adopt the label's label
         if np.array_equal(new, labels):
             return labels
         labels = new
+
+
+_OFFSET_CACHE: dict[tuple[int, int], IntArray] = {}
+
+
+def _window_offsets(t: int, h: int) -> IntArray:
+    key = (t, h)
+    off = _OFFSET_CACHE.get(key)
+    if off is None:
+        d = np.arange(-t, t + 1)
+        off = (d[:, None] * h + d[None, :]).reshape(-1).astype(np.int64)
+        if len(_OFFSET_CACHE) > 256:
+            _OFFSET_CACHE.clear()
+        _OFFSET_CACHE[key] = off
+    return off
 
 
 def detect_herd(
@@ -84,21 +115,55 @@ def detect_herd(
         return None
     pos = np.array([(x, y) for _, x, y in cows], dtype=np.int64)
     labels = cluster_labels(pos, threshold)
-    uniq, counts = np.unique(labels, return_counts=True)
-    best = counts.max()
-    candidates = uniq[counts == best]
+    counts = np.bincount(labels, minlength=len(pos))
+    candidates = np.flatnonzero(counts == counts.max())
+    chosen = int(candidates[0])
     if len(candidates) > 1:
-        ax, ay = agent
-
-        def centre_distance(lab: np.int64) -> float:
-            m = pos[labels == lab].mean(axis=0)
-            return float((m[0] - ax) ** 2 + (m[1] - ay) ** 2)
-
-        chosen = min(candidates, key=centre_distance)
-    else:
-        chosen = candidates[0]
+        # Tie: the cluster whose centre is nearest the agent.
+        c = counts[candidates].astype(np.float64)
+        cx = np.bincount(labels, weights=pos[:, 0], minlength=len(pos))[candidates] / c
+        cy = np.bincount(labels, weights=pos[:, 1], minlength=len(pos))[candidates] / c
+        chosen = int(candidates[int(np.argmin((cx - agent[0]) ** 2 + (cy - agent[1]) ** 2))])
     members = np.flatnonzero(labels == chosen)
     return Herd.of([cows[i][0] for i in members.tolist()], pos[members])
+
+
+class TeamSightings:
+    """This step's cows as the whole team sees them, clustered once for all detectors.
+
+    The paper's detector clusters what one agent sees. Clustering the pooled sightings once
+    and letting each agent keep only the cows *it* sees gives the same clusters whenever a
+    cluster's links lie inside the agent's view, costs one clustering per step instead of
+    six, and may additionally join two of the agent's clusters through a cow only an ally
+    sees (the team shares its perceptions anyway). Cows in the own corral are left out.
+    """
+
+    def __init__(self, cows: dict[str, tuple[int, int]], threshold: int) -> None:
+        self.ids = list(cows)
+        self.index = {cow: i for i, cow in enumerate(self.ids)}
+        self.positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
+        self.labels = cluster_labels(self.positions, threshold)
+
+    def herd_of(self, visible: Sequence[str], agent: tuple[int, int]) -> Herd | None:
+        """The most populous cluster among the agent's own visible cows (ties: nearest)."""
+        idx = [self.index[c] for c in visible if c in self.index]
+        if not idx:
+            return None
+        rows = np.array(idx, dtype=np.intp)
+        labels = self.labels[rows]
+        n = len(self.ids)
+        counts = np.bincount(labels, minlength=n)
+        candidates = np.flatnonzero(counts == counts.max())
+        chosen = int(candidates[0])
+        if len(candidates) > 1:
+            pos = self.positions[rows]
+            c = counts[candidates].astype(np.float64)
+            cx = np.bincount(labels, weights=pos[:, 0], minlength=n)[candidates] / c
+            cy = np.bincount(labels, weights=pos[:, 1], minlength=n)[candidates] / c
+            d2 = (cx - agent[0]) ** 2 + (cy - agent[1]) ** 2
+            chosen = int(candidates[int(np.argmin(d2))])
+        members = rows[labels == chosen]
+        return Herd.of([self.ids[i] for i in members.tolist()], self.positions[members])
 
 
 def aggregate_herds(herds: Sequence[Herd]) -> Herd:

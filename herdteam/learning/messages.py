@@ -30,13 +30,13 @@ from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from herdteam.learning.entrances import Entrance
 from herdteam.learning.herd import Herd
+from herdteam.learning.qlearning import CellUpdate
 
 COORDINATOR = "coordinator"
 
@@ -65,47 +65,15 @@ class Entrances:
     entrances: tuple[Entrance, ...]
 
 
-def _frozen(a: npt.ArrayLike, dtype: type) -> Any:
-    arr: npt.NDArray[Any] = np.array(a, dtype=dtype).reshape(-1)
-    arr.flags.writeable = False
-    return arr
-
-
-@dataclass(frozen=True, slots=True, eq=False)
+@dataclass(frozen=True, slots=True)
 class QTableReport:
     """The changed cells (behaviour, state, action) of one agent, with Q and own count."""
 
     sender: str
-    behaviours: IdxArray
-    states: IdxArray
-    actions: IdxArray
-    q: FloatArray
-    m: CountArray
-
-    @classmethod
-    def of(cls, sender: str, cells: list[tuple[int, int, int, float, int]]) -> QTableReport:
-        if not cells:
-            e = np.zeros(0)
-            return cls(
-                sender,
-                _frozen(e, np.intp),
-                _frozen(e, np.intp),
-                _frozen(e, np.intp),
-                _frozen(e, np.float64),
-                _frozen(e, np.int64),
-            )
-        b, s, a, q, m = zip(*cells, strict=True)
-        return cls(
-            sender,
-            _frozen(b, np.intp),
-            _frozen(s, np.intp),
-            _frozen(a, np.intp),
-            _frozen(q, np.float64),
-            _frozen(m, np.int64),
-        )
+    cells: tuple[CellUpdate, ...] = ()
 
     def __len__(self) -> int:
-        return len(self.q)
+        return len(self.cells)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

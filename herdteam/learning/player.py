@@ -24,17 +24,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from herdteam.learning.actionmap import frame_for, map_action
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.learning.actionmap import MapRequest, frame_for
 from herdteam.learning.behaviours import Behaviour, decompose
 from herdteam.learning.context import StepContext
 from herdteam.learning.entrances import (
     Entrance,
     EntranceScout,
-    nearest_entrance,
     zone_of,
 )
 from herdteam.learning.explore import Explorer
-from herdteam.learning.herd import Herd, aggregate_herds, detect_herd
+from herdteam.learning.herd import Herd, aggregate_herds
 from herdteam.learning.heuristics import exploration_action
 from herdteam.learning.messages import (
     COORDINATOR,
@@ -49,9 +51,11 @@ from herdteam.learning.messages import (
     QTableReport,
 )
 from herdteam.learning.navigation import random_direction
-from herdteam.learning.qlearning import QTables, is_exploring
+from herdteam.learning.qlearning import CellUpdate, QTables, is_exploring
 from herdteam.learning.state import features
-from herdteam.protocol.messages import MOVES, Direction, Perception
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception
+
+_OFFSETS = tuple(d.offset for d in ALL_DIRECTIONS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +84,7 @@ class PlayerAgent:
         # Algorithm 2 lines 1-6 (the six tables are the rows of ``q``).
         self.detector = 0
         self.entrances: tuple[Entrance, ...] = entrances
+        self._entrance_xy = _positions(entrances)
         self.herd: Herd | None = None
         self.behaviour: Behaviour | None = None
         self.state: int | None = None
@@ -89,7 +94,7 @@ class PlayerAgent:
         self.scout: EntranceScout | None = None
         self.explorer = Explorer()
         self.pending: Pending | None = None
-        self.changed: list[tuple[int, int, int, float, int]] = []
+        self.changed: list[CellUpdate] = []
         # Cooperation state: the flag suppresses duplicate cooperation messages (Section 5).
         self.cooperating = False
         self.members: tuple[tuple[str, int, int], ...] = ()
@@ -108,6 +113,7 @@ class PlayerAgent:
         elif isinstance(message, Entrances):  # line 37
             if message.entrances:
                 self.entrances = message.entrances  # line 38
+                self._entrance_xy = _positions(message.entrances)
         elif isinstance(message, MergedQTable):  # line 40
             self.q.assign(
                 message.behaviours, message.states, message.actions, message.values
@@ -141,9 +147,7 @@ class PlayerAgent:
         """Line 21, first half: herd <- detecting herd (own view, corral cows excluded)."""
         if self.detector or self.perception is None:
             return
-        c = ctx.settings.corral
-        cows = [cw for cw in self.perception.cows if not c.contains(cw[1], cw[2])]
-        self.herd = detect_herd(cows, ctx.settings.config.cluster_threshold, self.pos)
+        self.herd = ctx.sightings().herd_of([c[0] for c in self.perception.cows], self.pos)
 
     def join(self, leader: str) -> None:
         """Ask ``leader`` to cooperate on our herd (once per step: the flag)."""
@@ -168,8 +172,9 @@ class PlayerAgent:
             )
         self._joins.clear()
 
-    def decide(self, ctx: StepContext) -> Direction:
-        """Algorithm 2 lines 8-31 for this step; returns the action to submit."""
+    def decide(self, ctx: StepContext) -> Direction | MapRequest:
+        """Algorithm 2 lines 8-31 for this step: the action to submit, or a request to
+        map a Q-table action (the team maps all requests in one batch)."""
         if ctx.step <= 1:  # lines 8-10: step 1 only reports coordinates
             return random_direction(ctx.rng)  # line 5: Action <- RandomAction()
         if ctx.step >= ctx.settings.total_steps:  # line 11
@@ -199,10 +204,11 @@ class PlayerAgent:
         self.send(COORDINATOR, Entrances(self.name, found))  # line 17
         return random_direction(ctx.rng)  # line 5's random action (no submit in 16-18)
 
-    def _herd_step(self, ctx: StepContext, herd: Herd) -> Direction:
+    def _herd_step(self, ctx: StepContext, herd: Herd) -> MapRequest:
         s = ctx.settings
         cfg = s.config
-        target = nearest_entrance(self.entrances, herd.gcm)
+        d2 = ((self._entrance_xy - herd.gcm) ** 2).sum(axis=1)
+        target = self.entrances[int(np.argmin(d2))]  # the nearest entrance
         tpos = (float(target.x), float(target.y))
         zone = zone_of(s.corral, target, herd.gcm)
         group = len(self.members) >= 2
@@ -226,12 +232,13 @@ class PlayerAgent:
             )
         else:  # lines 27-28
             rel = self.q.greedy(behaviour.index, state, ctx.rng)
-        moves = [m for m in MOVES if not ctx.is_blocked(self.pos[0] + m.dx, self.pos[1] + m.dy)]
-        base = ctx.cow_board().vectors(herd.positions)
-        action = map_action(rel, frame, self.pos, herd, tpos, base, moves, s.weights)
+        x, y = self.pos
+        blocked = ctx.is_blocked
+        feasible = tuple(dx == dy == 0 or not blocked(x + dx, y + dy) for dx, dy in _OFFSETS)
         self.pending = Pending(behaviour, state, rel, potential)
         self.last_action_rel = rel
-        return action  # line 30
+        # Line 28's MapAction() runs batched over the team (actionmap.map_actions).
+        return MapRequest(rel, frame, self.pos, herd.gcm, herd.positions, tpos, feasible)
 
     def _learn(
         self, ctx: StepContext, behaviour: Behaviour | None, state: int | None, potential: float
@@ -255,9 +262,13 @@ class PlayerAgent:
         cell = self.q.update(
             p.behaviour.index, p.state, p.action, reward, next_value, cfg.alpha, cfg.gamma
         )
-        self.changed.append((cell.behaviour, cell.state, cell.action, cell.q, cell.m))
+        self.changed.append(cell)
 
     def report(self) -> None:
         """End of step: the changed Q-table cells to the coordinator (Fig. 2)."""
-        self.send(COORDINATOR, QTableReport.of(self.name, self.changed))
+        self.send(COORDINATOR, QTableReport(self.name, tuple(self.changed)))
         self.changed = []
+
+
+def _positions(entrances: tuple[Entrance, ...]) -> npt.NDArray[np.float64]:
+    return np.array([e.position for e in entrances], dtype=np.float64).reshape(-1, 2)

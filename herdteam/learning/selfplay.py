@@ -68,7 +68,7 @@ def play(config: WorldConfig, policy: TeamPolicy, seed: int, simulation: int = 0
         perceptions = {a.username: views[a.index] for a in mine}
         view.update(perceptions)
         actions = policy.act(view, perceptions)
-        world.step({a.index: actions.get(a.username) for a in mine})  # type: ignore[misc]
+        world.step({a.index: actions[a.username] for a in mine if a.username in actions})
         herded_sum += world.herded()[0]
     policy.end(world.scores[0])
     return PlayResult(config.steps, world.herded()[0], herded_sum / config.steps, world.scores[0])

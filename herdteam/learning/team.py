@@ -30,7 +30,7 @@ import numpy as np
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import QTableFileError
 from herdteam.learning import qtable_io
-from herdteam.learning.actionmap import N_ACTIONS
+from herdteam.learning.actionmap import N_ACTIONS, CowBoard, MapRequest, map_actions
 from herdteam.learning.behaviours import BEHAVIOURS
 from herdteam.learning.config import LearningConfig, RewardKind
 from herdteam.learning.context import Settings, StepContext
@@ -99,6 +99,7 @@ class LearningTeamPolicy:
         self.step = 0
         self._score = 0
         self._cow_ids: set[str] = set()
+        self._board = CowBoard(self.weights, sim.gsizex, sim.gsizey)
         self._started = True
 
     def end(self, score: int | None) -> None:
@@ -158,7 +159,8 @@ class LearningTeamPolicy:
             p.detect(ctx)
         self._cooperate(present, ctx)
         ctx.herd_holders = [p.pos for p in present if p.herd is not None]
-        actions = {p.name: p.decide(ctx) for p in present}
+        decisions = {p.name: p.decide(ctx) for p in present}
+        actions = self._map(decisions, ctx)
         self.bus.deliver(self._handlers)  # entrances found this step
         if self.config.transfer:
             for p in self.players:
@@ -173,15 +175,32 @@ class LearningTeamPolicy:
             self.decision_seconds.append(time.perf_counter() - t0)
         return actions
 
+    def _map(
+        self, decisions: Mapping[str, Direction | MapRequest], ctx: StepContext
+    ) -> dict[str, Direction]:
+        """Algorithm 2 line 28 for every agent with a Q-table action, in one batch."""
+        requests = [(n, d) for n, d in decisions.items() if isinstance(d, MapRequest)]
+        actions = {n: d for n, d in decisions.items() if isinstance(d, Direction)}
+        if requests:
+            mapped = map_actions([r for _, r in requests], ctx.cow_board(), self.weights)
+            actions.update({n: m for (n, _), m in zip(requests, mapped, strict=True)})
+        return actions
+
     def _context(self, view: TeamView, perceptions: Mapping[str, Perception]) -> StepContext:
         cfg = self.config
         score = max((p.score for p in perceptions.values()), default=self._score)
+        c = self.settings.corral
+        cows: dict[str, tuple[int, int]] = {}
         cow_cells: list[tuple[int, int]] = []
+        seen_ids = self._cow_ids
         for p in perceptions.values():
             for cow_id, x, y in p.cows:
-                self._cow_ids.add(cow_id)
                 cow_cells.append((x, y))
-        total = cfg.total_cows or max(1, len(self._cow_ids))
+                seen_ids.add(cow_id)
+                if not (c.x0 <= x <= c.x1 and c.y0 <= y <= c.y1):
+                    cows[cow_id] = (x, y)
+        # Estimate of the team's cows: every distinct id ever seen (corral ones included).
+        total = cfg.total_cows or max(1, len(self._cow_ids), score)
         if cfg.reward is RewardKind.GAIN:
             reward = 100.0 * (score - self._score) / total
         else:
@@ -201,6 +220,8 @@ class LearningTeamPolicy:
             agent_cells,
             reward,
             epsilon,
+            cows,
+            self._board,
         )
 
     def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:
