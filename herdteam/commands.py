@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
+import os
 from pathlib import Path
-from typing import Any
 
 from herdteam.policies import POLICIES
 
@@ -88,14 +87,6 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-record", action="store_true", help="do not record the sessions")
 
 
-def _not_built(name: str) -> Any:
-    def handler(args: argparse.Namespace) -> int:
-        print(f"herdteam: '{name}' is not built yet", file=sys.stderr)
-        return 1
-
-    return handler
-
-
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     run = sub.add_parser("run", help="play against a MASSIM 2008 server")
     run.add_argument("--team", required=True, help="team file (TOML), e.g. configs/team-2008.toml")
@@ -118,8 +109,111 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     _add_common(match)
     match.set_defaults(func=_cmd_match, policy=None)
 
-    for name, text in (
-        ("experiment", "run the paper's experiments"),
-        ("plot", "plot experiment results"),
-    ):
-        sub.add_parser(name, help=text).set_defaults(func=_not_built(name))
+    _add_experiment(sub)
+    plot = sub.add_parser("plot", help="figures from experiment results (needs matplotlib)")
+    plot.add_argument("dir", help="an experiment's --out folder")
+    plot.set_defaults(func=_cmd_plot)
+
+
+def _cmd_herding(args: argparse.Namespace) -> int:
+    from herdteam.experiments.herding import Condition, Job, aggregate, run_jobs, write_results
+
+    transfers = [args.transfer] if args.transfer is not None else [True, False]
+    heuristics = [args.heuristics] if args.heuristics is not None else [True]
+    conditions = [
+        Condition(s, ss, t, h)
+        for s in args.scenario
+        for ss in args.state_space
+        for t in transfers
+        for h in heuristics
+    ]
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    jobs = [Job(c, seed, args.steps, args.scoring) for c in conditions for seed in seeds]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = args.jobs or os.cpu_count() or 1
+    run_jobs(jobs, out, min(n, len(jobs)))
+    path = write_results(out, aggregate(out, conditions, seeds, args.steps, args.scoring))
+    print(f"{len(jobs)} games in {out}; results in {path}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from herdteam.experiments.compare import compare
+
+    text, path = compare(Path(args.dir))
+    print(text, end="")
+    print(f"(written to {path})")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from herdteam.errors import HerdteamError
+
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise HerdteamError(f"{folder}: no such results folder")
+    from herdteam.goalsearch.cli import is_goal_search_dir, plot_goal_search
+
+    if is_goal_search_dir(folder):
+        written = plot_goal_search(folder)
+    else:
+        from herdteam.experiments.plots import plot_herding
+
+        written = plot_herding(folder)
+    for path in written:
+        print(path)
+    return 0
+
+
+def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    exp = sub.add_parser("experiment", help="run the paper's experiments (in-process, no TCP)")
+    kinds = exp.add_subparsers(dest="experiment", metavar="EXPERIMENT")
+    kinds.required = True
+    h = kinds.add_parser("herding", help="Table 3 / Figs 8-14: knowledge transfer in herding")
+    h.add_argument(
+        "--scenario",
+        type=int,
+        nargs="+",
+        choices=(1, 2, 3),
+        default=[1],
+        help="Table 1 scenario(s)",
+    )
+    h.add_argument(
+        "--state-space",
+        type=int,
+        nargs="+",
+        choices=(1, 2),
+        default=[2],
+        help="Table 2 state space(s): 1 = d10/a5, 2 = d20/a10",
+    )
+    h.add_argument(
+        "--transfer",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="with (--transfer) or without (--no-transfer); default both",
+    )
+    h.add_argument(
+        "--heuristics",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="exploration heuristics of Section 3.4 (default on)",
+    )
+    h.add_argument("--steps", type=int, default=50000, help="steps per game (paper: 50,000)")
+    h.add_argument("--seeds", type=int, default=10, help="games (seeds) per condition")
+    h.add_argument("--first-seed", type=int, default=0)
+    h.add_argument(
+        "--scoring",
+        choices=("massim2011", "protocol2008"),
+        default=None,
+        help="override the scenario's scoring profile",
+    )
+    h.add_argument("--jobs", type=int, default=None, help="processes (default: the cores)")
+    h.add_argument("--out", required=True, help="results folder (resumable)")
+    h.set_defaults(func=_cmd_herding)
+    c = kinds.add_parser("compare", help="Table 3, jumpstart and transfer rate (Eq. 6)")
+    c.add_argument("dir", help="a herding --out folder")
+    c.set_defaults(func=_cmd_compare)
+    from herdteam.goalsearch.cli import add_goal_search_parser
+
+    add_goal_search_parser(kinds)

@@ -1,0 +1,352 @@
+"""The herding experiments of the paper (Tables 1-3, Figs 8-14), run in-process.
+
+A *condition* is (scenario, state space, transfer, heuristics); a *job* is one seed of a
+condition: one game on the scenario's map drawn with that seed, played by the same
+learning team as live play (``herdteam.learning``) through
+:func:`~herdteam.experiments.inprocess.play_inprocess`. Each finished job writes
+``DIR/<condition>/seed<k>.csv`` (step, success in percent) and ``seed<k>.json`` (its
+metrics and settings) atomically, so an interrupted run resumes where it stopped and the
+results do not depend on ``--jobs``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import tomllib
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.errors import ConfigError, HerdteamError
+from herdteam.experiments.metrics import curve_metrics, estimate
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+STATE_SPACES = {1: (10, 5), 2: (20, 10)}  # Table 2: (d, a)
+RESULTS = "results.json"
+KIND = "herding"
+
+
+@dataclass(frozen=True, slots=True)
+class Condition:
+    scenario: int
+    state_space: int
+    transfer: bool
+    heuristics: bool = True
+
+    @property
+    def key(self) -> str:
+        t = "transfer" if self.transfer else "notransfer"
+        h = "heur" if self.heuristics else "noheur"
+        return f"s{self.scenario}-ss{self.state_space}-{t}-{h}"
+
+    @property
+    def d_a(self) -> tuple[int, int]:
+        return STATE_SPACES[self.state_space]
+
+    def label(self) -> str:
+        t = "with transfer" if self.transfer else "no transfer"
+        h = "" if self.heuristics else ", no heuristics"
+        return f"scenario {self.scenario}, state space {self.state_space}, {t}{h}"
+
+    @classmethod
+    def from_key(cls, key: str) -> Condition:
+        try:
+            s, ss, t, h = key.split("-")
+            return cls(int(s[1:]), int(ss[2:]), t == "transfer", h == "heur")
+        except (ValueError, IndexError):
+            raise HerdteamError(f"{key!r} is not a condition folder name") from None
+
+
+#: Table 3's eight conditions, plus the two Fig. 14 needs (heuristics on/off).
+TABLE3 = tuple(
+    Condition(s, ss, t) for t in (True, False) for s, ss in ((1, 1), (1, 2), (2, 2), (3, 2))
+)
+FIG14 = (Condition(1, 2, True, False), Condition(1, 2, False, False))
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    condition: Condition
+    seed: int
+    steps: int
+    scoring: str | None = None  # None: the scenario file's
+
+    @property
+    def stem(self) -> str:
+        return f"seed{self.seed}"
+
+    def settings(self) -> dict[str, Any]:
+        d, a = self.condition.d_a
+        return {
+            "condition": self.condition.key,
+            "scenario": self.condition.scenario,
+            "state_space": self.condition.state_space,
+            "d": d,
+            "a": a,
+            "transfer": self.condition.transfer,
+            "heuristics": self.condition.heuristics,
+            "seed": self.seed,
+            "steps": self.steps,
+            "scoring": self.scoring,
+        }
+
+
+def scenario_config(scenario: int, seed: int, steps: int, scoring: str | None = None) -> Any:
+    """The scenario's world with its map drawn from ``seed`` (one map per seed)."""
+    from fake_massim.tomlconfig import parse_config
+
+    path = CONFIGS / f"scenario{scenario}.toml"
+    if not path.exists():
+        raise ConfigError(f"{path}: no such scenario config (scenarios are 1, 2, 3)")
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data["seed"] = seed
+    data["steps"] = steps
+    if scoring is not None:
+        data["scoring"] = scoring
+    return parse_config(data, path.parent)
+
+
+ProgressQueue = Any  # a multiprocessing queue of (job key, steps done) or None
+
+
+def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
+    """Play one job; returns its summary (also the content of seed<k>.json)."""
+    from herdteam.experiments.inprocess import play_inprocess
+    from herdteam.learning.config import LearningConfig
+    from herdteam.learning.state import state_space_for
+    from herdteam.learning.team import LearningTeamPolicy
+
+    config = scenario_config(job.condition.scenario, job.seed, job.steps, job.scoring)
+    d, a = job.condition.d_a
+    learning = LearningConfig(
+        d=d,
+        a=a,
+        transfer=job.condition.transfer,
+        heuristics=job.condition.heuristics,
+        total_cows=len(config.cows),
+    )
+    policy = LearningTeamPolicy(learning, config.weights)
+    key = f"{job.condition.key}/{job.stem}"
+
+    def tick(step: int, _world: object) -> None:
+        if progress is not None and (step + 1) % 1000 == 0:
+            progress.put((key, 1000))
+
+    started = time.perf_counter()
+    result = play_inprocess(config, [policy], seeds=[job.seed], on_step=tick)
+    seconds = time.perf_counter() - started
+    if progress is not None:
+        progress.put((key, job.steps % 1000))
+    curve = result.herded[:, 0].astype(np.float64) * 100.0
+    metrics = curve_metrics(curve)
+    space = state_space_for(d, a, config.width, config.height)
+    return {
+        "settings": job.settings(),
+        "metrics": asdict(metrics),
+        "state_space_size": int(space.size),
+        "cows": len(config.cows),
+        "seconds": seconds,
+        "steps_per_second": job.steps / seconds if seconds > 0 else None,
+        "curve": curve,
+    }
+
+
+# --- files -----------------------------------------------------------------------------
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def save_job(out: Path, job: Job, summary: dict[str, Any]) -> None:
+    folder = out / job.condition.key
+    folder.mkdir(parents=True, exist_ok=True)
+    curve: npt.NDArray[np.float64] = summary.pop("curve")
+    lines = ["step,success"] + [f"{i},{v:.4f}" for i, v in enumerate(curve.tolist())]
+    _atomic_write(folder / f"{job.stem}.csv", ("\n".join(lines) + "\n").encode())
+    # the json last: its presence marks the job done (the csv is already in place)
+    _atomic_write(folder / f"{job.stem}.json", json.dumps(summary, indent=1).encode())
+
+
+def load_job(out: Path, job: Job) -> dict[str, Any] | None:
+    """A finished job's summary, or None if it must (re)run."""
+    path = out / job.condition.key / f"{job.stem}.json"
+    if not path.exists() or not (out / job.condition.key / f"{job.stem}.csv").exists():
+        return None
+    try:
+        summary: dict[str, Any] = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return summary if summary.get("settings") == job.settings() else None
+
+
+def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.float64]:
+    path = out / condition.key / f"seed{seed}.csv"
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise HerdteamError(f"{path}: unreadable success curve ({exc})") from None
+    return np.asarray(data[:, 1], dtype=np.float64)
+
+
+# --- running many jobs -----------------------------------------------------------------
+
+
+class Progress:
+    """An honest hand-made progress bar on stderr: steps done of steps planned, and ETA."""
+
+    def __init__(self, total_steps: int, done_jobs: int, total_jobs: int) -> None:
+        self.total = max(1, total_steps)
+        self.done = 0
+        self.jobs_done = done_jobs
+        self.jobs = total_jobs
+        self.started = time.monotonic()
+        self._last = 0.0
+        self.enabled = sys.stderr.isatty() or os.environ.get("HERDTEAM_PROGRESS") == "1"
+
+    def add(self, steps: int) -> None:
+        self.done += steps
+        self.show()
+
+    def job_done(self) -> None:
+        self.jobs_done += 1
+        self.show(force=True)
+
+    def show(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self._last < 0.5:
+            return
+        self._last = now
+        share = min(1.0, self.done / self.total)
+        elapsed = now - self.started
+        eta = elapsed / share - elapsed if share > 0 else float("nan")
+        bar = "#" * int(share * 30)
+        text = (
+            f"\r[{bar:<30}] {share * 100:5.1f}%  jobs {self.jobs_done}/{self.jobs}  "
+            f"{self.done / max(elapsed, 1e-9):7.0f} steps/s  eta {eta:6.0f} s"
+        )
+        if self.enabled:
+            print(text, end="", file=sys.stderr, flush=True)
+        elif force:
+            print(text.strip("\r"), file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled:
+            print(file=sys.stderr)
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    out: Path,
+    n_workers: int,
+    on_done: Callable[[Job, dict[str, Any]], None] | None = None,
+) -> None:
+    """Run the jobs not done yet, ``n_workers`` processes at a time."""
+    todo = [j for j in jobs if load_job(out, j) is None]
+    progress = Progress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
+    if not todo:
+        return
+    if n_workers <= 1:
+        for job in todo:
+            summary = run_job(job, None)
+            progress.add(job.steps)
+            save_job(out, job, summary)
+            progress.job_done()
+        progress.close()
+        return
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+    manager = ctx.Manager()
+    queue = manager.Queue()
+    try:
+        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
+            pending: dict[Future[dict[str, Any]], Job] = {
+                pool.submit(run_job, job, queue): job for job in todo
+            }
+            while pending:
+                finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                _drain(queue, progress)
+                for fut in finished:
+                    job = pending.pop(fut)
+                    save_job(out, job, fut.result())
+                    progress.job_done()
+    finally:
+        progress.close()
+        manager.shutdown()
+
+
+def _drain(queue: Any, progress: Progress) -> None:
+    import queue as queue_mod
+
+    while True:
+        try:
+            _, steps = queue.get_nowait()
+        except queue_mod.Empty:
+            return
+        progress.add(int(steps))
+
+
+# --- aggregation ---------------------------------------------------------------------
+
+
+def aggregate(
+    out: Path,
+    conditions: Iterable[Condition],
+    seeds: Sequence[int],
+    steps: int,
+    scoring: str | None = None,
+) -> dict[str, Any]:
+    """results.json: per condition, the metrics over seeds (mean and 95% CI)."""
+    table: dict[str, Any] = {}
+    for cond in conditions:
+        summaries = [load_job(out, Job(cond, s, steps, scoring)) for s in seeds]
+        done = [s for s in summaries if s is not None]
+        if not done:
+            continue
+        metric = {k: estimate([s["metrics"][k] for s in done]) for k in done[0]["metrics"]}
+        rates = [s["steps_per_second"] for s in done if s.get("steps_per_second")]
+        table[cond.key] = {
+            "label": cond.label(),
+            "scenario": cond.scenario,
+            "state_space": cond.state_space,
+            "d_a": list(cond.d_a),
+            "transfer": cond.transfer,
+            "heuristics": cond.heuristics,
+            "seeds": [s["settings"]["seed"] for s in done],
+            "state_space_size": done[0]["state_space_size"],
+            "final_success": metric["final"].to_json(),
+            "convergence_iteration": metric["convergence"].to_json(),
+            "auc": metric["auc"].to_json(),
+            "jumpstart": metric["jumpstart"].to_json(),
+            "peak": metric["peak"].to_json(),
+            "steps_per_second_median": float(np.median(rates)) if rates else None,
+        }
+    return {"kind": KIND, "steps": steps, "scoring": scoring, "conditions": table}
+
+
+def write_results(out: Path, results: dict[str, Any]) -> Path:
+    path = out / RESULTS
+    old: dict[str, Any] = {}
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except ValueError:
+            old = {}
+    if old.get("kind") == KIND and old.get("steps") == results["steps"]:
+        merged = dict(old.get("conditions", {}))
+        merged.update(results["conditions"])
+        results = {**results, "conditions": merged}
+    _atomic_write(path, json.dumps(results, indent=1).encode())
+    return path
