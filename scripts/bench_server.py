@@ -30,7 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,9 +97,21 @@ class LeanClient:
 class MatchFigures:
     server_rate: float  # the server's own steps/s
     client_rate: float  # steps/s between the first and the last request seen here
+    cpu_rate: float | None  # steps per CPU-second of the server process (user + system)
     steps: int
     missed: int
-    profile: list[str] = field(default_factory=list)
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of a live process (Linux /proc), None elsewhere.
+
+    On a shared machine the wall-clock rate depends on the neighbours' load; the rate per
+    CPU-second of the server is what it would do with a core of its own."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _start_server(steps: int, profile_out: Path | None) -> tuple[subprocess.Popen[str], int]:
@@ -131,7 +143,11 @@ def _connect_all(port: int) -> list[LeanClient]:
     return clients
 
 
-def _serve_clients(clients: list[LeanClient], time_limit: float) -> None:
+def _serve_clients(
+    clients: list[LeanClient], time_limit: float, server_pid: int
+) -> tuple[float | None, float | None]:
+    """Play the match; the server's CPU seconds at the first request and at the last."""
+    cpu_first: float | None = None
     sel = selectors.DefaultSelector()
     for c in clients:
         sel.register(c.sock, selectors.EVENT_READ, c)
@@ -144,8 +160,11 @@ def _serve_clients(clients: list[LeanClient], time_limit: float) -> None:
                 client: LeanClient = key.data
                 if not client.done:
                     client.on_readable()
+                    if cpu_first is None and client.answered:
+                        cpu_first = _cpu_seconds(server_pid)
                     if client.done:
                         sel.unregister(client.sock)
+        return cpu_first, _cpu_seconds(server_pid)
     finally:
         sel.close()
         for c in clients:
@@ -156,7 +175,7 @@ def run_match(steps: int, profile_out: Path | None = None) -> MatchFigures:
     proc, port = _start_server(steps, profile_out)
     try:
         clients = _connect_all(port)
-        _serve_clients(clients, time_limit=30.0 + steps * 0.1)
+        cpu_first, cpu_last = _serve_clients(clients, 30.0 + steps * 0.1, proc.pid)
         out, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
@@ -167,9 +186,11 @@ def run_match(steps: int, profile_out: Path | None = None) -> MatchFigures:
     if summary["steps"] != steps or min(answered) != steps:
         raise RuntimeError(f"incomplete match: {summary['steps']} steps, answers {answered}")
     span = max(c.last for c in clients) - min(c.first for c in clients)
+    cpu = None if cpu_first is None or cpu_last is None else cpu_last - cpu_first
     return MatchFigures(
         server_rate=summary["steps"] / summary["seconds"],
         client_rate=(steps - 1) / span if span > 0 else 0.0,
+        cpu_rate=(steps - 1) / cpu if cpu else None,
         steps=steps,
         missed=summary["missed_actions"],
     )
@@ -214,13 +235,15 @@ def main() -> int:
     load = os.getloadavg()
     server = [r.server_rate for r in results]
     client = [r.client_rate for r in results]
+    cpu = [r.cpu_rate for r in results if r.cpu_rate is not None]
+    cpu_text = f"{statistics.median(cpu):.0f} steps per server CPU-second" if cpu else "n/a"
     print(
         f"map2008 (70x70, 100 cows), 12 agents over loopback, {args.steps} steps "
         f"x {args.repeats}: " + ", ".join(f"{r:.0f}" for r in server) + " steps/s"
     )
     print(
         f"median: {statistics.median(server):.0f} steps/s (server's own clock; target >= 250); "
-        f"{statistics.median(client):.0f} steps/s seen by the clients; "
+        f"{statistics.median(client):.0f} steps/s seen by the clients; {cpu_text}; "
         f"missed actions {sum(r.missed for r in results)}; "
         f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
     )
