@@ -30,14 +30,17 @@ def test_curve_metrics_by_hand() -> None:
     assert m.peak == pytest.approx(50.0)
     assert m.auc == pytest.approx((25.0 * 100 + 50.0 * 100) / 200)
     assert m.jumpstart == pytest.approx(np.linspace(0, 50, 100)[:20].mean())
-    # the ramp enters the 1-point band at 49: index 98 (49.49...) is the first inside
-    assert m.convergence == int(np.flatnonzero(np.abs(curve - 50) > 1.0)[-1]) + 1 == 98
+    # smoothed over 2 steps (1% of 200), the ramp enters the 2-point band around 48
+    smooth = (curve[:-1] + curve[1:]) / 2
+    first_inside = int(np.flatnonzero(np.abs(smooth - 50) > 2.0)[-1]) + 1
+    assert m.convergence == first_inside + 1 == 96
 
 
 def test_convergence_of_a_curve_that_leaves_the_band_late() -> None:
     curve = np.full(100, 10.0)
     curve[90] = 20.0
     assert convergence_step(curve, 10.0) == 91
+    assert convergence_step(curve, 10.0, band=10.0) == 0
     assert convergence_step(np.full(5, 3.0), 3.0) == 0
 
 

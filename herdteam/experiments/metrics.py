@@ -5,8 +5,10 @@ repeats them):
 
 - final success: the mean of the curve over its last ``FINAL_WINDOW`` share of steps (the
   last 500 of 50,000), so one lucky or unlucky step does not decide it;
-- convergence iteration: the first step after which the curve stays within
-  ``CONVERGENCE_BAND`` percentage points of the final success for good;
+- convergence iteration: the first step after which the curve, smoothed by a moving mean
+  over ``FINAL_WINDOW`` of the steps (cows wander in and out of the corral, so the raw
+  curve jitters by a cow or two), stays within ``CONVERGENCE_BAND`` percentage points of
+  the final success for good;
 - area under the curve (AUC): the curve's mean over all steps, in percent (the area
   divided by the number of steps, so runs of different lengths compare); Eq. 6's
   S_with / S_without are these;
@@ -27,7 +29,7 @@ import numpy.typing as npt
 
 FINAL_WINDOW = 0.01
 JUMPSTART_WINDOW = 0.10
-CONVERGENCE_BAND = 1.0  # percentage points
+CONVERGENCE_BAND = 2.0  # percentage points
 
 Curve = npt.NDArray[np.floating]
 
@@ -80,9 +82,13 @@ def curve_metrics(curve: Curve) -> CurveMetrics:
         raise ValueError("a success curve is a non-empty 1-D array")
     n = len(c)
     final = float(c[-_window(n, FINAL_WINDOW) :].mean())
+    w = _window(n, FINAL_WINDOW)
+    smooth = np.convolve(c, np.ones(w) / w, mode="valid")  # smooth[i] = mean of c[i:i+w]
+    # index i of the smoothed curve stands for the window ending at step i + w - 1
+    converged = convergence_step(smooth, final)
     return CurveMetrics(
         final=final,
-        convergence=convergence_step(c, final),
+        convergence=converged + w - 1 if converged else 0,
         auc=float(c.mean()),
         jumpstart=float(c[: _window(n, JUMPSTART_WINDOW)].mean()),
         peak=float(c.max()),
