@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Regenerates every number and figure in docs/results.md.
+#
+#   scripts/reproduce_results.sh [SEEDS] [STEPS]
+#
+# Defaults: 10 seeds of 50,000 steps per herding condition (Table 3's eight conditions and
+# the two extra ones of Fig. 14), and the goal-search comparison (scripts/run_goalsearch.sh).
+# Both runs are resumable: run the script again after an interruption and it goes on.
+# On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SEEDS="${1:-10}"
+STEPS="${2:-50000}"
+OUT="runs/table3"
+BIN=.venv/bin
+export HERDTEAM_PROGRESS=1
+
+# Table 3: scenario 1 with both state spaces, scenarios 2 and 3 with state space 2
+"$BIN/herdteam" experiment herding --scenario 1 --state-space 1 2 --steps "$STEPS" \
+    --seeds "$SEEDS" --out "$OUT"
+"$BIN/herdteam" experiment herding --scenario 2 3 --state-space 2 --steps "$STEPS" \
+    --seeds "$SEEDS" --out "$OUT"
+# Fig. 14: scenario 1, state space 2, without the exploration heuristics
+"$BIN/herdteam" experiment herding --scenario 1 --state-space 2 --no-heuristics \
+    --steps "$STEPS" --seeds "$SEEDS" --out "$OUT"
+"$BIN/herdteam" experiment compare "$OUT"
+"$BIN/herdteam" plot "$OUT"
+
+# The cooperative goal search (Tables 4-6, Figs 16-18)
+if [ -x scripts/run_goalsearch.sh ]; then
+    scripts/run_goalsearch.sh
+fi
+
+"$BIN/python" scripts/make_results_md.py --herding "$OUT" --goalsearch runs/goalsearch
