@@ -169,8 +169,9 @@ class LearningTeamPolicy:
         else:
             for p in self.players:
                 p.changed = []
-        if self.config.learn:
-            self.trained_steps += 1
+        # The epsilon clock runs whether or not the tables learn, so a frozen team explores
+        # exactly as much as a learning one (the "learning off" control of the tests).
+        self.trained_steps += 1
         if self.record_timing:
             self.decision_seconds.append(time.perf_counter() - t0)
         return actions
