@@ -116,24 +116,40 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 
 
 def _cmd_herding(args: argparse.Namespace) -> int:
-    from herdteam.experiments.herding import Condition, Job, aggregate, run_jobs, write_results
+    from herdteam.experiments.herding import (
+        FIG14,
+        TABLE3,
+        Condition,
+        Job,
+        aggregate,
+        run_jobs,
+        write_results,
+    )
 
     transfers = [args.transfer] if args.transfer is not None else [True, False]
     heuristics = [args.heuristics] if args.heuristics is not None else [True]
-    conditions = [
-        Condition(s, ss, t, h)
-        for s in args.scenario
-        for ss in args.state_space
-        for t in transfers
-        for h in heuristics
-    ]
+    if args.preset == "table3":
+        conditions = [*TABLE3, *FIG14]
+    else:
+        conditions = [
+            Condition(s, ss, t, h)
+            for s in args.scenario
+            for ss in args.state_space
+            for t in transfers
+            for h in heuristics
+        ]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    jobs = [Job(c, seed, args.steps, args.scoring) for c in conditions for seed in seeds]
+    # seed-major order: an interrupted run has about as many seeds for every condition
+    jobs = [Job(c, seed, args.steps, args.scoring) for seed in seeds for c in conditions]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     n = args.jobs or os.cpu_count() or 1
-    run_jobs(jobs, out, min(n, len(jobs)))
-    path = write_results(out, aggregate(out, conditions, seeds, args.steps, args.scoring))
+
+    def refresh(_job: Job | None = None) -> Path:
+        return write_results(out, aggregate(out, conditions, seeds, args.steps, args.scoring))
+
+    run_jobs(jobs, out, min(n, len(jobs)), on_done=refresh)
+    path = refresh()
     print(f"{len(jobs)} games in {out}; results in {path}")
     return 0
 
@@ -198,6 +214,13 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         action=argparse.BooleanOptionalAction,
         default=None,
         help="exploration heuristics of Section 3.4 (default on)",
+    )
+    h.add_argument(
+        "--preset",
+        choices=("table3",),
+        default=None,
+        help="table3: Table 3's eight conditions plus Fig. 14's two without "
+        "heuristics (overrides --scenario/--state-space/--transfer/--heuristics)",
     )
     h.add_argument("--steps", type=int, default=50000, help="steps per game (paper: 50,000)")
     h.add_argument("--seeds", type=int, default=10, help="games (seeds) per condition")

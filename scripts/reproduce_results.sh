@@ -15,14 +15,9 @@ OUT="runs/table3"
 BIN=.venv/bin
 export HERDTEAM_PROGRESS=1
 
-# Table 3: scenario 1 with both state spaces, scenarios 2 and 3 with state space 2
-"$BIN/herdteam" experiment herding --scenario 1 --state-space 1 2 --steps "$STEPS" \
-    --seeds "$SEEDS" --out "$OUT"
-"$BIN/herdteam" experiment herding --scenario 2 3 --state-space 2 --steps "$STEPS" \
-    --seeds "$SEEDS" --out "$OUT"
-# Fig. 14: scenario 1, state space 2, without the exploration heuristics
-"$BIN/herdteam" experiment herding --scenario 1 --state-space 2 --no-heuristics \
-    --steps "$STEPS" --seeds "$SEEDS" --out "$OUT"
+# Table 3's eight conditions and Fig. 14's two without heuristics, seed by seed
+"$BIN/herdteam" experiment herding --preset table3 --steps "$STEPS" --seeds "$SEEDS" \
+    --out "$OUT"
 "$BIN/herdteam" experiment compare "$OUT"
 "$BIN/herdteam" plot "$OUT"
 

@@ -151,6 +151,7 @@ def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
     space = state_space_for(d, a, config.width, config.height)
     return {
         "settings": job.settings(),
+        "commit": _commit(),
         "metrics": asdict(metrics),
         "state_space_size": int(space.size),
         "cows": len(config.cows),
@@ -158,6 +159,23 @@ def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
         "steps_per_second": job.steps / seconds if seconds > 0 else None,
         "curve": curve,
     }
+
+
+def _commit() -> str | None:
+    """The code version a job ran with (recorded, not part of its settings)."""
+    import subprocess
+
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
 
 
 # --- files -----------------------------------------------------------------------------
@@ -250,9 +268,13 @@ def run_jobs(
     jobs: Sequence[Job],
     out: Path,
     n_workers: int,
-    on_done: Callable[[Job, dict[str, Any]], None] | None = None,
+    on_done: Callable[[Job], None] | None = None,
 ) -> None:
-    """Run the jobs not done yet, ``n_workers`` processes at a time."""
+    """Run the jobs not done yet, ``n_workers`` processes at a time.
+
+    ``on_done(job)`` is called after each job's files are written (the CLI refreshes
+    results.json there, so an interrupted run still has up-to-date results).
+    """
     todo = [j for j in jobs if load_job(out, j) is None]
     progress = Progress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
     if not todo:
@@ -263,6 +285,8 @@ def run_jobs(
             progress.add(job.steps)
             save_job(out, job, summary)
             progress.job_done()
+            if on_done is not None:
+                on_done(job)
         progress.close()
         return
     import multiprocessing
@@ -282,6 +306,8 @@ def run_jobs(
                     job = pending.pop(fut)
                     save_job(out, job, fut.result())
                     progress.job_done()
+                    if on_done is not None:
+                        on_done(job)
     finally:
         progress.close()
         manager.shutdown()
