@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Regenerates the goal-search results (Figs. 16-18, Tables 4-6) and copies the small
-# outputs into docs/. Resumable: rerun after an interruption and finished trials are kept.
+# Regenerates the goal-search results (Figs. 16-18, Tables 4-6): runs the three methods,
+# plots, and copies the figures to docs/figures/. Resumable: rerun after an interruption
+# and the finished trials are kept. The tables are written to OUT/goalsearch-tables.md
+# (copied by hand into docs/goalsearch.md).
 # Usage: scripts/run_goalsearch.sh [OUT_DIR] [TRIALS] [JOBS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +16,6 @@ for method in proposed independent ref2; do
     --config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml
 done
 "$PY" -m herdteam.goalsearch.cli plot "$OUT"
-mkdir -p docs/figures docs/goalsearch-results
+mkdir -p docs/figures
 cp "$OUT"/goalsearch-*.png docs/figures/
-cp "$OUT"/goalsearch-tables.md "$OUT"/*-steps.csv docs/goalsearch-results/
-echo "done: $OUT -> docs/figures/goalsearch-*.png, docs/goalsearch-results/"
+echo "done: figures in docs/figures/goalsearch-*.png, tables in $OUT/goalsearch-tables.md"
