@@ -200,11 +200,17 @@ def map_actions(
         return out
     reqs = [requests[i] for i in todo]
     n = len(reqs)
-    agent = np.array([r.agent for r in reqs], dtype=np.float64)
-    gcm = np.array([r.gcm for r in reqs], dtype=np.float64)
-    target = np.array([r.target for r in reqs], dtype=np.float64)
-    size = np.array([len(r.herd_positions) for r in reqs], dtype=np.float64)
-    ideal = np.array([r.frame.world(r.rel) for r in reqs], dtype=np.float64)
+    rows = np.array(
+        [(*r.agent, *r.gcm, *r.target, len(r.herd_positions), *r.frame.world(r.rel)) for r in reqs],
+        dtype=np.float64,
+    )
+    agent, gcm, target, size, ideal = (
+        rows[:, 0:2],
+        rows[:, 2:4],
+        rows[:, 4:6],
+        rows[:, 6],
+        rows[:, 7:9],
+    )
     cand = np.empty((n, 10, 2), dtype=np.float64)
     cand[:, 0] = agent + ideal
     cand[:, 1:] = agent[:, None, :] + DIRECTION_OFFSETS[None, :, :]
@@ -252,12 +258,11 @@ def _herd_shift(
         return shift
     pos, owner = pos[near], owner[near]
     base = board.vectors(pos)
-    base_off = DIRECTION_OFFSETS[direction_indices(base)]
     dw = weights.agent - weights.empty
     cows = pos.astype(np.float64)
-    d_old = agent[owner] - cows
+    d_old = agent[owner] - cows  # never zero: the agent does not stand on a cow
     n_old = np.hypot(d_old[:, 0], d_old[:, 1])
-    in_old = (np.abs(d_old).max(axis=1) <= r) & (n_old > 0)
+    in_old = np.abs(d_old).max(axis=1) <= r
     old_term = np.where(in_old[:, None], -dw * d_old / np.maximum(n_old, 1e-9)[:, None], 0.0)
     d_new = cand[owner] - cows[:, None, :]
     n_new = np.hypot(d_new[..., 0], d_new[..., 1])
@@ -266,7 +271,7 @@ def _herd_shift(
     v = base[:, None, :] + old_term[:, None, :] + new_term
     v[:, 1] = base  # candidate 1 is skip: the board as it is
     idx = direction_indices(v.reshape(-1, 2)).reshape(len(pos), 10)
-    moved = DIRECTION_OFFSETS[idx] - base_off[:, None, :]
+    moved = DIRECTION_OFFSETS[idx] - DIRECTION_OFFSETS[idx[:, 1]][:, None, :]
     np.add.at(shift, owner, moved.astype(np.float64))
     return shift
 

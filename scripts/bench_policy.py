@@ -1,0 +1,76 @@
+"""Benchmark: whole-team decision time of LearningTeamPolicy.act and the Eq. 5 merge.
+
+Runs scenario 2 (configs/scenario2.toml: 100x100, 400 cows, 160 obstacles) in process for
+``--steps`` steps and reports median / p99 of act() for all six agents, of the incremental
+Eq. 5 merge per step, and of a full ``merge_count_weighted`` over all six behaviours for
+comparison. Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--config PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from fake_massim.tomlconfig import load_config
+from herdteam.learning.config import LearningConfig
+from herdteam.learning.coordinator import ConflictManager
+from herdteam.learning.selfplay import play
+from herdteam.learning.team import LearningTeamPolicy
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _stats(name: str, seconds: list[float]) -> str:
+    ms = np.array(seconds) * 1e3
+    return (
+        f"{name:28s} n={len(ms):6d} median {np.median(ms):7.3f} ms  "
+        f"p99 {np.percentile(ms, 99):7.3f} ms  max {ms.max():7.2f} ms"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "scenario2.toml")
+    ap.add_argument("--d", type=int, default=20)
+    ap.add_argument("--a", type=int, default=10)
+    args = ap.parse_args()
+    cfg = replace(load_config(args.config), steps=args.steps)
+    pol = LearningTeamPolicy(LearningConfig(d=args.d, a=args.a))
+    pol.record_timing = True
+    merges: list[float] = []
+    t0 = time.perf_counter()
+    orig_merge = ConflictManager.merge
+
+    def timed_merge(self: ConflictManager):  # type: ignore[no-untyped-def]
+        t = time.perf_counter()
+        out = orig_merge(self)
+        merges.append(time.perf_counter() - t)
+        return out
+
+    ConflictManager.merge = timed_merge  # type: ignore[method-assign]
+    result = play(cfg, pol, seed=1)
+    wall = time.perf_counter() - t0
+    ConflictManager.merge = orig_merge  # type: ignore[method-assign]
+    assert pol.transfer_unit is not None
+    cm = pol.transfer_unit.conflict_manager
+    full: list[float] = []
+    for _ in range(20):
+        t = time.perf_counter()
+        cm.full_merge()
+        full.append(time.perf_counter() - t)
+    print(
+        f"{cfg.name}: {args.steps} steps in {wall:.1f} s wall (simulator included), "
+        f"herded {result.final_herded:.1%}, state space {pol.settings.space.size}"
+    )
+    print(_stats("team act() (6 agents)", pol.decision_seconds))
+    print(_stats("Eq. 5 incremental merge", merges))
+    print(_stats("Eq. 5 full merge (reference)", full))
+
+
+if __name__ == "__main__":
+    main()
