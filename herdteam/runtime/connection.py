@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import socket
 import time
@@ -32,7 +33,9 @@ from herdteam.protocol.messages import (
     AuthResponse,
     AuthResult,
     Bye,
+    Content,
     Direction,
+    Perception,
     RequestAction,
     ServerMessage,
     SimEnd,
@@ -43,6 +46,27 @@ from herdteam.recording import SessionWriter, Way
 log = logging.getLogger("herdteam.runtime")
 
 _QUICKACK = getattr(socket, "TCP_QUICKACK", None)
+
+
+@functools.cache
+def warm_codec() -> None:
+    """Build the codec's lazily made tables now, once per process.
+
+    The first perception decoded builds the fast path's cell tables (about 60 ms); in a
+    match that lands on step 0, after the perception's arrival, and the gathering
+    timeout then decides the step without the other agents (fallbacks for them)."""
+    cell = Perception.build(
+        step=0,
+        request_id="1",
+        deadline=0,
+        posx=0,
+        posy=0,
+        score=0,
+        xs=[0],
+        ys=[0],
+        contents=[int(Content.EMPTY)],
+    )
+    decode_server_message(encode(RequestAction(cell, 0)))
 
 
 # --- events a link hands to its team ---------------------------------------------------
@@ -128,6 +152,7 @@ class AgentLink:
         self._drop_now = False
         self._finished = False
         self._watch = _IgnoredMovesWatch(options.ignored_moves_limit)
+        warm_codec()
 
     # --- the team's side ------------------------------------------------------------------
 
@@ -228,6 +253,9 @@ class AgentLink:
         authenticated = False
         while not self._drop_now and not self._stop:
             chunk = await reader.read(1 << 16)
+            # the arrival is when the bytes came, before decoding: budgets and the
+            # runtime's measured overhead include our own decoding time
+            arrived = time.monotonic()
             if _QUICKACK is not None:
                 with contextlib.suppress(OSError, AttributeError):
                     sock.setsockopt(socket.IPPROTO_TCP, _QUICKACK, 1)  # type: ignore[attr-defined]
@@ -243,14 +271,14 @@ class AgentLink:
                 log.warning("%s: %s", self.username, exc)
             for data in frames:
                 self._record(Way.RECV, data)
-                outcome = await self._on_frame(data)
+                outcome = await self._on_frame(data, arrived)
                 if outcome == "authenticated":
                     authenticated = True
                 elif outcome == "final":
                     return authenticated
         return authenticated
 
-    async def _on_frame(self, data: bytes) -> str:
+    async def _on_frame(self, data: bytes, arrived: float) -> str:
         try:
             msg: ServerMessage = decode_server_message(data)
         except ProtocolError as exc:
@@ -269,7 +297,7 @@ class AgentLink:
                     "%s: the server seems to ignore our actions; reconnecting", self.username
                 )
                 self._drop()
-            await self.events.put(RequestEvent(self.username, msg, time.monotonic()))
+            await self.events.put(RequestEvent(self.username, msg, arrived))
         elif isinstance(msg, SimStart):
             self._watch.reset()
             await self.events.put(SimStartEvent(self.username, msg))

@@ -66,8 +66,15 @@ class TeamStats:
     fallbacks: int = 0  # actions sent because the policy was late or busy
     late_perceptions: int = 0  # perceptions that came after the team decided
     missed_deadlines: int = 0  # actions we sent after the request's deadline
+    # Per decided step. policy: TeamPolicy.act alone. view: TeamView.update (runtime).
+    # overhead: from the moment the step could be decided (its last perception read, or
+    # the gathering timeout) to the last action written, minus the policy: decoding, queue hops,
+    # gathering, the team view, the thread hand-off and sending. gather: first to last
+    # perception of the step (mostly the server writing them one after another).
     policy_seconds: list[float] = field(default_factory=list)
+    view_seconds: list[float] = field(default_factory=list)
     overhead_seconds: list[float] = field(default_factory=list)
+    gather_seconds: list[float] = field(default_factory=list)
     simulations: list[SimulationRecord] = field(default_factory=list)
     auth_failed: list[str] = field(default_factory=list)
     reconnects: int = 0
@@ -80,6 +87,7 @@ class _Pending:
     timeout_ms: float
     requests: dict[str, RequestEvent] = field(default_factory=dict)
     decided: bool = False
+    last_arrival: float = 0.0
 
 
 ProgressFn = Callable[[str], None]
@@ -131,11 +139,14 @@ class TeamRunner:
         try:
             while self._open_links:
                 timeout = self._gather_timeout()
-                try:
-                    event = await asyncio.wait_for(self.events.get(), timeout)
-                except TimeoutError:
-                    await self._decide()
-                    continue
+                if timeout is None or not self.events.empty():
+                    event = await self.events.get()  # no wait_for: it makes a Task each time
+                else:
+                    try:
+                        event = await asyncio.wait_for(self.events.get(), timeout)
+                    except TimeoutError:
+                        await self._decide(None)
+                        continue
                 await self._on_event(event)
         finally:
             for link in self.links.values():
@@ -209,15 +220,19 @@ class TeamRunner:
                 self.stats.late_perceptions += 1
                 self._fallback(event)
                 return
-            pending.requests.setdefault(event.agent, event)
+            if event.agent not in pending.requests:
+                pending.requests[event.agent] = event
+                pending.last_arrival = event.arrived
         else:
             if pending is not None and not pending.decided:
-                await self._decide()  # a new step began: decide the old one now
+                await self._decide(None)  # a new step began: decide the old one now
             timeout_ms = float(p.deadline - event.request.timestamp)
-            pending = _Pending(p.step, event.arrived, timeout_ms, {event.agent: event})
+            pending = _Pending(
+                p.step, event.arrived, timeout_ms, {event.agent: event}, last_arrival=event.arrived
+            )
             self._pending = pending
         if len(pending.requests) >= self._expected_agents():
-            await self._decide()
+            await self._decide(event.arrived)
 
     def _expected_agents(self) -> int:
         return sum(1 for name in self.agents if name in self._open_links)
@@ -237,7 +252,8 @@ class TeamRunner:
         ms = min(self.timing.max_budget_ms, timeout * (1.0 - self.timing.safety) - spent)
         return max(0.0, ms) / 1000.0
 
-    async def _decide(self) -> None:
+    async def _decide(self, ready: float | None) -> None:
+        """Decide the pending step; ``ready``: when it became decidable (None: now)."""
         pending = self._pending
         if pending is None or pending.decided:
             return
@@ -245,52 +261,69 @@ class TeamRunner:
         view = self._view
         if view is None or not self._sim_running:
             return
-        started = time.perf_counter()
+        if ready is None:
+            ready = time.monotonic()
         # account order, not arrival order: the policy must see what in-process runs see
+        requests = pending.requests
         perceptions = {
-            name: pending.requests[name].request.perception
-            for name in self.agents
-            if name in pending.requests
+            name: requests[name].request.perception for name in self.agents if name in requests
         }
         self.stats.steps += 1
         if self._busy:
             self._fallback_all(pending)  # the last overrun is still thinking
             return
+        outcome = await self._think_in_time(view, perceptions, self._budget(pending))
+        if outcome is None:
+            self._fallback_all(pending)
+            return
+        actions, view_seconds, policy_seconds = outcome
+        self.stats.decisions += 1
+        for name, ev in requests.items():
+            self._send(ev, actions.get(name, Direction.SKIP))
+        stats = self.stats
+        stats.policy_seconds.append(policy_seconds)
+        stats.view_seconds.append(view_seconds)
+        stats.overhead_seconds.append(max(0.0, time.monotonic() - ready - policy_seconds))
+        stats.gather_seconds.append(pending.last_arrival - pending.first_arrival)
+        if self.progress and pending.step % 50 == 0:
+            score = max((p.score for p in perceptions.values()), default=0)
+            self._say(f"  step {pending.step}: score {score}")
+
+    async def _think_in_time(
+        self, view: TeamView, perceptions: dict[str, Perception], budget: float
+    ) -> tuple[dict[str, Direction], float, float] | None:
+        """The policy's result from the worker thread within ``budget`` s, or None (late or
+        failed: the caller sends fallbacks).
+
+        Always a thread, even for a fast policy: run inline, a policy that is suddenly slow
+        would block the loop past this step's deadline and keep the next step's request
+        unread past that one's, which no timer can undo. The late result is dropped; the
+        busy flag makes the next step fall back too while it still thinks.
+        """
         self._busy = True
         loop = asyncio.get_running_loop()
         future = loop.run_in_executor(self._executor, self._think, view, perceptions)
         future.add_done_callback(self._not_busy)
         try:
-            actions, policy_seconds = await asyncio.wait_for(
-                asyncio.shield(future), self._budget(pending)
-            )
+            return await asyncio.wait_for(asyncio.shield(future), budget)
         except TimeoutError:
-            log.warning("step %d: the policy overran its budget; fallback sent", pending.step)
-            self._fallback_all(pending)
-            return
+            log.warning("step %s: the policy overran its budget; fallback sent", self._step_no())
         except Exception:
-            log.exception("step %d: the policy failed; fallback sent", pending.step)
-            self._fallback_all(pending)
-            return
-        self.stats.decisions += 1
-        self.stats.policy_seconds.append(policy_seconds)
-        for name, ev in pending.requests.items():
-            direction = actions.get(name, Direction.SKIP)
-            self._send(ev, direction)
-        total = time.perf_counter() - started
-        self.stats.overhead_seconds.append(max(0.0, total - policy_seconds))
-        if self.progress and pending.step % 50 == 0:
-            score = max((p.score for p in perceptions.values()), default=0)
-            self._say(f"  step {pending.step}: score {score}")
+            log.exception("step %s: the policy failed; fallback sent", self._step_no())
+        return None
+
+    def _step_no(self) -> str:
+        return str(self._pending.step) if self._pending is not None else "?"
 
     def _think(
         self, view: TeamView, perceptions: dict[str, Perception]
-    ) -> tuple[dict[str, Direction], float]:
-        """Runs in the worker thread: the team view update and the policy, timed."""
-        t = time.perf_counter()
+    ) -> tuple[dict[str, Direction], float, float]:
+        """Runs in the worker thread: the team view update and the policy, timed apart."""
+        t0 = time.perf_counter()
         view.update(perceptions)
+        t1 = time.perf_counter()
         actions = self.policy.act(view, perceptions)
-        return actions, time.perf_counter() - t
+        return actions, t1 - t0, time.perf_counter() - t1
 
     def _not_busy(self, _: object) -> None:
         self._busy = False
