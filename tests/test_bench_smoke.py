@@ -1,0 +1,75 @@
+"""The benchmark scripts run on tiny workloads and print their figures (so they cannot rot),
+and the server's fast request writer, which bench_server motivated, equals the codec."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fake_massim.core import World, simulation_rng
+from fake_massim.server import _RequestWriter
+from fake_massim.tomlconfig import load_config
+from herdteam.protocol.codec import encode
+from herdteam.protocol.messages import ALL_DIRECTIONS, RequestAction
+from tests.massim_client import small_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script(*args: str) -> str:
+    proc = subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_bench_server_prints_a_rate() -> None:
+    out = _script("scripts/bench_server.py", "--steps", "20", "--repeats", "1")
+    assert out.startswith("machine: ")
+    assert re.search(r"median: \d+ steps/s \(server's own clock", out), out
+    assert "missed actions 0" in out and "load average" in out
+
+
+def test_bench_runtime_prints_overheads_and_match_rates() -> None:
+    out = _script(
+        "scripts/bench_runtime.py",
+        "--steps",
+        "15",
+        "--match-steps",
+        "10",
+        "--repeats",
+        "1",
+        "--policies",
+        "random",
+        "--matches",
+        "random/random",
+    )
+    assert re.search(r"random +overhead median [\d.]+ ms, p99 [\d.]+ ms", out), out
+    assert re.search(r"random/random +median \d+ steps/s", out), out
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        load_config(ROOT / "configs" / "map2008.toml").with_changes(steps=60),
+        small_config(steps=60, team_size=3, p_distort=0.3, seed=3),  # fog, borders, corrals
+    ],
+    ids=["map2008", "small-foggy"],
+)
+def test_request_writer_bytes_equal_codec_encode(config: object) -> None:
+    world = World(config, simulation_rng(config))  # type: ignore[arg-type]
+    writer = _RequestWriter(world.config.line_of_sight)
+    rng = np.random.default_rng(1)
+    n = len(world.agents)
+    while not world.finished:
+        for i in range(n):
+            p = world.perception(i, deadline=1_700_000_000_000 + world.step_index)
+            ts = 1_700_000_000_000 + i
+            assert writer.encode(p, ts) == encode(RequestAction(p, ts)), (world.step_index, i)
+        world.step([ALL_DIRECTIONS[k] for k in rng.integers(0, 9, n)])
