@@ -54,6 +54,7 @@ class RuntimeFigures:
     policy: str
     steps: int
     overhead: list[float]
+    overhead_cpu: list[float]
     view: list[float]
     policy_s: list[float]
     gather: list[float]
@@ -67,8 +68,11 @@ class RuntimeFigures:
         return (
             f"  {self.policy:<9} overhead median {statistics.median(o) * ms:.2f} ms, "
             f"p99 {pct(o, 0.99) * ms:.2f} ms (of which TeamView.update median "
-            f"{statistics.median(v) * ms:.2f} ms); policy median {statistics.median(p) * ms:.2f}"
-            f" ms, p99 {pct(p, 0.99) * ms:.2f} ms = {100 * share:.0f}% of the decision time; "
+            f"{statistics.median(v) * ms:.2f} ms; CPU time: median "
+            f"{statistics.median(self.overhead_cpu) * ms:.2f} ms, p99 "
+            f"{pct(self.overhead_cpu, 0.99) * ms:.2f} ms); "
+            f"policy median {statistics.median(p) * ms:.2f} ms, p99 {pct(p, 0.99) * ms:.2f} ms"
+            f" = {100 * share:.0f}% of the decision time; "
             f"gather span median {statistics.median(self.gather) * ms:.2f} ms; "
             f"{self.steps} steps, {self.fallbacks} fallbacks, {self.missed} missed"
         )
@@ -107,6 +111,7 @@ def runtime_once(policy_name: str, steps: int) -> RuntimeFigures:
         policy_name,
         stats.steps,
         stats.overhead_seconds,
+        stats.overhead_cpu_seconds,
         stats.view_seconds,
         stats.policy_seconds,
         stats.gather_seconds,
@@ -153,6 +158,7 @@ def main() -> int:
             name,
             sum(r.steps for r in runs),
             [x for r in runs for x in r.overhead],
+            [x for r in runs for x in r.overhead_cpu],
             [x for r in runs for x in r.view],
             [x for r in runs for x in r.policy_s],
             [x for r in runs for x in r.gather],

@@ -71,7 +71,11 @@ class TeamStats:
     # the gathering timeout) to the last action written, minus the policy: decoding, queue hops,
     # gathering, the team view, the thread hand-off and sending. gather: first to last
     # perception of the step (mostly the server writing them one after another).
+    # overhead_cpu: CPU time of the same work (event-loop thread while deciding, plus the
+    # team view in the worker): next to the wall-clock overhead it shows how much of a
+    # slow step was waiting for a core on a loaded machine rather than our own work.
     policy_seconds: list[float] = field(default_factory=list)
+    overhead_cpu_seconds: list[float] = field(default_factory=list)
     view_seconds: list[float] = field(default_factory=list)
     overhead_seconds: list[float] = field(default_factory=list)
     gather_seconds: list[float] = field(default_factory=list)
@@ -91,6 +95,8 @@ class _Pending:
 
 
 ProgressFn = Callable[[str], None]
+# actions, team-view seconds, policy seconds, team-view CPU seconds
+_Outcome = tuple[dict[str, Direction], float, float, float]
 
 
 class TeamRunner:
@@ -263,6 +269,7 @@ class TeamRunner:
             return
         if ready is None:
             ready = time.monotonic()
+        cpu = time.thread_time()
         # account order, not arrival order: the policy must see what in-process runs see
         requests = pending.requests
         perceptions = {
@@ -276,7 +283,7 @@ class TeamRunner:
         if outcome is None:
             self._fallback_all(pending)
             return
-        actions, view_seconds, policy_seconds = outcome
+        actions, view_seconds, policy_seconds, view_cpu = outcome
         self.stats.decisions += 1
         for name, ev in requests.items():
             self._send(ev, actions.get(name, Direction.SKIP))
@@ -285,13 +292,14 @@ class TeamRunner:
         stats.view_seconds.append(view_seconds)
         stats.overhead_seconds.append(max(0.0, time.monotonic() - ready - policy_seconds))
         stats.gather_seconds.append(pending.last_arrival - pending.first_arrival)
+        stats.overhead_cpu_seconds.append(time.thread_time() - cpu + view_cpu)
         if self.progress and pending.step % 50 == 0:
             score = max((p.score for p in perceptions.values()), default=0)
             self._say(f"  step {pending.step}: score {score}")
 
     async def _think_in_time(
         self, view: TeamView, perceptions: dict[str, Perception], budget: float
-    ) -> tuple[dict[str, Direction], float, float] | None:
+    ) -> _Outcome | None:
         """The policy's result from the worker thread within ``budget`` s, or None (late or
         failed: the caller sends fallbacks).
 
@@ -315,15 +323,13 @@ class TeamRunner:
     def _step_no(self) -> str:
         return str(self._pending.step) if self._pending is not None else "?"
 
-    def _think(
-        self, view: TeamView, perceptions: dict[str, Perception]
-    ) -> tuple[dict[str, Direction], float, float]:
+    def _think(self, view: TeamView, perceptions: dict[str, Perception]) -> _Outcome:
         """Runs in the worker thread: the team view update and the policy, timed apart."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         view.update(perceptions)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         actions = self.policy.act(view, perceptions)
-        return actions, t1 - t0, time.perf_counter() - t1
+        return actions, t1 - t0, time.perf_counter() - t1, c1 - c0
 
     def _not_busy(self, _: object) -> None:
         self._busy = False
