@@ -145,11 +145,12 @@ def _cmd_herding(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     n = args.jobs or os.cpu_count() or 1
 
-    def refresh(_job: Job | None = None) -> Path:
-        return write_results(out, aggregate(out, conditions, seeds, args.steps, args.scoring))
+    def refresh(_job: Job | None = None) -> None:
+        write_results(out, aggregate(out, conditions, seeds, args.steps, args.scoring))
 
     run_jobs(jobs, out, min(n, len(jobs)), on_done=refresh)
-    path = refresh()
+    refresh()
+    path = out / "results.json"
     print(f"{len(jobs)} games in {out}; results in {path}")
     return 0
 

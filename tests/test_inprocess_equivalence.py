@@ -65,10 +65,6 @@ def _over_tcp(config: Any, policies: list[Recording], seeds: list[int]) -> None:
 def test_same_actions_and_scores_in_process_and_over_tcp(policy_name: str) -> None:
     config = small_config(steps=40, team_size=3, p_distort=0.1, p_fail=0.1, seed=7)
     seeds = [11, 12]
-    try:
-        make_policy(policy_name)
-    except Exception as exc:  # the policy layer is not there
-        pytest.skip(f"policy {policy_name!r} unavailable: {exc}")
     tcp = [Recording(make_policy(policy_name)), Recording(RandomPolicy())]
     _over_tcp(config, tcp, seeds)
     local = [Recording(make_policy(policy_name)), Recording(RandomPolicy())]
