@@ -131,6 +131,7 @@ class _Client:
     def __init__(self, writer: asyncio.StreamWriter, limit: int) -> None:
         self.writer = writer
         self.limit = limit
+        self.stalled = False  # dropped because it stopped reading
         peer = writer.get_extra_info("peername")
         self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
         self.account: str | None = None
@@ -145,6 +146,7 @@ class _Client:
             return False
         if transport.get_write_buffer_size() > self.limit:
             log.warning("%s (%s) stopped reading; dropping it", self.peer, self.account)
+            self.stalled = True
             self.close()
             return False
         self.writer.write(frame(payload))
@@ -548,6 +550,8 @@ class MatchServer:
         self._check_done(state)
 
     def _forget(self, client: _Client) -> None:
+        if client.stalled:
+            self.result.dropped_clients += 1
         name = client.account
         if name is not None and self.clients.get(name) is client:
             del self.clients[name]

@@ -242,3 +242,54 @@ def test_herdteam_match_json() -> None:
     for key in ("steps_per_second", "missed_deadlines", "reconnects"):
         assert key in out
     assert out["missed_deadlines"] == 0
+
+
+def test_run_with_the_2008_team_file_against_the_real_config(transcripts: Path) -> None:
+    xml = transcripts.parent / "reference" / "massim2008-conf" / "serverconfig.xml"
+    server = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fake_massim.cli",
+            "--config",
+            str(xml),
+            "--port",
+            "0",
+            "--steps",
+            "20",
+            "--start-wait",
+            "5",
+            "--json",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert server.stderr is not None
+        port = int(server.stderr.readline().split("127.0.0.1:")[1].split(";")[0])
+        team = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "herdteam.cli",
+                "run",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--team",
+                str(ROOT / "configs" / "team-2008.toml"),
+                "--no-record",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        out, _ = server.communicate(timeout=30)
+    finally:
+        server.kill()
+    assert team.returncode == 0, team.stderr
+    assert "simulation 0 vs bot: win" in team.stdout or "simulation 0 vs bot: draw" in team.stdout
+    summary = json.loads(out)
+    assert summary["steps"] == 20 and summary["missed_by_team"]["participant"] == 0

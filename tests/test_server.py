@@ -346,3 +346,64 @@ def test_cli_serves_the_2008_map_to_12_agents(tmp_path: Any) -> None:
     summary = json.loads(out)
     assert summary["steps"] == 5 and set(summary["scores"]) == {"participant", "bot"}
     assert len(logs) == 12 and all(isinstance(log[-1], Bye) for log in logs)
+
+
+def test_a_client_that_stops_reading_is_dropped_not_waited_for() -> None:
+    from fake_massim.server import _Client
+
+    class Transport:
+        def __init__(self) -> None:
+            self.buffered = 0
+            self.closed = False
+
+        def is_closing(self) -> bool:
+            return self.closed
+
+        def get_write_buffer_size(self) -> int:
+            return self.buffered
+
+    class Writer:
+        def __init__(self) -> None:
+            self.transport = Transport()
+            self.written: list[bytes] = []
+
+        def get_extra_info(self, name: str) -> object:
+            return ("127.0.0.1", 5)
+
+        def write(self, data: bytes) -> None:
+            self.written.append(data)
+            self.transport.buffered += len(data)  # the peer reads nothing
+
+        def close(self) -> None:
+            self.transport.closed = True
+
+    writer = Writer()
+    client = _Client(writer, limit=10_000)  # type: ignore[arg-type]
+    sent = 0
+    while client.send(b"x" * 3000):
+        sent += 1
+    assert sent == 4  # 12,000 bytes queued: the fifth send finds the buffer over the limit
+    assert client.stalled and client.closed and writer.transport.closed
+    assert not client.send(b"more")  # never writes again
+
+
+def test_serves_the_real_2008_server_config(transcripts: Any) -> None:
+    xml = transcripts.parent / "reference" / "massim2008-conf" / "serverconfig.xml"
+    from fake_massim.cli import load_any_config
+
+    config = load_any_config(xml, steps=6)
+    assert (config.width, config.height, len(config.cows)) == (70, 70, 100)
+    assert [t.name for t in config.teams] == ["participant", "bot"]
+
+    async def main() -> tuple[MatchResult, list]:
+        server, port, task = await serve(config)
+        cs = clients_for(config, port)
+        for c in cs:
+            await c.connect()
+        logs = await asyncio.gather(*(play_all(c, lambda m: Direction.SOUTH) for c in cs))
+        return await task, logs
+
+    result, logs = run(main())
+    assert result.steps == 6 and len(logs) == 12
+    first = next(m for m in logs[0] if isinstance(m, RequestAction)).perception
+    assert first.position == (6, 35)  # participant1's start, as in the recordings
