@@ -27,13 +27,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from fake_massim.config import WorldConfig
 from fake_massim.core import World, simulation_rng
 from herdteam.errors import FrameTooLarge, ProtocolError
-from herdteam.protocol.cells import render_cell, render_children
-from herdteam.protocol.codec import XML_HEADER, decode_agent_message, encode
+from herdteam.protocol.codec import decode_agent_message, encode
 from herdteam.protocol.framing import FrameBuffer, frame
 from herdteam.protocol.messages import (
     Action,
@@ -41,9 +39,7 @@ from herdteam.protocol.messages import (
     AuthResponse,
     AuthResult,
     Bye,
-    Content,
     Direction,
-    Perception,
     Ping,
     Pong,
     RequestAction,
@@ -158,99 +154,6 @@ class _Client:
             self.writer.close()
 
 
-_COW = int(Content.COW)
-_UNKNOWN = int(Content.UNKNOWN)
-_N_FLAGS = 256  # Content is a uint8 bit set
-
-
-class _RequestWriter:
-    """Writes request-action messages byte for byte as ``codec.encode`` does, faster.
-
-    Encoding is most of the server's work per step (the world core is the rest): the
-    codec renders every cow cell twice through enum operations (~20 us a cow) and builds
-    the envelope through generic attribute escaping. Here every cow-free cell is one
-    table slot, keyed by (relative x, relative y, flags) and filled on first sight; cow
-    cells are the cell head plus children cached per (flags, cow id). The ids the server
-    writes are its own digits, so nothing needs escaping; anything else, or a cell outside
-    the sight square, goes to ``codec.encode``. tests/test_server.py compares both on
-    every perception of whole matches.
-    """
-
-    def __init__(self, line_of_sight: int) -> None:
-        self.radius = line_of_sight // 2
-        self.side = 2 * self.radius + 1
-        n = self.side * self.side * _N_FLAGS
-        self._cells: list[bytes | None] = [None] * n
-        self._known = np.zeros(n, dtype=np.bool_)
-        r = self.radius
-        self._heads = [
-            b'<cell x="%d" y="%d">\n' % (rx, ry)
-            for rx in range(-r, r + 1)
-            for ry in range(-r, r + 1)
-        ]
-        self._cow_children: dict[tuple[int, str], bytes] = {}
-
-    def encode(self, p: Perception, timestamp: int) -> bytes:
-        rid = p.request_id
-        if not rid.isdigit() or len(p.xs) == 0:
-            return encode(RequestAction(p, timestamp))
-        rx = p.xs.astype(np.intp) - p.posx
-        ry = p.ys.astype(np.intp) - p.posy
-        r = self.radius
-        if max(-int(rx.min()), int(rx.max()), -int(ry.min()), int(ry.max())) > r:
-            return encode(RequestAction(p, timestamp))
-        slots = (rx + r) * self.side + (ry + r)
-        keys = slots * _N_FLAGS + p.contents
-        parts = list(map(self._cells.__getitem__, keys.tolist()))
-        misses = np.flatnonzero(~self._known[keys])
-        if len(misses):
-            self._fill(p, parts, misses.tolist(), keys, slots)
-        head = (
-            b'%s<message timestamp="%d" type="request-action">\n<perception deadline="%d" \
-id="%s" posx="%d" posy="%d" score="%d" step="%d">\n'
-            % (
-                XML_HEADER,
-                timestamp,
-                p.deadline,
-                rid.encode(),
-                p.posx,
-                p.posy,
-                p.score,
-                p.step,
-            )
-        )
-        return b"".join([head, *parts, b"</perception>\n</message>\n"])  # type: ignore[list-item]
-
-    def _fill(
-        self,
-        p: Perception,
-        parts: list[bytes | None],
-        misses: list[int],
-        keys: npt.NDArray[np.intp],
-        slots: npt.NDArray[np.intp],
-    ) -> None:
-        """Cow cells (always) and cow-free cells seen for the first time."""
-        cow_at: dict[tuple[int, int], str] = {}
-        for cow_id, x, y in p.cows:
-            cow_at.setdefault((x, y), cow_id)  # the first listed cow of a cell, as the codec
-        flags = p.contents
-        for i in misses:
-            f = int(flags[i])
-            if f & _COW and not f & _UNKNOWN:
-                cow_id = cow_at.get((int(p.xs[i]), int(p.ys[i])), "")
-                children = self._cow_children.get((f, cow_id))
-                if children is None:
-                    children = render_children(f, cow_id)
-                    self._cow_children[(f, cow_id)] = children
-                parts[i] = self._heads[int(slots[i])] + children + b"</cell>\n"
-                continue
-            text = render_cell(int(p.xs[i]) - p.posx, int(p.ys[i]) - p.posy, f)
-            k = int(keys[i])
-            self._cells[k] = text
-            self._known[k] = True
-            parts[i] = text
-
-
 @dataclass(slots=True)
 class _StepState:
     # A bare future, not an Event + wait_for: wait_for wraps the wait in a new Task every
@@ -283,7 +186,6 @@ class MatchServer:
         self._counter = 0  # the per-account message id counter (same for every account)
         self._tasks: set[asyncio.Task[None]] = set()
         self.world: World | None = None
-        self._writer = _RequestWriter(config.line_of_sight)
 
     @property
     def timeout_ms(self) -> int:
@@ -355,7 +257,6 @@ class MatchServer:
     async def _play_simulation(self, sim: int) -> None:
         world = World(self.config, simulation_rng(self.config, sim))
         self.world = world
-        self._writer = _RequestWriter(self.config.line_of_sight)
         sim_id = str(self._counter)
         self._sim_start.clear()
         for agent in world.agents:
@@ -391,7 +292,6 @@ class MatchServer:
         state = _StepState(loop.create_future())
         self._step = state
         deadline = now_ms() + self.timeout_ms
-        writer = self._writer
         for agent in world.agents:
             client = self.clients.get(agent.username)
             if client is None:
@@ -399,7 +299,7 @@ class MatchServer:
             p = world.perception(agent.index, deadline)
             if p.request_id != request_id:  # the core counts steps, we count messages
                 p = dataclasses.replace(p, request_id=request_id)
-            if client.send(writer.encode(p, now_ms())):
+            if client.send(encode(RequestAction(p, now_ms()))):
                 state.request_ids[agent.username] = request_id
         self._check_done(state)
         wait = (self.timeout_ms + self.grace_ms) / 1000.0

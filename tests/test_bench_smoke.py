@@ -1,5 +1,5 @@
 """The benchmark scripts run on tiny workloads and print their figures (so they cannot rot),
-and the server's fast request writer, which bench_server motivated, equals the codec."""
+and every perception the server writes for whole games decodes back through the fast path."""
 
 from __future__ import annotations
 
@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 
 from fake_massim.core import World, simulation_rng
-from fake_massim.server import _RequestWriter
 from fake_massim.tomlconfig import load_config
-from herdteam.protocol.codec import encode
+from herdteam.protocol import codec
 from herdteam.protocol.messages import ALL_DIRECTIONS, RequestAction
 from tests.massim_client import small_config
 
@@ -62,14 +61,15 @@ def test_bench_runtime_prints_overheads_and_match_rates() -> None:
     ],
     ids=["map2008", "small-foggy"],
 )
-def test_request_writer_bytes_equal_codec_encode(config: object) -> None:
+def test_world_perceptions_encode_canonically(config: object) -> None:
+    """What the server writes is canonical: the fast decoding path takes it, unchanged."""
     world = World(config, simulation_rng(config))  # type: ignore[arg-type]
-    writer = _RequestWriter(world.config.line_of_sight)
     rng = np.random.default_rng(1)
     n = len(world.agents)
     while not world.finished:
         for i in range(n):
             p = world.perception(i, deadline=1_700_000_000_000 + world.step_index)
-            ts = 1_700_000_000_000 + i
-            assert writer.encode(p, ts) == encode(RequestAction(p, ts)), (world.step_index, i)
+            raw = codec.encode(RequestAction(p, 1_700_000_000_000 + i))
+            fast = codec._fast_request_action(raw)
+            assert fast is not None and fast.perception == p, (world.step_index, i)
         world.step([ALL_DIRECTIONS[k] for k in rng.integers(0, 9, n)])

@@ -30,25 +30,30 @@ from herdteam.protocol.messages import Content
 #: Relative coordinates covered by the lookup table (a 17-wide view is -8..8).
 FAST_RADIUS = 12
 
-_ORDERED_CHILDREN: tuple[tuple[Content, bytes], ...] = (
-    (Content.ALLY, b'<agent type="ally"/>\n'),
-    (Content.ENEMY, b'<agent type="enemy"/>\n'),
-    (Content.COW, b""),  # rendered with its id by the caller
-    (Content.OBSTACLE, b"<obstacle/>\n"),
-    (Content.CORRAL_ALLY, b'<corral type="ally"/>\n'),
-    (Content.CORRAL_ENEMY, b'<corral type="enemy"/>\n'),
-    (Content.EMPTY, b"<empty/>\n"),
+# (flag, text) in the order a real server writes a cell's children; plain ints, since
+# IntFlag arithmetic costs microseconds per operation on this hot path.
+_ORDERED_CHILDREN: tuple[tuple[int, bytes], ...] = (
+    (int(Content.ALLY), b'<agent type="ally"/>\n'),
+    (int(Content.ENEMY), b'<agent type="enemy"/>\n'),
+    (int(Content.COW), b""),  # rendered with its id
+    (int(Content.OBSTACLE), b"<obstacle/>\n"),
+    (int(Content.CORRAL_ALLY), b'<corral type="ally"/>\n'),
+    (int(Content.CORRAL_ENEMY), b'<corral type="enemy"/>\n'),
+    (int(Content.EMPTY), b"<empty/>\n"),
 )
+_COW_FLAG = int(Content.COW)
+_UNKNOWN_FLAG = int(Content.UNKNOWN)
 
 
 def render_children(flags: int, cow_id: str | None = None) -> bytes:
     """Canonical children of a cell with ``flags`` (a :class:`Content` bit set)."""
-    if flags & Content.UNKNOWN:
+    flags = int(flags)
+    if flags & _UNKNOWN_FLAG:
         return b"<unknown/>\n"
     out = []
     for flag, text in _ORDERED_CHILDREN:
         if flags & flag:
-            if flag is Content.COW:
+            if flag == _COW_FLAG:
                 out.append(b'<cow ID="' + _escape_attr(cow_id or "").encode() + b'"/>\n')
             else:
                 out.append(text)
@@ -120,11 +125,20 @@ def render_cells(
     packed[~near] = -1
     table = _render_table()
     parts = list(map(table.get, packed.tolist(), repeat(None)))
-    for i in [i for i, part in enumerate(parts) if part is None] if None in parts else ():
-        parts[i] = render_cell(int(rxs[i]), int(rys[i]), int(flags[i]), cow_ids.get(i))
-    for i, cow_id in cow_ids.items():
-        parts[i] = render_cell(int(rxs[i]), int(rys[i]), int(flags[i]), cow_id)
+    # Not in the table: cow cells (their text holds the id) and cells beyond its radius.
+    special = ~near | (((flags & _COW_FLAG) != 0) & ((flags & _UNKNOWN_FLAG) == 0))
+    missing = np.flatnonzero(special).tolist()
+    if missing:
+        rx, ry, fl = rxs.tolist(), rys.tolist(), flags.tolist()
+        for i in missing:
+            head = b'<cell x="%d" y="%d">\n' % (rx[i], ry[i])
+            parts[i] = head + _children_cached(fl[i], cow_ids.get(i)) + b"</cell>\n"
     return b"".join(parts)  # type: ignore[arg-type]
+
+
+@lru_cache(maxsize=65536)
+def _children_cached(flags: int, cow_id: str | None) -> bytes:
+    return render_children(flags, cow_id)
 
 
 _COW_PIECE = re.compile(

@@ -401,28 +401,29 @@ def _envelope(kind: str, timestamp: int | None, body: bytes, newline: bool = Tru
 
 
 def _encode_perception(p: Perception) -> bytes:
-    attrs = {
-        "deadline": p.deadline,
-        "id": p.request_id,
-        "posx": p.posx,
-        "posy": p.posy,
-        "score": p.score,
-        "step": p.step,
-    }
-    cow_at: dict[tuple[int, int], str] = {}
-    for cow_id, x, y in p.cows:
-        cow_at.setdefault((x, y), cow_id)
     cow_ids: dict[int, str] = {}
-    if cow_at:
-        cow_cells = np.flatnonzero(p.mask(Content.COW)).tolist()
-        for i in cow_cells:
-            cid = cow_at.get((int(p.xs[i]), int(p.ys[i])))
+    if p.cows:
+        cow_at: dict[tuple[int, int], str] = {}
+        for cow_id, x, y in p.cows:
+            cow_at.setdefault((x, y), cow_id)  # the first listed cow of a cell
+        xs, ys = p.xs.tolist(), p.ys.tolist()
+        for i in np.flatnonzero(p.mask(Content.COW)).tolist():
+            cid = cow_at.get((xs[i], ys[i]))
             if cid is not None:
                 cow_ids[i] = cid
     rxs = p.xs.astype(np.int64) - p.posx
     rys = p.ys.astype(np.int64) - p.posy
     body = _cells.render_cells(rxs, rys, p.contents, cow_ids)
-    return b"<perception " + _attrs(attrs) + b">\n" + body + b"</perception>"
+    # attributes in alphabetical order; only the id is a string that may need escaping
+    head = b'<perception deadline="%d" id="%s" posx="%d" posy="%d" score="%d" step="%d">\n' % (
+        p.deadline,
+        _cells._escape_attr(p.request_id).encode("utf-8"),
+        p.posx,
+        p.posy,
+        p.score,
+        p.step,
+    )
+    return head + body + b"</perception>"
 
 
 def _encode_server(msg: ServerMessage) -> bytes:
