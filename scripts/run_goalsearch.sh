@@ -8,9 +8,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-runs/goalsearch}
 TRIALS=${2:-40}
-JOBS=${3:-2}
+JOBS=${3:-1}
 PY=${PYTHON:-.venv/bin/python}
-for method in proposed independent ref2; do
+for method in proposed proposed-faithful independent ref2; do
   "$PY" -m herdteam.goalsearch.cli experiment goal-search --method "$method" \
     --episodes 500 --trials "$TRIALS" --jobs "$JOBS" --out "$OUT" \
     --config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml

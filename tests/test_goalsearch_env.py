@@ -31,10 +31,10 @@ def rs(seed: int = 0) -> RandomStream:
 
 def test_a_free_move_goes_one_step_in_its_direction() -> None:
     env = exact_env()
-    assert env.step(50.0, 50.0, Action.UP, rs()) == (50.0, 54.0, -1.0, False)
-    assert env.step(50.0, 50.0, Action.DOWN, rs()) == (50.0, 46.0, -1.0, False)
-    assert env.step(50.0, 50.0, Action.LEFT, rs()) == (46.0, 50.0, -1.0, False)
-    assert env.step(50.0, 50.0, Action.RIGHT, rs()) == (54.0, 50.0, -1.0, False)
+    assert env.step(50.0, 50.0, Action.UP, rs()) == (50.0, 55.0, -1.0, False)
+    assert env.step(50.0, 50.0, Action.DOWN, rs()) == (50.0, 45.0, -1.0, False)
+    assert env.step(50.0, 50.0, Action.LEFT, rs()) == (45.0, 50.0, -1.0, False)
+    assert env.step(50.0, 50.0, Action.RIGHT, rs()) == (55.0, 50.0, -1.0, False)
 
 
 def test_outer_walls_cancel_the_move_and_charge_the_bump() -> None:
@@ -44,14 +44,14 @@ def test_outer_walls_cancel_the_move_and_charge_the_bump() -> None:
 
 
 def test_obstacles_cancel_the_move() -> None:
-    env = exact_env()  # obstacle [92, 100, 100, 300]
-    assert env.step(90.0, 200.0, Action.RIGHT, rs())[:2] == (90.0, 200.0)
-    assert env.step(90.0, 50.0, Action.RIGHT, rs())[:2] == (94.0, 50.0)  # below its end
+    env = exact_env()  # obstacle [84, 100, 100, 300]
+    assert env.step(80.0, 200.0, Action.RIGHT, rs())[:2] == (80.0, 200.0)
+    assert env.step(80.0, 50.0, Action.RIGHT, rs())[:2] == (85.0, 50.0)  # below its end
 
 
 def test_entering_the_goal_ends_with_the_goal_reward() -> None:
     env = exact_env()  # goal [140, 250, 160, 270]
-    assert env.step(150.0, 247.0, Action.UP, rs()) == (150.0, 251.0, 100.0, True)
+    assert env.step(150.0, 246.0, Action.UP, rs()) == (150.0, 251.0, 100.0, True)
 
 
 def test_slip_moves_perpendicular() -> None:
@@ -59,7 +59,7 @@ def test_slip_moves_perpendicular() -> None:
     r = rs(3)
     for _ in range(20):
         nx, ny, _, _ = env.step(50.0, 50.0, Action.UP, r)
-        assert ny == 50.0 and abs(nx - 50.0) == 4.0
+        assert ny == 50.0 and abs(nx - 50.0) == 5.0
 
 
 def test_start_positions_lie_in_the_agents_own_region() -> None:
@@ -117,7 +117,7 @@ def test_finished_agent_restarts_in_its_region() -> None:
             return int(Action.UP)
 
     result = run_trial(GoalSearchEnv(cfg), Up(), GoalSearchConfig().learning, 5, rs())
-    assert all(3 <= s <= 5 for s in result[1])  # ceil((40 - y) / 4), y in [20, 30]
+    assert all(2 <= s <= 4 for s in result[1])  # ceil((40 - y) / 5), y in [20, 30]
     assert result[0] == [30] * 5  # agent 1 (up into the top wall) hits the cap
 
 
@@ -149,7 +149,7 @@ def test_bad_configs_are_config_errors(tmp_path: Path, text: str, words: str) ->
 def _tiny() -> GoalSearchConfig:
     # goal just above R2 so that episode lengths vary with the seed
     cfg = GoalSearchConfig()
-    env = dataclasses.replace(cfg.env, max_steps=60, goal=Rect(140.0, 60.0, 160.0, 80.0))
+    env = dataclasses.replace(cfg.env, max_steps=150, goal=Rect(140.0, 60.0, 160.0, 80.0))
     return dataclasses.replace(cfg, env=env)
 
 
@@ -160,4 +160,4 @@ def test_a_trial_is_a_pure_function_of_its_seed(method: Method) -> None:
     c = run_method_trial(method, _tiny(), 3, base_seed=5, trial=2)
     assert a == b
     assert a != c
-    assert all(len(row) == 3 and all(1 <= s <= 60 for s in row) for row in a)
+    assert all(len(row) == 3 and all(1 <= s <= 150 for s in row) for row in a)

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
 from herdteam.goalsearch.config import EnvConfig, GoalSearchConfig, LearningConfig, ProposedConfig
 from herdteam.goalsearch.env import Action, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.proposed import AreaQTeam, PolarState
+from herdteam.goalsearch.methods import Method, make_team
+from herdteam.goalsearch.proposed import AreaQTeam, PolarState, initial_rows
 from herdteam.goalsearch.trial import run_trial
 
 GOAL = (150.0, 260.0)  # centre of the default goal region
@@ -18,7 +20,8 @@ GOAL = (150.0, 260.0)  # centre of the default goal region
 def team(share: bool = True, full_merge: bool = False, seed: int = 0) -> AreaQTeam:
     env = GoalSearchEnv(EnvConfig())
     rs = RandomStream(np.random.default_rng(seed))
-    return AreaQTeam(env, LearningConfig(), ProposedConfig(), rs, share, full_merge)
+    pc = ProposedConfig().faithful()  # one-step Q-learning, flat initial values
+    return AreaQTeam(env, LearningConfig(), pc, rs, share, full_merge)
 
 
 @pytest.mark.parametrize(
@@ -80,14 +83,16 @@ def test_area_merge_by_hand() -> None:
     assert [t.m[j][1][s][up] for j in range(3)] == [4, 1, 1]  # counts stay per agent
 
 
-def test_incremental_merge_equals_full_eq5_every_step() -> None:
-    cfg = GoalSearchConfig()
+@pytest.mark.parametrize("faithful", [True, False])
+def test_incremental_merge_equals_full_eq5_every_step(faithful: bool) -> None:
+    cfg = GoalSearchConfig()  # default: with traces, so several entries change per step
+    pc = cfg.proposed.faithful() if faithful else cfg.proposed
     env = GoalSearchEnv(dataclasses.replace(cfg.env, max_steps=150))
     results = []
     teams = []
     for full in (False, True):
         rs = RandomStream(np.random.default_rng(11))
-        t = AreaQTeam(env, cfg.learning, cfg.proposed, rs, share=True, full_merge=full)
+        t = AreaQTeam(env, cfg.learning, pc, rs, share=True, full_merge=full)
         results.append(run_trial(env, t, cfg.learning, 3, rs))
         teams.append(t)
     assert results[0] == results[1]
@@ -106,3 +111,61 @@ def test_without_sharing_tables_stay_private() -> None:
     run_trial(env, t, cfg.learning, 2, rs)
     stack = t.table_stack(0)
     assert not (stack == stack[0]).all()
+
+
+def test_heading_prior_prefers_the_action_towards_the_goal() -> None:
+    pc = ProposedConfig(d=20.0, a=10.0, goal_bias=2.0, trace_lambda=0.0)
+    ps = PolarState(GOAL, 300.0, pc)
+    rows = initial_rows(ps, -1.0, pc.goal_bias)
+    below = rows[ps.index(150.0, 200.0)]  # goal straight up (angle bin 90-100 degrees)
+    assert max(range(4), key=below.__getitem__) == Action.UP
+    assert below[Action.UP] == pytest.approx(-1.0 + 2.0 * math.cos(math.radians(5.0)))
+    assert below[Action.DOWN] == pytest.approx(-1.0 - 2.0 * math.cos(math.radians(5.0)))
+    flat = initial_rows(ps, -1.0, 0.0)
+    assert all(v == -1.0 for row in flat for v in row)
+
+
+def test_traces_carry_the_goal_reward_back_along_the_path() -> None:
+    env = GoalSearchEnv(EnvConfig())
+    rs = RandomStream(np.random.default_rng(0))
+    pc = ProposedConfig(d=20.0, a=10.0, goal_bias=0.0, trace_lambda=0.9)
+    t = AreaQTeam(env, LearningConfig(), pc, rs, share=False)
+    up = int(Action.UP)
+    ys = [200.0, 220.0, 240.0]  # three states below the goal, then the goal
+    for k, y in enumerate(ys):
+        done = k == len(ys) - 1
+        t.learn(0, 150.0, y, up, 100.0 if done else -1.0, 150.0, y + 20.0, done)
+    first = t.q[0][1][t.state.index(150.0, 200.0)][up]
+    assert first > 0.0  # one-step Q-learning would leave it at -0.5
+    t1 = team(share=False)
+    for k, y in enumerate(ys):
+        done = k == len(ys) - 1
+        t1.learn(0, 150.0, y, up, 100.0 if done else -1.0, 150.0, y + 20.0, done)
+    assert t1.q[0][1][t1.state.index(150.0, 200.0)][up] == pytest.approx(-0.5)
+
+
+def test_a_new_episode_or_an_exploratory_action_cuts_the_traces() -> None:
+    env = GoalSearchEnv(EnvConfig())
+    rs = RandomStream(np.random.default_rng(0))
+    pc = ProposedConfig(d=20.0, a=10.0, goal_bias=0.0, trace_lambda=0.9)
+    t = AreaQTeam(env, LearningConfig(), pc, rs, share=False)
+    up = int(Action.UP)
+    t.learn(0, 150.0, 200.0, up, -1.0, 150.0, 220.0, False)
+    assert len(t._traces[0]) == 1
+    t.learn(0, 150.0, 20.0, up, -1.0, 150.0, 40.0, False)  # not where the agent was
+    assert len(t._traces[0]) == 1  # the old trace was dropped
+    t.q[0][1][t.state.index(150.0, 40.0)][up] = 5.0  # so DOWN is exploratory there
+    t.learn(0, 150.0, 40.0, int(Action.DOWN), -1.0, 150.0, 35.0, False)
+    assert len(t._traces[0]) == 1
+
+
+def test_faithful_method_turns_every_option_off() -> None:
+    cfg = GoalSearchConfig()
+    assert cfg.proposed.goal_bias > 0 and cfg.proposed.trace_lambda > 0
+    env = GoalSearchEnv(cfg.env)
+    rs = RandomStream(np.random.default_rng(0))
+    t = make_team(Method.PROPOSED_FAITHFUL, env, cfg, rs)
+    assert isinstance(t, AreaQTeam)
+    assert t.lam == 0.0
+    assert all(v == cfg.learning.q_init for row in t.q[0][0] for v in row)
+    assert cfg.proposed.faithful().d == cfg.proposed.d

@@ -54,8 +54,8 @@ class EnvConfig:
     """World, layout and dynamics. Defaults: the Fig. 15-like layout (see docs)."""
 
     size: float = 300.0
-    step: float = 4.0  # nominal move length per action, units
-    slip_prob: float = 0.1  # the move goes perpendicular (either side, equally likely)
+    step: float = 5.0  # nominal move length per action, units (half a [2] grid cell)
+    slip_prob: float = 0.05  # the move goes perpendicular (either side, equally likely)
     noise_sigma: float = 0.5  # Gaussian noise per axis added to every move, units
     max_steps: int = 2000
     episode_mode: EpisodeMode = EpisodeMode.WAIT
@@ -74,8 +74,8 @@ class EnvConfig:
         Rect(270.0, 160.0, 280.0, 170.0),
     )
     obstacles: tuple[Rect, ...] = (
-        Rect(92.0, 100.0, 100.0, 300.0),  # agent 1 must pass below y = 100
-        Rect(200.0, 80.0, 208.0, 300.0),  # agent 3 must pass below y = 80
+        Rect(84.0, 100.0, 100.0, 300.0),  # agent 1 must pass below y = 100
+        Rect(200.0, 80.0, 216.0, 300.0),  # agent 3 must pass below y = 80
     )
 
 
@@ -96,10 +96,21 @@ class LearningConfig:
 
 @dataclass(frozen=True)
 class ProposedConfig:
-    """State abstraction of the proposed method: (dist / d, angle / a)."""
+    """State abstraction of the proposed method: (dist / d, angle / a), and its options."""
 
-    d: float = 20.0  # the paper's "state space 2" (d = 20, a = 10), used for transfer
-    a: float = 10.0  # degrees
+    d: float = 10.0  # distance bin, units (half of the paper's herding "state space 2")
+    a: float = 10.0  # angle bin, degrees (as in "state space 2")
+    # Options beyond the paper (0 = off; Method.PROPOSED_FAITHFUL forces both off).
+    # goal_bias: initial Q(s, a) = q_init + goal_bias * cos(angle between action a and
+    # the direction to the goal at the centre of s's angle bin), a heading prior.
+    goal_bias: float = 1.0
+    # trace_lambda: Q(lambda) with replacing eligibility traces (cut at episode end and
+    # after exploratory actions, Watkins); 0 = one-step Q-learning.
+    trace_lambda: float = 0.9
+
+    def faithful(self) -> ProposedConfig:
+        """The same state abstraction with every option beyond the paper off."""
+        return dataclasses.replace(self, goal_bias=0.0, trace_lambda=0.0)
 
 
 class ReplayStart(Enum):

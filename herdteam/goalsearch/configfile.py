@@ -115,6 +115,8 @@ def validate(cfg: GoalSearchConfig) -> None:
     pc = cfg.proposed
     if pc.d <= 0.0 or not (0.0 < pc.a <= 360.0):
         raise ConfigError("proposed.d must be > 0 and proposed.a in (0, 360]")
+    if not (0.0 <= pc.trace_lambda < 1.0) or not math.isfinite(pc.goal_bias):
+        raise ConfigError("proposed.trace_lambda must be in [0, 1), proposed.goal_bias finite")
     _validate_ref2(cfg.ref2)
 
 

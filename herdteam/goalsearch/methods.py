@@ -15,7 +15,8 @@ from herdteam.goalsearch.trial import Team, run_trial
 
 
 class Method(Enum):
-    PROPOSED = "proposed"  # the paper: polar state, per-area tables, Eq. 5 merge
+    PROPOSED = "proposed"  # the paper's method plus its documented options (default)
+    PROPOSED_FAITHFUL = "proposed-faithful"  # the paper's method alone: options off
     REF2 = "ref2"  # reference [2]: model learning, replay, sharing and fusing
     INDEPENDENT = "independent"  # the proposed learners without any sharing
 
@@ -25,7 +26,8 @@ class Method(Enum):
 
 
 _LABELS = {
-    Method.PROPOSED: "proposed (paper)",
+    Method.PROPOSED: "proposed + traces + heading prior",
+    Method.PROPOSED_FAITHFUL: "proposed (paper, as described)",
     Method.REF2: "incremental model learning [2]",
     Method.INDEPENDENT: "independent Q-learning",
 }
@@ -34,6 +36,8 @@ _LABELS = {
 def make_team(method: Method, env: GoalSearchEnv, cfg: GoalSearchConfig, rs: RandomStream) -> Team:
     if method is Method.PROPOSED:
         return AreaQTeam(env, cfg.learning, cfg.proposed, rs, share=True)
+    if method is Method.PROPOSED_FAITHFUL:
+        return AreaQTeam(env, cfg.learning, cfg.proposed.faithful(), rs, share=True)
     if method is Method.REF2:
         return Ref2Team(env, cfg.learning, cfg.ref2, rs)
     return independent_team(env, cfg.learning, cfg.proposed, rs)

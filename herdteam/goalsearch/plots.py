@@ -23,7 +23,12 @@ PAPER: dict[int, tuple[tuple[int, int], ...]] = {
     2: ((88, 200), (71, 112), (69, 98), (72, 95), (71, 91), (71, 91)),
     3: ((300, 311), (126, 140), (90, 122), (94, 114), (112, 114), (86, 110)),
 }
-_COLOURS = {Method.PROPOSED: "tab:blue", Method.REF2: "tab:red", Method.INDEPENDENT: "tab:gray"}
+_COLOURS = {
+    Method.PROPOSED: "tab:blue",
+    Method.PROPOSED_FAITHFUL: "tab:cyan",
+    Method.REF2: "tab:red",
+    Method.INDEPENDENT: "tab:gray",
+}
 
 
 class PlotUnavailable(HerdteamError):

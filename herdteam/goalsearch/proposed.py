@@ -16,6 +16,12 @@ for every other entry the agents' values agree and Eq. 5 of equal values (any we
 or the fallback for all-zero counts) returns that same value. Hence merging only the
 entries touched in this step gives the same tables as merging everything; the
 ``full_merge`` option does the latter and a test checks both give identical results.
+With eligibility traces an agent changes several entries per step; all of them are
+merged, so the argument still holds.
+
+Two options go beyond the paper (both off by default in the faithful variant; see
+docs/goalsearch.md): ``goal_bias`` (a heading prior in the initial values) and
+``trace_lambda`` (Watkins's Q(lambda) with replacing traces).
 """
 
 from __future__ import annotations
@@ -25,8 +31,8 @@ import math
 import numpy as np
 
 from herdteam.goalsearch.config import LearningConfig, ProposedConfig
-from herdteam.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.qlearn import epsilon_greedy, new_table
+from herdteam.goalsearch.env import DIRECTIONS, N_ACTIONS, GoalSearchEnv, RandomStream
+from herdteam.goalsearch.qlearn import epsilon_greedy
 from herdteam.learning.transfer import merge_count_weighted
 
 
@@ -37,6 +43,7 @@ class PolarState:
         self.gx, self.gy = goal
         self._inv_d = 1.0 / cfg.d
         self._inv_a = 1.0 / cfg.a
+        self.a = cfg.a
         self.n_angle = math.ceil(360.0 / cfg.a - 1e-9)
         self.n_dist = int(size * math.sqrt(2.0) / cfg.d) + 1
         self.n_states = self.n_dist * self.n_angle
@@ -54,6 +61,21 @@ class PolarState:
     def index(self, x: float, y: float) -> int:
         di, ai = self.bins(x, y)
         return di * self.n_angle + ai
+
+
+def initial_rows(state: PolarState, q_init: float, goal_bias: float) -> list[list[float]]:
+    """Initial Q-rows of one table: ``q_init``, plus the heading prior if ``goal_bias``.
+
+    The prior is ``goal_bias * cos(phi)``, phi the angle between the action's direction
+    and the direction to the goal at the centre of the state's angle bin.
+    """
+    rows = []
+    for _ in range(state.n_dist):
+        for ai in range(state.n_angle):
+            th = math.radians(min((ai + 0.5) * state.a, 360.0))
+            c, sn = math.cos(th), math.sin(th)
+            rows.append([q_init + goal_bias * (dx * c + dy * sn) for dx, dy in DIRECTIONS])
+    return rows
 
 
 class AreaQTeam:
@@ -75,8 +97,12 @@ class AreaQTeam:
         self.full_merge = full_merge
         self.alpha = learning.alpha
         self.gamma = learning.gamma
+        self.lam = proposed.trace_lambda
         n, ns = env.n_agents, self.state.n_states
-        self.q = [[new_table(ns, learning.q_init) for _ in range(env.n_areas)] for _ in range(n)]
+        init = initial_rows(self.state, learning.q_init, proposed.goal_bias)
+        self.q = [[[list(r) for r in init] for _ in range(env.n_areas)] for _ in range(n)]
+        # per agent: (area, state, action) -> trace (only with trace_lambda > 0)
+        self._traces: list[dict[tuple[int, int, int], float]] = [{} for _ in range(n)]
         self.m = [
             [[[0] * N_ACTIONS for _ in range(ns)] for _ in range(env.n_areas)] for _ in range(n)
         ]
@@ -105,6 +131,8 @@ class AreaQTeam:
         ny: float,
         done: bool,
     ) -> None:
+        c = self._cache[agent]
+        continues = c is not None and c[0] == x and c[1] == y  # else a new episode began
         area, s = self._locate(agent, x, y)
         row = self.q[agent][area][s]
         target = reward
@@ -113,10 +141,42 @@ class AreaQTeam:
             self._cache[agent] = (nx, ny, n_area, n_s)
             # the next value comes from the table of the area the agent is now in
             target += self.gamma * max(self.q[agent][n_area][n_s])
-        row[action] += self.alpha * (target - row[action])
+        else:
+            self._cache[agent] = None
         self.m[agent][area][s][action] += 1
+        if self.lam > 0.0:
+            self._learn_traced(agent, (area, s, action), target - row[action], continues)
+            return
+        row[action] += self.alpha * (target - row[action])
         if self.share:
             self._touched.append((area, s, action))
+
+    def _learn_traced(
+        self, agent: int, key: tuple[int, int, int], delta: float, continues: bool
+    ) -> None:
+        """Watkins's Q(lambda), replacing traces; traces die below 1 % of their start."""
+        traces = self._traces[agent]
+        area, s, action = key
+        row = self.q[agent][area][s]
+        if not continues or row[action] < max(row):
+            traces.clear()  # a new episode, or an exploratory action: cut the traces
+        traces[key] = 1.0
+        q = self.q[agent]
+        step = self.alpha * delta
+        decay = self.gamma * self.lam
+        dead = []
+        for k, e in traces.items():
+            q[k[0]][k[1]][k[2]] += step * e
+            e *= decay
+            if e < 0.01:
+                dead.append(k)
+            else:
+                traces[k] = e
+        for k in dead:
+            del traces[k]
+        if self.share:
+            self._touched.extend(traces)
+            self._touched.extend(dead)
 
     def end_step(self) -> None:
         if not self.share or not self._touched:
