@@ -1,6 +1,17 @@
-"""Learning works end to end on a small seeded world (fake_massim core, in process)."""
+"""Learning works end to end on a small seeded world (fake_massim core, in process).
+
+The same team (default config: own-herd capture credit, herd-progress and push-point
+shaping, gamma 0.95) trains for TRAIN games of STEPS steps on a 30 x 30 world with 20 cows
+while epsilon decays 0.5 -> 0.05, then plays EVAL games at epsilon 0.05. The control is the
+same team with the Q-tables frozen (``learn=False``: identical exploration schedule and
+heuristics, greedy steps on all-zero tables = random actions), and a random team. Scores
+are the captured share at the end of each evaluation game, averaged. Measured margins are
+in docs/learning.md; the thresholds below are well under them.
+"""
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
@@ -12,18 +23,30 @@ from herdteam.policy import RandomPolicy, TeamPolicy
 pytest.importorskip("fake_massim.core")
 from herdteam.learning.selfplay import play, small_world
 
-SEEDS = (1, 2, 3)
+SEEDS = (1, 2, 3, 4)
 STEPS = 600
-TRAIN = 2
+TRAIN = 4
+EVAL = (100, 101)
 EPS = EpsilonSchedule(0.5, 0.05, TRAIN * STEPS)
 
 
-def _trained(seed: int, **kw: object) -> float:
+@functools.cache
+def _trained(seed: int, learn: bool) -> float:
     cfg = small_world(seed, steps=STEPS)
-    pol = LearningTeamPolicy(LearningConfig(epsilon=EPS, **kw))  # type: ignore[arg-type]
-    for k in range(TRAIN):
-        play(cfg, pol, seed, simulation=k)
-    return play(cfg, pol, seed, simulation=100).final_herded
+    pol = LearningTeamPolicy(LearningConfig(epsilon=EPS, learn=learn))
+    if learn:
+        for k in range(TRAIN):
+            play(cfg, pol, seed, simulation=k)
+    else:
+        # Frozen tables stay all-zero through training; only the epsilon clock would move.
+        pol.trained_steps = TRAIN * STEPS
+    return float(np.mean([play(cfg, pol, seed, simulation=k).final_herded for k in EVAL]))
+
+
+@functools.cache
+def _random(seed: int) -> float:
+    cfg = small_world(seed, steps=STEPS)
+    return float(np.mean([play(cfg, RandomPolicy(), seed, k).final_herded for k in EVAL]))
 
 
 def test_learning_policy_is_a_team_policy() -> None:
@@ -31,24 +54,18 @@ def test_learning_policy_is_a_team_policy() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="open: after 2 x 600 training steps the greedy Q-policy (epsilon 0.05) herds "
-    "only on some seeds (measured 0.0/0.35/0.0 vs random 0.0); see docs/learning.md",
-    strict=False,
-)
 def test_trained_team_beats_a_random_team() -> None:
-    learned = [_trained(s) for s in SEEDS]
-    random = [play(small_world(s, steps=STEPS), RandomPolicy(), s, 100).final_herded for s in SEEDS]
+    learned = [_trained(s, True) for s in SEEDS]
+    random = [_random(s) for s in SEEDS]
+    print("learned", learned, "random", random)
     assert np.mean(learned) > np.mean(random) + 0.2
+    assert sum(a > b for a, b in zip(learned, random, strict=True)) >= len(SEEDS) - 1
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="open: with the paper's sparse team reward, a few thousand steps of Q-learning do "
-    "not yet beat the frozen-table control robustly (see docs/learning.md)",
-    strict=False,
-)
 def test_trained_team_beats_the_same_team_with_learning_off() -> None:
-    learned = [_trained(s) for s in SEEDS]
-    frozen = [_trained(s, learn=False) for s in SEEDS]
-    assert np.mean(learned) > np.mean(frozen) + 0.1
+    learned = [_trained(s, True) for s in SEEDS]
+    frozen = [_trained(s, False) for s in SEEDS]
+    print("learned", learned, "frozen", frozen)
+    assert np.mean(learned) > np.mean(frozen) + 0.15
+    assert sum(a > b for a, b in zip(learned, frozen, strict=True)) >= len(SEEDS) - 1

@@ -9,7 +9,7 @@ import pytest
 
 from herdteam.errors import ConfigError
 from herdteam.learning.behaviours import Behaviour, decompose
-from herdteam.learning.config import EpsilonSchedule, LearningConfig, RewardKind
+from herdteam.learning.config import CreditKind, EpsilonSchedule, LearningConfig, RewardKind
 from herdteam.learning.entrances import (
     Corral,
     Entrance,
@@ -20,6 +20,7 @@ from herdteam.learning.entrances import (
     zone_of,
 )
 from herdteam.learning.herd import Herd, aggregate_herds, cluster_labels, detect_herd
+from herdteam.learning.player import PUSH_GAP, herd_progress, push_potential
 from herdteam.learning.qlearning import QTables
 from herdteam.learning.state import Features, StateSpace, angle_at, features, state_space_for
 
@@ -199,4 +200,51 @@ def test_config_from_mapping_and_errors() -> None:
         LearningConfig.from_mapping({"dd": 3})
     with pytest.raises(ConfigError, match=r"policy\.transfer"):
         LearningConfig.from_mapping({"transfer": "yes"})
-    assert math.isclose(LearningConfig().gamma, 0.9)
+    default = LearningConfig()
+    assert math.isclose(default.gamma, 0.95) and default.credit is CreditKind.OWN
+    assert default.shaping and default.haql == 0.0
+    paper = LearningConfig.from_mapping(
+        {"gamma": 0.9, "credit": "team", "shaping": False, "haql": 2}
+    )
+    assert (paper.gamma, paper.credit, paper.shaping, paper.haql) == (
+        0.9,
+        CreditKind.TEAM,
+        False,
+        2.0,
+    )
+    with pytest.raises(ConfigError, match=r"policy\.credit"):
+        LearningConfig.from_mapping({"credit": "mine"})
+    with pytest.raises(ConfigError, match=r"policy\.haql"):
+        LearningConfig(haql=-1.0)
+
+
+def test_greedy_with_heuristic_bonus() -> None:
+    q = QTables(1, 1, 9)
+    rng = np.random.default_rng(0)
+    assert q.greedy_with(0, 0, 4, 1.0, rng) == 4  # empty row: the heuristic's action
+    q.q[0, 0, 2] = 0.5
+    assert q.greedy_with(0, 0, 4, 1.0, rng) == 4
+    q.q[0, 0, 2] = 1.5  # learned value beats the bonus
+    assert q.greedy_with(0, 0, 4, 1.0, rng) == 2
+    assert q.q[0, 0, 4] == 0.0  # the bonus never enters the table
+
+
+# --- reward: own-herd credit and shaping ------------------------------------------------
+
+
+def test_herd_progress_counts_own_cows() -> None:
+    corral = Corral(0, 0, 4, 4)
+    herd = Herd.of(["a", "b", "c", "d"], [(10, 2), (12, 2), (5, 3), (20, 20)])
+    target = (4.0, 2.0)
+    now = {"a": (9, 2), "b": (13, 2)}  # a one closer, b one farther; c gone next to
+    captured, progress = herd_progress(herd, target, now, corral)  # the corral, d unseen
+    assert captured == 1
+    assert progress == pytest.approx(1.0 - 1.0 + math.hypot(1.0, 1.0))
+
+
+def test_push_potential_peaks_behind_the_herd() -> None:
+    herd = Herd.of(["a", "b"], [(10, 10), (12, 10)])  # gcm (11, 10), radius 1
+    target = (0.0, 10.0)
+    behind = (11 + 1 + int(PUSH_GAP), 10)
+    assert push_potential(behind, herd, target) == pytest.approx(0.0)
+    assert push_potential((5, 10), herd, target) == pytest.approx(-9.0)

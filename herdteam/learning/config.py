@@ -32,6 +32,20 @@ class RewardKind(Enum):
     LEVEL = "level"
 
 
+class CreditKind(Enum):
+    """Who is credited with a capture (``GAIN`` reward only).
+
+    ``TEAM`` (the paper): every agent that held a herd gets the team's score change, no
+    matter whose herd the cows came from. ``OWN`` (default): an agent gets the captures of
+    the cows of *its own* (previous-step, possibly group) herd: 100 / total cows for every
+    such cow that left the field next to the corral. Team credit hands each agent the
+    other five agents' captures as noise; with it a few thousand steps do not learn.
+    """
+
+    TEAM = "team"
+    OWN = "own"
+
+
 @dataclass(frozen=True, slots=True)
 class EpsilonSchedule:
     """Linear decay of the exploration rate over the team's learning steps.
@@ -68,10 +82,14 @@ class LearningConfig:
     transfer: merge Q-tables with Eq. 5 through the coordinator (False: independent
     learners). heuristics: explore with rotational motion / middle action (Section 3.4)
     instead of uniform random actions. learn: update Q-tables at all (False freezes them:
-    the "learning off" control). angle_threshold, angle_hysteresis: the 120 +/- 10 degrees
+    the "learning off" control). gamma: 0.95 (the paper gives no value). credit: see
+    :class:`CreditKind`. shaping (on by default): the herd-progress term, see
+    docs/learning.md (False + credit TEAM + gamma 0.9 = the paper's sparse reward).
+    haql: Bianchi et al.'s heuristically accelerated Q-learning weight xi (0 = off):
+    greedy steps take argmax Q + xi * H with H = 1 on the Section 3.4 heuristic action.
+    angle_threshold, angle_hysteresis: the 120 +/- 10 degrees
     of the behavioural decomposer. cluster_threshold: cows within this Chebyshev distance
-    belong to one herd. reward, shaping: see :class:`RewardKind`; ``shaping`` adds the
-    potential-based herd-progress term (off by default). total_cows: the true number of
+    belong to one herd. reward: see :class:`RewardKind`. total_cows: the true number of
     cows if the runner knows it (None: estimate from the distinct cow ids seen).
     qtables: a file to load at start (if it exists) and save at the end.
     """
@@ -82,14 +100,16 @@ class LearningConfig:
     heuristics: bool = True
     learn: bool = True
     alpha: float = 0.1
-    gamma: float = 0.9
+    gamma: float = 0.95
     epsilon: EpsilonSchedule = field(default_factory=EpsilonSchedule)
     angle_threshold: float = 120.0
     angle_hysteresis: float = 10.0
     cluster_threshold: int = 3
     reward: RewardKind = RewardKind.GAIN
-    shaping: bool = False
-    shaping_weight: float = 1.0
+    credit: CreditKind = CreditKind.OWN
+    shaping: bool = True
+    shaping_weight: float = 4.0
+    haql: float = 0.0
     total_cows: int | None = None
     qtables: Path | None = None
     save_qtables: bool = True
@@ -116,6 +136,8 @@ class LearningConfig:
             )
         if not math.isfinite(self.shaping_weight):
             raise ConfigError("policy.shaping_weight: must be finite")
+        if not (math.isfinite(self.haql) and self.haql >= 0.0):
+            raise ConfigError(f"policy.haql: must be a finite number >= 0, got {self.haql!r}")
         if self.total_cows is not None and self.total_cows < 1:
             raise ConfigError(f"policy.total_cows: must be >= 1, got {self.total_cows}")
 
@@ -169,6 +191,8 @@ def _as_table(cfg: LearningConfig) -> dict[str, Any]:
             out["epsilon_start"] = value.start
             out["epsilon_end"] = value.end
             out["epsilon_decay_steps"] = value.decay_steps
+        elif isinstance(value, Enum):
+            out[f.name] = value.value
         elif value is not None:
             out[f.name] = value
     return out
@@ -176,7 +200,20 @@ def _as_table(cfg: LearningConfig) -> dict[str, Any]:
 
 _BOOL_FIELDS = {"transfer", "heuristics", "learn", "shaping", "save_qtables"}
 _INT_FIELDS = {"d", "a", "cluster_threshold", "total_cows"}
-_FLOAT_FIELDS = {"alpha", "gamma", "angle_threshold", "angle_hysteresis", "shaping_weight"}
+_FLOAT_FIELDS = {
+    "alpha",
+    "gamma",
+    "angle_threshold",
+    "angle_hysteresis",
+    "shaping_weight",
+    "haql",
+}
+
+
+_ENUM_FIELDS: dict[str, type[RewardKind] | type[CreditKind]] = {
+    "reward": RewardKind,
+    "credit": CreditKind,
+}
 
 
 def _coerce_number(name: str, value: Any, kind: type) -> Any:
@@ -198,14 +235,15 @@ def _coerce(name: str, value: Any) -> Any:
         return _coerce_number(name, value, int)
     if name in _FLOAT_FIELDS:
         return _coerce_number(name, value, float)
-    if name == "reward":
-        if isinstance(value, RewardKind):
+    if name in _ENUM_FIELDS:
+        kind = _ENUM_FIELDS[name]
+        if isinstance(value, kind):
             return value
         try:
-            return RewardKind(str(value).lower())
+            return kind(str(value).lower())
         except ValueError:
-            options = ", ".join(k.value for k in RewardKind)
-            raise ConfigError(f"policy.reward: must be one of {options}, got {value!r}") from None
+            options = ", ".join(k.value for k in kind)
+            raise ConfigError(f"policy.{name}: must be one of {options}, got {value!r}") from None
     if name == "qtables":
         if isinstance(value, Path):
             return value
@@ -228,7 +266,10 @@ _CLI_FIELDS = (
     "epsilon_decay_steps",
     "cluster_threshold",
     "reward",
+    "credit",
     "shaping",
+    "shaping_weight",
+    "haql",
     "total_cows",
     "qtables",
 )
@@ -287,6 +328,21 @@ def add_cli_arguments(parser: argparse.ArgumentParser) -> None:
         dest="policy_shaping",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="potential-based herd-progress shaping (off by default)",
+        help="herd-progress reward shaping (on by default; --no-shaping: the paper's reward)",
+    )
+    g.add_argument("--shaping-weight", dest="policy_shaping_weight", type=float, default=None)
+    g.add_argument(
+        "--credit",
+        dest="policy_credit",
+        choices=[k.value for k in CreditKind],
+        default=None,
+        help="capture credit: own herd (default) or the whole team's score (the paper)",
+    )
+    g.add_argument(
+        "--haql",
+        dest="policy_haql",
+        type=float,
+        default=None,
+        help="HAQL heuristic weight xi for greedy steps (0 = off)",
     )
     g.add_argument("--total-cows", dest="policy_total_cows", type=int, default=None)

@@ -41,10 +41,11 @@ class StepContext:
     occupied: set[tuple[int, int]]
     cow_cells: list[tuple[int, int]]
     agent_cells: list[tuple[int, int]]
-    reward: float
+    reward: float  # the team's reward this step (RewardKind of the config)
     epsilon: float
     cows: dict[str, tuple[int, int]]  # this step's sightings outside the own corral
     board: CowBoard  # the team's persistent board, refreshed on first use in a step
+    reward_unit: float = 1.0  # 100 / total cows: the reward of one captured cow
     herd_holders: list[tuple[int, int]] = field(default_factory=list)
     _board_fresh: bool = False
     _sightings: TeamSightings | None = None

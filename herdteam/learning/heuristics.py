@@ -43,6 +43,19 @@ def rotational_motion(
     return frame.relative_of(tx + 0.5 * err * ux, ty + 0.5 * err * uy)
 
 
+def heuristic_action(
+    behaviour: Behaviour,
+    frame: Frame,
+    agent: tuple[float, float],
+    gcm: tuple[float, float],
+    herd_radius: float,
+) -> int:
+    """The Section 3.4 heuristic's action (herding / following only; HAQL's H)."""
+    if behaviour.is_herding:
+        return middle_action(frame)
+    return rotational_motion(frame, agent, gcm, herd_radius)
+
+
 def exploration_action(
     behaviour: Behaviour,
     frame: Frame,

@@ -22,6 +22,7 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,15 +30,17 @@ import numpy.typing as npt
 
 from herdteam.learning.actionmap import MapRequest, frame_for
 from herdteam.learning.behaviours import Behaviour, decompose
+from herdteam.learning.config import CreditKind, RewardKind
 from herdteam.learning.context import StepContext
 from herdteam.learning.entrances import (
+    Corral,
     Entrance,
     EntranceScout,
     zone_of,
 )
 from herdteam.learning.explore import Explorer
 from herdteam.learning.herd import Herd, aggregate_herds
-from herdteam.learning.heuristics import exploration_action
+from herdteam.learning.heuristics import exploration_action, heuristic_action
 from herdteam.learning.messages import (
     COORDINATOR,
     AnyMessage,
@@ -60,11 +63,14 @@ _OFFSETS = tuple(d.offset for d in ALL_DIRECTIONS)
 
 @dataclass(frozen=True, slots=True)
 class Pending:
-    """The last step's (behaviour, state, action), to be updated at this step."""
+    """The last step's (behaviour, state, action), to be updated at this step, and the
+    herd it acted on (its cows and target, for own-herd credit and progress shaping)."""
 
     behaviour: Behaviour
     state: int
     action: int
+    herd: Herd
+    target: tuple[float, float]
     potential: float
 
 
@@ -222,7 +228,7 @@ class PlayerAgent:
             zone, angle, group, self.behaviour, cfg.angle_threshold, cfg.angle_hysteresis
         )  # line 21
         state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
-        potential = -math.dist(herd.gcm, tpos) if cfg.shaping else 0.0
+        potential = push_potential(self.pos, herd, tpos) if cfg.shaping else 0.0
         self._learn(ctx, behaviour, state, potential)  # line 23
         self.behaviour, self.state = behaviour, state
         frame = frame_for(self.pos, herd.gcm, tpos)
@@ -230,12 +236,15 @@ class PlayerAgent:
             rel = exploration_action(
                 behaviour, frame, self.pos, herd.gcm, herd.radius, cfg.heuristics, ctx.rng
             )
+        elif cfg.haql > 0.0 and not behaviour.is_transferring:  # HAQL (option, not paper)
+            hint = heuristic_action(behaviour, frame, self.pos, herd.gcm, herd.radius)
+            rel = self.q.greedy_with(behaviour.index, state, hint, cfg.haql, ctx.rng)
         else:  # lines 27-28
             rel = self.q.greedy(behaviour.index, state, ctx.rng)
         x, y = self.pos
         blocked = ctx.is_blocked
         feasible = tuple(dx == dy == 0 or not blocked(x + dx, y + dy) for dx, dy in _OFFSETS)
-        self.pending = Pending(behaviour, state, rel, potential)
+        self.pending = Pending(behaviour, state, rel, herd, tpos, potential)
         self.last_action_rel = rel
         # Line 28's MapAction() runs batched over the team (actionmap.map_actions).
         return MapRequest(rel, frame, self.pos, herd.gcm, herd.positions, tpos, feasible)
@@ -249,25 +258,97 @@ class PlayerAgent:
         cfg = ctx.settings.config
         if p is None or not cfg.learn:
             return
-        reward = ctx.reward
+        reward = self.reward(ctx, p)
         if behaviour is None or state is None:
             next_value = 0.0  # the herd is gone (captured or lost): end of the episode
         else:
             next_value = self.q.value(behaviour.index, state)
             if cfg.shaping:
-                # Potential-based shaping on the herd's distance to the target, normalised
-                # by the grid; only between two herd states (no bonus for losing a herd).
-                scale = cfg.shaping_weight / ctx.settings.space.grid_side
+                # Potential-based (Ng et al. 1999) on the agent's distance to the push
+                # point behind its herd; only between two herd states.
+                scale = cfg.shaping_weight * ctx.reward_unit / ctx.settings.space.grid_side
                 reward += scale * (cfg.gamma * potential - p.potential)
         cell = self.q.update(
-            p.behaviour.index, p.state, p.action, reward, next_value, cfg.alpha, cfg.gamma
+            p.behaviour.index,
+            p.state,
+            p.action,
+            reward,
+            next_value,
+            cfg.alpha,
+            cfg.gamma,
         )
         self.changed.append(cell)
+
+    def reward(self, ctx: StepContext, p: Pending) -> float:
+        """The reward of the previous step's action (see docs/learning.md, "Reward").
+
+        Paper (credit TEAM, no shaping): the team's reward. Credit OWN (GAIN only): 100 /
+        total for each cow of the previous herd captured since. Shaping: plus
+        ``shaping_weight * 100 / total`` times the summed progress (cells) of the previous
+        herd's cows towards the previous target, over ``R``; a captured cow counts its
+        whole remaining distance, cows out of sight count nothing.
+        """
+        cfg = ctx.settings.config
+        own = cfg.credit is CreditKind.OWN and cfg.reward is RewardKind.GAIN
+        if not own and not cfg.shaping:
+            return ctx.reward
+        captured, progress = herd_progress(p.herd, p.target, ctx.cows, ctx.settings.corral)
+        reward = captured * ctx.reward_unit if own else ctx.reward
+        if cfg.shaping:
+            grid = ctx.settings.space.grid_side
+            reward += cfg.shaping_weight * ctx.reward_unit * progress / grid
+        return reward
 
     def report(self) -> None:
         """End of step: the changed Q-table cells to the coordinator (Fig. 2)."""
         self.send(COORDINATOR, QTableReport(self.name, tuple(self.changed)))
         self.changed = []
+
+
+PUSH_GAP = 2.0
+
+
+def push_potential(agent: tuple[int, int], herd: Herd, target: tuple[float, float]) -> float:
+    """Phi of the positioning shaping: minus the agent's distance to the push point, the
+    cell ``PUSH_GAP`` behind the herd's far edge on the target-GCM line."""
+    gx, gy = herd.gcm
+    fx, fy = target[0] - gx, target[1] - gy
+    n = math.hypot(fx, fy)
+    if n == 0.0:
+        return 0.0
+    back = herd.radius + PUSH_GAP
+    px, py = gx - back * fx / n, gy - back * fy / n
+    return -math.hypot(agent[0] - px, agent[1] - py)
+
+
+def herd_progress(
+    herd: Herd,
+    target: tuple[float, float],
+    now: Mapping[str, tuple[int, int]],
+    corral: Corral,
+) -> tuple[int, float]:
+    """(captured cows, summed progress in cells) of ``herd``'s cows since it was seen.
+
+    ``now``: this step's cows outside the own corral. A cow of the herd missing from it
+    that stood next to (or in) the corral is taken as captured (a cow moves one cell per
+    step at most; the agents next to it see it otherwise); it counts its whole remaining
+    distance to the target as progress. Other missing cows (out of sight) count nothing.
+    """
+    tx, ty = target
+    captured = 0
+    progress = 0.0
+    x0, y0, x1, y1 = corral.x0 - 1, corral.y0 - 1, corral.x1 + 1, corral.y1 + 1
+    hypot = math.hypot
+    for cow, (ox, oy) in zip(herd.ids, herd.positions.tolist(), strict=True):
+        before = hypot(ox - tx, oy - ty)
+        cell = now.get(cow)
+        if cell is None:
+            if x0 <= ox <= x1 and y0 <= oy <= y1:
+                captured += 1
+                progress += before
+            continue
+        progress += before - hypot(cell[0] - tx, cell[1] - ty)
+    return captured, progress
 
 
 def _positions(entrances: tuple[Entrance, ...]) -> npt.NDArray[np.float64]:

@@ -72,6 +72,17 @@ class QTables:
             return int(best[0])
         return int(best[int(rng.integers(len(best)))])
 
+    def greedy_with(
+        self, behaviour: int, state: int, hint: int, xi: float, rng: np.random.Generator
+    ) -> int:
+        """HAQL (Bianchi et al. 2008): argmax_a Q(s, a) + xi * H(s, a), H = 1 on ``hint``."""
+        row = self.q[behaviour, state].copy()
+        row[hint] += xi
+        best = np.flatnonzero(row == row.max())
+        if len(best) == 1:
+            return int(best[0])
+        return int(best[int(rng.integers(len(best)))])
+
     def assign(
         self,
         behaviours: npt.NDArray[np.intp],

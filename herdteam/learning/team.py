@@ -223,6 +223,7 @@ class LearningTeamPolicy:
             epsilon,
             cows,
             self._board,
+            100.0 / total,
         )
 
     def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:
