@@ -107,10 +107,13 @@ class ProposedConfig:
     # trace_lambda: Q(lambda) with replacing eligibility traces (cut at episode end and
     # after exploratory actions, Watkins); 0 = one-step Q-learning.
     trace_lambda: float = 0.9
+    # trace_episodes: use the traces only in an agent's first trace_episodes episodes
+    # (0 = in all), then one-step Q-learning (less noisy once the paths are known).
+    trace_episodes: int = 0
 
     def faithful(self) -> ProposedConfig:
         """The same state abstraction with every option beyond the paper off."""
-        return dataclasses.replace(self, goal_bias=0.0, trace_lambda=0.0)
+        return dataclasses.replace(self, goal_bias=0.0, trace_lambda=0.0, trace_episodes=0)
 
 
 class ReplayStart(Enum):
@@ -146,9 +149,12 @@ class GoalSearchConfig:
     def to_dict(self) -> dict[str, Any]:
         return _plain(dataclasses.asdict(self))
 
-    def digest(self) -> str:
-        """Stable hash of every setting (used to match resumable trial files)."""
-        text = json.dumps(self.to_dict(), sort_keys=True)
+    def digest(self, sections: tuple[str, ...] | None = None) -> str:
+        """Stable hash of the settings (of the named sections only, if given)."""
+        data = self.to_dict()
+        if sections is not None:
+            data = {k: v for k, v in data.items() if k in sections}
+        text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -117,6 +117,8 @@ def validate(cfg: GoalSearchConfig) -> None:
         raise ConfigError("proposed.d must be > 0 and proposed.a in (0, 360]")
     if not (0.0 <= pc.trace_lambda < 1.0) or not math.isfinite(pc.goal_bias):
         raise ConfigError("proposed.trace_lambda must be in [0, 1), proposed.goal_bias finite")
+    if pc.trace_episodes < 0:
+        raise ConfigError("proposed.trace_episodes must be >= 0")
     _validate_ref2(cfg.ref2)
 
 

@@ -24,6 +24,13 @@ class Method(Enum):
     def label(self) -> str:
         return _LABELS[self]
 
+    @property
+    def config_sections(self) -> tuple[str, ...]:
+        """The config sections this method reads (trial files are matched on these)."""
+        if self is Method.REF2:
+            return ("env", "learning", "ref2")
+        return ("env", "learning", "proposed")
+
 
 _LABELS = {
     Method.PROPOSED: "proposed + traces + heading prior",

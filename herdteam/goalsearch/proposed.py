@@ -98,11 +98,13 @@ class AreaQTeam:
         self.alpha = learning.alpha
         self.gamma = learning.gamma
         self.lam = proposed.trace_lambda
+        self.trace_episodes = proposed.trace_episodes  # traces in episodes < this (0: all)
         n, ns = env.n_agents, self.state.n_states
         init = initial_rows(self.state, learning.q_init, proposed.goal_bias)
         self.q = [[[list(r) for r in init] for _ in range(env.n_areas)] for _ in range(n)]
         # per agent: (area, state, action) -> trace (only with trace_lambda > 0)
         self._traces: list[dict[tuple[int, int, int], float]] = [{} for _ in range(n)]
+        self._episode = [-1] * n  # per agent, counted at each discontinuity of its path
         self.m = [
             [[[0] * N_ACTIONS for _ in range(ns)] for _ in range(env.n_areas)] for _ in range(n)
         ]
@@ -133,6 +135,8 @@ class AreaQTeam:
     ) -> None:
         c = self._cache[agent]
         continues = c is not None and c[0] == x and c[1] == y  # else a new episode began
+        if not continues:
+            self._episode[agent] += 1
         area, s = self._locate(agent, x, y)
         row = self.q[agent][area][s]
         target = reward
@@ -144,7 +148,9 @@ class AreaQTeam:
         else:
             self._cache[agent] = None
         self.m[agent][area][s][action] += 1
-        if self.lam > 0.0:
+        if self.lam > 0.0 and (
+            self.trace_episodes == 0 or self._episode[agent] < self.trace_episodes
+        ):
             self._learn_traced(agent, (area, s, action), target - row[action], continues)
             return
         row[action] += self.alpha * (target - row[action])

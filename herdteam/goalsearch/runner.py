@@ -7,9 +7,10 @@ Layout of an output directory::
     DIR/<method>-steps.csv / .json        per agent, mean (and std) steps per episode
 
 A trial file is reused when present and written with the same method, episodes, base
-seed and config digest; anything else is recomputed. So an interrupted run continues
-where it stopped, and ``--jobs`` changes nothing in the numbers (a trial's seed depends
-on the base seed and its index only).
+seed and digest of the config sections the method reads (``Method.config_sections``);
+anything else is recomputed. So an interrupted run continues where it stopped, and
+``--jobs`` changes nothing in the numbers (a trial's seed depends on the base seed and
+its index only).
 """
 
 from __future__ import annotations
@@ -42,13 +43,17 @@ class RunSpec:
     seed: int
     config: GoalSearchConfig
 
+    def digest(self) -> str:
+        """Digest of the settings the method uses (others do not invalidate its trials)."""
+        return self.config.digest(self.method.config_sections)
+
     def trial_header(self, trial: int) -> dict[str, Any]:
         return {
             "method": self.method.value,
             "trial": trial,
             "episodes": self.episodes,
             "seed": self.seed,
-            "config_digest": self.config.digest(),
+            "config_digest": self.digest(),
         }
 
 
@@ -188,7 +193,7 @@ def write_summary(out: Path, spec: RunSpec, trials: list[list[list[int]]]) -> Pa
             "trials": spec.trials,
             "episodes": spec.episodes,
             "seed": spec.seed,
-            "config_digest": spec.config.digest(),
+            "config_digest": spec.digest(),
             "config": spec.config.to_dict(),
             "mean_steps": np.round(mean, 2).tolist(),
             "std_steps": np.round(std, 2).tolist(),
