@@ -3,7 +3,7 @@
 Runs scenario 2 (configs/scenario2.toml: 100x100, 400 cows, 160 obstacles) in process for
 ``--steps`` steps and reports median / p99 of act() for all six agents, of the incremental
 Eq. 5 merge per step, and of a full ``merge_count_weighted`` over all six behaviours for
-comparison. Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--config PATH]
+comparison. Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--config PATH] [--paper]
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fake_massim.tomlconfig import load_config
-from herdteam.learning.config import LearningConfig
+from herdteam.learning.config import CreditKind, LearningConfig
 from herdteam.learning.coordinator import ConflictManager
 from herdteam.learning.selfplay import play
 from herdteam.learning.team import LearningTeamPolicy
@@ -38,9 +38,17 @@ def main() -> None:
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "scenario2.toml")
     ap.add_argument("--d", type=int, default=20)
     ap.add_argument("--a", type=int, default=10)
+    ap.add_argument(
+        "--paper",
+        action="store_true",
+        help="the paper's reward (team credit, no shaping, gamma 0.9) instead of the defaults",
+    )
     args = ap.parse_args()
     cfg = replace(load_config(args.config), steps=args.steps)
-    pol = LearningTeamPolicy(LearningConfig(d=args.d, a=args.a))
+    learning = LearningConfig(d=args.d, a=args.a)
+    if args.paper:
+        learning = replace(learning, credit=CreditKind.TEAM, shaping=False, gamma=0.9)
+    pol = LearningTeamPolicy(learning)
     pol.record_timing = True
     merges: list[float] = []
     t0 = time.perf_counter()

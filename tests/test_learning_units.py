@@ -154,6 +154,11 @@ def test_aggregate_merges_by_id() -> None:
     h2 = Herd.of(["b", "c"], [(2, 0), (4, 0)])
     merged = aggregate_herds([h1, h2])
     assert merged.ids == ("a", "b", "c") and merged.gcm == (2.0, 0.0)
+    k1 = Herd.of(h1.ids, h1.positions, np.array([5, 1]))
+    k2 = Herd.of(h2.ids, h2.positions, np.array([1, 9]))
+    keyed = aggregate_herds([k1, k2])  # the array path: same union, keys carried along
+    assert keyed.ids == merged.ids and keyed.gcm == merged.gcm
+    assert keyed.keys is not None and keyed.keys.tolist() == [5, 1, 9]
 
 
 # --- Q-learning --------------------------------------------------------------------------
@@ -242,9 +247,55 @@ def test_herd_progress_counts_own_cows() -> None:
     assert progress == pytest.approx(1.0 - 1.0 + math.hypot(1.0, 1.0))
 
 
+def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
+    from herdteam.learning import player
+    from herdteam.learning.selfplay import play, small_world
+    from herdteam.learning.team import LearningTeamPolicy
+
+    checked = []
+    reference = player.PlayerAgent.reward
+
+    def reward(self: player.PlayerAgent, ctx: object, p: player.Pending) -> float:
+        if self.progress is not None:
+            c = ctx.settings.corral  # type: ignore[attr-defined]
+            want = herd_progress(p.herd, p.target, ctx.cows, c)  # type: ignore[attr-defined]
+            assert self.progress[0] == want[0]
+            assert self.progress[1] == pytest.approx(want[1])
+            checked.append(want)
+        return reference(self, ctx, p)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(player.PlayerAgent, "reward", reward)
+    play(small_world(2, steps=300), LearningTeamPolicy(), 2)
+    assert len(checked) > 100 and any(n for n, _ in checked)
+
+
 def test_push_potential_peaks_behind_the_herd() -> None:
-    herd = Herd.of(["a", "b"], [(10, 10), (12, 10)])  # gcm (11, 10), radius 1
+    gcm, radius = (11.0, 10.0), 1.0
     target = (0.0, 10.0)
     behind = (11 + 1 + int(PUSH_GAP), 10)
-    assert push_potential(behind, herd, target) == pytest.approx(0.0)
-    assert push_potential((5, 10), herd, target) == pytest.approx(-9.0)
+    assert push_potential(behind, gcm, radius, target) == pytest.approx(0.0)
+    assert push_potential((5, 10), gcm, radius, target) == pytest.approx(-9.0)
+
+
+def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -> None:
+    from herdteam.learning import context
+    from herdteam.learning.selfplay import play, small_world
+    from herdteam.learning.team import LearningTeamPolicy
+    from herdteam.protocol.messages import ALL_DIRECTIONS
+
+    calls = []
+    fast = context.StepContext.feasible_moves
+
+    def checked(self: context.StepContext, x: int, y: int) -> tuple[bool, ...]:
+        got = fast(self, x, y)
+        want = tuple(
+            d.offset == (0, 0) or not self.is_blocked(x + d.offset[0], y + d.offset[1])
+            for d in ALL_DIRECTIONS
+        )
+        assert got == want
+        calls.append(got)
+        return got
+
+    monkeypatch.setattr(context.StepContext, "feasible_moves", checked)
+    play(small_world(3, steps=200), LearningTeamPolicy(), 3)
+    assert len(calls) > 100 and not all(all(c) for c in calls)

@@ -6,14 +6,21 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
-from herdteam.cowmodel import CowWeights
+from herdteam.cowmodel import CODE_AGENT, CODE_COW, CODE_OBSTACLE, CODE_OFFGRID, CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.entrances import Corral
 from herdteam.learning.herd import TeamSightings
 from herdteam.learning.state import StateSpace
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 from herdteam.teamview import TeamView
+
+_DX = np.array([d.offset[0] for d in ALL_DIRECTIONS], dtype=np.intp)
+_DY = np.array([d.offset[1] for d in ALL_DIRECTIONS], dtype=np.intp)
+_BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
+_SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +53,10 @@ class StepContext:
     cows: dict[str, tuple[int, int]]  # this step's sightings outside the own corral
     board: CowBoard  # the team's persistent board, refreshed on first use in a step
     reward_unit: float = 1.0  # 100 / total cows: the reward of one captured cow
+    # The team's stable cow keys of ``cows`` (same order), and every known key's position
+    # this step (NaN: not seen outside the corral now).
+    cow_keys: npt.NDArray[np.int64] | None = None
+    cow_now: npt.NDArray[np.float64] | None = None
     herd_holders: list[tuple[int, int]] = field(default_factory=list)
     _board_fresh: bool = False
     _sightings: TeamSightings | None = None
@@ -57,6 +68,17 @@ class StepContext:
             return True
         return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
 
+    def feasible_moves(self, x: int, y: int) -> tuple[bool, ...]:
+        """``not is_blocked`` for the nine moves of ``ALL_DIRECTIONS`` from (x, y) (skip is
+        always feasible), read off this step's cow board: it holds the same obstacles,
+        cows, agents and off-grid padding that ``is_blocked`` looks at."""
+        board = self.cow_board()
+        pad = board.pad
+        codes = board.codes[x + pad + _DX, y + pad + _DY]
+        free = ((codes & _BLOCKING) == 0).tolist()
+        free[_SKIP] = True
+        return tuple(free)
+
     def cow_board(self) -> CowBoard:
         """The cow-algorithm board of this step (refreshed on first use)."""
         if not self._board_fresh:
@@ -67,7 +89,8 @@ class StepContext:
     def sightings(self) -> TeamSightings:
         """This step's cows clustered once for every herd detector."""
         if self._sightings is None:
-            self._sightings = TeamSightings(self.cows, self.settings.config.cluster_threshold)
+            thr = self.settings.config.cluster_threshold
+            self._sightings = TeamSightings(self.cows, thr, self.cow_keys)
         return self._sightings
 
     @property

@@ -9,6 +9,7 @@ into one (union by cow id), whose centre of mass (the paper's GCM) is the mean p
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -20,19 +21,25 @@ IntArray = npt.NDArray[np.int64]
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Herd:
-    """A cluster of cows: ids and (n, 2) integer positions, plus its centre of mass."""
+    """A cluster of cows: ids and (n, 2) integer positions, plus its centre of mass.
+
+    ``keys``: the team's stable integer keys of the cows (parallel to ``ids``), if the
+    herd came from :class:`TeamSightings` with keys; they let the reward follow the
+    herd's cows into the next step with array lookups.
+    """
 
     ids: tuple[str, ...]
     positions: IntArray
     gcm: tuple[float, float]
+    keys: IntArray | None = None
 
     @classmethod
-    def of(cls, ids: Sequence[str], positions: npt.ArrayLike) -> Herd:
+    def of(cls, ids: Sequence[str], positions: npt.ArrayLike, keys: IntArray | None = None) -> Herd:
         pos = np.asarray(positions, dtype=np.int64).reshape(-1, 2)
         if len(pos) == 0:
             raise ValueError("a herd has at least one cow")
         mean = pos.mean(axis=0)
-        return cls(tuple(ids), pos, (float(mean[0]), float(mean[1])))
+        return cls(tuple(ids), pos, (float(mean[0]), float(mean[1])), keys)
 
     @property
     def size(self) -> int:
@@ -41,8 +48,10 @@ class Herd:
     @property
     def radius(self) -> float:
         """Largest cow distance from the GCM (0 for one cow)."""
-        d = self.positions - np.asarray(self.gcm)
-        return float(np.sqrt((d * d).sum(axis=1)).max())
+        p = self.positions
+        x = p[:, 0] - self.gcm[0]
+        y = p[:, 1] - self.gcm[1]
+        return math.sqrt(float((x * x + y * y).max()))
 
 
 def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
@@ -138,8 +147,11 @@ class TeamSightings:
     sees (the team shares its perceptions anyway). Cows in the own corral are left out.
     """
 
-    def __init__(self, cows: dict[str, tuple[int, int]], threshold: int) -> None:
+    def __init__(
+        self, cows: dict[str, tuple[int, int]], threshold: int, keys: IntArray | None = None
+    ) -> None:
         self.ids = list(cows)
+        self.keys = keys
         self.index = {cow: i for i, cow in enumerate(self.ids)}
         self.positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
         self.labels = cluster_labels(self.positions, threshold)
@@ -163,7 +175,8 @@ class TeamSightings:
             d2 = (cx - agent[0]) ** 2 + (cy - agent[1]) ** 2
             chosen = int(candidates[int(np.argmin(d2))])
         members = rows[labels == chosen]
-        return Herd.of([self.ids[i] for i in members.tolist()], self.positions[members])
+        keys = None if self.keys is None else self.keys[members]
+        return Herd.of([self.ids[i] for i in members.tolist()], self.positions[members], keys)
 
 
 def aggregate_herds(herds: Sequence[Herd]) -> Herd:
@@ -172,6 +185,14 @@ def aggregate_herds(herds: Sequence[Herd]) -> Herd:
         raise ValueError("nothing to aggregate")
     if len(herds) == 1:
         return herds[0]
+    if all(h.keys is not None for h in herds):
+        # Keyed herds: the same union in array form (first occurrence of a key wins).
+        all_keys = np.concatenate([h.keys for h in herds if h.keys is not None])
+        _, first = np.unique(all_keys, return_index=True)
+        first.sort()
+        all_ids = [cow for h in herds for cow in h.ids]
+        pos = np.concatenate([h.positions for h in herds])[first]
+        return Herd.of([all_ids[i] for i in first.tolist()], pos, all_keys[first])
     ids: list[str] = []
     rows: list[IntArray] = []
     seen: set[str] = set()

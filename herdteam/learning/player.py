@@ -22,7 +22,7 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,9 +56,7 @@ from herdteam.learning.messages import (
 from herdteam.learning.navigation import random_direction
 from herdteam.learning.qlearning import CellUpdate, QTables, is_exploring
 from herdteam.learning.state import features
-from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception
-
-_OFFSETS = tuple(d.offset for d in ALL_DIRECTIONS)
+from herdteam.protocol.messages import Direction, Perception
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +98,7 @@ class PlayerAgent:
         self.scout: EntranceScout | None = None
         self.explorer = Explorer()
         self.pending: Pending | None = None
+        self.progress: tuple[int, float] | None = None  # herd_progress_batch's result
         self.changed: list[CellUpdate] = []
         # Cooperation state: the flag suppresses duplicate cooperation messages (Section 5).
         self.cooperating = False
@@ -143,6 +142,7 @@ class PlayerAgent:
         self.pos = perception.position
         self.exploration = is_exploring(ctx.epsilon, ctx.rng)  # line 7
         self.herd = None
+        self.progress = None
         self.members = ()
         self.cooperating = False
         self._joins.clear()
@@ -228,22 +228,21 @@ class PlayerAgent:
             zone, angle, group, self.behaviour, cfg.angle_threshold, cfg.angle_hysteresis
         )  # line 21
         state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
-        potential = push_potential(self.pos, herd, tpos) if cfg.shaping else 0.0
+        radius = herd.radius
+        potential = push_potential(self.pos, herd.gcm, radius, tpos) if cfg.shaping else 0.0
         self._learn(ctx, behaviour, state, potential)  # line 23
         self.behaviour, self.state = behaviour, state
         frame = frame_for(self.pos, herd.gcm, tpos)
         if self.exploration:  # lines 24-25
             rel = exploration_action(
-                behaviour, frame, self.pos, herd.gcm, herd.radius, cfg.heuristics, ctx.rng
+                behaviour, frame, self.pos, herd.gcm, radius, cfg.heuristics, ctx.rng
             )
         elif cfg.haql > 0.0 and not behaviour.is_transferring:  # HAQL (option, not paper)
-            hint = heuristic_action(behaviour, frame, self.pos, herd.gcm, herd.radius)
+            hint = heuristic_action(behaviour, frame, self.pos, herd.gcm, radius)
             rel = self.q.greedy_with(behaviour.index, state, hint, cfg.haql, ctx.rng)
         else:  # lines 27-28
             rel = self.q.greedy(behaviour.index, state, ctx.rng)
-        x, y = self.pos
-        blocked = ctx.is_blocked
-        feasible = tuple(dx == dy == 0 or not blocked(x + dx, y + dy) for dx, dy in _OFFSETS)
+        feasible = ctx.feasible_moves(*self.pos)
         self.pending = Pending(behaviour, state, rel, herd, tpos, potential)
         self.last_action_rel = rel
         # Line 28's MapAction() runs batched over the team (actionmap.map_actions).
@@ -292,7 +291,11 @@ class PlayerAgent:
         own = cfg.credit is CreditKind.OWN and cfg.reward is RewardKind.GAIN
         if not own and not cfg.shaping:
             return ctx.reward
-        captured, progress = herd_progress(p.herd, p.target, ctx.cows, ctx.settings.corral)
+        if self.progress is not None:
+            captured, progress = self.progress
+            self.progress = None
+        else:
+            captured, progress = herd_progress(p.herd, p.target, ctx.cows, ctx.settings.corral)
         reward = captured * ctx.reward_unit if own else ctx.reward
         if cfg.shaping:
             grid = ctx.settings.space.grid_side
@@ -308,15 +311,20 @@ class PlayerAgent:
 PUSH_GAP = 2.0
 
 
-def push_potential(agent: tuple[int, int], herd: Herd, target: tuple[float, float]) -> float:
+def push_potential(
+    agent: tuple[int, int],
+    gcm: tuple[float, float],
+    radius: float,
+    target: tuple[float, float],
+) -> float:
     """Phi of the positioning shaping: minus the agent's distance to the push point, the
     cell ``PUSH_GAP`` behind the herd's far edge on the target-GCM line."""
-    gx, gy = herd.gcm
+    gx, gy = gcm
     fx, fy = target[0] - gx, target[1] - gy
     n = math.hypot(fx, fy)
     if n == 0.0:
         return 0.0
-    back = herd.radius + PUSH_GAP
+    back = radius + PUSH_GAP
     px, py = gx - back * fx / n, gy - back * fy / n
     return -math.hypot(agent[0] - px, agent[1] - py)
 
@@ -333,6 +341,7 @@ def herd_progress(
     that stood next to (or in) the corral is taken as captured (a cow moves one cell per
     step at most; the agents next to it see it otherwise); it counts its whole remaining
     distance to the target as progress. Other missing cows (out of sight) count nothing.
+    Reference version of :func:`herd_progress_batch` (which the team uses).
     """
     tx, ty = target
     captured = 0
@@ -349,6 +358,39 @@ def herd_progress(
             continue
         progress += before - hypot(cell[0] - tx, cell[1] - ty)
     return captured, progress
+
+
+def herd_progress_batch(players: Sequence[PlayerAgent], ctx: StepContext) -> None:
+    """:func:`herd_progress` for every player's pending herd at once (array lookups by
+    the team's cow keys); the results wait in ``PlayerAgent.progress`` for its update."""
+    now = ctx.cow_now
+    todo = [p for p in players if p.pending is not None and p.pending.herd.keys is not None]
+    if now is None or not todo:
+        return
+    herds = [p.pending.herd for p in todo if p.pending is not None]
+    sizes = [h.size for h in herds]
+    keys = np.concatenate([h.keys for h in herds if h.keys is not None])
+    old = np.concatenate([h.positions for h in herds]).astype(np.float64)
+    targets = np.array([p.pending.target for p in todo if p.pending is not None])
+    owner = np.repeat(np.arange(len(todo)), sizes)
+    tgt = targets[owner]
+    cur = now[keys]
+    seen = cur[:, 0] == cur[:, 0]  # not NaN
+    before = np.hypot(old[:, 0] - tgt[:, 0], old[:, 1] - tgt[:, 1])
+    after = np.hypot(cur[:, 0] - tgt[:, 0], cur[:, 1] - tgt[:, 1])
+    c = ctx.settings.corral
+    near = (
+        (old[:, 0] >= c.x0 - 1)
+        & (old[:, 0] <= c.x1 + 1)
+        & (old[:, 1] >= c.y0 - 1)
+        & (old[:, 1] <= c.y1 + 1)
+    )
+    gone = near & ~seen
+    gain = np.where(seen, before - np.where(seen, after, 0.0), np.where(gone, before, 0.0))
+    progress = np.bincount(owner, weights=gain, minlength=len(todo)).tolist()
+    captured = np.bincount(owner, weights=gone, minlength=len(todo)).tolist()
+    for p, n, g in zip(todo, captured, progress, strict=True):
+        p.progress = (int(n), g)
 
 
 def _positions(entrances: tuple[Entrance, ...]) -> npt.NDArray[np.float64]:

@@ -32,13 +32,13 @@ from herdteam.errors import QTableFileError
 from herdteam.learning import qtable_io
 from herdteam.learning.actionmap import N_ACTIONS, CowBoard, MapRequest, map_actions
 from herdteam.learning.behaviours import BEHAVIOURS
-from herdteam.learning.config import LearningConfig, RewardKind
+from herdteam.learning.config import CreditKind, LearningConfig, RewardKind
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.coordinator import ConflictManager, Coordinator, KnowledgeTransferUnit
 from herdteam.learning.entrances import Corral, provisional_entrances
 from herdteam.learning.herd import herds_overlap
 from herdteam.learning.messages import COORDINATOR, AnyMessage, MessageBus
-from herdteam.learning.player import PlayerAgent
+from herdteam.learning.player import PlayerAgent, herd_progress_batch
 from herdteam.learning.qlearning import QTables
 from herdteam.learning.state import state_space_for
 from herdteam.protocol.messages import Direction, Perception, SimStart
@@ -98,7 +98,7 @@ class LearningTeamPolicy:
         self._by_name = {p.name: p for p in self.players}
         self.step = 0
         self._score = 0
-        self._cow_ids: set[str] = set()
+        self._cow_key: dict[str, int] = {}  # every cow id seen -> a stable integer key
         self._board = CowBoard(self.weights, sim.gsizex, sim.gsizey)
         self._started = True
 
@@ -159,6 +159,9 @@ class LearningTeamPolicy:
             p.detect(ctx)
         self._cooperate(present, ctx)
         ctx.herd_holders = [p.pos for p in present if p.herd is not None]
+        cfg = self.config
+        if cfg.learn and (cfg.shaping or cfg.credit is CreditKind.OWN):
+            herd_progress_batch(present, ctx)
         decisions = {p.name: p.decide(ctx) for p in present}
         actions = self._map(decisions, ctx)
         self.bus.deliver(self._handlers)  # entrances found this step
@@ -193,15 +196,23 @@ class LearningTeamPolicy:
         c = self.settings.corral
         cows: dict[str, tuple[int, int]] = {}
         cow_cells: list[tuple[int, int]] = []
-        seen_ids = self._cow_ids
+        keymap = self._cow_key
+        out_keys: list[int] = []
         for p in perceptions.values():
             for cow_id, x, y in p.cows:
                 cow_cells.append((x, y))
-                seen_ids.add(cow_id)
-                if not (c.x0 <= x <= c.x1 and c.y0 <= y <= c.y1):
+                k = keymap.get(cow_id)
+                if k is None:
+                    k = keymap[cow_id] = len(keymap)
+                if not (c.x0 <= x <= c.x1 and c.y0 <= y <= c.y1) and cow_id not in cows:
                     cows[cow_id] = (x, y)
+                    out_keys.append(k)
+        keys = np.array(out_keys, dtype=np.int64)
+        now = np.full((len(keymap), 2), np.nan)
+        if len(keys):
+            now[keys] = np.array(list(cows.values()), dtype=np.float64)
         # Estimate of the team's cows: every distinct id ever seen (corral ones included).
-        total = cfg.total_cows or max(1, len(self._cow_ids), score)
+        total = cfg.total_cows or max(1, len(keymap), score)
         if cfg.reward is RewardKind.GAIN:
             reward = 100.0 * (score - self._score) / total
         else:
@@ -224,6 +235,8 @@ class LearningTeamPolicy:
             cows,
             self._board,
             100.0 / total,
+            keys,
+            now,
         )
 
     def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:
