@@ -299,3 +299,21 @@ def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setattr(context.StepContext, "feasible_moves", checked)
     play(small_world(3, steps=200), LearningTeamPolicy(), 3)
     assert len(calls) > 100 and not all(all(c) for c in calls)
+
+
+def test_paper_reward_and_haql_variants_run_and_parse_from_cli() -> None:
+    import argparse
+
+    from herdteam.learning.config import add_cli_arguments
+    from herdteam.learning.selfplay import play, small_world
+    from herdteam.learning.team import LearningTeamPolicy
+
+    ap = argparse.ArgumentParser()
+    add_cli_arguments(ap)
+    args = ap.parse_args(["--credit", "team", "--no-shaping", "--gamma", "0.9", "--haql", "0.5"])
+    cfg = LearningConfig.from_cli_args(args)
+    assert (cfg.credit, cfg.shaping, cfg.gamma, cfg.haql) == (CreditKind.TEAM, False, 0.9, 0.5)
+    for variant in (cfg, LearningConfig(credit=CreditKind.TEAM, shaping=False, gamma=0.9)):
+        pol = LearningTeamPolicy(variant)
+        play(small_world(1, steps=150), pol, 1)
+        assert pol.players[0].q.m.sum() > 0

@@ -83,7 +83,8 @@ class LearningConfig:
     learners). heuristics: explore with rotational motion / middle action (Section 3.4)
     instead of uniform random actions. learn: update Q-tables at all (False freezes them:
     the "learning off" control). gamma: 0.95 (the paper gives no value). credit: see
-    :class:`CreditKind`. shaping (on by default): the herd-progress term, see
+    :class:`CreditKind`. shaping (on by default): the same-cow herd-progress term
+    and the potential-based push-point term, weighted by shaping_weight (4), see
     docs/learning.md (False + credit TEAM + gamma 0.9 = the paper's sparse reward).
     haql: Bianchi et al.'s heuristically accelerated Q-learning weight xi (0 = off):
     greedy steps take argmax Q + xi * H with H = 1 on the Section 3.4 heuristic action.
