@@ -140,13 +140,17 @@ def _cmd_herding(args: argparse.Namespace) -> int:
         ]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     # seed-major order: an interrupted run has about as many seeds for every condition
-    jobs = [Job(c, seed, args.steps, args.scoring) for seed in seeds for c in conditions]
+    jobs = [
+        Job(c, seed, args.steps, args.scoring, args.variant) for seed in seeds for c in conditions
+    ]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     n = args.jobs or os.cpu_count() or 1
 
     def refresh(_job: Job | None = None) -> None:
-        write_results(out, aggregate(out, conditions, seeds, args.steps, args.scoring))
+        write_results(
+            out, aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant)
+        )
 
     run_jobs(jobs, out, min(n, len(jobs)), on_done=refresh)
     refresh()
@@ -231,6 +235,14 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         choices=("massim2011", "protocol2008"),
         default=None,
         help="override the scenario's scoring profile",
+    )
+    h.add_argument(
+        "--variant",
+        choices=("paper", "tuned"),
+        default="paper",
+        help="paper: the paper's reward as printed (team credit, no shaping, "
+        "gamma 0.9); tuned: the package defaults (own-herd credit, shaping, "
+        "gamma 0.95; docs/learning.md)",
     )
     h.add_argument("--jobs", type=int, default=None, help="processes (default: the cores)")
     h.add_argument("--out", required=True, help="results folder (resumable)")

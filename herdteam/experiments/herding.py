@@ -73,12 +73,22 @@ TABLE3 = tuple(
 FIG14 = (Condition(1, 2, True, False), Condition(1, 2, False, False))
 
 
+#: Learning settings per variant. "paper": the paper's reward as printed (every agent is
+#: credited with the team's capture gain, no shaping, gamma 0.9); "tuned": the package
+#: defaults (own-herd credit, potential-based shaping, gamma 0.95; docs/learning.md).
+VARIANTS: dict[str, dict[str, Any]] = {
+    "paper": {"credit": "team", "shaping": False, "gamma": 0.9},
+    "tuned": {},
+}
+
+
 @dataclass(frozen=True, slots=True)
 class Job:
     condition: Condition
     seed: int
     steps: int
     scoring: str | None = None  # None: the scenario file's
+    variant: str = "paper"
 
     @property
     def stem(self) -> str:
@@ -97,6 +107,7 @@ class Job:
             "seed": self.seed,
             "steps": self.steps,
             "scoring": self.scoring,
+            "variant": self.variant,
         }
 
 
@@ -127,12 +138,15 @@ def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
 
     config = scenario_config(job.condition.scenario, job.seed, job.steps, job.scoring)
     d, a = job.condition.d_a
-    learning = LearningConfig(
-        d=d,
-        a=a,
-        transfer=job.condition.transfer,
-        heuristics=job.condition.heuristics,
-        total_cows=len(config.cows),
+    learning = LearningConfig.from_mapping(
+        {
+            **VARIANTS[job.variant],
+            "d": d,
+            "a": a,
+            "transfer": job.condition.transfer,
+            "heuristics": job.condition.heuristics,
+            "total_cows": len(config.cows),
+        }
     )
     policy = LearningTeamPolicy(learning, config.weights)
     key = f"{job.condition.key}/{job.stem}"
@@ -206,7 +220,10 @@ def load_job(out: Path, job: Job) -> dict[str, Any] | None:
         summary: dict[str, Any] = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return summary if summary.get("settings") == job.settings() else None
+    settings = summary.get("settings")
+    if isinstance(settings, dict):
+        settings.setdefault("variant", "paper")  # files from before variants existed
+    return summary if settings == job.settings() else None
 
 
 def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.float64]:
@@ -333,11 +350,12 @@ def aggregate(
     seeds: Sequence[int],
     steps: int,
     scoring: str | None = None,
+    variant: str = "paper",
 ) -> dict[str, Any]:
     """results.json: per condition, the metrics over seeds (mean and 95% CI)."""
     table: dict[str, Any] = {}
     for cond in conditions:
-        summaries = [load_job(out, Job(cond, s, steps, scoring)) for s in seeds]
+        summaries = [load_job(out, Job(cond, s, steps, scoring, variant)) for s in seeds]
         done = [s for s in summaries if s is not None]
         if not done:
             continue
@@ -359,7 +377,13 @@ def aggregate(
             "peak": metric["peak"].to_json(),
             "steps_per_second_median": float(np.median(rates)) if rates else None,
         }
-    return {"kind": KIND, "steps": steps, "scoring": scoring, "conditions": table}
+    return {
+        "kind": KIND,
+        "steps": steps,
+        "scoring": scoring,
+        "variant": variant,
+        "conditions": table,
+    }
 
 
 def write_results(out: Path, results: dict[str, Any]) -> Path:
@@ -370,7 +394,9 @@ def write_results(out: Path, results: dict[str, Any]) -> Path:
             old = json.loads(path.read_text())
         except ValueError:
             old = {}
-    if old.get("kind") == KIND and old.get("steps") == results["steps"]:
+    same_run = old.get("steps") == results["steps"]
+    same_run &= old.get("variant", "paper") == results["variant"]
+    if old.get("kind") == KIND and same_run:
         merged = dict(old.get("conditions", {}))
         merged.update(results["conditions"])
         results = {**results, "conditions": merged}
