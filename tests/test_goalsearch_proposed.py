@@ -169,3 +169,17 @@ def test_faithful_method_turns_every_option_off() -> None:
     assert t.lam == 0.0
     assert all(v == cfg.learning.q_init for row in t.q[0][0] for v in row)
     assert cfg.proposed.faithful().d == cfg.proposed.d
+
+
+def test_trace_episodes_limits_the_traces_to_the_first_episodes() -> None:
+    env = GoalSearchEnv(EnvConfig())
+    rs = RandomStream(np.random.default_rng(0))
+    pc = ProposedConfig(d=20.0, a=10.0, goal_bias=0.0, trace_lambda=0.9, trace_episodes=1)
+    t = AreaQTeam(env, LearningConfig(), pc, rs, share=False)
+    up = int(Action.UP)
+    t.learn(0, 150.0, 200.0, up, -1.0, 150.0, 220.0, False)  # episode 1: traced
+    assert len(t._traces[0]) == 1
+    t._traces[0].clear()
+    t.learn(0, 150.0, 20.0, up, -1.0, 150.0, 40.0, False)  # a new start: episode 2
+    t.learn(0, 150.0, 40.0, up, -1.0, 150.0, 60.0, False)
+    assert t._traces[0] == {}  # one-step Q-learning from now on
