@@ -23,7 +23,7 @@ from typing import Any
 
 from fake_massim.config import WorldConfig
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
-from herdteam.errors import HerdteamError
+from herdteam.errors import ConfigError, HerdteamError
 
 
 def load_any_config(path: Path, **overrides: Any) -> WorldConfig:
@@ -38,6 +38,16 @@ def load_any_config(path: Path, **overrides: Any) -> WorldConfig:
     return config.with_changes(**overrides) if overrides else config
 
 
+def only_team(config: WorldConfig, name: str) -> WorldConfig:
+    """The config with one team left; it keeps its own corral (first in the pair)."""
+    names = [t.name for t in config.teams]
+    if name not in names:
+        raise ConfigError(f"--only-team: no team {name!r} in the config (teams: {names})")
+    i = names.index(name)
+    corrals = (config.corrals[i], config.corrals[1 - i])
+    return config.with_changes(teams=(config.teams[i],), corrals=corrals)
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="fake-massim", description=__doc__.splitlines()[0])
     ap.add_argument("--config", required=True, type=Path, help="TOML or MASSIM XML config")
@@ -47,6 +57,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--steps", type=int, help="override the number of steps")
     ap.add_argument("--simulations", type=int, help="override the simulations per match")
     ap.add_argument("--seed", type=int, help="override the seed")
+    ap.add_argument(
+        "--only-team",
+        metavar="NAME",
+        help="serve only this team of the config (a single-team match)",
+    )
     ap.add_argument(
         "--start-wait",
         type=float,
@@ -111,6 +126,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     try:
         config = load_any_config(args.config, **overrides)
+        if args.only_team:
+            config = only_team(config, args.only_team)
         options = ServerOptions(
             host=args.host,
             port=args.port,

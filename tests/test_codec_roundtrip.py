@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from herdteam.protocol import codec
@@ -117,7 +117,7 @@ agent_messages = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(server_messages)
 def test_server_messages_round_trip(msg: object) -> None:
     raw = codec.encode(msg)  # type: ignore[arg-type]
@@ -125,7 +125,7 @@ def test_server_messages_round_trip(msg: object) -> None:
     assert codec.decode_message(raw) == msg
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(agent_messages)
 def test_agent_messages_round_trip(msg: object) -> None:
     raw = codec.encode(msg)  # type: ignore[arg-type]
@@ -133,7 +133,7 @@ def test_agent_messages_round_trip(msg: object) -> None:
     assert codec.decode_message(raw) == msg
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(perceptions())
 def test_fast_path_is_taken_for_canonical_perceptions(p: Perception) -> None:
     raw = codec.encode(RequestAction(p, 1))

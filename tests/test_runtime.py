@@ -257,8 +257,8 @@ def test_run_with_the_2008_team_file_against_the_real_config(transcripts: Path) 
             "0",
             "--steps",
             "20",
-            "--start-wait",
-            "5",
+            "--only-team",
+            "participant",
             "--json",
         ],
         stdout=subprocess.PIPE,
@@ -290,6 +290,29 @@ def test_run_with_the_2008_team_file_against_the_real_config(transcripts: Path) 
     finally:
         server.kill()
     assert team.returncode == 0, team.stderr
-    assert "simulation 0 vs bot: win" in team.stdout or "simulation 0 vs bot: draw" in team.stdout
+    assert "simulation 0 vs (no opponent): win" in team.stdout
     summary = json.loads(out)
     assert summary["steps"] == 20 and summary["missed_by_team"]["participant"] == 0
+    assert list(summary["scores"]) == ["participant"]
+
+
+def test_run_against_nothing_is_a_clear_error(tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket() as s:  # a free port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+
+    async def main() -> None:
+        runner = TeamRunner(
+            [("red1", "1")],
+            RandomPolicy(),
+            LinkOptions(host=HOST, port=port, give_up_after=0.5, backoff_initial=0.05),
+        )
+        await asyncio.wait_for(runner.run(), 20)
+
+    from herdteam.errors import ConnectError
+
+    with pytest.raises(ConnectError) as info:
+        asyncio.run(main())
+    assert f"127.0.0.1:{port}" in str(info.value)

@@ -146,6 +146,7 @@ class AgentLink:
         self.recorder = SessionWriter(recording, username) if recording else None
         self.conn = 0  # connection number, 1 for the first
         self.reconnects = 0
+        self.ever_authenticated = False
         self.bad_frames = 0
         self._writer: asyncio.StreamWriter | None = None
         self._stop = False
@@ -274,6 +275,7 @@ class AgentLink:
                 outcome = await self._on_frame(data, arrived)
                 if outcome == "authenticated":
                     authenticated = True
+                    self.ever_authenticated = True
                 elif outcome == "final":
                     return authenticated
         return authenticated

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from herdteam.errors import AuthenticationFailed
+from herdteam.errors import AuthenticationFailed, ConnectError
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.runtime.connection import (
@@ -165,6 +165,12 @@ class TeamRunner:
             self.stats.reconnects = sum(link.reconnects for link in self.links.values())
         if self.stats.auth_failed:
             raise AuthenticationFailed(", ".join(self.stats.auth_failed))
+        if not any(link.ever_authenticated for link in self.links.values()):
+            opts = next(iter(self.links.values())).options
+            raise ConnectError(
+                f"no agent could connect and log in to {opts.host}:{opts.port} "
+                f"within {opts.give_up_after:.0f} s"
+            )
         return self.stats
 
     def stop(self) -> None:
@@ -200,7 +206,7 @@ class TeamRunner:
         self.policy.start(sim, list(self.agents), rng)
         self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
         self._say(
-            f"simulation {sim.sim_id} vs {sim.opponent}: {sim.gsizex}x{sim.gsizey}, "
+            f"simulation {sim.sim_id} vs {sim.opponent or '(no opponent)'}: {sim.gsizex}x{sim.gsizey}, "
             f"{sim.steps} steps"
         )
 
