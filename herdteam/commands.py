@@ -38,7 +38,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         for s in stats.simulations:
             print(
-                f"simulation {s.sim_id} vs {s.opponent or '(no opponent)'}: {s.result or 'unfinished'}, "
+                f"simulation {s.sim_id} vs {s.opponent or '(no opponent)'}: "
+                f"{s.result or 'unfinished'}, "
                 f"score {s.score}"
             )
         print(

@@ -206,7 +206,8 @@ class TeamRunner:
         self.policy.start(sim, list(self.agents), rng)
         self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
         self._say(
-            f"simulation {sim.sim_id} vs {sim.opponent or '(no opponent)'}: {sim.gsizex}x{sim.gsizey}, "
+            f"simulation {sim.sim_id} vs {sim.opponent or '(no opponent)'}: "
+            f"{sim.gsizex}x{sim.gsizey}, "
             f"{sim.steps} steps"
         )
 
