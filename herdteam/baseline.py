@@ -1,109 +1,368 @@
-"""A simple, honest rule-based team (the match command's "rule-based opponent").
+"""A simple, honest rule-based herding team (the match command's default opponent).
 
-Per agent, every step:
+No learning; every step, for the whole team:
 
-1. cows it sees outside its own corral are clustered (Chebyshev <= 3, as the learning
-   team's herd detector) and the most populous cluster is its herd;
-2. with a herd, Strömbom et al.'s shepherding rule (peer-teams.md): if every cow lies
-   within ``f_N = r_a * N^(2/3)`` of the herd's centre (GCM), *drive*: go to
-   ``GCM + (r_a * sqrt(N) + 2) * unit(GCM - goal)``, behind the herd opposite the corral's
-   centre; otherwise *collect*: go to ``A + r_a * unit(A - GCM)`` behind the cow A farthest
-   from the GCM. When already at the driving point, step towards the goal (push);
-3. without a herd, head for the nearest cow the team remembers (TeamView) or the block of
-   the map seen least recently (the learning team's explorer).
+1. **Where cows should go.** A multi-source BFS distance field from the corral's cells over
+   the cells not known to be obstacles (``TeamView.obstacles``; unknown counts as free) is
+   kept up to date (recomputed when new obstacles have been seen). Following it downhill
+   from a herd's centre gives the herd's *local goal*: a few cells along the shortest way
+   into the corral, so a herd behind a fence (the 2008 map fences corral sides) is led
+   round to the open side, the corral entrance, instead of against the fence.
+2. **Herds.** The cows the agents see this step outside the corral are clustered
+   (Chebyshev <= 3, as the learning team's detector); herds are ranked by size over
+   distance-to-corral and each gets up to three of the nearest free agents (one for a
+   lone cow or two, two for a small herd), so agents do not all chase one herd.
+3. **Formation.** A herd's agents take slots on an arc behind it, opposite its local goal
+   (Jason 2008 / Brainbug style, peer-teams.md): slot i lies in direction ``rot(-u, a_i)``
+   from the herd's centre, just beyond the outermost cow in that direction
+   (``STANDOFF`` cells, well inside the cows' 4-cell fear range, since cows flee agents
+   with weight -200 and move only every third step). An agent on the wrong side of the
+   herd first circles round it at a safe radius rather than running through it.
+4. **Everyone else explores**: towards the nearest remembered cow nobody herds, else the
+   least recently seen block of the map (the learning team's explorer).
 
-Moves are greedy with a random escape (``herdteam.learning.navigation``); no learning.
+Moves are greedy towards the target while that makes progress, with a BFS step on the
+known map (cropped box) when greedy is stuck against an obstacle; agents never walk deep
+into their own corral (that would scare the cows out again).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from herdteam.learning.entrances import Corral
-from herdteam.learning.explore import Explorer
-from herdteam.learning.herd import detect_herd
-from herdteam.learning.navigation import greedy_step
-from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.learning.explore import KEEP_TARGET_STEPS, Explorer
+from herdteam.learning.herd import cluster_labels
+from herdteam.learning.navigation import UNREACHED, distance_field, step_down
+from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
 from herdteam.teamview import TeamView
 
-R_A = 2.0  # Strömbom's cow-cow interaction range, in cells
+BoolGrid = npt.NDArray[np.bool_]
+IntGrid = npt.NDArray[np.int32]
+
+CLUSTER = 3  # cows within this Chebyshev distance belong to one herd
+STANDOFF = 2.0  # cells between a slot and the outermost cow in its direction
+LOOKAHEAD = 6  # cells of the corral field followed from the herd's centre
+ARC = {1: (0.0,), 2: (-30.0, 30.0), 3: (0.0, -50.0, 50.0)}  # slot angles, degrees
+FIELD_REFRESH = 10  # steps between recomputations of the corral field (if obstacles changed)
+STUCK_STEPS = 6  # steps an agent keeps BFS-stepping after greedy got stuck
+BFS_MARGIN = 8
+_NEIGHBOURS = np.array([(m.dx, m.dy) for m in MOVES], dtype=np.int64)
 
 
-def strombom_point(
-    cows: np.ndarray, gcm: tuple[float, float], goal: tuple[float, float]
-) -> tuple[tuple[float, float], bool]:
-    """The point to go to and whether it is the driving (True) or collecting point."""
-    n = len(cows)
-    gx, gy = gcm
-    d = np.hypot(cows[:, 0] - gx, cows[:, 1] - gy)
-    away_x, away_y = gx - goal[0], gy - goal[1]
-    norm = math.hypot(away_x, away_y) or 1.0
-    if d.max() <= R_A * n ** (2.0 / 3.0):
-        back = R_A * math.sqrt(n) + 2.0
-        return (gx + back * away_x / norm, gy + back * away_y / norm), True
-    far = cows[int(np.argmax(d))]
-    fx, fy = float(far[0]) - gx, float(far[1]) - gy
-    fn = math.hypot(fx, fy) or 1.0
-    # Behind the stray cow as seen from the GCM, nudged away from the goal as well.
-    return (float(far[0]) + R_A * fx / fn, float(far[1]) + R_A * fy / fn), False
+def multi_source_field(passable: BoolGrid, sources: BoolGrid) -> IntGrid:
+    """8-connected BFS step counts from every ``sources`` cell over ``passable`` cells."""
+    dist = np.full(passable.shape, UNREACHED, dtype=np.int32)
+    frontier = sources.copy()
+    dist[frontier] = 0
+    seen = frontier.copy()
+    layer = 0
+    while frontier.any():
+        layer += 1
+        grown = frontier.copy()
+        grown[1:, :] |= frontier[:-1, :]
+        grown[:-1, :] |= frontier[1:, :]
+        g2 = grown.copy()
+        g2[:, 1:] |= grown[:, :-1]
+        g2[:, :-1] |= grown[:, 1:]
+        frontier = g2 & passable & ~seen
+        seen |= frontier
+        dist[frontier] = layer
+    return dist
+
+
+def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, int]:
+    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells."""
+    w, h = field.shape
+    x, y = start
+    for _ in range(steps):
+        here = int(field[x, y])
+        if here == 0:
+            break
+        nx = np.clip(x + _NEIGHBOURS[:, 0], 0, w - 1)
+        ny = np.clip(y + _NEIGHBOURS[:, 1], 0, h - 1)
+        vals = field[nx, ny]
+        k = int(np.argmin(vals))
+        if int(vals[k]) >= here:
+            break
+        x, y = int(nx[k]), int(ny[k])
+    return x, y
+
+
+def _rot(v: tuple[float, float], degrees: float) -> tuple[float, float]:
+    a = math.radians(degrees)
+    c, s = math.cos(a), math.sin(a)
+    return (v[0] * c - v[1] * s, v[0] * s + v[1] * c)
+
+
+def _unit(x: float, y: float) -> tuple[float, float]:
+    n = math.hypot(x, y)
+    return (x / n, y / n) if n > 1e-9 else (0.0, 0.0)
+
+
+@dataclass(slots=True)
+class TeamHerd:
+    positions: npt.NDArray[np.int64]
+    gcm: tuple[float, float]
+    goal: tuple[float, float]
+    distance: int  # field distance of the centre to the corral
+
+
+def formation_slots(
+    cows: npt.NDArray[np.int64], gcm: tuple[float, float], goal: tuple[float, float], n: int
+) -> list[tuple[float, float]]:
+    """``n`` points on an arc behind the herd (opposite ``goal``), just beyond its cows."""
+    back = _unit(gcm[0] - goal[0], gcm[1] - goal[1])
+    if back == (0.0, 0.0):
+        back = (1.0, 0.0)
+    rel = cows.astype(np.float64) - np.asarray(gcm)
+    out = []
+    for a in ARC[min(max(n, 1), 3)]:
+        d = _rot(back, a)
+        reach = float(max(0.0, (rel @ np.asarray(d)).max()))
+        r = reach + STANDOFF
+        out.append((gcm[0] + r * d[0], gcm[1] + r * d[1]))
+    return out
+
+
+def detour(
+    pos: tuple[int, int], gcm: tuple[float, float], radius: float, slot: tuple[float, float]
+) -> tuple[float, float]:
+    """Where to head for ``slot`` without crossing the herd: the slot itself if the way is
+    clear, else a point circling round the herd's centre at ``radius + 3``, towards it."""
+    vx, vy = pos[0] - gcm[0], pos[1] - gcm[1]
+    sx, sy = slot[0] - gcm[0], slot[1] - gcm[1]
+    d = math.hypot(vx, vy)
+    ang = math.degrees(math.atan2(vx * sy - vy * sx, vx * sx + vy * sy))  # pos -> slot
+    safe = radius + 3.0
+    if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
+        return slot
+    u = _unit(vx, vy) if d > 1e-9 else _unit(sx, sy)
+    step = math.copysign(min(abs(ang), 50.0), ang)
+    rx, ry = _rot(u, step)
+    r = max(safe, min(d, safe + 2.0))
+    return (gcm[0] + r * rx, gcm[1] + r * ry)
 
 
 class BaselinePolicy:
-    """Rule-based shepherding team (Strömbom driving/collecting); implements TeamPolicy."""
+    """Rule-based herding team (corral field, arc formation, exploring); a TeamPolicy."""
 
     name = "baseline"
 
-    def __init__(self, cluster_threshold: int = 3) -> None:
+    def __init__(self, cluster_threshold: int = CLUSTER, max_per_herd: int = 3) -> None:
         self.cluster_threshold = cluster_threshold
+        self.max_per_herd = max_per_herd
         self._rng = np.random.default_rng(0)
 
     def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
         self._rng = rng
-        self.corral = Corral.of(sim)
-        self.goal = self.corral.center
+        self.corral = c = Corral.of(sim)
         self.width, self.height = sim.gsizex, sim.gsizey
         self.explorers = {name: Explorer() for name in agents}
+        self._sources = np.zeros((self.width, self.height), dtype=np.bool_)
+        self._sources[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = True
+        # Agents may stand on the corral's border but not deeper inside.
+        self._no_go = np.zeros_like(self._sources)
+        self._no_go[c.x0 + 1 : c.x1, c.y0 + 1 : c.y1] = True
+        self._field: IntGrid | None = None
+        self._field_obstacles = -1
+        self._field_step = -(10**9)
+        self._stuck: dict[str, int] = {}
+
+    # --- the corral field ---------------------------------------------------------------
+
+    def _corral_field(self, view: TeamView) -> IntGrid:
+        n_obst = int(view.obstacles.sum())
+        due = view.step - self._field_step >= FIELD_REFRESH
+        if self._field is None or (n_obst != self._field_obstacles and due):
+            field = multi_source_field(~view.obstacles, self._sources)
+            # Unreachable known cells: fall back to plain Chebyshev distance.
+            if (field == UNREACHED).any():
+                c = self.corral
+                xs = np.arange(self.width)[:, None]
+                ys = np.arange(self.height)[None, :]
+                dx = np.maximum(np.maximum(c.x0 - xs, xs - c.x1), 0)
+                dy = np.maximum(np.maximum(c.y0 - ys, ys - c.y1), 0)
+                cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
+                field = np.where(field == UNREACHED, cheb, field).astype(np.int32)
+            self._field = field
+            self._field_obstacles = n_obst
+            self._field_step = view.step
+        return self._field
+
+    def _herd_goal(self, field: IntGrid, gcm: tuple[float, float]) -> tuple[float, float]:
+        gx = min(max(round(gcm[0]), 0), self.width - 1)
+        gy = min(max(round(gcm[1]), 0), self.height - 1)
+        x, y = descend(field, (gx, gy), LOOKAHEAD)
+        c = self.corral
+        if int(field[x, y]) == 0:
+            # Reaching the corral: aim deeper in, towards its centre.
+            cx, cy = c.center
+            ux, uy = _unit(cx - x, cy - y)
+            return (x + 4.0 * ux, y + 4.0 * uy)
+        if (x, y) == (gx, gy):
+            return c.center
+        return (float(x), float(y))
+
+    # --- one step -----------------------------------------------------------------------
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
+        field = self._corral_field(view)
+        c = self.corral
         occupied: set[tuple[int, int]] = {p.position for p in perceptions.values()}
+        seen: dict[str, tuple[int, int]] = {}
         for p in perceptions.values():
-            occupied.update((x, y) for _, x, y in p.cows)
+            for cid, x, y in p.cows:
+                seen[cid] = (x, y)
+        occupied.update(seen.values())
         occupied.update(view.enemies)
+        obstacles, no_go = view.obstacles, self._no_go
+        w, h = self.width, self.height
 
         def blocked(x: int, y: int) -> bool:
-            if not (0 <= x < self.width and 0 <= y < self.height):
+            if not (0 <= x < w and 0 <= y < h):
                 return True
-            return bool(view.obstacles[x, y]) or (x, y) in occupied
+            return bool(obstacles[x, y] or no_go[x, y]) or (x, y) in occupied
 
-        holders: list[tuple[int, int]] = []
-        herds = {}
+        herds = self._herds(field, seen)
+        names = sorted(perceptions)
+        pos = {n: perceptions[n].position for n in names}
+        targets: dict[str, tuple[float, float]] = {}
+        free = list(names)
+        for herd in herds:
+            if not free:
+                break
+            n = len(herd.positions)
+            want = 1 if n <= 2 else (2 if n <= 6 else self.max_per_herd)
+            want = min(want, len(free))
+            gx, gy = herd.gcm
+            free.sort(key=lambda a: (math.hypot(pos[a][0] - gx, pos[a][1] - gy), a))
+            team = free[:want]
+            free = free[want:]
+            slots = formation_slots(herd.positions, herd.gcm, herd.goal, want)
+            radius = float(np.hypot(*(herd.positions - np.asarray(herd.gcm)).T).max())
+            for a, slot in zip(self._match(team, slots, pos, herd.gcm), slots, strict=True):
+                targets[a] = detour(pos[a], herd.gcm, radius, slot)
+        claimed = [(round(hd.gcm[0]), round(hd.gcm[1])) for hd in herds]
+        for a in free:
+            ex = self.explorers.setdefault(a, Explorer())
+            t = ex.target
+            stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
+            if t is not None and math.hypot(t.x - pos[a][0], t.y - pos[a][1]) <= 2.0:
+                stale = True
+            if stale:
+                t = ex.choose_target(view, pos[a], c, claimed)
+                ex.target = t
+            assert t is not None
+            targets[a] = (t.x, t.y)
+        return {a: self._move(a, pos[a], targets[a], view, blocked) for a in names}
+
+    def _herds(self, field: IntGrid, seen: Mapping[str, tuple[int, int]]) -> list[TeamHerd]:
         c = self.corral
-        for name, p in perceptions.items():
-            cows = [cw for cw in p.cows if not c.contains(cw[1], cw[2])]
-            herd = detect_herd(cows, self.cluster_threshold, p.position)
-            herds[name] = herd
-            if herd is not None:
-                holders.append(p.position)
-        actions: dict[str, Direction] = {}
-        for name in sorted(perceptions):
-            p = perceptions[name]
-            herd = herds[name]
-            if herd is None:
-                explorer = self.explorers.setdefault(name, Explorer())
-                actions[name] = explorer.action(view, p.position, c, holders, blocked, self._rng)
-                continue
-            point, driving = strombom_point(herd.positions, herd.gcm, self.goal)
-            here = p.position
-            if driving and math.dist(here, point) <= 1.5:
-                point = (
-                    here[0] + (self.goal[0] - herd.gcm[0]),
-                    here[1] + (self.goal[1] - herd.gcm[1]),
-                )
-            actions[name] = greedy_step(here, point, blocked, self._rng)
-        return actions
+        cows = [xy for _, xy in sorted(seen.items()) if not c.contains(*xy)]
+        if not cows:
+            return []
+        arr = np.asarray(cows, dtype=np.int64)
+        labels = cluster_labels(arr, self.cluster_threshold)
+        herds = []
+        for lab in np.unique(labels).tolist():
+            members = arr[labels == lab]
+            mean = members.mean(axis=0)
+            gcm = (float(mean[0]), float(mean[1]))
+            gx = min(max(round(gcm[0]), 0), self.width - 1)
+            gy = min(max(round(gcm[1]), 0), self.height - 1)
+            goal = self._herd_goal(field, gcm)
+            herds.append(TeamHerd(members, gcm, goal, int(field[gx, gy])))
+        # Big herds near the corral first.
+        herds.sort(key=lambda hd: (-len(hd.positions) / (hd.distance + 15.0), hd.gcm))
+        return herds
+
+    @staticmethod
+    def _match(
+        team: list[str],
+        slots: list[tuple[float, float]],
+        pos: Mapping[str, tuple[int, int]],
+        gcm: tuple[float, float],
+    ) -> list[str]:
+        """Agents in slot order: both sorted by angle round the herd, so paths don't cross."""
+        if len(team) == 1:
+            return team
+
+        def angle(p: tuple[float, float]) -> float:
+            return math.atan2(p[1] - gcm[1], p[0] - gcm[0])
+
+        # Unwrap the slot angles round the first slot so the ordering is continuous.
+        ref = angle(slots[0])
+
+        def rel(p: tuple[float, float]) -> float:
+            return (angle(p) - ref + math.pi) % (2 * math.pi)
+
+        slot_order = sorted(range(len(slots)), key=lambda i: rel(slots[i]))
+        agents = sorted(team, key=lambda a: (rel((float(pos[a][0]), float(pos[a][1]))), a))
+        out = [""] * len(slots)
+        for i, a in zip(slot_order, agents, strict=True):
+            out[i] = a
+        return out
+
+    def _move(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        view: TeamView,
+        blocked: Callable[[int, int], bool],
+    ) -> Direction:
+        x, y = pos
+        here = math.hypot(target[0] - x, target[1] - y)
+        if here < 0.75:
+            return Direction.SKIP
+        moves = [m for m in MOVES if not blocked(x + m.dx, y + m.dy)]
+        if not moves:
+            return Direction.SKIP
+        best, best_d = moves[0], math.inf
+        for m in moves:
+            d = math.hypot(target[0] - x - m.dx, target[1] - y - m.dy)
+            if d < best_d:
+                best, best_d = m, d
+        stuck = self._stuck.get(name, -(10**9))
+        if best_d < here - 0.2 and view.step - stuck > STUCK_STEPS:
+            return best
+        if here < 2.0:
+            return best if best_d < here else Direction.SKIP
+        bfs = self._bfs_step(pos, target, view, blocked)
+        if bfs is not None:
+            if best_d >= here - 0.2:
+                self._stuck[name] = view.step
+            return bfs
+        if best_d < here:
+            return best
+        return moves[int(self._rng.integers(len(moves)))]
+
+    def _bfs_step(
+        self,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        view: TeamView,
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        w, h = self.width, self.height
+        tx = min(max(round(target[0]), 0), w - 1)
+        ty = min(max(round(target[1]), 0), h - 1)
+        x0 = max(0, min(pos[0], tx) - BFS_MARGIN)
+        y0 = max(0, min(pos[1], ty) - BFS_MARGIN)
+        x1 = min(w, max(pos[0], tx) + BFS_MARGIN + 1)
+        y1 = min(h, max(pos[1], ty) + BFS_MARGIN + 1)
+        passable = ~(view.obstacles[x0:x1, y0:y1] | self._no_go[x0:x1, y0:y1])
+        local = (pos[0] - x0, pos[1] - y0)
+        field = distance_field(passable, (tx - x0, ty - y0), stop_at=local)
+        if int(field[local]) == UNREACHED:
+            return None
+        return step_down(field, local, lambda a, b: blocked(a + x0, b + y0))
 
     def end(self, score: int | None) -> None:
         return None
