@@ -36,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.learning.entrances import Corral
-from herdteam.learning.explore import KEEP_TARGET_STEPS, Explorer
+from herdteam.learning.explore import BLOCK, CLAIM_RADIUS, COW_MAX_AGE, KEEP_TARGET_STEPS
 from herdteam.learning.herd import cluster_labels
 from herdteam.learning.navigation import UNREACHED, distance_field, step_down
 from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
@@ -163,7 +163,11 @@ class BaselinePolicy:
         self._rng = rng
         self.corral = c = Corral.of(sim)
         self.width, self.height = sim.gsizex, sim.gsizey
-        self.explorers = {name: Explorer() for name in agents}
+        self._explore: dict[str, tuple[float, float, int]] = {}
+        nbx, nby = math.ceil(self.width / BLOCK), math.ceil(self.height / BLOCK)
+        self._block_shape = (nbx, nby)
+        self._block_cx = (np.arange(nbx) * BLOCK + BLOCK / 2.0).clip(0, self.width - 1)
+        self._block_cy = (np.arange(nby) * BLOCK + BLOCK / 2.0).clip(0, self.height - 1)
         self._sources = np.zeros((self.width, self.height), dtype=np.bool_)
         self._sources[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = True
         # Agents may stand on the corral's border but not deeper inside.
@@ -213,7 +217,6 @@ class BaselinePolicy:
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
         field = self._corral_field(view)
-        c = self.corral
         occupied: set[tuple[int, int]] = {p.position for p in perceptions.values()}
         seen: dict[str, tuple[int, int]] = {}
         for p in perceptions.values():
@@ -249,18 +252,58 @@ class BaselinePolicy:
             for a, slot in zip(self._match(team, slots, pos, herd.gcm), slots, strict=True):
                 targets[a] = detour(pos[a], herd.gcm, radius, slot)
         claimed = [(round(hd.gcm[0]), round(hd.gcm[1])) for hd in herds]
+        taken: list[tuple[float, float]] = []
         for a in free:
-            ex = self.explorers.setdefault(a, Explorer())
-            t = ex.target
-            stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
-            if t is not None and math.hypot(t.x - pos[a][0], t.y - pos[a][1]) <= 2.0:
+            t = self._explore.get(a)
+            stale = t is None or view.step - t[2] >= KEEP_TARGET_STEPS
+            if t is not None and math.hypot(t[0] - pos[a][0], t[1] - pos[a][1]) <= 2.0:
                 stale = True
-            if stale:
-                t = ex.choose_target(view, pos[a], c, claimed)
-                ex.target = t
-            assert t is not None
-            targets[a] = (t.x, t.y)
+            if t is None or stale:
+                t = (*self._explore_target(view, pos[a], claimed, taken), view.step)
+                self._explore[a] = t
+            taken.append((t[0], t[1]))
+            targets[a] = (t[0], t[1])
         return {a: self._move(a, pos[a], targets[a], view, blocked) for a in names}
+
+    def _explore_target(
+        self,
+        view: TeamView,
+        pos: tuple[int, int],
+        claimed: Sequence[tuple[int, int]],
+        taken: Sequence[tuple[float, float]],
+    ) -> tuple[float, float]:
+        """The nearest remembered cow outside the corral that no herd or explorer claims;
+        else the centre of the block seen least recently that no explorer is heading for
+        (the corral's inside counts as just seen: agents don't walk in there)."""
+        c = self.corral
+        cows = view.cow_positions(max_age=COW_MAX_AGE)
+        if len(cows):
+            inside = (cows[:, 0] >= c.x0) & (cows[:, 0] <= c.x1)
+            inside &= (cows[:, 1] >= c.y0) & (cows[:, 1] <= c.y1)
+            cows = cows[~inside]
+            others = [*claimed, *taken]
+            if len(cows) and others:
+                cl = np.asarray(others, dtype=np.float64).reshape(-1, 2)
+                cheb = np.abs(cows[:, None, :] - cl[None, :, :]).max(axis=2)
+                cows = cows[(cheb > CLAIM_RADIUS).all(axis=1)]
+            if len(cows):
+                d = np.hypot(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
+                k = int(np.argmin(d))
+                return (float(cows[k, 0]), float(cows[k, 1]))
+        w, h = self.width, self.height
+        nbx, nby = self._block_shape
+        pad = np.full((nbx * BLOCK, nby * BLOCK), np.iinfo(np.int32).max, dtype=np.int64)
+        pad[:w, :h] = view.last_seen
+        pad[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = view.step
+        pad[:w, :h][view.obstacles] = view.step
+        ages = pad.reshape(nbx, BLOCK, nby, BLOCK).min(axis=(1, 3)).astype(np.float64)
+        cx, cy = self._block_cx, self._block_cy
+        for tx, ty in taken:
+            ages[np.abs(cx - tx).argmin(), np.abs(cy - ty).argmin()] = np.inf
+        dist = np.hypot(cx[:, None] - pos[0], cy[None, :] - pos[1])
+        score = ages + dist / (2.0 * (w + h))
+        i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+        return (float(cx[i]), float(cy[j]))
 
     def _herds(self, field: IntGrid, seen: Mapping[str, tuple[int, int]]) -> list[TeamHerd]:
         c = self.corral
