@@ -103,6 +103,21 @@ def table3_markdown(data: dict[str, Any]) -> str:
             f"| {_fmt(entry['convergence_iteration'], 0)} [{paper[1]}] "
             f"| {_fmt(entry['auc'])} | {len(entry['seeds'])} |"
         )
+    others = [(k, e) for k, e in sorted(conds.items()) if Condition.from_key(k) not in TABLE3]
+    if others:
+        lines += [
+            "",
+            "Other conditions (Fig. 14: without the Section 3.4 heuristics):",
+            "",
+            "| Condition | Success (%) | Convergence iteration | AUC (%) | Jumpstart (%) | seeds |",
+            "|---|---|---|---|---|---|",
+        ]
+        for _key, e in others:
+            lines.append(
+                f"| {e['label']} | {_fmt(e['final_success'])} "
+                f"| {_fmt(e['convergence_iteration'], 0)} | {_fmt(e['auc'])} "
+                f"| {_fmt(e['jumpstart'])} | {len(e['seeds'])} |"
+            )
     rows = comparisons(data)
     if rows:
         lines += [
