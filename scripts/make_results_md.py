@@ -1,6 +1,7 @@
 """Fill the generated blocks of docs/results.md from experiment folders; copy the figures.
 
     python scripts/make_results_md.py --herding runs/table3 [--goalsearch runs/goalsearch]
+        [--table herding-tuned=runs/tuned] [--table herding-protocol2008=runs/protocol2008]
 
 docs/results.md keeps its hand-written text; only the parts between
 ``<!-- BEGIN name -->`` and ``<!-- END name -->`` markers are replaced:
@@ -67,11 +68,21 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--herding", type=Path, help="a herding experiment folder")
     ap.add_argument("--goalsearch", type=Path, help="a goal-search experiment folder")
+    ap.add_argument(
+        "--table",
+        action="append",
+        default=[],
+        metavar="BLOCK=DIR",
+        help="write the Table 3 layout of herding folder DIR into block BLOCK (repeatable)",
+    )
     args = ap.parse_args()
     text = DOC.read_text(encoding="utf-8")
     if args.herding is not None:
         for name, body in herding_blocks(args.herding).items():
             text = replace_block(text, name, body)
+    for spec in args.table:
+        block, _, folder = spec.partition("=")
+        text = replace_block(text, block, table3_markdown(load_results(Path(folder))))
     if args.goalsearch is not None:
         tables = args.goalsearch / "goalsearch-tables.md"
         if tables.exists():

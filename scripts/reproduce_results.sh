@@ -20,10 +20,17 @@ export HERDTEAM_PROGRESS=1
     --out "$OUT"
 "$BIN/herdteam" experiment compare "$OUT"
 "$BIN/herdteam" plot "$OUT"
+# The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
+"$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
+    --steps "$STEPS" --seeds 3 --out runs/tuned
+# Scenario 2 under the protocol documents' scoring (a cow entering the corral scores, leaves)
+"$BIN/herdteam" experiment herding --scenario 2 --state-space 2 --scoring protocol2008 \
+    --steps "$STEPS" --seeds 1 --out runs/protocol2008
 
 # The cooperative goal search (Tables 4-6, Figs 16-18)
 if [ -x scripts/run_goalsearch.sh ]; then
     scripts/run_goalsearch.sh
 fi
 
-"$BIN/python" scripts/make_results_md.py --herding "$OUT" --goalsearch runs/goalsearch
+"$BIN/python" scripts/make_results_md.py --herding "$OUT" --goalsearch runs/goalsearch \
+    --table herding-tuned=runs/tuned --table herding-protocol2008=runs/protocol2008
