@@ -38,7 +38,12 @@ import numpy.typing as npt
 from herdteam.learning.entrances import Corral
 from herdteam.learning.explore import BLOCK, CLAIM_RADIUS, COW_MAX_AGE, KEEP_TARGET_STEPS
 from herdteam.learning.herd import cluster_labels
-from herdteam.learning.navigation import UNREACHED, distance_field, step_down
+from herdteam.learning.navigation import (
+    UNREACHED,
+    distance_field,
+    multi_source_field,
+    step_down,
+)
 from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
 from herdteam.teamview import TeamView
 
@@ -53,27 +58,6 @@ FIELD_REFRESH = 10  # steps between recomputations of the corral field (if obsta
 STUCK_STEPS = 6  # steps an agent keeps BFS-stepping after greedy got stuck
 BFS_MARGIN = 8
 _NEIGHBOURS = np.array([(m.dx, m.dy) for m in MOVES], dtype=np.int64)
-
-
-def multi_source_field(passable: BoolGrid, sources: BoolGrid) -> IntGrid:
-    """8-connected BFS step counts from every ``sources`` cell over ``passable`` cells."""
-    dist = np.full(passable.shape, UNREACHED, dtype=np.int32)
-    frontier = sources.copy()
-    dist[frontier] = 0
-    seen = frontier.copy()
-    layer = 0
-    while frontier.any():
-        layer += 1
-        grown = frontier.copy()
-        grown[1:, :] |= frontier[:-1, :]
-        grown[:-1, :] |= frontier[1:, :]
-        g2 = grown.copy()
-        g2[:, 1:] |= grown[:, :-1]
-        g2[:, :-1] |= grown[:, 1:]
-        frontier = g2 & passable & ~seen
-        seen |= frontier
-        dist[frontier] = layer
-    return dist
 
 
 def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, int]:

@@ -65,13 +65,23 @@ def distance_field(
     small (callers crop to a box).
     """
     w, h = passable.shape
-    dist = np.full((w, h), UNREACHED, dtype=np.int32)
     gx, gy = goal
-    if not (0 <= gx < w and 0 <= gy < h):
-        return dist
-    dist[gx, gy] = 0
-    frontier = np.zeros((w, h), dtype=np.bool_)
-    frontier[gx, gy] = True
+    sources = np.zeros((w, h), dtype=np.bool_)
+    if 0 <= gx < w and 0 <= gy < h:
+        sources[gx, gy] = True
+    return multi_source_field(passable, sources, stop_at)
+
+
+def multi_source_field(
+    passable: BoolGrid, sources: BoolGrid, stop_at: tuple[int, int] | None = None
+) -> IntGrid:
+    """8-connected BFS step counts from every ``sources`` cell over ``passable`` cells.
+
+    Sources count as passable; ``stop_at`` as in :func:`distance_field`.
+    """
+    dist = np.full(passable.shape, UNREACHED, dtype=np.int32)
+    frontier = sources.copy()
+    dist[frontier] = 0
     seen = frontier.copy()
     layer = 0
     while frontier.any():
