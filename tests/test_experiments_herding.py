@@ -151,3 +151,28 @@ def test_cli_smoke_and_clear_errors(tmp_path: Path) -> None:
     )
     assert missing.returncode == 1 and "not found" in missing.stderr
     assert "Traceback" not in missing.stderr
+
+
+def test_herdteam_cli_dispatches_goal_search_and_its_plots(tmp_path: Path) -> None:
+    from herdteam.cli import main
+
+    out = tmp_path / "gs"
+    args = [
+        "experiment",
+        "goal-search",
+        "--method",
+        "proposed",
+        "--episodes",
+        "2",
+        "--trials",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    assert main(args) == 0
+    assert (out / "goalsearch.json").exists()
+    pytest.importorskip("matplotlib")
+    assert main(["plot", str(out)]) == 0
+    assert (out / "goalsearch-agent1.png").exists()
+    assert main(["plot", str(tmp_path / "missing")]) == 1
