@@ -8,6 +8,7 @@ optional extras (matplotlib) be missing until used.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
 import os
 from pathlib import Path
@@ -20,7 +21,7 @@ def _record_dir(args: argparse.Namespace) -> Path | None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from herdteam.runtime.play import RunRequest, run_sync, run_team, stats_json
+    from herdteam.runtime.play import RunRequest, run_team, stats_json
 
     req = RunRequest(
         team_file=Path(args.team),
@@ -32,7 +33,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         record=_record_dir(args),
         quiet=args.json,
     )
-    stats = run_sync(run_team(req))
+    stats = asyncio.run(run_team(req))  # Ctrl-C: cli.main prints one line, exit 130
     if args.json:
         print(json.dumps(stats_json(stats)))
     else:
@@ -50,7 +51,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_match(args: argparse.Namespace) -> int:
-    from herdteam.runtime.play import MatchRequest, play_match, run_sync
+    from herdteam.runtime.play import MatchRequest, play_match
 
     req = MatchRequest(
         config=Path(args.config) if args.config else None,
@@ -62,7 +63,7 @@ def _cmd_match(args: argparse.Namespace) -> int:
         record=_record_dir(args),
         quiet=args.json,
     )
-    out = run_sync(play_match(req))
+    out = asyncio.run(play_match(req))
     if args.json:
         print(json.dumps(out))
     else:

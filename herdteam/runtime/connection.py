@@ -355,10 +355,8 @@ class _IgnoredMovesWatch:
         return self._ignored >= self.limit
 
 
-def _seen_free(p: object, target: tuple[int, int]) -> bool:
-    from herdteam.protocol.messages import Content, Perception
-
-    assert isinstance(p, Perception)
+def _seen_free(p: Perception, target: tuple[int, int]) -> bool:
+    """The target cell was perceived and held nothing at all."""
     hit = (p.xs == target[0]) & (p.ys == target[1])
     if not hit.any():
         return False

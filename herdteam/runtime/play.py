@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from herdteam.errors import ConfigError, HerdteamError
+from herdteam.errors import ConfigError
 from herdteam.policies import make_policy
 from herdteam.runtime.connection import LinkOptions
 from herdteam.runtime.team import TeamRunner, TeamStats, TimingOptions
@@ -197,13 +197,3 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
         "ours": stats_json(ours),
         "theirs": stats_json(theirs),
     }
-
-
-def run_sync(coro: Any) -> Any:
-    """Run a coroutine; Ctrl-C stops cleanly (recordings are flushed line by line)."""
-    try:
-        return asyncio.run(coro)
-    except KeyboardInterrupt:
-        raise
-    except HerdteamError:
-        raise
