@@ -33,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
 
+from fake_massim.launch import spawn_server  # noqa: E402
 from fake_massim.tomlconfig import load_config  # noqa: E402
 from herdteam.errors import ConfigError  # noqa: E402
 from herdteam.policies import make_policy  # noqa: E402
@@ -79,17 +80,7 @@ class RuntimeFigures:
 
 
 def _start_server(config: Path, steps: int) -> tuple[subprocess.Popen[str], int]:
-    cmd = [sys.executable, "-m", "fake_massim.cli", "--config", str(config), "--port", "0"]
-    cmd += ["--steps", str(steps), "--json", "--start-wait", "60"]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
-    )
-    assert proc.stderr is not None
-    line = proc.stderr.readline()  # "fake-massim: serving ... on 127.0.0.1:PORT; waiting ..."
-    if "127.0.0.1:" not in line:
-        proc.kill()
-        raise RuntimeError(f"the server did not start: {line!r}")
-    return proc, int(line.split("127.0.0.1:")[1].split(";")[0])
+    return spawn_server(config, "--steps", str(steps), "--json", "--start-wait", "60", cwd=ROOT)
 
 
 def runtime_once(policy_name: str, steps: int) -> RuntimeFigures:

@@ -39,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
 
+from fake_massim.launch import spawn_server  # noqa: E402
 from fake_massim.tomlconfig import load_config  # noqa: E402
 from herdteam.protocol.codec import encode  # noqa: E402
 from herdteam.protocol.messages import MOVES, Action, AuthRequest  # noqa: E402
@@ -115,20 +116,11 @@ def _cpu_seconds(pid: int) -> float | None:
 
 
 def _start_server(steps: int, profile_out: Path | None) -> tuple[subprocess.Popen[str], int]:
-    cmd = [sys.executable]
+    prefix = [sys.executable]
     if profile_out is not None:
-        cmd += ["-m", "cProfile", "-o", str(profile_out)]
-    cmd += ["-m", "fake_massim.cli", "--config", str(CONFIG), "--port", "0"]
-    cmd += ["--steps", str(steps), "--json", "--start-wait", "60"]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
-    )
-    assert proc.stderr is not None
-    line = proc.stderr.readline()  # "fake-massim: serving ... on 127.0.0.1:PORT; waiting ..."
-    if "127.0.0.1:" not in line:
-        proc.kill()
-        raise RuntimeError(f"the server did not start: {line!r}")
-    return proc, int(line.split("127.0.0.1:")[1].split(";")[0])
+        prefix += ["-m", "cProfile", "-o", str(profile_out)]
+    args = ("--steps", str(steps), "--json", "--start-wait", "60")
+    return spawn_server(CONFIG, *args, cwd=ROOT, python=prefix)
 
 
 def _connect_all(port: int) -> list[LeanClient]:

@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 
+from fake_massim.launch import spawn_server
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import AuthenticationFailed
 from herdteam.policy import RandomPolicy
@@ -161,26 +162,13 @@ def _config_file(tmp_path: Path, steps: int) -> Path:
 
 @pytest.mark.parametrize("password", ["", "wrong"])
 def test_herdteam_run_against_a_separate_fake_massim(tmp_path: Path, password: str) -> None:
-    server = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "fake_massim.cli",
-            "--config",
-            str(_config_file(tmp_path, 15)),
-            "--port",
-            "0",
-            "--json",
-            "--start-wait",
-            "20",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    server, port = spawn_server(
+        str(_config_file(tmp_path, 15)),
+        "--json",
+        "--start-wait",
+        "20",
     )
     try:
-        assert server.stderr is not None
-        port = int(server.stderr.readline().split("127.0.0.1:")[1].split(";")[0])
         team = subprocess.run(
             [
                 sys.executable,
@@ -246,28 +234,15 @@ def test_herdteam_match_json() -> None:
 
 def test_run_with_the_2008_team_file_against_the_real_config(transcripts: Path) -> None:
     xml = transcripts.parent / "reference" / "massim2008-conf" / "serverconfig.xml"
-    server = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "fake_massim.cli",
-            "--config",
-            str(xml),
-            "--port",
-            "0",
-            "--steps",
-            "20",
-            "--only-team",
-            "participant",
-            "--json",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    server, port = spawn_server(
+        str(xml),
+        "--steps",
+        "20",
+        "--only-team",
+        "participant",
+        "--json",
     )
     try:
-        assert server.stderr is not None
-        port = int(server.stderr.readline().split("127.0.0.1:")[1].split(";")[0])
         team = subprocess.run(
             [
                 sys.executable,

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import asyncio
-import subprocess
-import sys
 from collections.abc import Awaitable, Callable
 from typing import Any
 
 import pytest
 
+from fake_massim.launch import spawn_server
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.protocol.codec import encode
 from herdteam.protocol.messages import (
@@ -307,26 +306,13 @@ def test_cli_serves_the_2008_map_to_12_agents(tmp_path: Any) -> None:
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "fake_massim.cli",
-            "--config",
-            str(root / "configs/map2008.toml"),
-            "--port",
-            "0",
-            "--steps",
-            "5",
-            "--json",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    proc, port = spawn_server(
+        str(root / "configs/map2008.toml"),
+        "--steps",
+        "5",
+        "--json",
     )
     try:
-        line = proc.stderr.readline()  # "serving ... on 127.0.0.1:PORT; waiting ..."
-        port = int(line.split("127.0.0.1:")[1].split(";")[0])
         from fake_massim.tomlconfig import load_config
 
         config = load_config(root / "configs/map2008.toml")
