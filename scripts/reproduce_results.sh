@@ -23,9 +23,9 @@ export HERDTEAM_PROGRESS=1
 # The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
 "$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
     --steps "$STEPS" --seeds 3 --out runs/tuned
-# Scenario 2 under the protocol documents' scoring (a cow entering the corral scores, leaves)
-"$BIN/herdteam" experiment herding --scenario 2 --state-space 2 --scoring protocol2008 \
-    --steps "$STEPS" --seeds 1 --out runs/protocol2008
+# Table 3 under the protocol documents' scoring (a cow entering the corral scores, leaves)
+"$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 \
+    --steps "$STEPS" --seeds 2 --out runs/protocol2008
 
 # The cooperative goal search (Tables 4-6, Figs 16-18)
 if [ -x scripts/run_goalsearch.sh ]; then
