@@ -11,7 +11,9 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import machine
@@ -20,6 +22,24 @@ from herdteam.protocol import codec
 
 ROOT = Path(__file__).resolve().parents[1]
 STREAM = ROOT.parent / "shared" / "transcripts" / "map70-200steps" / "participant1.conn1.recv"
+
+
+def _each(fn: object, items: list) -> None:  # type: ignore[type-arg]
+    for item in items:
+        fn(item)  # type: ignore[operator]
+
+
+def _tree(frame: bytes) -> object:
+    return codec._decode_server_tree(codec._parse(frame), frame)
+
+
+def _each(fn: Callable[[Any], object], items: Sequence[Any]) -> None:
+    for item in items:
+        fn(item)
+
+
+def _tree(frame: bytes) -> object:
+    return codec._decode_server_tree(codec._parse(frame), frame)
 
 
 def main() -> int:
@@ -42,13 +62,12 @@ def main() -> int:
     rates = {"decode (all)": [], "decode (289-cell only)": [], "tree parser only": [], "encode": []}
     for _ in range(args.repeats):
         for name, work in (
-            ("decode (all)", lambda: [codec.decode_server_message(f) for f in frames]),
-            ("decode (289-cell only)", lambda: [codec.decode_server_message(f) for f in full]),
-            (
-                "tree parser only",
-                lambda: [codec._decode_server_tree(codec._parse(f), f) for f in frames],
-            ),
-            ("encode", lambda: [codec.encode(m) for m in msgs]),
+            # Results are dropped at once, as a client drops them: keeping 200 messages
+            # alive per run would measure the garbage collector rather than the codec.
+            ("decode (all)", lambda: _each(codec.decode_server_message, frames)),
+            ("decode (289-cell only)", lambda: _each(codec.decode_server_message, full)),
+            ("tree parser only", lambda: _each(_tree, frames)),
+            ("encode", lambda: _each(codec.encode, msgs)),
         ):
             n = len(full) if "289" in name else len(frames)
             t = time.perf_counter()

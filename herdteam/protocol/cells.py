@@ -27,8 +27,9 @@ import numpy.typing as npt
 
 from herdteam.protocol.messages import Content
 
-#: Relative coordinates covered by the lookup table (a 17-wide view is -8..8).
-FAST_RADIUS = 12
+#: Relative coordinates covered by the lookup table: the 17-wide view of the 2008 scenario
+#: (-8..8); wider views decode through the tree parser. A bigger table decodes slower.
+FAST_RADIUS = 8
 
 # (flag, text) in the order a real server writes a cell's children; plain ints, since
 # IntFlag arithmetic costs microseconds per operation on this hot path.
