@@ -63,7 +63,9 @@ class ServerOptions:
     start_wait: float | None = None  # start after this many seconds even if not all came
     auth_timeout: float = 10.0  # a connection must authenticate within this
     max_frame: int = 65536  # the real config's maxpacketlength
-    max_frames_per_second: int = 400  # beyond this a client counts as flooding
+    # beyond this a client counts as flooding; a legitimate one sends one action per step,
+    # and a fast match runs several hundred steps per second
+    max_frames_per_second: int = 5000
     max_write_buffer: int = 4 << 20  # a client that stops reading is dropped past this
     step_timeout_ms: int | None = None  # None: the config's
     grace_ms: int | None = None
