@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from herdteam.errors import ProtocolError
@@ -23,13 +23,13 @@ def _decode_all_ways(raw: bytes) -> None:
             assert exc.raw == raw[: ProtocolError.RAW_KEEP]
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.binary(max_size=600))
 def test_random_bytes_raise_only_protocol_errors(raw: bytes) -> None:
     _decode_all_ways(raw)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.text(alphabet='<>/="?! abcmesgty-0123456789\n', max_size=300))
 def test_xmlish_text_raises_only_protocol_errors(text: str) -> None:
     _decode_all_ways(text.encode())
