@@ -291,3 +291,44 @@ def test_run_against_nothing_is_a_clear_error(tmp_path: Path) -> None:
     with pytest.raises(ConnectError) as info:
         asyncio.run(main())
     assert f"127.0.0.1:{port}" in str(info.value)
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
+    import signal
+
+    server, port = spawn_server(str(_config_file(tmp_path, 100000)), "--json")
+    try:
+        team = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "herdteam.cli",
+                "run",
+                "--team",
+                str(_team_file(tmp_path, "")),
+                "--port",
+                str(port),
+                "--record-dir",
+                str(tmp_path / "runs"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        deadline = time.monotonic() + 30
+        recordings: list[Path] = []
+        while time.monotonic() < deadline:  # wait until some steps are recorded
+            recordings = sorted((tmp_path / "runs").glob("*/*.session.jsonl"))
+            if len(recordings) == 2 and all(p.stat().st_size > 20_000 for p in recordings):
+                break
+            time.sleep(0.1)
+        team.send_signal(signal.SIGINT)
+        _, err = team.communicate(timeout=30)
+    finally:
+        server.kill()
+        server.communicate()
+    assert team.returncode == 130
+    assert "Traceback" not in err and "interrupted" in err
+    for path in recordings:
+        summary = summarise(read_session(path))
+        assert summary.steps > 0 and summary.errors == 0
