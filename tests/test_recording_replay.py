@@ -176,3 +176,19 @@ def test_truncated_stream_reports_and_fails(tmp_path: Path, transcripts: Path) -
     assert proc.returncode == 1
     assert "truncated" in proc.stderr and "Traceback" not in proc.stderr
     assert json.loads(proc.stdout)["steps"] > 0
+
+
+def test_replay_policy_diff_on_real_perceptions(
+    transcripts: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = str(transcripts / "map70-200steps" / "participant1.conn1.recv")
+    runs = []
+    for _ in range(2):
+        assert main(["replay", path, "--policy", "baseline", "--json", "--seed", "3"]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    got = runs[0]
+    assert got == runs[1]  # deterministic for a seed
+    assert got["steps"] == got["compared"] == 200
+    assert got["same"] + got["different"] == 200 and got["different"] == len(got["differences"])
+    assert main(["replay", path, "--policy", "nope"]) == 1
+    assert "unknown policy" in capsys.readouterr().err
