@@ -6,9 +6,11 @@ as soon as it listens, so callers can pass ``--port 0`` and read the port from t
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 from herdteam.errors import HerdteamError
 
@@ -30,3 +32,12 @@ def spawn_server(
         proc.kill()
         raise HerdteamError(f"fake-massim did not start: {line.strip() or 'no output'}")
     return proc, int(line.split("127.0.0.1:")[1].split(";")[0])
+
+
+def server_result(proc: subprocess.Popen[str], timeout: float = 60.0) -> dict[str, Any]:
+    """Wait for a ``--json`` server started by :func:`spawn_server`; its result object."""
+    out, err = proc.communicate(timeout=timeout)
+    if proc.returncode != 0:
+        raise HerdteamError(f"the server failed: {err.strip()}")
+    result: dict[str, Any] = json.loads(out)
+    return result

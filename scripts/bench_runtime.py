@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import os
 import statistics
 import subprocess
@@ -33,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
 
-from fake_massim.launch import spawn_server  # noqa: E402
+from fake_massim.launch import server_result, spawn_server  # noqa: E402
 from fake_massim.tomlconfig import load_config  # noqa: E402
 from herdteam.errors import ConfigError  # noqa: E402
 from herdteam.policies import make_policy  # noqa: E402
@@ -92,12 +91,9 @@ def runtime_once(policy_name: str, steps: int) -> RuntimeFigures:
         runner = TeamRunner(accounts, policy, LinkOptions(host=HOST, port=port))
         # bounded: a stuck match cannot hang the benchmark
         stats: TeamStats = asyncio.run(asyncio.wait_for(runner.run(), 60.0 + steps * 0.5))
-        out, err = proc.communicate(timeout=60)
+        summary = server_result(proc)
     finally:
         proc.kill()
-    if proc.returncode != 0:
-        raise RuntimeError(f"the server failed: {err.strip()}")
-    summary = json.loads(out)
     return RuntimeFigures(
         policy_name,
         stats.steps,

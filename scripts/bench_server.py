@@ -19,7 +19,6 @@ goes, including the share of the world core (World.perception / World.step).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pstats
 import re
@@ -39,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
 
-from fake_massim.launch import spawn_server  # noqa: E402
+from fake_massim.launch import server_result, spawn_server  # noqa: E402
 from fake_massim.tomlconfig import load_config  # noqa: E402
 from herdteam.protocol.codec import encode  # noqa: E402
 from herdteam.protocol.messages import MOVES, Action, AuthRequest  # noqa: E402
@@ -168,12 +167,9 @@ def run_match(steps: int, profile_out: Path | None = None) -> MatchFigures:
     try:
         clients = _connect_all(port)
         cpu_first, cpu_last = _serve_clients(clients, 30.0 + steps * 0.1, proc.pid)
-        out, err = proc.communicate(timeout=60)
+        summary = server_result(proc)
     finally:
         proc.kill()
-    if proc.returncode != 0:
-        raise RuntimeError(f"the server failed: {err.strip()}")
-    summary = json.loads(out)
     answered = [c.answered for c in clients]
     if summary["steps"] != steps or min(answered) != steps:
         raise RuntimeError(f"incomplete match: {summary['steps']} steps, answers {answered}")
