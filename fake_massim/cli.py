@@ -1,6 +1,6 @@
 """``fake-massim``: serve one match of the 2008 scenario on loopback.
 
-    fake-massim --config configs/map2008.toml [--port 12300] [--host 127.0.0.1] [--json]
+    fake-massim --config map2008 [--port 12300] [--host 127.0.0.1] [--json]
 
 The config is one of ours (TOML) or a real MASSIM server config (XML, e.g.
 ``../shared/reference/massim2008-conf/serverconfig.xml``). The match starts when every
@@ -19,23 +19,11 @@ import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from fake_massim.config import WorldConfig
+from fake_massim.configs import load_any_config
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import ConfigError, HerdteamError
-
-
-def load_any_config(path: Path, **overrides: Any) -> WorldConfig:
-    """A TOML config of ours or a real server's XML config, by suffix."""
-    if path.suffix.lower() == ".xml":
-        from fake_massim.massimxml import load_server_config
-
-        return load_server_config(path, **overrides)
-    from fake_massim.tomlconfig import load_config
-
-    config = load_config(path)
-    return config.with_changes(**overrides) if overrides else config
 
 
 def only_team(config: WorldConfig, name: str) -> WorldConfig:
@@ -50,7 +38,11 @@ def only_team(config: WorldConfig, name: str) -> WorldConfig:
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="fake-massim", description=__doc__.splitlines()[0])
-    ap.add_argument("--config", required=True, type=Path, help="TOML or MASSIM XML config")
+    ap.add_argument(
+        "--config",
+        required=True,
+        help="TOML or MASSIM XML config file, or a bundled config's name (map2008, scenario1..3)",
+    )
     ap.add_argument("--host", default="127.0.0.1", help="address to listen on (loopback)")
     ap.add_argument("--port", type=int, default=12300)
     ap.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -13,6 +13,7 @@ import json
 import os
 from pathlib import Path
 
+from herdteam.learning.config import add_cli_arguments, cli_table
 from herdteam.policies import POLICIES
 
 
@@ -28,7 +29,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         host=args.host,
         port=args.port,
         policy=args.policy,
-        qtables=Path(args.qtables) if args.qtables else None,
+        policy_options=tuple(cli_table(args).items()),
         seed=args.seed,
         record=_record_dir(args),
         quiet=args.json,
@@ -59,7 +60,7 @@ def _cmd_match(args: argparse.Namespace) -> int:
         seed=args.seed,
         policy=args.policy or "learning",
         opponent=args.opponent,
-        qtables=Path(args.qtables) if args.qtables else None,
+        policy_options=tuple(cli_table(args).items()),
         record=_record_dir(args),
         quiet=args.json,
     )
@@ -82,11 +83,11 @@ def _cmd_match(args: argparse.Namespace) -> int:
 
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", choices=sorted(POLICIES), help="our team's policy")
-    p.add_argument("--qtables", help="load Q-tables from this file and save them back after")
     p.add_argument("--seed", type=int, default=0, help="seed of the team's random streams")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
     p.add_argument("--record-dir", default="runs", help="where session recordings go")
     p.add_argument("--no-record", action="store_true", help="do not record the sessions")
+    add_cli_arguments(p)  # the learning policy's options, the team file's [policy] keys
 
 
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -9,13 +9,21 @@ from herdteam.errors import ConfigError
 from herdteam.policy import RandomPolicy, TeamPolicy
 
 
+def _no_options(name: str, options: dict[str, Any]) -> None:
+    if options:
+        keys = ", ".join(sorted(options))
+        raise ConfigError(f"policy: {name!r} takes no options (got {keys})")
+
+
 def _random(options: dict[str, Any]) -> TeamPolicy:
+    _no_options("random", options)
     return RandomPolicy()
 
 
 def _baseline(options: dict[str, Any]) -> TeamPolicy:
     from herdteam.baseline import BaselinePolicy
 
+    _no_options("baseline", options)
     return BaselinePolicy()
 
 
@@ -34,7 +42,8 @@ POLICIES: dict[str, Callable[[dict[str, Any]], TeamPolicy]] = {
 
 
 def make_policy(name: str, options: dict[str, Any] | None = None) -> TeamPolicy:
-    """A fresh policy by name; ``options`` is the ``[policy]`` table of a team file."""
+    """A fresh policy by name; ``options`` is the ``[policy]`` table of a team file (with
+    the command line's policy flags laid over it). Only ``learning`` takes options."""
     try:
         factory = POLICIES[name]
     except KeyError:

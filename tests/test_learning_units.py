@@ -304,14 +304,14 @@ def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -
 def test_paper_reward_and_haql_variants_run_and_parse_from_cli() -> None:
     import argparse
 
-    from herdteam.learning.config import add_cli_arguments
+    from herdteam.learning.config import add_cli_arguments, cli_table
     from herdteam.learning.selfplay import play, small_world
     from herdteam.learning.team import LearningTeamPolicy
 
     ap = argparse.ArgumentParser()
     add_cli_arguments(ap)
     args = ap.parse_args(["--credit", "team", "--no-shaping", "--gamma", "0.9", "--haql", "0.5"])
-    cfg = LearningConfig.from_cli_args(args)
+    cfg = LearningConfig.from_mapping(cli_table(args))
     assert (cfg.credit, cfg.shaping, cfg.gamma, cfg.haql) == (CreditKind.TEAM, False, 0.9, 0.5)
     for variant in (cfg, LearningConfig(credit=CreditKind.TEAM, shaping=False, gamma=0.9)):
         pol = LearningTeamPolicy(variant)

@@ -29,7 +29,6 @@ from herdteam.errors import ConfigError, HerdteamError
 from herdteam.experiments.metrics import curve_metrics, estimate
 
 ROOT = Path(__file__).resolve().parents[2]
-CONFIGS = ROOT / "configs"
 STATE_SPACES = {1: (10, 5), 2: (20, 10)}  # Table 2: (d, a)
 RESULTS = "results.json"
 KIND = "herding"
@@ -113,11 +112,12 @@ class Job:
 
 def scenario_config(scenario: int, seed: int, steps: int, scoring: str | None = None) -> Any:
     """The scenario's world with its map drawn from ``seed`` (one map per seed)."""
+    from fake_massim.configs import bundled_path
     from fake_massim.tomlconfig import parse_config
 
-    path = CONFIGS / f"scenario{scenario}.toml"
-    if not path.exists():
-        raise ConfigError(f"{path}: no such scenario config (scenarios are 1, 2, 3)")
+    if scenario not in (1, 2, 3):
+        raise ConfigError(f"scenario {scenario}: no such scenario (scenarios are 1, 2, 3)")
+    path = bundled_path(f"scenario{scenario}")
     data = tomllib.loads(path.read_text(encoding="utf-8"))
     data["seed"] = seed
     data["steps"] = steps

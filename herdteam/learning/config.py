@@ -2,9 +2,9 @@
 
 :class:`LearningConfig` is frozen and validated on construction; every bad value raises
 :class:`~herdteam.errors.ConfigError` naming the field. It loads from a TOML table
-``[policy]`` (:meth:`LearningConfig.from_mapping`) and from argparse flags
-(:func:`add_cli_arguments` / :meth:`LearningConfig.from_cli_args`), so ``herdteam run``,
-``herdteam match`` and the experiment runner all build the same object.
+``[policy]`` (:meth:`LearningConfig.from_mapping`); the flags of :func:`add_cli_arguments`
+(``herdteam run`` and ``match``) give the same keys (:func:`cli_table`), laid over the team
+file's table, so every option is set the same way from a file or the command line.
 """
 
 from __future__ import annotations
@@ -167,37 +167,6 @@ class LearningConfig:
         )
         return cls(epsilon=eps, **kwargs)
 
-    @classmethod
-    def from_cli_args(
-        cls, args: argparse.Namespace, base: LearningConfig | None = None
-    ) -> LearningConfig:
-        """Overlay the flags of :func:`add_cli_arguments` that were given on ``base``."""
-        cfg = base or cls()
-        table: dict[str, Any] = {}
-        for name in _CLI_FIELDS:
-            value = getattr(args, f"policy_{name}", None)
-            if value is not None:
-                table[name] = value
-        if not table:
-            return cfg
-        merged = {**_as_table(cfg), **table}
-        return cls.from_mapping(merged)
-
-
-def _as_table(cfg: LearningConfig) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for f in fields(cfg):
-        value = getattr(cfg, f.name)
-        if f.name == "epsilon":
-            out["epsilon_start"] = value.start
-            out["epsilon_end"] = value.end
-            out["epsilon_decay_steps"] = value.decay_steps
-        elif isinstance(value, Enum):
-            out[f.name] = value.value
-        elif value is not None:
-            out[f.name] = value
-    return out
-
 
 _BOOL_FIELDS = {"transfer", "heuristics", "learn", "shaping", "save_qtables"}
 _INT_FIELDS = {"d", "a", "cluster_threshold", "total_cows"}
@@ -254,33 +223,21 @@ def _coerce(name: str, value: Any) -> Any:
     raise ConfigError(f"policy.{name}: unsupported key")  # pragma: no cover - guarded above
 
 
-_CLI_FIELDS = (
-    "d",
-    "a",
-    "transfer",
-    "heuristics",
-    "learn",
-    "alpha",
-    "gamma",
-    "epsilon_start",
-    "epsilon_end",
-    "epsilon_decay_steps",
-    "cluster_threshold",
-    "reward",
-    "credit",
-    "shaping",
-    "shaping_weight",
-    "haql",
-    "total_cows",
-    "qtables",
-)
+def cli_table(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``[policy]`` keys the flags of :func:`add_cli_arguments` set (given flags only)."""
+    prefix = "policy_"
+    return {
+        k.removeprefix(prefix): v
+        for k, v in vars(args).items()
+        if k.startswith(prefix) and v is not None
+    }
 
 
 def add_cli_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``--qtables``, ``--d``, ``--a``, ``--no-transfer`` ... flags to a parser.
 
-    Every flag defaults to None ("not given"), so :meth:`LearningConfig.from_cli_args`
-    only overrides what the user typed on top of the TOML ``[policy]`` table.
+    Every flag defaults to None ("not given"), so :func:`cli_table` only overrides what
+    the user typed on top of the TOML ``[policy]`` table.
     """
     g = parser.add_argument_group("learning policy")
     g.add_argument(

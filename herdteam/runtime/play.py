@@ -20,9 +20,6 @@ from herdteam.policies import make_policy
 from herdteam.runtime.connection import LinkOptions
 from herdteam.runtime.team import TeamRunner, TeamStats, TimingOptions
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_MATCH_CONFIG = ROOT / "configs" / "map2008.toml"
-
 
 def _progress(prefix: str, quiet: bool) -> Any:
     if quiet:
@@ -80,7 +77,7 @@ class RunRequest:
     host: str | None = None
     port: int | None = None
     policy: str | None = None
-    qtables: Path | None = None
+    policy_options: tuple[tuple[str, Any], ...] = ()  # over the team file's [policy]
     seed: int = 0
     record: Path | None = Path("runs")
     quiet: bool = False
@@ -90,9 +87,7 @@ async def run_team(req: RunRequest) -> TeamStats:
     from herdteam.runtime.teamfile import load_team_file
 
     team = load_team_file(req.team_file)
-    options = dict(team.policy_options)
-    if req.qtables is not None:
-        options["qtables"] = str(req.qtables)
+    options = {**team.policy_options, **dict(req.policy_options)}
     policy = make_policy(req.policy or team.policy, options)
     link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
     runner = TeamRunner(
@@ -112,25 +107,22 @@ async def run_team(req: RunRequest) -> TeamStats:
 
 @dataclass(frozen=True, slots=True)
 class MatchRequest:
-    config: Path | None = None
+    config: Path | str | None = None  # a file or a bundled config's name
     steps: int | None = None
     seed: int = 0
     policy: str = "learning"
     opponent: str = "baseline"
     policy_options: tuple[tuple[str, Any], ...] = ()
-    qtables: Path | None = None
     record: Path | None = Path("runs")
     quiet: bool = False
     timing: TimingOptions = field(default_factory=TimingOptions)
 
 
 async def play_match(req: MatchRequest) -> dict[str, Any]:
-    from fake_massim.cli import load_any_config
+    from fake_massim.configs import DEFAULT_MATCH, load_any_config
     from fake_massim.server import MatchServer, ServerOptions
 
-    path = req.config or DEFAULT_MATCH_CONFIG
-    if not path.exists():
-        raise ConfigError(f"{path}: no such match config")
+    path = req.config or DEFAULT_MATCH
     overrides: dict[str, Any] = {"seed": req.seed}
     if req.steps is not None:
         overrides["steps"] = req.steps
@@ -141,8 +133,6 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     port = await server.start()
     ours_cfg, theirs_cfg = config.teams
     options = dict(req.policy_options)
-    if req.qtables is not None:
-        options["qtables"] = str(req.qtables)
     record = req.record
     runners = []
     for team, name, opts, seed in (

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -43,9 +44,19 @@ class TeamFile:
     timing: TimingOptions = field(default_factory=TimingOptions)
 
 
+def bundled_team_file(name: str) -> Path | None:
+    """A team file shipped in the package (``herdteam/data/<name>.toml``), or None."""
+    entry = resources.files("herdteam") / "data" / f"{name.removesuffix('.toml')}.toml"
+    return Path(str(entry)) if entry.is_file() else None
+
+
 def load_team_file(path: Path) -> TeamFile:
+    """Read a team file; ``path`` may also name a bundled one (``team-2008``)."""
+    path = Path(path)
+    if not path.exists() and path.parent == Path("."):
+        path = bundled_team_file(path.name) or path
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such team file") from None
     except OSError as exc:

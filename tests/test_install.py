@@ -1,0 +1,127 @@
+"""A normal (non-editable) install runs the main job from any folder.
+
+Builds a wheel from a copy of the sources, installs it into a fresh venv (dependencies
+come from this environment's site-packages through a .pth line, so nothing is fetched)
+and runs the installed console scripts from an unrelated folder.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import sysconfig
+import venv
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow
+
+
+def _copy_sources(dest: Path) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for pkg in ("herdteam", "fake_massim"):
+        shutil.copytree(ROOT / pkg, dest / pkg, ignore=ignore)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, dest / name)
+
+
+def _fresh_venv(where: Path) -> Path:
+    venv.EnvBuilder(with_pip=False).create(where)
+    site = next((where / "lib").glob("python3*/site-packages"))
+    # numpy and lxml from this environment, after the venv's own site-packages
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    return where / "bin"
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    base = tmp_path_factory.mktemp("wheel")
+    src = base / "src"
+    _copy_sources(src)
+    wheels = base / "dist"
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(src)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert build.returncode == 0, build.stderr
+    wheel = next(wheels.glob("herdteam-*.whl"))
+    bin_dir = _fresh_venv(base / "venv")
+    install = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(bin_dir / "python"),
+            "install",
+            "-q",
+            "--no-deps",
+            str(wheel),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert install.returncode == 0, install.stderr
+    return bin_dir
+
+
+def _run(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=180, cwd=cwd)
+
+
+def test_installed_package_is_the_wheel_not_the_source_tree(
+    installed: Path, tmp_path: Path
+) -> None:
+    out = _run(
+        [str(installed / "python"), "-c", "import herdteam; print(herdteam.__file__)"], tmp_path
+    )
+    assert out.returncode == 0, out.stderr
+    assert str(installed.parent) in out.stdout and str(ROOT) not in out.stdout
+
+
+def test_installed_herdteam_match_runs_from_an_unrelated_folder(
+    installed: Path, tmp_path: Path
+) -> None:
+    out = _run(
+        [str(installed / "herdteam"), "match", "--steps", "20", "--json", "--no-record"], tmp_path
+    )
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["steps"] == 20 and result["config"] == "map2008"
+
+
+def test_installed_fake_massim_serves_a_bundled_config(installed: Path, tmp_path: Path) -> None:
+    out = _run(
+        [
+            str(installed / "fake-massim"),
+            "--config",
+            "map2008",
+            "--steps",
+            "5",
+            "--start-wait",
+            "0",
+            "--port",
+            "0",
+            "--json",
+        ],
+        tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["steps"] == 5
+
+
+def test_installed_team_file_is_bundled(installed: Path, tmp_path: Path) -> None:
+    code = (
+        "from herdteam.runtime.teamfile import load_team_file; "
+        "print(len(load_team_file('team-2008').accounts))"
+    )
+    out = _run([str(installed / "python"), "-c", code], tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "6"
