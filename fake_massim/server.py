@@ -381,21 +381,20 @@ class MatchServer:
                 return
             if not chunk:
                 return  # EOF: the peer closed
-            try:
-                frames = buf.feed(chunk)
-            except FrameTooLarge:
-                log.warning("%s (%s): oversize frame; dropped", client.peer, client.account)
-                self.result.dropped_clients += 1
-                return
-            window_frames += len(frames)
+            items = buf.feed(chunk)
+            window_frames += len(items)
             if time.monotonic() - window_start >= 1.0:
-                window_start, window_frames = time.monotonic(), len(frames)
+                window_start, window_frames = time.monotonic(), len(items)
             if window_frames > self.options.max_frames_per_second:
                 log.warning("%s (%s): flooding; dropped", client.peer, client.account)
                 self.result.dropped_clients += 1
                 return
-            for data in frames:
-                self._on_frame(client, data)
+            for item in items:
+                if isinstance(item, FrameTooLarge):
+                    log.warning("%s (%s): oversize frame; dropped", client.peer, client.account)
+                    self.result.dropped_clients += 1
+                    return
+                self._on_frame(client, item)
 
     def _on_frame(self, client: _Client, data: bytes) -> None:
         try:

@@ -6,6 +6,7 @@ Everything herdteam raises on purpose derives from :class:`HerdteamError`, so a 
     HerdteamError
     ├── ProtocolError            bad bytes on the wire (carries the raw bytes)
     │   └── FrameTooLarge        a frame grew past the configured cap
+    ├── LocalProtocolError       we tried to send what the protocol does not allow
     ├── RecordingError           an unreadable or truncated session recording
     ├── ConfigError              a bad config file or value (names the field)
     ├── QTableFileError          a Q-table file that is unreadable or does not fit
@@ -47,6 +48,11 @@ class ProtocolError(HerdteamError):
 
 class FrameTooLarge(ProtocolError):
     """The peer sent more than ``max_frame`` bytes without a 0x00 terminator."""
+
+
+class LocalProtocolError(HerdteamError):
+    """Our side broke the protocol (h11's LocalProtocolError): e.g. an action for a
+    request we were not sent or already answered. A bug of ours, never the server's."""
 
 
 class RecordingError(HerdteamError):

@@ -71,7 +71,7 @@ class Client:
                 return None  # dropped by the server: same as EOF for these tests
             if not chunk:
                 return None
-            self.backlog.extend(self.buf.feed(chunk))
+            self.backlog.extend(f for f in self.buf.feed(chunk) if isinstance(f, bytes))
         data = self.backlog.pop(0)
         self.raw.append(data)
         return data

@@ -2,7 +2,6 @@ from __future__ import annotations
 
 from itertools import pairwise
 
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -23,20 +22,26 @@ def test_empty_frames_are_skipped() -> None:
     assert FrameBuffer().feed(b"\x00\x00x\x00\x00") == [b"x"]
 
 
-def test_oversize_frame_raises_typed_error_and_loses_nothing_after_it() -> None:
+def test_oversize_frame_is_an_item_in_its_place_and_loses_nothing_around_it() -> None:
     buf = FrameBuffer(max_frame=8)
-    with pytest.raises(FrameTooLarge) as info:
-        buf.feed(b"ok\x00" + b"x" * 20 + b"\x00after\x00")
-    assert isinstance(info.value, ProtocolError)
-    assert buf.take_ready() == [b"ok"]
-    assert buf.feed() == [b"after"]
+    out = buf.feed(b"ok\x00" + b"x" * 20 + b"\x00after\x00")
+    assert out[0] == b"ok" and out[2] == b"after" and len(out) == 3
+    error = out[1]
+    assert isinstance(error, FrameTooLarge) and isinstance(error, ProtocolError)
+    assert error.raw.startswith(b"xxxxxxxx")
+
+
+def test_two_oversize_frames_in_one_chunk_are_two_items() -> None:
+    stream = b"a\x00" + b"x" * 9 + b"\x00b\x00" + b"y" * 9 + b"\x00c\x00"
+    out = FrameBuffer(max_frame=4).feed(stream)
+    assert [o if isinstance(o, bytes) else "big" for o in out] == [b"a", "big", b"b", "big", b"c"]
 
 
 def test_endless_frame_is_capped_then_skipped_to_next_terminator() -> None:
     buf = FrameBuffer(max_frame=16)
-    buf.feed(b"y" * 10)
-    with pytest.raises(FrameTooLarge):
-        buf.feed(b"y" * 10)
+    assert buf.feed(b"y" * 10) == []
+    out = buf.feed(b"y" * 10)
+    assert len(out) == 1 and isinstance(out[0], FrameTooLarge)
     assert buf.pending == 0  # did not grow
     assert buf.feed(b"y" * 1000) == []  # still discarding, still not growing
     assert buf.pending == 0

@@ -94,7 +94,7 @@ def test_whole_match_of_two_teams_with_recordings(tmp_path: Path) -> None:
 
 
 def test_dropped_connection_reconnects_and_keeps_playing() -> None:
-    config = small_config(steps=40, team_size=2, teams=1, step_timeout_ms=500, grace_ms=50)
+    config = small_config(steps=400, team_size=2, teams=1, step_timeout_ms=500, grace_ms=50)
 
     async def during(server: MatchServer) -> None:
         while server.result.steps < 8:
@@ -104,7 +104,7 @@ def test_dropped_connection_reconnects_and_keeps_playing() -> None:
     result, (stats,) = asyncio.run(play(config, lambda port: [runner_for(config, 0, port)], during))
     assert stats.reconnects >= 1
     assert result.logins == 3
-    assert result.steps == 40
+    assert result.steps == 400
     # at most a couple of steps are lost around the drop; the agent acts again after
     assert result.missed_actions <= 3
     assert [s.result for s in stats.simulations] == ["win"]

@@ -18,10 +18,11 @@ TERMINATOR = b"\x00"
 class FrameBuffer:
     """Accumulates stream chunks and yields complete frames.
 
-    A frame that grows past ``max_frame`` bytes without a terminator raises
-    :class:`FrameTooLarge` once; the buffer then discards bytes up to the next
-    terminator, so the stream can recover (a server usually drops such a peer anyway).
-    Empty frames (two terminators in a row) are skipped.
+    A frame that grows past ``max_frame`` bytes without a terminator comes out, in its
+    place in the stream, as a :class:`FrameTooLarge` item (holding its first bytes) instead
+    of a frame; the buffer then discards bytes up to the next terminator, so the stream
+    recovers and no frame before or after it is lost (as websockets returns protocol
+    errors as events). Empty frames (two terminators in a row) are skipped.
     """
 
     def __init__(self, max_frame: int = DEFAULT_MAX_FRAME) -> None:
@@ -30,35 +31,22 @@ class FrameBuffer:
         self.max_frame = max_frame
         self._buf = bytearray()
         self._discarding = False
-        self._backlog = b""
-        self._ready: list[bytes] = []
 
     @property
     def pending(self) -> int:
         """Bytes received that do not form a complete frame yet."""
         return len(self._buf)
 
-    def feed(self, chunk: bytes = b"") -> list[bytes]:
-        """Add a chunk; return the frames it completed (terminators stripped).
-
-        On :class:`FrameTooLarge` nothing else is lost: the bytes after the oversize
-        part stay queued, and the next call (``feed()`` with no data is fine) goes on
-        with them.
-        """
-        if self._backlog:
-            chunk = self._backlog + chunk
-            self._backlog = b""
-        frames: list[bytes] = []
+    def feed(self, chunk: bytes) -> list[bytes | FrameTooLarge]:
+        """Add a chunk; return what it completed, in order: frames (terminators
+        stripped) and a :class:`FrameTooLarge` for each frame over the cap."""
+        out: list[bytes | FrameTooLarge] = []
         start = 0
         while True:
             end = chunk.find(TERMINATOR, start)
             if end < 0:
-                try:
-                    self._append(chunk[start:])
-                except FrameTooLarge:
-                    self._ready = frames
-                    raise
-                return frames
+                self._append(chunk[start:], out)
+                return out
             piece = chunk[start:end]
             start = end + 1
             if self._discarding:
@@ -66,32 +54,28 @@ class FrameBuffer:
                 self._buf.clear()
                 continue
             if len(self._buf) + len(piece) > self.max_frame:
-                head = bytes(self._buf[:256]) + piece[:256]
-                self._buf.clear()
-                self._backlog = chunk[start:]
-                self._ready = frames
-                raise FrameTooLarge(f"frame longer than the {self.max_frame}-byte limit", head)
+                out.append(self._too_large(piece))
+                continue
             if self._buf:
                 self._buf += piece
                 piece = bytes(self._buf)
                 self._buf.clear()
             if piece:
-                frames.append(piece)
+                out.append(piece)
 
-    def take_ready(self) -> list[bytes]:
-        """Frames completed before a :class:`FrameTooLarge` cut a ``feed`` short."""
-        ready, self._ready = self._ready, []
-        return ready
-
-    def _append(self, rest: bytes) -> None:
+    def _append(self, rest: bytes, out: list[bytes | FrameTooLarge]) -> None:
         if self._discarding or not rest:
             return
         if len(self._buf) + len(rest) > self.max_frame:
-            head = bytes(self._buf[:256]) + rest[:256]
-            self._buf.clear()
-            self._discarding = True
-            raise FrameTooLarge(f"frame longer than the {self.max_frame}-byte limit", head)
+            out.append(self._too_large(rest))
+            self._discarding = True  # until the terminator of this frame
+            return
         self._buf += rest
+
+    def _too_large(self, piece: bytes) -> FrameTooLarge:
+        head = bytes(self._buf[:256]) + piece[:256]
+        self._buf.clear()
+        return FrameTooLarge(f"frame longer than the {self.max_frame}-byte limit", head)
 
 
 def frame(payload: bytes) -> bytes:

@@ -1,12 +1,12 @@
 """One agent's TCP connection to a MASSIM server: the only herdteam code with sockets.
 
-An :class:`AgentLink` connects, authenticates, reads frames, decodes them (sans-I/O
-codec) and hands typed events to its team through a queue; the team calls
-:meth:`AgentLink.send_action`. It reconnects on its own (protocol section 3.1) when the
-connection drops, a send fails, or the server seems to have stopped listening to us:
-back off, connect, authenticate again, and carry on (the server re-sends the running
-sim-start). Wrong credentials are final: an :class:`AuthFailedEvent` and no retry.
-It never pings, so it cannot depend on pong (real servers disable ping).
+An :class:`AgentLink` is a pump: it connects, writes what its
+:class:`~herdteam.teamcore.session.ClientSession` says to write, feeds it what it reads,
+and hands the session's events (stamped with their arrival time) to its team through a
+callback. It reconnects on its own (protocol section 3.1) when the connection drops, a
+send fails, or the session says the server stopped reading us: back off, connect,
+authenticate again with a fresh session, and carry on (the server re-sends the running
+sim-start). Wrong credentials are final. It never pings (real servers disable ping).
 
 Latency: TCP_NODELAY on connect and TCP_QUICKACK after every read (Linux). A real
 server writes each message's 0x00 terminator in a separate segment; with delayed ACKs
@@ -21,27 +21,24 @@ import functools
 import logging
 import socket
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from herdteam.errors import FrameTooLarge, ProtocolError
+from herdteam.errors import FrameTooLarge
 from herdteam.protocol.codec import decode_server_message, encode
-from herdteam.protocol.framing import DEFAULT_MAX_FRAME, FrameBuffer, frame
-from herdteam.protocol.messages import (
-    Action,
-    AuthRequest,
-    AuthResponse,
-    AuthResult,
-    Bye,
-    Content,
-    Direction,
-    Perception,
-    RequestAction,
-    ServerMessage,
-    SimEnd,
-    SimStart,
-)
+from herdteam.protocol.framing import DEFAULT_MAX_FRAME
+from herdteam.protocol.messages import Content, Direction, Perception, RequestAction
 from herdteam.recording import SessionWriter, Way
+from herdteam.teamcore.session import (
+    Authenticated,
+    AuthFailed,
+    BadFrame,
+    ByeReceived,
+    ClientSession,
+    Requested,
+    SessionEvent,
+)
 
 log = logging.getLogger("herdteam.runtime")
 
@@ -53,8 +50,8 @@ def warm_codec() -> None:
     """Build the codec's lazily made tables now, once per process.
 
     The first perception decoded builds the fast path's cell tables (about 60 ms); in a
-    match that lands on step 0, after the perception's arrival, and the gathering
-    timeout then decides the step without the other agents (fallbacks for them)."""
+    match that lands on step 0, after the perception's arrival, and would eat into the
+    first step's gathering."""
     cell = Perception.build(
         step=0,
         request_id="1",
@@ -69,49 +66,40 @@ def warm_codec() -> None:
     decode_server_message(encode(RequestAction(cell, 0)))
 
 
-# --- events a link hands to its team ---------------------------------------------------
+# --- what a link says besides the session's events ------------------------------------
 
 
 @dataclass(frozen=True, slots=True)
-class SimStartEvent:
-    agent: str
-    sim: SimStart
+class LinkUp:
+    """Connected (not yet authenticated); ``conn`` counts connections from 1."""
+
+    conn: int
 
 
 @dataclass(frozen=True, slots=True)
-class RequestEvent:
-    agent: str
-    request: RequestAction
-    arrived: float  # time.monotonic() at arrival: budgets are measured locally
+class LinkDown:
+    """The connection is gone; the link will reconnect."""
 
-
-@dataclass(frozen=True, slots=True)
-class SimEndEvent:
-    agent: str
-    end: SimEnd
-
-
-@dataclass(frozen=True, slots=True)
-class ByeEvent:
-    agent: str
-
-
-@dataclass(frozen=True, slots=True)
-class AuthFailedEvent:
-    agent: str
-
-
-@dataclass(frozen=True, slots=True)
-class LinkClosedEvent:
-    """The link gave up for good (bye, auth failure, or stopped)."""
-
-    agent: str
     reason: str
 
 
-LinkEvent = (
-    SimStartEvent | RequestEvent | SimEndEvent | ByeEvent | AuthFailedEvent | LinkClosedEvent
-)
+@dataclass(frozen=True, slots=True)
+class LinkWaiting:
+    """Cannot connect (the server is not up yet?); retrying in ``retry_in`` seconds."""
+
+    reason: str
+    retry_in: float
+
+
+@dataclass(frozen=True, slots=True)
+class LinkClosed:
+    """The link is done for good (bye, auth failure, given up, or stopped)."""
+
+    reason: str
+
+
+LinkEvent = SessionEvent | LinkUp | LinkDown | LinkWaiting | LinkClosed
+OnEvent = Callable[[str, LinkEvent, float], None]  # agent, event, arrival (clock time)
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,185 +123,189 @@ class AgentLink:
         self,
         username: str,
         password: str,
-        events: asyncio.Queue[LinkEvent],
         options: LinkOptions,
+        on_event: OnEvent,
         recording: Path | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.username = username
         self.password = password
-        self.events = events
         self.options = options
+        self.on_event = on_event
+        self.clock = clock
         self.recorder = SessionWriter(recording, username) if recording else None
+        self.session: ClientSession | None = None
         self.conn = 0  # connection number, 1 for the first
         self.reconnects = 0
         self.ever_authenticated = False
         self.bad_frames = 0
         self._writer: asyncio.StreamWriter | None = None
         self._stop = False
-        self._drop_now = False
         self._finished = False
-        self._watch = _IgnoredMovesWatch(options.ignored_moves_limit)
+        self._pause: asyncio.Future[None] | None = None
         warm_codec()
 
     # --- the team's side ------------------------------------------------------------------
 
     def send_action(self, request_id: str, direction: Direction) -> bool:
-        """Queue an action; False if there is no connection right now."""
-        writer = self._writer
-        if writer is None or writer.transport.is_closing():
+        """Write an action; False if this connection cannot answer that request."""
+        writer, session = self._writer, self.session
+        if writer is None or session is None or writer.transport.is_closing():
             return False
-        data = encode(Action(request_id, direction))
+        if not session.may_answer(request_id):
+            return False  # asked on an older connection, or already answered
+        data = session.send_action(request_id, direction)
         try:
-            writer.write(frame(data))
+            writer.write(data)
         except (ConnectionError, RuntimeError) as exc:
             log.info("%s: send failed (%s); reconnecting", self.username, exc)
             self._drop()
             return False
-        self._record(Way.SENT, data)
-        self._watch.sent(direction)
+        self._record(Way.SENT, data[:-1])
         return True
 
     def stop(self) -> None:
+        """End the link now, whatever it is doing (connected, connecting, backing off)."""
         self._stop = True
         self._drop()
+        if self._pause is not None and not self._pause.done():
+            self._pause.set_result(None)
 
     # --- the connection loop -----------------------------------------------------------
 
     async def run(self) -> None:
         """Connect and serve until bye, a final failure or :meth:`stop`."""
         delay = self.options.backoff_initial
-        last_ok = time.monotonic()
+        last_ok = self.clock()
+        reason = "stopped"
         try:
             while not self._stop and not self._finished:
                 if self.conn >= 1:
                     if self.reconnects >= self.options.max_reconnects:
-                        await self._close_for_good("too many reconnects")
+                        reason = "too many reconnects"
                         return
-                    if time.monotonic() - last_ok > self.options.give_up_after:
-                        await self._close_for_good("server unreachable")
+                    if self.clock() - last_ok > self.options.give_up_after:
+                        reason = "server unreachable"
                         return
-                    await asyncio.sleep(delay)
+                    await self._sleep(delay)
                     delay = min(self.options.backoff_max, delay * 2)
+                    if self._stop:
+                        return
                     self.reconnects += 1
-                authenticated = await self._one_connection()
-                if authenticated:
+                if await self._one_connection(delay):
                     delay = self.options.backoff_initial
-                    last_ok = time.monotonic()
+                    last_ok = self.clock()
+            reason = "finished" if self._finished else "stopped"
         finally:
+            self._emit(LinkClosed(reason))
             if self.recorder is not None:
                 self.recorder.close()
 
-    async def _close_for_good(self, reason: str) -> None:
-        self._finished = True
-        await self.events.put(LinkClosedEvent(self.username, reason))
+    async def _sleep(self, seconds: float) -> None:
+        """A back-off pause that :meth:`stop` ends at once."""
+        loop = asyncio.get_running_loop()
+        self._pause = loop.create_future()
+        handle = loop.call_later(seconds, _resolve, self._pause)
+        try:
+            await self._pause
+        finally:
+            handle.cancel()
+            self._pause = None
 
-    async def _one_connection(self) -> bool:
+    async def _one_connection(self, next_delay: float) -> bool:
         """One connection's life; returns whether it authenticated."""
         self.conn += 1
+        host, port = self.options.host, self.options.port
         try:
-            reader, writer = await asyncio.wait_for(
-                asyncio.open_connection(self.options.host, self.options.port, limit=1 << 20),
-                self.options.connect_timeout,
-            )
+            async with asyncio.timeout(self.options.connect_timeout):
+                reader, writer = await asyncio.open_connection(host, port, limit=1 << 20)
         except (OSError, TimeoutError) as exc:
-            log.info(
-                "%s: cannot connect to %s:%d (%s)",
-                self.username,
-                self.options.host,
-                self.options.port,
-                exc,
-            )
+            why = getattr(exc, "strerror", None) or type(exc).__name__
+            log.info("%s: cannot connect to %s:%d (%s)", self.username, host, port, why)
+            self._emit(LinkWaiting(f"cannot connect to {host}:{port} ({why})", next_delay))
             return False
-        self._writer = writer
-        self._drop_now = False
-        self._watch.reset()
+        if self._stop:
+            writer.close()
+            return False
+        session = ClientSession(
+            self.username,
+            self.password,
+            max_frame=self.options.max_frame,
+            ignored_moves_limit=self.options.ignored_moves_limit,
+        )
+        self.session, self._writer = session, writer
         sock = writer.get_extra_info("socket")
         with contextlib.suppress(OSError, AttributeError):
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         if self.recorder is not None:
-            self.recorder.event("connect", self.conn, f"{self.options.host}:{self.options.port}")
+            self.recorder.event("connect", self.conn, f"{host}:{port}")
+        self._emit(LinkUp(self.conn))
         authenticated = False
+        why = "closed"
         try:
-            auth = encode(AuthRequest(self.username, self.password))
-            writer.write(frame(auth))
-            self._record(Way.SENT, auth)
-            authenticated = await self._read_loop(reader, sock)
+            hello = session.hello()
+            writer.write(hello)
+            self._record(Way.SENT, hello[:-1])
+            authenticated, why = await self._read_loop(session, reader, sock)
         except (ConnectionError, OSError) as exc:
-            log.info("%s: connection lost (%s)", self.username, exc)
+            why = f"connection lost ({exc})"
+            log.info("%s: %s", self.username, why)
         finally:
+            session.close()
             self._writer = None
             writer.close()
             with contextlib.suppress(Exception):
                 await writer.wait_closed()
             if self.recorder is not None:
                 self.recorder.event("disconnect", self.conn)
+            if not self._stop and not self._finished:
+                self._emit(LinkDown(why))
         return authenticated
 
-    async def _read_loop(self, reader: asyncio.StreamReader, sock: object) -> bool:
-        buf = FrameBuffer(self.options.max_frame)
+    async def _read_loop(
+        self, session: ClientSession, reader: asyncio.StreamReader, sock: object
+    ) -> tuple[bool, str]:
         authenticated = False
-        while not self._drop_now and not self._stop:
+        while self._writer is not None and not self._stop:
             chunk = await reader.read(1 << 16)
             # the arrival is when the bytes came, before decoding: budgets and the
-            # runtime's measured overhead include our own decoding time
-            arrived = time.monotonic()
+            # measured overhead include our own decoding time
+            arrived = self.clock()
             if _QUICKACK is not None:
                 with contextlib.suppress(OSError, AttributeError):
                     sock.setsockopt(socket.IPPROTO_TCP, _QUICKACK, 1)  # type: ignore[attr-defined]
             if not chunk:
-                if not self._finished:
-                    log.info("%s: the server closed the connection", self.username)
-                return authenticated
-            try:
-                frames = buf.feed(chunk)
-            except FrameTooLarge as exc:
-                frames = buf.take_ready()
-                self.bad_frames += 1
-                log.warning("%s: %s", self.username, exc)
-            for data in frames:
-                self._record(Way.RECV, data)
-                outcome = await self._on_frame(data, arrived)
-                if outcome == "authenticated":
-                    authenticated = True
-                    self.ever_authenticated = True
-                elif outcome == "final":
-                    return authenticated
-        return authenticated
+                dropped = self._writer is None or self._stop
+                return authenticated, "dropped" if dropped else "the server closed the connection"
+            for event in session.receive_data(chunk):
+                if isinstance(event, Authenticated):
+                    authenticated = self.ever_authenticated = True
+                self._on_session_event(event, arrived)
+            if self._finished:
+                return authenticated, "finished"
+        return authenticated, "dropped"
 
-    async def _on_frame(self, data: bytes, arrived: float) -> str:
-        try:
-            msg: ServerMessage = decode_server_message(data)
-        except ProtocolError as exc:
+    def _on_session_event(self, event: SessionEvent, arrived: float) -> None:
+        if not (isinstance(event, BadFrame) and isinstance(event.error, FrameTooLarge)):
+            self._record(Way.RECV, event.data)
+        if isinstance(event, BadFrame):
             self.bad_frames += 1
-            log.warning("%s: undecodable frame ignored: %s", self.username, exc)
-            return ""
-        if isinstance(msg, AuthResponse):
-            if msg.result is AuthResult.OK:
-                return "authenticated"
+            log.warning("%s: frame ignored: %s", self.username, event.error)
+        elif isinstance(event, AuthFailed | ByeReceived):
             self._finished = True
-            await self.events.put(AuthFailedEvent(self.username))
-            return "final"
-        if isinstance(msg, RequestAction):
-            if self._watch.perceived(msg):
-                log.warning(
-                    "%s: the server seems to ignore our actions; reconnecting", self.username
-                )
-                self._drop()
-            await self.events.put(RequestEvent(self.username, msg, arrived))
-        elif isinstance(msg, SimStart):
-            self._watch.reset()
-            await self.events.put(SimStartEvent(self.username, msg))
-        elif isinstance(msg, SimEnd):
-            await self.events.put(SimEndEvent(self.username, msg))
-        elif isinstance(msg, Bye):
-            self._finished = True
-            await self.events.put(ByeEvent(self.username))
-            return "final"
-        return ""
+        elif isinstance(event, Requested) and event.server_ignores_us:
+            log.warning("%s: the server seems to ignore our actions; reconnecting", self.username)
+            self._emit(event, arrived)
+            self._drop()
+            return
+        self._emit(event, arrived)
+
+    def _emit(self, event: LinkEvent, arrived: float | None = None) -> None:
+        self.on_event(self.username, event, self.clock() if arrived is None else arrived)
 
     def _drop(self) -> None:
-        self._drop_now = True
         writer = self._writer
+        self._writer = None
         if writer is not None:
             writer.close()
 
@@ -322,42 +314,6 @@ class AgentLink:
             self.recorder.frame(way, self.conn, data)
 
 
-class _IgnoredMovesWatch:
-    """Detects a server that reads nothing from us any more (real servers do that after a
-    bad frame): we keep sending moves, the position never changes. With a 10% failure
-    rate, ``limit`` genuinely failed moves in a row into cells seen free is ~1e-12."""
-
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
-        self.reset()
-
-    def reset(self) -> None:
-        self._last: RequestAction | None = None
-        self._move: Direction | None = None
-        self._ignored = 0
-
-    def sent(self, direction: Direction) -> None:
-        self._move = direction
-
-    def perceived(self, msg: RequestAction) -> bool:
-        last, move = self._last, self._move
-        self._last, self._move = msg, None
-        if last is None or move is None or move is Direction.SKIP or self.limit <= 0:
-            return False
-        p, q = last.perception, msg.perception
-        if (q.posx, q.posy) != (p.posx, p.posy) or q.step != p.step + 1:
-            self._ignored = 0
-            return False
-        target = (p.posx + move.dx, p.posy + move.dy)
-        if not _seen_free(p, target):
-            return False  # blocked for a reason we can see: not evidence
-        self._ignored += 1
-        return self._ignored >= self.limit
-
-
-def _seen_free(p: Perception, target: tuple[int, int]) -> bool:
-    """The target cell was perceived and held nothing at all."""
-    hit = (p.xs == target[0]) & (p.ys == target[1])
-    if not hit.any():
-        return False
-    return bool((p.contents[hit] == Content.EMPTY).all())
+def _resolve(future: asyncio.Future[None]) -> None:
+    if not future.done():
+        future.set_result(None)

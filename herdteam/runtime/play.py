@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import signal
 import statistics
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,18 +17,34 @@ from typing import Any
 
 from herdteam.errors import ConfigError
 from herdteam.policies import make_policy
+from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
-from herdteam.runtime.team import TeamRunner, TeamStats, TimingOptions
+from herdteam.runtime.team import StatusFn, TeamRunner, TeamStats, TeamStatus, TimingOptions
 
 
-def _progress(prefix: str, quiet: bool) -> Any:
+def status_printer(prefix: str, quiet: bool) -> StatusFn | None:
+    """A team's progress on stderr: one updating line on a terminal, lines otherwise."""
     if quiet:
         return None
+    line = StatusLine()
 
-    def say(text: str) -> None:
-        print(f"{prefix}{text}", file=sys.stderr, flush=True)
+    def show(status: TeamStatus) -> None:
+        if status.note:
+            line.line(prefix + status.note)
+            return
+        if status.waiting and not status.connected:
+            line.update(f"{prefix}waiting for the server: {status.waiting}", force=True)
+            return
+        text = f"{prefix}{status.connected}/{status.accounts} connected"
+        if status.simulation is not None:
+            text += (
+                f", simulation {status.simulation} vs {status.opponent or '(no opponent)'}, "
+                f"step {status.step + 1}/{status.steps}, score {status.score}, "
+                f"{status.fallbacks} fallbacks"
+            )
+        line.update(text)
 
-    return say
+    return show
 
 
 def _percentile(values: list[float], q: float) -> float | None:
@@ -97,9 +113,39 @@ async def run_team(req: RunRequest) -> TeamStats:
         timing=team.timing,
         seed=req.seed,
         record_dir=record_dir_for(req.record, team.name),
-        progress=_progress("", req.quiet),
+        on_status=status_printer("", req.quiet),
     )
-    return await runner.run()
+    return await run_interruptible(runner)
+
+
+async def run_interruptible(runner: TeamRunner) -> TeamStats:
+    """Run a team; Ctrl-C (SIGINT) stops it at once and raises KeyboardInterrupt after.
+
+    The handler is the loop's (it wakes the loop from any thread the signal lands on) and
+    stops the team by a flag, not by cancelling a task: on Python 3.11 a cancellation
+    can be swallowed by ``asyncio.wait_for`` and the team would play on."""
+    loop = asyncio.get_running_loop()
+    presses = 0
+
+    def on_sigint() -> None:
+        nonlocal presses
+        presses += 1
+        if presses > 1:
+            raise KeyboardInterrupt  # a second Ctrl-C: out, now
+        runner.interrupt()
+
+    installed = False
+    with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+        loop.add_signal_handler(signal.SIGINT, on_sigint)
+        installed = True
+    try:
+        stats = await runner.run()
+    finally:
+        if installed:
+            loop.remove_signal_handler(signal.SIGINT)
+    if runner.interrupted:
+        raise KeyboardInterrupt
+    return stats
 
 
 # --- herdteam match --------------------------------------------------------------------
@@ -147,7 +193,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
                 timing=req.timing,
                 seed=seed,
                 record_dir=record_dir_for(record, team.name) if record else None,
-                progress=_progress(f"[{team.name}] ", req.quiet or team is theirs_cfg),
+                on_status=status_printer(f"[{team.name}] ", req.quiet or team is theirs_cfg),
             )
         )
     server_task = asyncio.create_task(server.run())

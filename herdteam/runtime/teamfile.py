@@ -16,7 +16,7 @@ accounts = [
 transfer = true
 
 [timing]                 # optional, see herdteam.runtime.team.TimingOptions
-gather_ms = 60
+think_ms = 200
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Any
 
 from herdteam.errors import ConfigError
-from herdteam.runtime.team import TimingOptions
+from herdteam.teamcore.team import Fallback, TimingOptions
 
-_TIMING_KEYS = {"gather_ms", "safety", "max_budget_ms", "fallback"}
+_TIMING_KEYS = {"think_ms", "safety", "max_budget_ms", "fallback"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,11 +115,12 @@ def parse_team(data: dict[str, Any]) -> TeamFile:
     if bad:
         raise ConfigError(f"timing: unknown key(s) {', '.join(sorted(bad))}")
     try:
+        timing_data = dict(timing_data)
+        if "fallback" in timing_data:
+            timing_data["fallback"] = Fallback(timing_data["fallback"])
         timing = TimingOptions(**timing_data)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise ConfigError(f"timing: {exc}") from None
-    if timing.fallback not in ("skip", "last"):
-        raise ConfigError("timing.fallback: 'skip' or 'last'")
     return TeamFile(
         name=str(team.get("name", names[0].rstrip("0123456789") or "team")),
         accounts=tuple(pairs),

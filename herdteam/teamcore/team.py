@@ -1,0 +1,413 @@
+"""The team's step logic (sans-I/O): one decision per step for the whole team.
+
+A :class:`TeamCore` takes the team's sim-starts, perceptions and sim-ends (from any
+driver), gathers each step's perceptions, hands the driver a :class:`Decision` to run
+(the team view update and the policy's ``act``), and turns its outcome, or the lack of
+one in time, into the actions to send. It owns no socket, thread or clock: ``clock`` is
+injected (``time.monotonic`` live, a frozen clock in process, the recorded times on
+replay), so every timing rule is tested without sleeping.
+
+Timing, per step, on our own clock from the step's first perception (the request's
+timeout is deadline minus timestamp, both on the server's clock, so skew does not matter):
+
+- ``send_by = first + timeout * (1 - safety)``: every action is out by then;
+- the gathering waits for the missing perceptions until ``send_by - think_ms``, and
+  decides earlier only when every agent in the simulation has its perception;
+- the policy's budget is ``min(max_budget_ms, send_by - now)``; past it the step's
+  fallback (skip, or the agent's last move) is sent, the late result is dropped, and the
+  next steps fall back while the policy is still busy;
+- a perception for a step already decided gets its fallback at once.
+
+Seeds: the policy's generator for the team's k-th simulation (from 0) is
+``default_rng([seed, k])`` (:func:`policy_rng`), whatever the driver.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from herdteam.errors import ConfigError
+from herdteam.policy import TeamPolicy
+from herdteam.protocol.messages import Direction, Perception, RequestAction, SimEnd, SimStart
+from herdteam.teamview import TeamView
+
+log = logging.getLogger("herdteam.team")
+
+Clock = Callable[[], float]
+DEFAULT_TIMEOUT_MS = 1000.0  # when a request carries no usable deadline
+
+
+def policy_rng(seed: int, simulation: int) -> np.random.Generator:
+    """The one seed rule: the policy's generator for the team's ``simulation``-th game."""
+    return np.random.default_rng([seed, simulation])
+
+
+class Fallback(Enum):
+    SKIP = "skip"
+    LAST = "last"  # repeat the agent's last move
+
+
+@dataclass(frozen=True, slots=True)
+class TimingOptions:
+    safety: float = 0.35  # keep this share of the step timeout as a reserve
+    think_ms: float = 200.0  # kept for the policy when the gathering waits for stragglers
+    max_budget_ms: float = 1500.0  # never think longer than this per step
+    fallback: Fallback = Fallback.SKIP
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.safety < 1.0:
+            raise ConfigError(f"timing.safety: must be in [0, 1), got {self.safety!r}")
+        if not self.think_ms > 0.0:
+            raise ConfigError(f"timing.think_ms: must be > 0, got {self.think_ms!r}")
+        if not self.max_budget_ms > 0.0:
+            raise ConfigError(f"timing.max_budget_ms: must be > 0, got {self.max_budget_ms!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Send:
+    """An action the driver must send now."""
+
+    agent: str
+    request_id: str
+    direction: Direction
+    fallback: bool = False
+
+
+@dataclass(slots=True)
+class SimulationRecord:
+    sim_id: str
+    opponent: str
+    steps: int
+    result: str | None = None
+    score: int | None = None
+
+
+@dataclass(slots=True)
+class TeamStats:
+    steps: int = 0
+    decisions: int = 0
+    fallbacks: int = 0  # actions sent because the policy was late, busy or failed
+    late_perceptions: int = 0  # perceptions that came after the team decided
+    missed_deadlines: int = 0  # actions handed out after the request's deadline
+    # Per decided step. policy: TeamPolicy.act alone. view: TeamView.update. overhead:
+    # from the moment the step could be decided (its last perception, or the end of the
+    # gathering) to the actions handed to the driver, minus the policy: decoding, queue
+    # hops, the team view and the thread hand-off. gather: first to last perception of
+    # the step. overhead_cpu: CPU time of the same work (the driver's thread while
+    # deciding plus the team view in the worker): beside the wall-clock overhead it shows
+    # how much of a slow step was waiting for a core on a loaded machine.
+    policy_seconds: list[float] = field(default_factory=list)
+    overhead_cpu_seconds: list[float] = field(default_factory=list)
+    view_seconds: list[float] = field(default_factory=list)
+    overhead_seconds: list[float] = field(default_factory=list)
+    gather_seconds: list[float] = field(default_factory=list)
+    simulations: list[SimulationRecord] = field(default_factory=list)
+    auth_failed: list[str] = field(default_factory=list)
+    reconnects: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    actions: Mapping[str, Direction]
+    view_seconds: float
+    policy_seconds: float
+    view_cpu_seconds: float
+
+
+class Decision:
+    """One step's thinking, for the driver to run inline or in a worker thread."""
+
+    __slots__ = (
+        "abandoned",
+        "budget_end",
+        "cpu_start",
+        "perceptions",
+        "policy",
+        "ready",
+        "step",
+        "view",
+    )
+
+    def __init__(
+        self,
+        step: _Step,
+        view: TeamView,
+        perceptions: dict[str, Perception],
+        policy: TeamPolicy,
+        ready: float,
+        budget_end: float,
+    ) -> None:
+        self.step = step
+        self.view = view
+        self.perceptions = perceptions
+        self.policy = policy
+        self.ready = ready  # when the step became decidable (clock time)
+        self.budget_end = budget_end
+        self.abandoned = False  # its fallbacks went out; the result will be dropped
+        self.cpu_start = time.thread_time()
+
+    @property
+    def budget(self) -> float:
+        return max(0.0, self.budget_end - self.ready)
+
+    def run(self) -> Outcome:
+        """The team view update and the policy, timed apart (any thread)."""
+        t0, c0 = time.perf_counter(), time.thread_time()
+        self.view.update(self.perceptions)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        actions = self.policy.act(self.view, self.perceptions)
+        return Outcome(actions, t1 - t0, time.perf_counter() - t1, c1 - c0)
+
+
+@dataclass(slots=True)
+class _Step:
+    number: int
+    first_arrival: float
+    timeout_ms: float
+    send_by: float
+    gather_until: float
+    requests: dict[str, tuple[RequestAction, float]] = field(default_factory=dict)
+    last_arrival: float = 0.0
+    decided: bool = False
+
+
+class TeamCore:
+    """The step logic of one team (see the module docstring)."""
+
+    def __init__(
+        self,
+        agents: Sequence[str],
+        policy: TeamPolicy,
+        *,
+        timing: TimingOptions | None = None,
+        seed: int = 0,
+        clock: Clock = time.monotonic,
+        first_simulation: int = 0,
+    ) -> None:
+        self.agents = list(agents)
+        self.policy = policy
+        self.timing = timing or TimingOptions()
+        self.seed = seed
+        self.clock = clock
+        self.stats = TeamStats()
+        self.view: TeamView | None = None
+        self.in_simulation = False
+        self.step = -1  # the last decided step
+        self.score = 0  # the score the last decided step perceived
+        self._next_simulation = first_simulation
+        # each step waits for these: every agent not known to be disconnected
+        self._active: set[str] = set(self.agents)
+        self._joining: set[str] = set()  # connected during a step: wait from the next
+        self._pending: _Step | None = None
+        self._thinking: Decision | None = None
+        self._handed_out: Decision | None = None
+        self._sends: list[Send] = []
+        self._last: dict[str, Direction] = {}
+
+    # --- inputs --------------------------------------------------------------------------
+
+    def sim_started(self, agent: str, sim: SimStart) -> None:
+        """An agent's sim-start (the first starts the team's simulation)."""
+        if not self.in_simulation:
+            self.in_simulation = True
+            self.view = TeamView(sim)
+            self._pending = None
+            self._last.clear()
+            self.step, self.score = -1, 0
+            self.policy.start(sim, list(self.agents), policy_rng(self.seed, self._next_simulation))
+            self._next_simulation += 1
+            self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
+
+    def sim_ended(self, agent: str, end: SimEnd) -> None:
+        """An agent's sim-end (the first ends the team's simulation)."""
+        if not self.in_simulation:
+            return
+        self.in_simulation = False
+        self._pending = None
+        record = self.stats.simulations[-1]
+        record.result, record.score = end.result.value, end.score
+        self.policy.end(end.score)
+
+    def agent_connected(self, agent: str) -> None:
+        """The agent is logged in: wait for its perceptions, from the next step on if a
+        step is being gathered (that step's request went to its old connection)."""
+        pending = self._pending
+        if pending is not None and not pending.decided:
+            self._joining.add(agent)
+        else:
+            self._active.add(agent)
+
+    def agent_lost(self, agent: str) -> None:
+        """The agent's connection is gone: do not wait for its perceptions."""
+        self._active.discard(agent)
+        self._joining.discard(agent)
+        pending = self._pending
+        if pending is not None and not pending.decided and self._all_in(pending):
+            self._decide(pending)
+
+    def perceived(self, agent: str, request: RequestAction, arrived: float | None = None) -> None:
+        """An agent's request-action; ``arrived``: when its bytes came (default: now)."""
+        if not self.in_simulation:
+            return  # no simulation to act in: nothing to answer with
+        if arrived is None:
+            arrived = self.clock()
+        step = request.perception.step
+        pending = self._pending
+        if pending is not None and (
+            step < pending.number or (step == pending.number and pending.decided)
+        ):
+            self.stats.late_perceptions += 1  # a straggler of a step already decided
+            self._fallback(agent, request, arrived)
+            return
+        if pending is None or step > pending.number:
+            if pending is not None and not pending.decided:
+                self._decide(pending)  # a new step began: decide the old one now
+            pending = self._new_step(step, request, arrived)
+        if agent not in pending.requests:
+            pending.requests[agent] = (request, arrived)
+            pending.last_arrival = arrived
+        if self._all_in(pending):
+            self._decide(pending)
+
+    def tick(self) -> None:
+        """Let time pass: ends the gathering, enforces the budget (call at next_timer())."""
+        now = self.clock()
+        pending = self._pending
+        if pending is not None and not pending.decided and now >= pending.gather_until:
+            self._decide(pending)
+        thinking = self._thinking
+        if thinking is not None and not thinking.abandoned and now >= thinking.budget_end:
+            thinking.abandoned = True
+            log.warning(
+                "step %d: the policy overran its budget; fallback sent", thinking.step.number
+            )
+            self._fallback_all(thinking.step)
+
+    def completed(self, decision: Decision, outcome: Outcome | BaseException) -> None:
+        """The driver ran ``decision``: its outcome, or the exception the policy raised."""
+        if decision is self._thinking:
+            self._thinking = None
+        if decision.abandoned:
+            return  # its fallbacks are out; the late result is dropped
+        step = decision.step
+        if isinstance(outcome, BaseException):
+            log.error("step %d: the policy failed (%r); fallback sent", step.number, outcome)
+            self._fallback_all(step)
+            return
+        stats = self.stats
+        stats.decisions += 1
+        for agent, (request, arrived) in step.requests.items():
+            direction = outcome.actions.get(agent, Direction.SKIP)
+            self._send(agent, request, arrived, direction, fallback=False)
+        now = self.clock()
+        stats.policy_seconds.append(outcome.policy_seconds)
+        stats.view_seconds.append(outcome.view_seconds)
+        stats.overhead_seconds.append(max(0.0, now - decision.ready - outcome.policy_seconds))
+        stats.gather_seconds.append(step.last_arrival - step.first_arrival)
+        cpu = time.thread_time() - decision.cpu_start + outcome.view_cpu_seconds
+        stats.overhead_cpu_seconds.append(cpu)
+        self.step = step.number
+        self.score = max((p.score for p in decision.perceptions.values()), default=self.score)
+
+    # --- outputs -------------------------------------------------------------------------
+
+    def take_sends(self) -> list[Send]:
+        """The actions to send now, in order."""
+        sends, self._sends = self._sends, []
+        return sends
+
+    def take_decision(self) -> Decision | None:
+        """A decision to run now (then call :meth:`completed`), or None."""
+        decision, self._handed_out = self._handed_out, None
+        return decision
+
+    def next_timer(self) -> float | None:
+        """The clock time at which :meth:`tick` has something to do (None: nothing)."""
+        times = []
+        pending = self._pending
+        if pending is not None and not pending.decided:
+            times.append(pending.gather_until)
+        thinking = self._thinking
+        if thinking is not None and not thinking.abandoned:
+            times.append(thinking.budget_end)
+        return min(times) if times else None
+
+    @property
+    def busy(self) -> bool:
+        """The policy is still thinking (maybe about a step already given up)."""
+        return self._thinking is not None
+
+    # --- the step logic ------------------------------------------------------------------
+
+    def _new_step(self, number: int, request: RequestAction, arrived: float) -> _Step:
+        deadline = request.perception.deadline
+        timeout_ms = float(deadline - request.timestamp)
+        if timeout_ms <= 0:
+            timeout_ms = DEFAULT_TIMEOUT_MS
+        t = self.timing
+        send_by = arrived + timeout_ms * (1.0 - t.safety) / 1000.0
+        gather_until = max(arrived, send_by - t.think_ms / 1000.0)
+        step = _Step(number, arrived, timeout_ms, send_by, gather_until, last_arrival=arrived)
+        self._pending = step
+        self._active |= self._joining
+        self._joining.clear()
+        return step
+
+    def _all_in(self, step: _Step) -> bool:
+        return all(agent in step.requests for agent in self._active)
+
+    def _decide(self, step: _Step) -> None:
+        step.decided = True
+        view = self.view
+        if view is None:
+            return
+        self.stats.steps += 1
+        if self._thinking is not None:
+            self._fallback_all(step)  # the last overrun is still thinking
+            return
+        now = self.clock()
+        budget_end = min(now + self.timing.max_budget_ms / 1000.0, step.send_by)
+        if budget_end <= now:
+            log.warning("step %d: no time left to think; fallback sent", step.number)
+            self._fallback_all(step)
+            return
+        # account order, not arrival order: the policy sees what every driver sees
+        perceptions = {
+            name: step.requests[name][0].perception for name in self.agents if name in step.requests
+        }
+        decision = Decision(step, view, perceptions, self.policy, now, budget_end)
+        self._thinking = self._handed_out = decision
+
+    def _send(
+        self,
+        agent: str,
+        request: RequestAction,
+        arrived: float,
+        direction: Direction,
+        *,
+        fallback: bool,
+    ) -> None:
+        p = request.perception
+        self._sends.append(Send(agent, p.request_id, direction, fallback))
+        self._last[agent] = direction
+        timeout_ms = p.deadline - request.timestamp
+        if timeout_ms > 0 and (self.clock() - arrived) * 1000.0 > timeout_ms:
+            self.stats.missed_deadlines += 1
+
+    def _fallback(self, agent: str, request: RequestAction, arrived: float) -> None:
+        self.stats.fallbacks += 1
+        if self.timing.fallback is Fallback.LAST:
+            direction = self._last.get(agent, Direction.SKIP)
+        else:
+            direction = Direction.SKIP
+        self._send(agent, request, arrived, direction, fallback=True)
+
+    def _fallback_all(self, step: _Step) -> None:
+        for agent, (request, arrived) in step.requests.items():
+            self._fallback(agent, request, arrived)
