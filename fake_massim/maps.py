@@ -16,7 +16,7 @@ from enum import Enum
 import numpy as np
 import numpy.typing as npt
 
-from fake_massim.config import MAX_GRID, Cell, Rect
+from fake_massim.config import MAX_GRID, Cell, Rect, TeamConfig, WorldConfig, default_accounts
 from herdteam.errors import ConfigError
 
 BoolGrid = npt.NDArray[np.bool_]
@@ -186,3 +186,32 @@ __all__ = [
     "random_corrals",
     "reachable_from",
 ]
+
+
+def small_world(
+    seed: int,
+    *,
+    size: int = 30,
+    cows: int = 20,
+    obstacles: int = 10,
+    corral: int = 6,
+    steps: int = 1000,
+    team: str = "herdteam",
+) -> WorldConfig:
+    """A small one-team world (corral in the south-west corner, the 2008 layout)."""
+    spec = RandomMapSpec(size, size, cows, obstacles, (6,), corral, corral)
+    rng = np.random.default_rng([seed, 7])
+    far = Rect(size - 2, 0, size - 1, 1)  # unused second corral, tucked in a corner
+    home = Rect(0, size - corral, corral - 1, size - 1)
+    gen = generate_map(spec, rng, corrals=(home, far))
+    return WorldConfig(
+        width=size,
+        height=size,
+        obstacles=gen.obstacles,
+        corrals=gen.corrals,
+        teams=(TeamConfig(team, default_accounts(team, 6), gen.starts[0]),),
+        cows=gen.cows,
+        steps=steps,
+        seed=seed,
+        name=f"small{seed}",
+    )

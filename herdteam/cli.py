@@ -22,19 +22,26 @@ Handler = Callable[[argparse.Namespace], int]
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from herdteam.recording import load_any
+    from herdteam.recording import load_any, load_folder
     from herdteam.replay import format_text, summarise
 
-    session = load_any(Path(args.path), all_connections=args.all_connections)
+    path = Path(args.path)
     if args.policy:
-        from herdteam.replaydiff import diff_policy, format_diff
+        from herdteam.drivers.replay import diff_policy, format_diff, team_order
+        from herdteam.policies import make_policy
 
-        diff = diff_policy(session, args.policy, seed=args.seed)
+        policy = make_policy(args.policy)  # before reading: a typo fails fast
+        if path.is_dir():
+            sessions = load_folder(path)
+        else:
+            sessions = [load_any(path, all_connections=args.all_connections)]
+        diff = diff_policy(team_order(sessions), policy, seed=args.seed)
         if args.json:
             print(json.dumps(diff.to_json(), indent=None))
         else:
             print(format_diff(diff))
         return 0
+    session = load_any(path, all_connections=args.all_connections)
     summary = summarise(session)
     if summary.messages == 0 and summary.sent == 0:
         raise HerdteamError(f"{args.path}: no MASSIM frames found")
@@ -56,7 +63,11 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         "replay",
         help="summarise a recorded session (a .session.jsonl recording or a raw .recv stream)",
     )
-    p.add_argument("path", help="recording file, or a raw <account>.conn<n>.recv stream")
+    p.add_argument(
+        "path",
+        help="recording file, a raw <account>.conn<n>.recv stream, or (with --policy) a "
+        "run folder of one team's recordings",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--steps", action="store_true", help="with --json: include every step")
     p.add_argument(
@@ -70,7 +81,7 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         help="re-run this policy (random, baseline, learning) on the recorded perceptions "
         "and show where its actions differ from the recorded ones",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed for --policy")
+    p.add_argument("--seed", type=int, default=0, help="seed for --policy (the live --seed)")
     p.set_defaults(func=_cmd_replay)
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import re
 import time
 from collections.abc import Iterator
@@ -322,8 +321,9 @@ def load_any(path: Path, *, all_connections: bool = False) -> Session:
     return import_raw(path, all_connections=all_connections)
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write a file so that readers see the old or the new content, never half."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+def load_folder(folder: Path) -> list[Session]:
+    """Every ``*.session.jsonl`` of a run folder (one team's accounts), by file name."""
+    paths = sorted(Path(folder).glob("*.session.jsonl"))
+    if not paths:
+        raise RecordingError(f"{folder}: no *.session.jsonl recordings in this folder")
+    return [read_session(p) for p in paths]

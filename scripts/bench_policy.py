@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from fake_massim.tomlconfig import load_config
+from herdteam.drivers.inprocess import play_inprocess
 from herdteam.learning.config import CreditKind, LearningConfig
 from herdteam.learning.coordinator import ConflictManager
-from herdteam.learning.selfplay import play
 from herdteam.learning.team import LearningTeamPolicy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,7 +61,7 @@ def main() -> None:
         return out
 
     ConflictManager.merge = timed_merge  # type: ignore[method-assign]
-    result = play(cfg, pol, seed=1)
+    result = play_inprocess(cfg, [pol], seeds=[1])
     wall = time.perf_counter() - t0
     ConflictManager.merge = orig_merge  # type: ignore[method-assign]
     assert pol.transfer_unit is not None

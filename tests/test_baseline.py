@@ -55,8 +55,8 @@ def test_corral_field_leads_round_a_fence() -> None:
 
 
 def test_baseline_is_a_team_policy_and_deterministic() -> None:
-    from herdteam.experiments.inprocess import play_inprocess
-    from herdteam.learning.selfplay import small_world
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
 
     assert isinstance(BaselinePolicy(), TeamPolicy)
     cfg = small_world(2, size=30, cows=15, steps=120)
@@ -66,13 +66,14 @@ def test_baseline_is_a_team_policy_and_deterministic() -> None:
 
 
 def test_baseline_herds_a_small_world_far_better_than_random() -> None:
-    from herdteam.learning.selfplay import play, small_world
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
 
     got, rnd = [], []
     for s in (1, 2, 3):
         cfg = small_world(s, size=40, cows=30, obstacles=15, corral=8, steps=1500)
-        got.append(play(cfg, BaselinePolicy(), s).final_herded)
-        rnd.append(play(cfg, RandomPolicy(), s).final_herded)
+        got.append(play_inprocess(cfg, [BaselinePolicy()], seeds=[s]).final_herded)
+        rnd.append(play_inprocess(cfg, [RandomPolicy()], seeds=[s]).final_herded)
     # Measured: about 0.9 per seed for the baseline, about 0 for random.
     assert all(g > r + 0.3 for g, r in zip(got, rnd, strict=True)), (got, rnd)
     assert sum(got) / 3 > 0.5
@@ -80,7 +81,7 @@ def test_baseline_herds_a_small_world_far_better_than_random() -> None:
 
 def test_baseline_beats_random_on_the_2008_map() -> None:
     from fake_massim.tomlconfig import load_config
-    from herdteam.experiments.inprocess import play_inprocess
+    from herdteam.drivers.inprocess import play_inprocess
 
     cfg = load_config(CONFIGS / "map2008.toml").with_changes(steps=600)
     wins = 0

@@ -9,8 +9,8 @@ from typing import Any
 import pytest
 
 from fake_massim.server import MatchServer, ServerOptions
-from herdteam.experiments.inprocess import play_inprocess
-from herdteam.policies import make_policy
+from herdteam.drivers.inprocess import play_inprocess
+from herdteam.policies import POLICIES, make_policy
 from herdteam.policy import RandomPolicy
 from herdteam.protocol.messages import Direction, Perception
 from herdteam.runtime.connection import LinkOptions
@@ -61,7 +61,7 @@ def _over_tcp(config: Any, policies: list[Recording], seeds: list[int]) -> None:
     asyncio.run(asyncio.wait_for(main(), 120))
 
 
-@pytest.mark.parametrize("policy_name", ["random", "baseline", "learning"])
+@pytest.mark.parametrize("policy_name", sorted(POLICIES))
 def test_same_actions_and_scores_in_process_and_over_tcp(policy_name: str) -> None:
     config = small_config(steps=40, team_size=3, p_distort=0.1, p_fail=0.1, seed=7)
     seeds = [11, 12]

@@ -21,7 +21,8 @@ from herdteam.learning.team import LearningTeamPolicy
 from herdteam.policy import RandomPolicy, TeamPolicy
 
 pytest.importorskip("fake_massim.core")
-from herdteam.learning.selfplay import play, small_world
+from fake_massim.maps import small_world
+from herdteam.drivers.inprocess import play_inprocess
 
 SEEDS = (1, 2, 3, 4)
 STEPS = 600
@@ -36,17 +37,26 @@ def _trained(seed: int, learn: bool) -> float:
     pol = LearningTeamPolicy(LearningConfig(epsilon=EPS, learn=learn))
     if learn:
         for k in range(TRAIN):
-            play(cfg, pol, seed, simulation=k)
+            play_inprocess(cfg, [pol], seeds=[seed], simulation=k)
     else:
         # Frozen tables stay all-zero through training; only the epsilon clock would move.
         pol.trained_steps = TRAIN * STEPS
-    return float(np.mean([play(cfg, pol, seed, simulation=k).final_herded for k in EVAL]))
+    return float(
+        np.mean([play_inprocess(cfg, [pol], seeds=[seed], simulation=k).final_herded for k in EVAL])
+    )
 
 
 @functools.cache
 def _random(seed: int) -> float:
     cfg = small_world(seed, steps=STEPS)
-    return float(np.mean([play(cfg, RandomPolicy(), seed, k).final_herded for k in EVAL]))
+    return float(
+        np.mean(
+            [
+                play_inprocess(cfg, [RandomPolicy()], seeds=[seed], simulation=k).final_herded
+                for k in EVAL
+            ]
+        )
+    )
 
 
 def test_learning_policy_is_a_team_policy() -> None:

@@ -248,8 +248,9 @@ def test_herd_progress_counts_own_cows() -> None:
 
 
 def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning import player
-    from herdteam.learning.selfplay import play, small_world
     from herdteam.learning.team import LearningTeamPolicy
 
     checked = []
@@ -265,7 +266,7 @@ def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPa
         return reference(self, ctx, p)  # type: ignore[arg-type]
 
     monkeypatch.setattr(player.PlayerAgent, "reward", reward)
-    play(small_world(2, steps=300), LearningTeamPolicy(), 2)
+    play_inprocess(small_world(2, steps=300), [LearningTeamPolicy()], seeds=[2])
     assert len(checked) > 100 and any(n for n, _ in checked)
 
 
@@ -278,8 +279,9 @@ def test_push_potential_peaks_behind_the_herd() -> None:
 
 
 def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning import context
-    from herdteam.learning.selfplay import play, small_world
     from herdteam.learning.team import LearningTeamPolicy
     from herdteam.protocol.messages import ALL_DIRECTIONS
 
@@ -297,15 +299,16 @@ def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -
         return got
 
     monkeypatch.setattr(context.StepContext, "feasible_moves", checked)
-    play(small_world(3, steps=200), LearningTeamPolicy(), 3)
+    play_inprocess(small_world(3, steps=200), [LearningTeamPolicy()], seeds=[3])
     assert len(calls) > 100 and not all(all(c) for c in calls)
 
 
 def test_paper_reward_and_haql_variants_run_and_parse_from_cli() -> None:
     import argparse
 
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning.config import add_cli_arguments, cli_table
-    from herdteam.learning.selfplay import play, small_world
     from herdteam.learning.team import LearningTeamPolicy
 
     ap = argparse.ArgumentParser()
@@ -315,5 +318,5 @@ def test_paper_reward_and_haql_variants_run_and_parse_from_cli() -> None:
     assert (cfg.credit, cfg.shaping, cfg.gamma, cfg.haql) == (CreditKind.TEAM, False, 0.9, 0.5)
     for variant in (cfg, LearningConfig(credit=CreditKind.TEAM, shaping=False, gamma=0.9)):
         pol = LearningTeamPolicy(variant)
-        play(small_world(1, steps=150), pol, 1)
+        play_inprocess(small_world(1, steps=150), [pol], seeds=[1])
         assert pol.players[0].q.m.sum() > 0

@@ -332,3 +332,56 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
     for path in recordings:
         summary = summarise(read_session(path))
         assert summary.steps > 0 and summary.errors == 0
+
+
+_SELF_INTERRUPT = """
+import asyncio, os, signal, sys
+from fake_massim.server import MatchServer, ServerOptions
+from herdteam.policy import RandomPolicy
+from herdteam.runtime.connection import LinkOptions
+from herdteam.runtime.play import run_interruptible
+from herdteam.runtime.team import TeamRunner
+from tests.massim_client import small_config
+
+class Interrupting(RandomPolicy):
+    def act(self, view, perceptions):
+        step = next(iter(perceptions.values())).step
+        if step == int(sys.argv[1]):
+            os.kill(os.getpid(), signal.SIGINT)  # lands while the loop waits for this result
+        return super().act(view, perceptions)
+
+async def main():
+    config = small_config(steps=100000, team_size=2, teams=1)
+    server = MatchServer(config, ServerOptions(host="127.0.0.1", port=0))
+    port = await server.start()
+    runner = TeamRunner([("red1", "1"), ("red2", "2")], Interrupting(),
+                        LinkOptions(host="127.0.0.1", port=port))
+    asyncio.create_task(server.run())
+    try:
+        await run_interruptible(runner)
+    finally:
+        print("steps", runner.stats.steps, flush=True)
+
+try:
+    asyncio.run(main())
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+@pytest.mark.parametrize("step", [0, 3, 17])
+def test_ctrl_c_while_the_policy_returns_stops_the_team_at_once(step: int) -> None:
+    """SIGINT lands in the worker thread just as the policy's result comes back: on 3.11
+    a task cancellation there can be swallowed by asyncio.wait_for, and the team played on
+    (the flaky Ctrl-C test). The stop flag cannot be lost."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _SELF_INTERRUPT, str(step)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr
+    played = int(proc.stdout.split("steps")[1])
+    assert step + 1 <= played <= step + 3  # stopped right there, not 100,000 steps later

@@ -3,7 +3,7 @@
 A *condition* is (scenario, state space, transfer, heuristics); a *job* is one seed of a
 condition: one game on the scenario's map drawn with that seed, played by the same
 learning team as live play (``herdteam.learning``) through
-:func:`~herdteam.experiments.inprocess.play_inprocess`. Each finished job writes
+:func:`~herdteam.drivers.inprocess.play_inprocess`. Each finished job writes
 ``DIR/<condition>/seed<k>.csv`` (step, success in percent) and ``seed<k>.json`` (its
 metrics and settings) atomically, so an interrupted run resumes where it stopped and the
 results do not depend on ``--jobs``.
@@ -131,7 +131,7 @@ ProgressQueue = Any  # a multiprocessing queue of (job key, steps done) or None
 
 def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
-    from herdteam.experiments.inprocess import play_inprocess
+    from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning.config import LearningConfig
     from herdteam.learning.state import state_space_for
     from herdteam.learning.team import LearningTeamPolicy

@@ -77,6 +77,7 @@ class Send:
     request_id: str
     direction: Direction
     fallback: bool = False
+    step: int = -1  # the step it answers
 
 
 @dataclass(slots=True)
@@ -208,6 +209,7 @@ class TeamCore:
         self._thinking: Decision | None = None
         self._handed_out: Decision | None = None
         self._sends: list[Send] = []
+        self._agent_sim: dict[str, int] = {}
         self._last: dict[str, Direction] = {}
 
     # --- inputs --------------------------------------------------------------------------
@@ -223,10 +225,13 @@ class TeamCore:
             self.policy.start(sim, list(self.agents), policy_rng(self.seed, self._next_simulation))
             self._next_simulation += 1
             self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
+        # per agent, which simulation its messages belong to: its sim-end, or a late
+        # request, may come after another agent already started the next simulation
+        self._agent_sim[agent] = self._next_simulation
 
     def sim_ended(self, agent: str, end: SimEnd) -> None:
         """An agent's sim-end (the first ends the team's simulation)."""
-        if not self.in_simulation:
+        if not self.in_simulation or self._agent_sim.get(agent) != self._next_simulation:
             return
         self.in_simulation = False
         self._pending = None
@@ -253,8 +258,8 @@ class TeamCore:
 
     def perceived(self, agent: str, request: RequestAction, arrived: float | None = None) -> None:
         """An agent's request-action; ``arrived``: when its bytes came (default: now)."""
-        if not self.in_simulation:
-            return  # no simulation to act in: nothing to answer with
+        if not self.in_simulation or self._agent_sim.get(agent) != self._next_simulation:
+            return  # no simulation to act in (or it is over): nothing to answer with
         if arrived is None:
             arrived = self.clock()
         step = request.perception.step
@@ -394,7 +399,7 @@ class TeamCore:
         fallback: bool,
     ) -> None:
         p = request.perception
-        self._sends.append(Send(agent, p.request_id, direction, fallback))
+        self._sends.append(Send(agent, p.request_id, direction, fallback, p.step))
         self._last[agent] = direction
         timeout_ms = p.deadline - request.timestamp
         if timeout_ms > 0 and (self.clock() - arrived) * 1000.0 > timeout_ms:
