@@ -35,16 +35,16 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from herdteam.learning.entrances import Corral
-from herdteam.learning.explore import BLOCK, CLAIM_RADIUS, COW_MAX_AGE, KEEP_TARGET_STEPS
-from herdteam.learning.herd import cluster_labels
-from herdteam.learning.navigation import (
+from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
+from herdteam.tactics.corral import Corral
+from herdteam.tactics.explore import BLOCK, CLAIM_RADIUS, COW_MAX_AGE, KEEP_TARGET_STEPS
+from herdteam.tactics.herd import cluster_labels
+from herdteam.tactics.navigation import (
     UNREACHED,
     distance_field,
     multi_source_field,
     step_down,
 )
-from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
 from herdteam.teamview import TeamView
 
 BoolGrid = npt.NDArray[np.bool_]

@@ -17,9 +17,9 @@ from herdteam.learning.actionmap import (
     map_action,
 )
 from herdteam.learning.behaviours import Behaviour
-from herdteam.learning.herd import Herd
 from herdteam.learning.heuristics import exploration_action, middle_action, rotational_motion
 from herdteam.protocol.messages import MOVES, Direction
+from herdteam.tactics.herd import Herd
 
 W = CowWeights()
 

@@ -10,7 +10,10 @@ import pytest
 from herdteam.errors import ConfigError
 from herdteam.learning.behaviours import Behaviour, decompose
 from herdteam.learning.config import CreditKind, EpsilonSchedule, LearningConfig, RewardKind
-from herdteam.learning.entrances import (
+from herdteam.learning.player import PUSH_GAP, herd_progress, push_potential
+from herdteam.learning.qlearning import QTables
+from herdteam.learning.state import Features, StateSpace, angle_at, features, state_space_for
+from herdteam.tactics.corral import (
     Corral,
     Entrance,
     Side,
@@ -19,10 +22,7 @@ from herdteam.learning.entrances import (
     provisional_entrances,
     zone_of,
 )
-from herdteam.learning.herd import Herd, aggregate_herds, cluster_labels, detect_herd
-from herdteam.learning.player import PUSH_GAP, herd_progress, push_potential
-from herdteam.learning.qlearning import QTables
-from herdteam.learning.state import Features, StateSpace, angle_at, features, state_space_for
+from herdteam.tactics.herd import Herd, aggregate_herds, cluster_labels, detect_herd
 
 # --- state abstractor (Eq. 3, Eq. 4) ---------------------------------------------------
 

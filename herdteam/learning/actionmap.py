@@ -37,8 +37,8 @@ from herdteam.cowmodel import (
     direction_indices,
     weight_tables,
 )
-from herdteam.learning.herd import Herd
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
+from herdteam.tactics.herd import Herd
 
 FloatArray = npt.NDArray[np.float64]
 

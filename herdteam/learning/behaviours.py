@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-from herdteam.learning.entrances import Zone
+from herdteam.tactics.corral import Zone
 
 
 class Behaviour(Enum):

@@ -11,10 +11,10 @@ import numpy.typing as npt
 from herdteam.cowmodel import CODE_AGENT, CODE_COW, CODE_OBSTACLE, CODE_OFFGRID, CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
-from herdteam.learning.entrances import Corral
-from herdteam.learning.herd import TeamSightings
 from herdteam.learning.state import StateSpace
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
+from herdteam.tactics.corral import Corral
+from herdteam.tactics.herd import TeamSightings
 from herdteam.teamview import TeamView
 
 _DX = np.array([d.offset[0] for d in ALL_DIRECTIONS], dtype=np.intp)

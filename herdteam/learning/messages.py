@@ -34,9 +34,9 @@ from enum import Enum
 import numpy as np
 import numpy.typing as npt
 
-from herdteam.learning.entrances import Entrance
-from herdteam.learning.herd import Herd
 from herdteam.learning.qlearning import CellUpdate
+from herdteam.tactics.corral import Entrance
+from herdteam.tactics.herd import Herd
 
 COORDINATOR = "coordinator"
 

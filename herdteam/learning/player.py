@@ -3,9 +3,9 @@
 Units of Fig. 3 and where they live:
 
 - percept analysis: :meth:`PlayerAgent.perceive` (own cows outside the corral, position);
-- herd detector: :func:`herdteam.learning.herd.detect_herd`, called in :meth:`detect`;
+- herd detector: :func:`herdteam.tactics.herd.detect_herd`, called in :meth:`detect`;
 - herd aggregator: :meth:`PlayerAgent.get_message` on cooperation messages +
-  :func:`herdteam.learning.herd.aggregate_herds`;
+  :func:`herdteam.tactics.herd.aggregate_herds`;
 - behavioural decomposer: :func:`herdteam.learning.behaviours.decompose`;
 - state abstractor: :class:`herdteam.learning.state.StateSpace` (Eq. 3 / Eq. 4);
 - action selection: :meth:`PlayerAgent._select` (IsExploring + Q-table / heuristics);
@@ -32,14 +32,6 @@ from herdteam.learning.actionmap import MapRequest, frame_for
 from herdteam.learning.behaviours import Behaviour, decompose
 from herdteam.learning.config import CreditKind, RewardKind
 from herdteam.learning.context import StepContext
-from herdteam.learning.entrances import (
-    Corral,
-    Entrance,
-    EntranceScout,
-    zone_of,
-)
-from herdteam.learning.explore import Explorer
-from herdteam.learning.herd import Herd, aggregate_herds
 from herdteam.learning.heuristics import exploration_action, heuristic_action
 from herdteam.learning.messages import (
     COORDINATOR,
@@ -53,10 +45,18 @@ from herdteam.learning.messages import (
     MessageBus,
     QTableReport,
 )
-from herdteam.learning.navigation import random_direction
 from herdteam.learning.qlearning import CellUpdate, QTables, is_exploring
 from herdteam.learning.state import features
 from herdteam.protocol.messages import Direction, Perception
+from herdteam.tactics.corral import (
+    Corral,
+    Entrance,
+    EntranceScout,
+    zone_of,
+)
+from herdteam.tactics.explore import Explorer
+from herdteam.tactics.herd import Herd, aggregate_herds
+from herdteam.tactics.navigation import random_direction
 
 
 @dataclass(frozen=True, slots=True)

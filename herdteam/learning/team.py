@@ -35,13 +35,13 @@ from herdteam.learning.behaviours import BEHAVIOURS
 from herdteam.learning.config import CreditKind, LearningConfig, RewardKind
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.coordinator import ConflictManager, Coordinator, KnowledgeTransferUnit
-from herdteam.learning.entrances import Corral, provisional_entrances
-from herdteam.learning.herd import herds_overlap
 from herdteam.learning.messages import COORDINATOR, AnyMessage, MessageBus
 from herdteam.learning.player import PlayerAgent, herd_progress_batch
 from herdteam.learning.qlearning import QTables
 from herdteam.learning.state import state_space_for
 from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.tactics.corral import Corral, provisional_entrances
+from herdteam.tactics.herd import herds_overlap
 from herdteam.teamview import TeamView
 
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from herdteam.learning.entrances import (
+from herdteam.protocol.messages import Direction
+from herdteam.tactics.corral import (
     Corral,
     EntranceScout,
     Side,
     find_entrances,
     lap_waypoints,
 )
-from herdteam.protocol.messages import Direction
 
 SIZE = 30
 CORRAL = Corral(10, 10, 15, 15)

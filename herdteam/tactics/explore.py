@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from herdteam.learning.entrances import Corral
-from herdteam.learning.navigation import greedy_step
 from herdteam.protocol.messages import Direction
+from herdteam.tactics.corral import Corral
+from herdteam.tactics.navigation import greedy_step
 from herdteam.teamview import TeamView
 
 BLOCK = 10

@@ -22,7 +22,8 @@ from enum import Enum
 
 import numpy as np
 
-from herdteam.learning.navigation import (
+from herdteam.protocol.messages import MOVES, Direction, SimStart
+from herdteam.tactics.navigation import (
     UNREACHED,
     BoolGrid,
     IntGrid,
@@ -30,7 +31,6 @@ from herdteam.learning.navigation import (
     greedy_step,
     step_down,
 )
-from herdteam.protocol.messages import MOVES, Direction, SimStart
 
 
 class Side(Enum):
