@@ -34,10 +34,10 @@ from _machine import machine  # noqa: E402
 
 from fake_massim.launch import server_result, spawn_server  # noqa: E402
 from fake_massim.tomlconfig import load_config  # noqa: E402
+from herdteam.cli.play import MatchRequest, play_match  # noqa: E402
 from herdteam.errors import ConfigError  # noqa: E402
 from herdteam.policies import make_policy  # noqa: E402
 from herdteam.runtime.connection import LinkOptions  # noqa: E402
-from herdteam.runtime.play import MatchRequest, play_match  # noqa: E402
 from herdteam.runtime.team import TeamRunner, TeamStats  # noqa: E402
 
 SCENARIO2 = ROOT / "configs" / "scenario2.toml"

@@ -11,11 +11,11 @@ TRIALS=${2:-40}
 JOBS=${3:-1}
 PY=${PYTHON:-.venv/bin/python}
 for method in proposed proposed-faithful independent ref2; do
-  "$PY" -m herdteam.goalsearch.cli experiment goal-search --method "$method" \
+  "$PY" -m herdteam.cli experiment goal-search --method "$method" \
     --episodes 500 --trials "$TRIALS" --jobs "$JOBS" --out "$OUT" \
     --config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml
 done
-"$PY" -m herdteam.goalsearch.cli plot "$OUT"
+"$PY" -m herdteam.cli plot "$OUT"
 mkdir -p docs/figures
 cp "$OUT"/goalsearch-*.png docs/figures/
 echo "done: figures in docs/figures/goalsearch-*.png, tables in $OUT/goalsearch-tables.md"

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from herdteam.errors import ConfigError
-from herdteam.goalsearch.config import EnvConfig, EpisodeMode, GoalSearchConfig, Rect
-from herdteam.goalsearch.configfile import load_config
-from herdteam.goalsearch.env import Action, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.methods import Method, run_method_trial
-from herdteam.goalsearch.trial import run_trial
+from herdteam.experiments.goalsearch.config import EnvConfig, EpisodeMode, GoalSearchConfig, Rect
+from herdteam.experiments.goalsearch.configfile import load_config
+from herdteam.experiments.goalsearch.env import Action, GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.methods import Method, run_method_trial
+from herdteam.experiments.goalsearch.trial import run_trial
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,11 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from herdteam.goalsearch.config import EnvConfig, GoalSearchConfig, LearningConfig, ProposedConfig
-from herdteam.goalsearch.env import Action, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.methods import Method, make_team
-from herdteam.goalsearch.proposed import AreaQTeam, PolarState, initial_rows
-from herdteam.goalsearch.trial import run_trial
+from herdteam.experiments.goalsearch.config import (
+    EnvConfig,
+    GoalSearchConfig,
+    LearningConfig,
+    ProposedConfig,
+)
+from herdteam.experiments.goalsearch.env import Action, GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.methods import Method, make_team
+from herdteam.experiments.goalsearch.proposed import AreaQTeam, PolarState, initial_rows
+from herdteam.experiments.goalsearch.trial import run_trial
 
 GOAL = (150.0, 260.0)  # centre of the default goal region
 

@@ -7,10 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from herdteam.goalsearch.config import EnvConfig, LearningConfig, Ref2Config
-from herdteam.goalsearch.env import Action, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.ref2 import Ref2Team
-from herdteam.goalsearch.ref2_model import (
+from herdteam.experiments.goalsearch.config import EnvConfig, LearningConfig, Ref2Config
+from herdteam.experiments.goalsearch.env import Action, GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.ref2 import Ref2Team
+from herdteam.experiments.goalsearch.ref2_model import (
     Cluster,
     ModelScale,
     fuse_cell,

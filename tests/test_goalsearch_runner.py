@@ -8,8 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from herdteam.goalsearch import cli, runner
-from herdteam.goalsearch.plots import PAPER, TABLE_EPISODES, smooth, tables_markdown
+from herdteam.cli import main
+from herdteam.experiments.goalsearch import runner
+from herdteam.experiments.goalsearch.plots import (
+    PAPER,
+    TABLE_EPISODES,
+    plot_goal_search,
+    smooth,
+    tables_markdown,
+)
 
 TINY = "[env]\nmax_steps = 40\ngoal = [140.0, 60.0, 160.0, 80.0]\n"
 
@@ -32,7 +39,7 @@ def _run(tmp_path: Path, *extra: str) -> int:
         str(out),
         *extra,
     ]
-    return cli.main(argv)
+    return main(argv)
 
 
 def test_run_writes_csv_json_and_marker(tmp_path: Path) -> None:
@@ -89,7 +96,7 @@ def test_smooth_is_a_trailing_mean() -> None:
 def test_plot_writes_figures(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     assert _run(tmp_path, "--method", "proposed") == 0
-    paths = cli.plot_goal_search(tmp_path / "out")
+    paths = plot_goal_search(tmp_path / "out")
     names = sorted(p.name for p in paths)
     assert names == [
         "goalsearch-agent1.png",
@@ -104,6 +111,6 @@ def test_plot_writes_figures(tmp_path: Path) -> None:
 def test_bad_config_is_a_clean_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("[env]\nstep = -1\n")
-    code = cli.main(["experiment", "goal-search", "--config", str(bad), "--out", str(tmp_path)])
+    code = main(["experiment", "goal-search", "--config", str(bad), "--out", str(tmp_path)])
     assert code == 1
     assert "env.size and env.step" in capsys.readouterr().err

@@ -339,7 +339,7 @@ import asyncio, os, signal, sys
 from fake_massim.server import MatchServer, ServerOptions
 from herdteam.policy import RandomPolicy
 from herdteam.runtime.connection import LinkOptions
-from herdteam.runtime.play import run_interruptible
+from herdteam.cli.play import run_interruptible
 from herdteam.runtime.team import TeamRunner
 from tests.massim_client import small_config
 

@@ -10,14 +10,14 @@ file's table, so every option is set the same way from a file or the command lin
 from __future__ import annotations
 
 import argparse
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
 from herdteam.errors import ConfigError
+from herdteam.typedconfig import check_ranges, from_table, in_range
 
 
 class RewardKind(Enum):
@@ -52,26 +52,25 @@ class EpsilonSchedule:
 
     ``epsilon(t) = end + (start - end) * max(0, 1 - t / decay_steps)``; ``t`` counts the
     simulation steps the team has learned in, across simulations (it is saved with the
-    Q-tables), so a loaded table continues where its schedule stopped.
+    Q-tables), so a loaded table continues where its schedule stopped. In a ``[policy]``
+    table the fields are ``epsilon_start``, ``epsilon_end`` and ``epsilon_decay_steps``.
     """
 
-    start: float = 0.5
-    end: float = 0.05
-    decay_steps: int = 25_000
+    start: float = field(default=0.5, metadata=in_range(0.0, 1.0))
+    end: float = field(default=0.05, metadata=in_range(0.0, 1.0))
+    decay_steps: int = field(default=25_000, metadata=in_range(1))
 
     def __post_init__(self) -> None:
-        for name in ("start", "end"):
-            value = getattr(self, name)
-            if not (0.0 <= value <= 1.0):
-                raise ConfigError(f"policy.epsilon_{name}: must be in [0, 1], got {value!r}")
+        check_ranges(self, "policy.epsilon")
         if self.end > self.start:
             raise ConfigError("policy.epsilon_end: must not exceed epsilon_start")
-        if self.decay_steps < 1:
-            raise ConfigError(f"policy.epsilon_decay_steps: must be >= 1, got {self.decay_steps}")
 
     def at(self, t: int) -> float:
         frac = max(0.0, 1.0 - t / self.decay_steps)
         return self.end + (self.start - self.end) * frac
+
+
+_EPSILON_PREFIX = "epsilon_"
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,132 +94,54 @@ class LearningConfig:
     qtables: a file to load at start (if it exists) and save at the end.
     """
 
-    d: int = 20
-    a: int = 10
+    d: int = field(default=20, metadata=in_range(1))
+    a: int = field(default=10, metadata=in_range(1, 180))
     transfer: bool = True
     heuristics: bool = True
     learn: bool = True
-    alpha: float = 0.1
-    gamma: float = 0.95
+    alpha: float = field(default=0.1, metadata=in_range(0.0, 1.0, lo_open=True))
+    gamma: float = field(default=0.95, metadata=in_range(0.0, 1.0, hi_open=True))
     epsilon: EpsilonSchedule = field(default_factory=EpsilonSchedule)
-    angle_threshold: float = 120.0
+    angle_threshold: float = field(
+        default=120.0, metadata=in_range(0.0, 180.0, lo_open=True, hi_open=True)
+    )
     angle_hysteresis: float = 10.0
-    cluster_threshold: int = 3
+    cluster_threshold: int = field(default=3, metadata=in_range(1))
     reward: RewardKind = RewardKind.GAIN
     credit: CreditKind = CreditKind.OWN
     shaping: bool = True
-    shaping_weight: float = 4.0
-    haql: float = 0.0
-    total_cows: int | None = None
+    shaping_weight: float = field(default=4.0, metadata=in_range())
+    haql: float = field(default=0.0, metadata=in_range(0.0))
+    total_cows: int | None = field(default=None, metadata=in_range(1))
     qtables: Path | None = None
     save_qtables: bool = True
 
     def __post_init__(self) -> None:
-        if isinstance(self.d, bool) or not isinstance(self.d, int) or self.d < 1:
-            raise ConfigError(f"policy.d: must be a positive int, got {self.d!r}")
-        if isinstance(self.a, bool) or not isinstance(self.a, int) or not (1 <= self.a <= 180):
-            raise ConfigError(f"policy.a: must be an int in 1..180, got {self.a!r}")
-        if not (0.0 < self.alpha <= 1.0):
-            raise ConfigError(f"policy.alpha: must be in (0, 1], got {self.alpha!r}")
-        if not (0.0 <= self.gamma < 1.0):
-            raise ConfigError(f"policy.gamma: must be in [0, 1), got {self.gamma!r}")
-        if not (0.0 < self.angle_threshold < 180.0):
-            raise ConfigError(
-                f"policy.angle_threshold: must be in (0, 180), got {self.angle_threshold}"
-            )
+        for name in ("d", "a", "cluster_threshold"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"policy.{name}: must be an integer, got {value!r}")
+        check_ranges(self, "policy")
         h = self.angle_hysteresis
         if not (0.0 <= h < min(self.angle_threshold, 180.0 - self.angle_threshold)):
             raise ConfigError(f"policy.angle_hysteresis: {h} does not fit around the threshold")
-        if self.cluster_threshold < 1:
-            raise ConfigError(
-                f"policy.cluster_threshold: must be >= 1, got {self.cluster_threshold}"
-            )
-        if not math.isfinite(self.shaping_weight):
-            raise ConfigError("policy.shaping_weight: must be finite")
-        if not (math.isfinite(self.haql) and self.haql >= 0.0):
-            raise ConfigError(f"policy.haql: must be a finite number >= 0, got {self.haql!r}")
-        if self.total_cows is not None and self.total_cows < 1:
-            raise ConfigError(f"policy.total_cows: must be >= 1, got {self.total_cows}")
-
-    # --- loading ----------------------------------------------------------------------
 
     @classmethod
     def from_mapping(cls, table: Mapping[str, Any]) -> LearningConfig:
-        """Build from a TOML ``[policy]`` table; unknown keys are an error (typo guard)."""
-        known = {f.name for f in fields(cls)} - {"epsilon"}
-        eps_keys = {"epsilon_start", "epsilon_end", "epsilon_decay_steps"}
-        unknown = set(table) - known - eps_keys
-        if unknown:
-            raise ConfigError(f"policy: unknown key(s) {', '.join(sorted(unknown))}")
-        kwargs: dict[str, Any] = {}
-        for name in known & set(table):
-            kwargs[name] = _coerce(name, table[name])
-        eps = EpsilonSchedule()
-        eps = replace(
-            eps,
-            **{
-                k.removeprefix("epsilon_"): _coerce_number(
-                    k, table[k], int if "steps" in k else float
-                )
-                for k in eps_keys & set(table)
-            },
-        )
-        return cls(epsilon=eps, **kwargs)
-
-
-_BOOL_FIELDS = {"transfer", "heuristics", "learn", "shaping", "save_qtables"}
-_INT_FIELDS = {"d", "a", "cluster_threshold", "total_cows"}
-_FLOAT_FIELDS = {
-    "alpha",
-    "gamma",
-    "angle_threshold",
-    "angle_hysteresis",
-    "shaping_weight",
-    "haql",
-}
-
-
-_ENUM_FIELDS: dict[str, type[RewardKind] | type[CreditKind]] = {
-    "reward": RewardKind,
-    "credit": CreditKind,
-}
-
-
-def _coerce_number(name: str, value: Any, kind: type) -> Any:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"policy.{name}: must be a number, got {value!r}")
-    if kind is int:
-        if isinstance(value, float) and not value.is_integer():
-            raise ConfigError(f"policy.{name}: must be an integer, got {value!r}")
-        return int(value)
-    return float(value)
-
-
-def _coerce(name: str, value: Any) -> Any:
-    if name in _BOOL_FIELDS:
-        if not isinstance(value, bool):
-            raise ConfigError(f"policy.{name}: must be true or false, got {value!r}")
-        return value
-    if name in _INT_FIELDS:
-        return _coerce_number(name, value, int)
-    if name in _FLOAT_FIELDS:
-        return _coerce_number(name, value, float)
-    if name in _ENUM_FIELDS:
-        kind = _ENUM_FIELDS[name]
-        if isinstance(value, kind):
-            return value
+        """Build from a TOML ``[policy]`` table (keys: the fields, with ``epsilon_start``,
+        ``epsilon_end``, ``epsilon_decay_steps`` for the schedule); unknown keys are an
+        error (typo guard)."""
+        table = dict(table)
+        eps = {
+            k.removeprefix(_EPSILON_PREFIX): table.pop(k)
+            for k in list(table)
+            if k.startswith(_EPSILON_PREFIX)
+        }
         try:
-            return kind(str(value).lower())
-        except ValueError:
-            options = ", ".join(k.value for k in kind)
-            raise ConfigError(f"policy.{name}: must be one of {options}, got {value!r}") from None
-    if name == "qtables":
-        if isinstance(value, Path):
-            return value
-        if not isinstance(value, str) or not value:
-            raise ConfigError(f"policy.qtables: must be a path string, got {value!r}")
-        return Path(value)
-    raise ConfigError(f"policy.{name}: unsupported key")  # pragma: no cover - guarded above
+            schedule = from_table(EpsilonSchedule, eps, "policy.epsilon")
+        except ConfigError as exc:  # name the flat key the user wrote
+            raise ConfigError(str(exc).replace("policy.epsilon.", "policy.epsilon_")) from None
+        return from_table(cls, table, "policy", epsilon=schedule)
 
 
 def cli_table(args: argparse.Namespace) -> dict[str, Any]:

@@ -32,10 +32,10 @@ from enum import Enum
 
 import numpy as np
 
-from herdteam.errors import ConfigError
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import Direction, Perception, RequestAction, SimEnd, SimStart
 from herdteam.teamview import TeamView
+from herdteam.typedconfig import check_ranges, in_range
 
 log = logging.getLogger("herdteam.team")
 
@@ -55,18 +55,18 @@ class Fallback(Enum):
 
 @dataclass(frozen=True, slots=True)
 class TimingOptions:
-    safety: float = 0.35  # keep this share of the step timeout as a reserve
-    think_ms: float = 200.0  # kept for the policy when the gathering waits for stragglers
-    max_budget_ms: float = 1500.0  # never think longer than this per step
+    """The team file's ``[timing]`` table."""
+
+    # keep this share of the step timeout as a reserve
+    safety: float = field(default=0.35, metadata=in_range(0.0, 1.0, hi_open=True))
+    # kept for the policy when the gathering waits for stragglers
+    think_ms: float = field(default=200.0, metadata=in_range(0.0, lo_open=True))
+    # never think longer than this per step
+    max_budget_ms: float = field(default=1500.0, metadata=in_range(0.0, lo_open=True))
     fallback: Fallback = Fallback.SKIP
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.safety < 1.0:
-            raise ConfigError(f"timing.safety: must be in [0, 1), got {self.safety!r}")
-        if not self.think_ms > 0.0:
-            raise ConfigError(f"timing.think_ms: must be > 0, got {self.think_ms!r}")
-        if not self.max_budget_ms > 0.0:
-            raise ConfigError(f"timing.max_budget_ms: must be > 0, got {self.max_budget_ms!r}")
+        check_ranges(self, "timing")
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from herdteam.goalsearch.config import EpisodeMode, LearningConfig
-from herdteam.goalsearch.env import GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.config import EpisodeMode, LearningConfig
+from herdteam.experiments.goalsearch.env import GoalSearchEnv, RandomStream
 
 
 class Team(Protocol):

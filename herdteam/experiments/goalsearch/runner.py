@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from herdteam.goalsearch.config import GoalSearchConfig
-from herdteam.goalsearch.methods import Method, run_method_trial
+from herdteam.experiments.goalsearch.config import GoalSearchConfig
+from herdteam.experiments.goalsearch.methods import Method, run_method_trial
 
 MARKER = "goalsearch.json"
 KIND = "goal-search"

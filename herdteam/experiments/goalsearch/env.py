@@ -17,7 +17,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from herdteam.goalsearch.config import EnvConfig, Rect
+from herdteam.experiments.goalsearch.config import EnvConfig, Rect
 
 
 class Action(IntEnum):

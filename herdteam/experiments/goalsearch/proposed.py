@@ -30,9 +30,9 @@ import math
 
 import numpy as np
 
-from herdteam.goalsearch.config import LearningConfig, ProposedConfig
-from herdteam.goalsearch.env import DIRECTIONS, N_ACTIONS, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.qlearn import epsilon_greedy
+from herdteam.experiments.goalsearch.config import LearningConfig, ProposedConfig
+from herdteam.experiments.goalsearch.env import DIRECTIONS, N_ACTIONS, GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.qlearn import epsilon_greedy
 from herdteam.learning.transfer import merge_count_weighted
 
 

@@ -6,12 +6,12 @@ from enum import Enum
 
 import numpy as np
 
-from herdteam.goalsearch.config import GoalSearchConfig
-from herdteam.goalsearch.env import GoalSearchEnv, RandomStream
-from herdteam.goalsearch.independent import independent_team
-from herdteam.goalsearch.proposed import AreaQTeam
-from herdteam.goalsearch.ref2 import Ref2Team
-from herdteam.goalsearch.trial import Team, run_trial
+from herdteam.experiments.goalsearch.config import GoalSearchConfig
+from herdteam.experiments.goalsearch.env import GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.independent import independent_team
+from herdteam.experiments.goalsearch.proposed import AreaQTeam
+from herdteam.experiments.goalsearch.ref2 import Ref2Team
+from herdteam.experiments.goalsearch.trial import Team, run_trial
 
 
 class Method(Enum):

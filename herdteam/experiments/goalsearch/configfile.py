@@ -1,7 +1,7 @@
 """Reading goal-search settings from TOML files, and checking them.
 
 A file holds any of the sections ``[env]``, ``[learning]``, ``[proposed]``, ``[ref2]``;
-keys are the dataclass field names of :mod:`herdteam.goalsearch.config`. Rectangles are
+keys are the dataclass field names of :mod:`herdteam.experiments.goalsearch.config`. Rectangles are
 ``[x0, y0, x1, y1]``; ``areas``, ``starts`` and ``obstacles`` are lists of them. Several
 files are applied in order (a layout file, then a baseline file), each overriding the
 defaults only where it says something. Unknown keys are errors, so typos do not pass.
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from herdteam.errors import ConfigError
-from herdteam.goalsearch.config import (
+from herdteam.experiments.goalsearch.config import (
     EnvConfig,
     GoalSearchConfig,
     LearningConfig,

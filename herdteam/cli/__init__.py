@@ -87,7 +87,7 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 
 def _optional_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Subcommands of the later layers; each module adds its own parser."""
-    from herdteam import commands
+    from herdteam.cli import commands
 
     commands.add_parsers(sub)
 

@@ -22,7 +22,7 @@ def _record_dir(args: argparse.Namespace) -> Path | None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from herdteam.runtime.play import RunRequest, run_team, stats_json
+    from herdteam.cli.play import RunRequest, run_team, stats_json
 
     req = RunRequest(
         team_file=Path(args.team),
@@ -52,7 +52,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_match(args: argparse.Namespace) -> int:
-    from herdteam.runtime.play import MatchRequest, play_match
+    from herdteam.cli.play import MatchRequest, play_match
 
     req = MatchRequest(
         config=Path(args.config) if args.config else None,
@@ -177,7 +177,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
         raise HerdteamError(f"{folder}: no such results folder")
-    from herdteam.goalsearch.cli import is_goal_search_dir, plot_goal_search
+    from herdteam.experiments.goalsearch.plots import plot_goal_search
+    from herdteam.experiments.goalsearch.runner import is_goal_search_dir
 
     if is_goal_search_dir(folder):
         written = plot_goal_search(folder)
@@ -253,6 +254,6 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     c = kinds.add_parser("compare", help="Table 3, jumpstart and transfer rate (Eq. 6)")
     c.add_argument("dir", help="a herding --out folder")
     c.set_defaults(func=_cmd_compare)
-    from herdteam.goalsearch.cli import add_goal_search_parser
+    from herdteam.cli.goalsearch import add_goal_search_parser
 
     add_goal_search_parser(kinds)

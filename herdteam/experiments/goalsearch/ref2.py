@@ -1,10 +1,10 @@
 """Baseline [2]: model learning, model-based replay, knowledge sharing and fusing.
 
 Reconstructed from what is known of Jiang, Narayanan & Li (IEEE TCYB 2021); every
-assumed value is a field of :class:`~herdteam.goalsearch.config.Ref2Config`.
+assumed value is a field of :class:`~herdteam.experiments.goalsearch.config.Ref2Config`.
 
 Per agent i: a Q-table over grid cells s = phi(x) (``cell`` x ``cell`` units) and a
-model M^i (:mod:`herdteam.goalsearch.ref2_model`). After each real step:
+model M^i (:mod:`herdteam.experiments.goalsearch.ref2_model`). After each real step:
 
 1. direct Q-learning on (phi(x), a, r, phi(x'));
 2. ModelLearning (Algorithm 2) adds (dx, dy, r) to M^i(phi(x), a);
@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import math
 
-from herdteam.goalsearch.config import LearningConfig, Ref2Config, ReplayStart
-from herdteam.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.qlearn import epsilon_greedy, new_table
-from herdteam.goalsearch.ref2_model import (
+from herdteam.experiments.goalsearch.config import LearningConfig, Ref2Config, ReplayStart
+from herdteam.experiments.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, new_table
+from herdteam.experiments.goalsearch.ref2_model import (
     Cluster,
     ModelScale,
     fuse_cell,

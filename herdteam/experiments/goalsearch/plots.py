@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 
 from herdteam.errors import HerdteamError
-from herdteam.goalsearch.config import EnvConfig, GoalSearchConfig
-from herdteam.goalsearch.configfile import apply_sections
-from herdteam.goalsearch.methods import Method
+from herdteam.experiments.goalsearch.config import EnvConfig, GoalSearchConfig
+from herdteam.experiments.goalsearch.configfile import apply_sections
+from herdteam.experiments.goalsearch.methods import Method
+from herdteam.experiments.goalsearch.runner import load_summaries
 
 # Episodes (1-based) of the paper's Tables 4-6 and its numbers: (proposed, [2]).
 TABLE_EPISODES = (32, 94, 218, 280, 404, 466)
@@ -171,3 +172,16 @@ def tables_markdown(summaries: dict[Method, dict[str, Any]]) -> str:
     trials = ", ".join(f"{m.value}: {summaries[m]['trials']}" for m in methods)
     lines.append(f"Trials per method: {trials}. Episodes are 1-based.")
     return "\n".join(lines) + "\n"
+
+
+def plot_goal_search(dir: Path) -> list[Path]:
+    """Figs. 16-18 and the layout into DIR, plus DIR/goalsearch-tables.md; returns paths."""
+    summaries = load_summaries(dir)
+    if not summaries:
+        raise HerdteamError(f"{dir}: no goal-search results (*-steps.json) to plot")
+    tables = dir / "goalsearch-tables.md"
+    tables.write_text(tables_markdown(summaries))
+    paths = plot_agents(summaries, dir)
+    env = config_of(next(iter(summaries.values()))).env
+    paths.append(plot_layout(env, dir / "goalsearch-layout.png"))
+    return [*paths, tables]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from herdteam.goalsearch.env import N_ACTIONS, RandomStream
+from herdteam.experiments.goalsearch.env import N_ACTIONS, RandomStream
 
 
 def new_table(n_states: int, value: float) -> list[list[float]]:

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from herdteam.goalsearch.config import LearningConfig, ProposedConfig
-from herdteam.goalsearch.env import GoalSearchEnv, RandomStream
-from herdteam.goalsearch.proposed import AreaQTeam
+from herdteam.experiments.goalsearch.config import LearningConfig, ProposedConfig
+from herdteam.experiments.goalsearch.env import GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.proposed import AreaQTeam
 
 
 def independent_team(

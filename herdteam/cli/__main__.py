@@ -1,0 +1,5 @@
+import sys
+
+from herdteam.cli import main
+
+sys.exit(main())

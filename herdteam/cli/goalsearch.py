@@ -1,0 +1,69 @@
+"""``herdteam experiment goal-search``: the parser and the handler (wiring only).
+
+``herdteam plot DIR`` draws goal-search results through
+:func:`herdteam.experiments.goalsearch.plots.plot_goal_search`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from herdteam.experiments.goalsearch.configfile import load_config
+from herdteam.experiments.goalsearch.methods import Method
+from herdteam.experiments.goalsearch.runner import RunSpec, run_experiment
+
+__all__ = ["add_goal_search_parser"]
+
+
+def add_goal_search_parser(experiment_subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``goal-search`` to the ``herdteam experiment`` subparsers."""
+    p: argparse.ArgumentParser = experiment_subparsers.add_parser(
+        "goal-search",
+        help="cooperative goal search (paper Fig. 15-18, Tables 4-6)",
+        description="Average steps to goal per agent per episode over trials, as CSV/JSON.",
+    )
+    p.add_argument(
+        "--method",
+        action="append",
+        choices=[m.value for m in Method] + ["all"],
+        help="method to run (repeatable; 'all' = every method); default: proposed",
+    )
+    p.add_argument("--episodes", type=int, default=500)
+    p.add_argument("--trials", type=int, default=40)
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--seed", type=int, default=2024, help="base seed (trial k uses [seed, k])")
+    p.add_argument(
+        "--config",
+        type=Path,
+        action="append",
+        default=[],
+        help="TOML file(s) overriding the built-in defaults, applied in order "
+        "(the defaults equal configs/goalsearch-fig15.toml + configs/goalsearch-ref2.toml)",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=_run_goal_search)
+    return p
+
+
+def _methods(names: list[str] | None) -> list[Method]:
+    if not names:
+        return [Method.PROPOSED]
+    if "all" in names:
+        return list(Method)
+    return list(dict.fromkeys(Method(n) for n in names))
+
+
+def _run_goal_search(args: argparse.Namespace) -> int:
+    if args.episodes < 1 or args.trials < 1 or args.jobs < 1:
+        print("error: --episodes, --trials and --jobs must be >= 1", file=sys.stderr)
+        return 2
+    cfg = load_config(*args.config)
+    for m in _methods(args.method):
+        spec = RunSpec(m, args.episodes, args.trials, args.seed, cfg)
+        path = run_experiment(spec, args.out, jobs=args.jobs, progress=not args.no_progress)
+        print(path)
+    return 0
