@@ -34,9 +34,9 @@ optional opponent does not change the map, the cows or the first team's starts.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Iterator
 from dataclasses import fields
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +46,6 @@ from fake_massim.config import (
     Account,
     Cell,
     Rect,
-    ScoringProfile,
     TeamConfig,
     WorldConfig,
     default_accounts,
@@ -55,20 +54,12 @@ from fake_massim.maps import CorralPlacement, RandomMapSpec, generate_map
 from fake_massim.massimxml import load_server_config
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import ConfigError
+from herdteam.typedconfig import coerce, coerce_fields, from_table, load_toml, scalar_fields
 
-_SCALARS = {
-    "name": str,
-    "steps": int,
-    "line_of_sight": int,
-    "p_fail": float,
-    "p_distort": float,
-    "cow_period": int,
-    "scoring": str,
-    "step_timeout_ms": int,
-    "grace_ms": int,
-    "simulations": int,
-    "seed": int,
-}
+# Top-level keys: every scalar field of WorldConfig (a new field is a new key); the grid's
+# size is the map's.
+_TOP = [f for f in scalar_fields(WorldConfig) if f not in ("width", "height")]
+_SECTIONS = ("map", "teams", "cow_weights")
 _MAP_SEED_SALT = 0x6D6170  # "map": the map's stream differs from the dynamics' stream
 
 
@@ -88,15 +79,14 @@ class _Table:
         self.used.add(key)
         if key not in self.data:
             return default
-        value = self.data[key]
         kinds = kind if isinstance(kind, tuple) else (kind,)
-        if float in kinds and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        bad_bool = isinstance(value, bool) and bool not in kinds
-        if bad_bool or not isinstance(value, kinds):
-            names = " or ".join(k.__name__ for k in kinds)
-            raise ConfigError(f"{self.where}.{key}: must be {names}, got {value!r}")
-        return value
+        where = f"{self.where}.{key}"
+        for k in kinds[:-1]:
+            try:
+                return coerce(k, self.data[key], where)
+            except ConfigError:
+                continue
+        return coerce(kinds[-1], self.data[key], where)
 
     def done(self) -> None:
         extra = sorted(set(self.data) - self.used)
@@ -130,15 +120,7 @@ def _rects(value: Any, where: str) -> tuple[Rect, Rect]:
 
 
 def _weights(data: Any) -> CowWeights:
-    t = _Table(data, "cow_weights")
-    kw: dict[str, Any] = {}
-    for f in fields(CowWeights):
-        kind = {"sight": int, "private": int, "strict": bool}.get(f.name, float)
-        value = t.get(f.name, kind)
-        if value is not None:
-            kw[f.name] = value
-    t.done()
-    return CowWeights(**kw)
+    return from_table(CowWeights, data, "cow_weights")
 
 
 def _team(data: Any, i: int, explicit_map: bool) -> tuple[TeamConfig, bool, int]:
@@ -179,17 +161,9 @@ def _team(data: Any, i: int, explicit_map: bool) -> tuple[TeamConfig, bool, int]
 
 
 def _top(doc: _Table) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, kind in _SCALARS.items():
-        value = doc.get(key, kind)
-        if value is not None:
-            out[key] = value
-    if "scoring" in out:
-        try:
-            out["scoring"] = ScoringProfile(out["scoring"])
-        except ValueError:
-            names = [p.value for p in ScoringProfile]
-            raise ConfigError(f"scoring: {out['scoring']!r} is not one of {names}") from None
+    scalars = {k: v for k, v in doc.data.items() if k not in _SECTIONS}
+    out = coerce_fields(WorldConfig, scalars, "config", only=_TOP)
+    doc.used.update(scalars)
     if doc.has("cow_weights"):
         out["weights"] = _weights(doc.get("cow_weights", dict))
     return out
@@ -285,12 +259,7 @@ def _xml_map(doc: _Table, m: _Table, top: dict[str, Any], base_dir: Path) -> Wor
 def load_config(path: str | Path, *, include_optional: bool = False) -> WorldConfig:
     """Read and validate a TOML config; errors name the file and the field."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data = load_toml(path)
     try:
         return parse_config(data, path.parent, include_optional=include_optional)
     except ConfigError as exc:
@@ -316,12 +285,14 @@ def config_to_toml(cfg: WorldConfig, header: str = "") -> str:
     """An explicit-map TOML text that :func:`load_config` reads back to ``cfg``."""
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
     lines.append(f"name = {_q(cfg.name)}")
-    for key in _SCALARS:
+    for key in _TOP:
         if key == "name":
             continue
         value = getattr(cfg, key)
-        if isinstance(value, ScoringProfile):
+        if isinstance(value, Enum):
             lines.append(f"{key} = {_q(value.value)}")
+        elif isinstance(value, str):
+            lines.append(f"{key} = {_q(value)}")
         else:
             lines.append(f"{key} = {value!r}")
     lines.append("\n[cow_weights]")

@@ -163,11 +163,20 @@ def _strip_none(kind: Any) -> Any:
     return kind
 
 
+def coerce(kind: Any, raw: Any, where: str) -> Any:
+    """One value checked and converted to ``kind`` (the loader's rules for a field)."""
+    return _coerce(kind, raw, where, {})
+
+
 def _coerce(kind: Any, raw: Any, where: str, converters: Mapping[Any, Converter]) -> Any:
     kind = _strip_none(kind)
     if kind in converters:
         return converters[kind](raw, where)
     origin = typing.get_origin(kind)
+    if kind in (list, tuple):
+        if not isinstance(raw, list):
+            raise ConfigError(f"{where}: must be a list, got {raw!r}")
+        return raw
     if origin in (tuple, list):
         args = typing.get_args(kind)
         if not isinstance(raw, list):

@@ -131,7 +131,7 @@ def test_config_files_equal_the_defaults() -> None:
     [
         ("[env]\nstepp = 3.0\n", "unknown key"),
         ("[nope]\n", "unknown section"),
-        ("[env]\nepisode_mode = 'later'\n", "not one of"),
+        ("[env]\nepisode_mode = 'later'\n", "must be one of"),
         ("[env]\nobstacles = [[10, 10, 12, 200]]\n", "thinner"),
         ("[env]\ngoal = [95, 150, 105, 160]\n", "goal"),
         ("[env]\nareas = [[0, 0, 100, 300]]\n", "cover"),

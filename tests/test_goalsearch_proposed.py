@@ -11,8 +11,8 @@ import pytest
 from herdteam.experiments.goalsearch.config import (
     EnvConfig,
     GoalSearchConfig,
-    LearningConfig,
     ProposedConfig,
+    QLearningConfig,
 )
 from herdteam.experiments.goalsearch.env import Action, GoalSearchEnv, RandomStream
 from herdteam.experiments.goalsearch.methods import Method, make_team
@@ -26,7 +26,7 @@ def team(share: bool = True, full_merge: bool = False, seed: int = 0) -> AreaQTe
     env = GoalSearchEnv(EnvConfig())
     rs = RandomStream(np.random.default_rng(seed))
     pc = ProposedConfig().faithful()  # one-step Q-learning, flat initial values
-    return AreaQTeam(env, LearningConfig(), pc, rs, share, full_merge)
+    return AreaQTeam(env, QLearningConfig(), pc, rs, share, full_merge)
 
 
 @pytest.mark.parametrize(
@@ -134,7 +134,7 @@ def test_traces_carry_the_goal_reward_back_along_the_path() -> None:
     env = GoalSearchEnv(EnvConfig())
     rs = RandomStream(np.random.default_rng(0))
     pc = ProposedConfig(d=20.0, a=10.0, goal_bias=0.0, trace_lambda=0.9)
-    t = AreaQTeam(env, LearningConfig(), pc, rs, share=False)
+    t = AreaQTeam(env, QLearningConfig(), pc, rs, share=False)
     up = int(Action.UP)
     ys = [200.0, 220.0, 240.0]  # three states below the goal, then the goal
     for k, y in enumerate(ys):
@@ -153,7 +153,7 @@ def test_a_new_episode_or_an_exploratory_action_cuts_the_traces() -> None:
     env = GoalSearchEnv(EnvConfig())
     rs = RandomStream(np.random.default_rng(0))
     pc = ProposedConfig(d=20.0, a=10.0, goal_bias=0.0, trace_lambda=0.9)
-    t = AreaQTeam(env, LearningConfig(), pc, rs, share=False)
+    t = AreaQTeam(env, QLearningConfig(), pc, rs, share=False)
     up = int(Action.UP)
     t.learn(0, 150.0, 200.0, up, -1.0, 150.0, 220.0, False)
     assert len(t._traces[0]) == 1
@@ -180,7 +180,7 @@ def test_trace_episodes_limits_the_traces_to_the_first_episodes() -> None:
     env = GoalSearchEnv(EnvConfig())
     rs = RandomStream(np.random.default_rng(0))
     pc = ProposedConfig(d=20.0, a=10.0, goal_bias=0.0, trace_lambda=0.9, trace_episodes=1)
-    t = AreaQTeam(env, LearningConfig(), pc, rs, share=False)
+    t = AreaQTeam(env, QLearningConfig(), pc, rs, share=False)
     up = int(Action.UP)
     t.learn(0, 150.0, 200.0, up, -1.0, 150.0, 220.0, False)  # episode 1: traced
     assert len(t._traces[0]) == 1

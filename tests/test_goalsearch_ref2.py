@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from herdteam.experiments.goalsearch.config import EnvConfig, LearningConfig, Ref2Config
+from herdteam.experiments.goalsearch.config import EnvConfig, QLearningConfig, Ref2Config
 from herdteam.experiments.goalsearch.env import Action, GoalSearchEnv, RandomStream
 from herdteam.experiments.goalsearch.ref2 import Ref2Team
 from herdteam.experiments.goalsearch.ref2_model import (
@@ -76,7 +76,7 @@ def test_fuse_cell_merges_close_and_appends_far_clusters() -> None:
 def make_team(**ref2: object) -> Ref2Team:
     env = GoalSearchEnv(dataclasses.replace(EnvConfig(), slip_prob=0.0, noise_sigma=0.0))
     cfg = dataclasses.replace(Ref2Config(), **ref2)
-    return Ref2Team(env, LearningConfig(), cfg, RandomStream(np.random.default_rng(0)))
+    return Ref2Team(env, QLearningConfig(), cfg, RandomStream(np.random.default_rng(0)))
 
 
 def test_sharing_fuses_a_teammates_pair_once() -> None:

@@ -80,7 +80,7 @@ class EnvConfig:
 
 
 @dataclass(frozen=True)
-class LearningConfig:
+class QLearningConfig:
     """Q-learning settings shared by all three methods (so they differ only in method)."""
 
     alpha: float = 0.5
@@ -142,7 +142,7 @@ class Ref2Config:
 @dataclass(frozen=True)
 class GoalSearchConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
-    learning: LearningConfig = field(default_factory=LearningConfig)
+    learning: QLearningConfig = field(default_factory=QLearningConfig)
     proposed: ProposedConfig = field(default_factory=ProposedConfig)
     ref2: Ref2Config = field(default_factory=Ref2Config)
 

@@ -1,7 +1,8 @@
 """Reading goal-search settings from TOML files, and checking them.
 
 A file holds any of the sections ``[env]``, ``[learning]``, ``[proposed]``, ``[ref2]``;
-keys are the dataclass field names of :mod:`herdteam.experiments.goalsearch.config`. Rectangles are
+keys are the dataclass field names of :mod:`herdteam.experiments.goalsearch.config`, read
+by :mod:`herdteam.typedconfig`. Rectangles are
 ``[x0, y0, x1, y1]``; ``areas``, ``starts`` and ``obstacles`` are lists of them. Several
 files are applied in order (a layout file, then a baseline file), each overriding the
 defaults only where it says something. Unknown keys are errors, so typos do not pass.
@@ -11,8 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
-from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -20,75 +19,32 @@ from herdteam.errors import ConfigError
 from herdteam.experiments.goalsearch.config import (
     EnvConfig,
     GoalSearchConfig,
-    LearningConfig,
-    ProposedConfig,
     Rect,
     Ref2Config,
 )
-
-_SECTIONS: dict[str, type] = {
-    "env": EnvConfig,
-    "learning": LearningConfig,
-    "proposed": ProposedConfig,
-    "ref2": Ref2Config,
-}
+from herdteam.typedconfig import field_names, from_table, load_toml
 
 
 def load_config(*paths: Path) -> GoalSearchConfig:
     """Defaults overridden by each file in turn; validated."""
     cfg = GoalSearchConfig()
     for path in paths:
-        try:
-            data = tomllib.loads(Path(path).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read: {exc}") from exc
-        cfg = apply_sections(cfg, data, str(path))
+        cfg = apply_sections(cfg, load_toml(path), str(path))
     validate(cfg)
     return cfg
 
 
 def apply_sections(cfg: GoalSearchConfig, data: dict[str, Any], where: str) -> GoalSearchConfig:
+    """``cfg`` with the sections of a TOML document laid over it (typed, keys checked)."""
+    changes = {}
     for name, table in data.items():
-        if name not in _SECTIONS:
+        if name not in field_names(GoalSearchConfig):
             raise ConfigError(f"{where}: unknown section [{name}]")
-        if not isinstance(table, dict):
-            raise ConfigError(f"{where}: [{name}] must be a table")
         current = getattr(cfg, name)
-        changes = {k: _coerce(current, k, v, f"{where}: {name}.{k}") for k, v in table.items()}
-        cfg = dataclasses.replace(cfg, **{name: dataclasses.replace(current, **changes)})
-    return cfg
-
-
-def _coerce(section: Any, key: str, value: Any, where: str) -> Any:
-    names = {f.name for f in dataclasses.fields(section)}
-    if key not in names:
-        raise ConfigError(f"{where}: unknown key")
-    default = getattr(section, key)
-    if isinstance(default, Rect):
-        return _rect(value, where)
-    if isinstance(default, tuple):
-        if not isinstance(value, list):
-            raise ConfigError(f"{where}: expected a list of [x0, y0, x1, y1]")
-        return tuple(_rect(v, f"{where}[{i}]") for i, v in enumerate(value))
-    if isinstance(default, Enum):
-        try:
-            return type(default)(value)
-        except ValueError:
-            allowed = ", ".join(repr(m.value) for m in type(default))
-            raise ConfigError(f"{where}: {value!r} is not one of {allowed}") from None
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false")
-        return value
-    if isinstance(default, int):
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise ConfigError(f"{where}: expected an integer")
-        return value
-    if isinstance(default, float):
-        if not isinstance(value, int | float) or isinstance(value, bool):
-            raise ConfigError(f"{where}: expected a number")
-        return float(value)
-    raise ConfigError(f"{where}: unsupported setting")  # pragma: no cover
+        changes[name] = from_table(
+            type(current), table, f"{where}: {name}", base=current, converters={Rect: _rect}
+        )
+    return dataclasses.replace(cfg, **changes)
 
 
 def _rect(value: Any, where: str) -> Rect:

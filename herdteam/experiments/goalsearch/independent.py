@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from herdteam.experiments.goalsearch.config import LearningConfig, ProposedConfig
+from herdteam.experiments.goalsearch.config import ProposedConfig, QLearningConfig
 from herdteam.experiments.goalsearch.env import GoalSearchEnv, RandomStream
 from herdteam.experiments.goalsearch.proposed import AreaQTeam
 
 
 def independent_team(
-    env: GoalSearchEnv, learning: LearningConfig, proposed: ProposedConfig, rs: RandomStream
+    env: GoalSearchEnv, learning: QLearningConfig, proposed: ProposedConfig, rs: RandomStream
 ) -> AreaQTeam:
     """Each agent learns only from its own steps; no coordinator, no merge."""
     return AreaQTeam(env, learning, proposed, rs, share=False)

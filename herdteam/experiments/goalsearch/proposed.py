@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from herdteam.experiments.goalsearch.config import LearningConfig, ProposedConfig
+from herdteam.experiments.goalsearch.config import ProposedConfig, QLearningConfig
 from herdteam.experiments.goalsearch.env import DIRECTIONS, N_ACTIONS, GoalSearchEnv, RandomStream
 from herdteam.experiments.goalsearch.qlearn import epsilon_greedy
 from herdteam.learning.transfer import merge_count_weighted
@@ -84,7 +84,7 @@ class AreaQTeam:
     def __init__(
         self,
         env: GoalSearchEnv,
-        learning: LearningConfig,
+        learning: QLearningConfig,
         proposed: ProposedConfig,
         rs: RandomStream,
         share: bool = True,

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from herdteam.experiments.goalsearch.config import LearningConfig, Ref2Config, ReplayStart
+from herdteam.experiments.goalsearch.config import QLearningConfig, Ref2Config, ReplayStart
 from herdteam.experiments.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
 from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, new_table
 from herdteam.experiments.goalsearch.ref2_model import (
@@ -41,7 +41,7 @@ from herdteam.experiments.goalsearch.ref2_model import (
 
 class Ref2Team:
     def __init__(
-        self, env: GoalSearchEnv, learning: LearningConfig, cfg: Ref2Config, rs: RandomStream
+        self, env: GoalSearchEnv, learning: QLearningConfig, cfg: Ref2Config, rs: RandomStream
     ) -> None:
         self.env = env
         self.cfg = cfg

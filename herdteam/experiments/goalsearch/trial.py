@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from herdteam.experiments.goalsearch.config import EpisodeMode, LearningConfig
+from herdteam.experiments.goalsearch.config import EpisodeMode, QLearningConfig
 from herdteam.experiments.goalsearch.env import GoalSearchEnv, RandomStream
 
 
@@ -39,7 +39,7 @@ class Team(Protocol):
 def run_trial(
     env: GoalSearchEnv,
     team: Team,
-    learning: LearningConfig,
+    learning: QLearningConfig,
     episodes: int,
     rs: RandomStream,
 ) -> list[list[int]]:
@@ -50,7 +50,7 @@ def run_trial(
 
 
 def _run_lockstep(
-    env: GoalSearchEnv, team: Team, lc: LearningConfig, episodes: int, rs: RandomStream
+    env: GoalSearchEnv, team: Team, lc: QLearningConfig, episodes: int, rs: RandomStream
 ) -> list[list[int]]:
     n = env.n_agents
     cap = env.cfg.max_steps
@@ -79,7 +79,7 @@ def _run_lockstep(
 
 
 def _run_restart(
-    env: GoalSearchEnv, team: Team, lc: LearningConfig, episodes: int, rs: RandomStream
+    env: GoalSearchEnv, team: Team, lc: QLearningConfig, episodes: int, rs: RandomStream
 ) -> list[list[int]]:
     n = env.n_agents
     cap = env.cfg.max_steps
