@@ -1,6 +1,7 @@
 """``fake-massim``: serve one match of the 2008 scenario on loopback.
 
     fake-massim --config configs/map2008.toml [--port 12300] [--host 127.0.0.1] [--json]
+    fake-massim fidelity TRACE... [--json] [--rules massim2011|protocol2008]
 
 The config is one of ours (TOML) or a real MASSIM server config (XML, e.g.
 ``../shared/reference/massim2008-conf/serverconfig.xml``). The match starts when every
@@ -22,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from fake_massim.config import WorldConfig
+from fake_massim.rules import RulesProfile
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import ConfigError, HerdteamError
 
@@ -80,6 +82,36 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _fidelity_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="fake-massim fidelity",
+        description="replay real-server world traces through fake_massim's rules and report "
+        "how well they agree",
+    )
+    ap.add_argument("traces", nargs="+", type=Path, help="world traces (*.jsonl or *.jsonl.gz)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument(
+        "--rules",
+        choices=[p.value for p in RulesProfile],
+        default=RulesProfile.MASSIM2011.value,
+        help="the rules profile to check (default massim2011)",
+    )
+    return ap
+
+
+def fidelity_main(argv: Sequence[str]) -> int:
+    from fake_massim.fidelity import check_traces, format_report
+
+    args = _fidelity_parser().parse_args(argv)
+    try:
+        report = check_traces(args.traces, RulesProfile(args.rules))
+    except HerdteamError as exc:
+        print(f"fake-massim fidelity: error: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps(report) if args.json else format_report(report))
+    return 0
+
+
 def format_result(result: MatchResult) -> str:
     lines = []
     for s in result.simulations:
@@ -114,6 +146,9 @@ async def _serve(config: WorldConfig, options: ServerOptions) -> MatchResult:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["fidelity"]:
+        return fidelity_main(argv[1:])
     args = _parser().parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,

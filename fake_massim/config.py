@@ -15,6 +15,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
+from fake_massim.rules import RulesProfile
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import ConfigError
 
@@ -158,6 +159,7 @@ class WorldConfig:
     steps: int = 700
     cow_period: int = 3
     scoring: ScoringProfile = ScoringProfile.MASSIM2011
+    rules: RulesProfile = RulesProfile.MASSIM2011
     step_timeout_ms: int = 4000
     grace_ms: int = 500
     simulations: int = 1
@@ -182,6 +184,8 @@ class WorldConfig:
             raise ConfigError(f"weights: must be CowWeights, got {type(self.weights).__name__}")
         if not isinstance(self.scoring, ScoringProfile):
             raise ConfigError(f"scoring: must be a ScoringProfile, got {self.scoring!r}")
+        if not isinstance(self.rules, RulesProfile):
+            raise ConfigError(f"rules: must be a RulesProfile, got {self.rules!r}")
         self._check_corrals()
         self._check_teams()
         self._check_occupancy()
@@ -283,6 +287,7 @@ __all__ = [
     "Account",
     "Cell",
     "Rect",
+    "RulesProfile",
     "ScoringProfile",
     "TeamConfig",
     "WorldConfig",

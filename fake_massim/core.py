@@ -14,9 +14,9 @@ One step, in the real server's order: actions are collected; each fails (becomes
 probability ``p_fail``; the agents move in random order into cells that were free (no
 agent, cow or obstacle; corrals never block) at the start of the step and are still free,
 so contested cells get one random winner, swaps and following fail; then the cows due this
-step (``step % cow_period == phase``) all compute their move from the same board (after the
-agents moved), a blocked cow picking at random among its free neighbours and staying, and
-move in random order into cells free at that moment; then the score is counted.
+step all compute their move from the same board (after the agents moved) and move one by
+one in a random order; then the score is counted. The rules of each part, and how the
+``massim2011`` and ``protocol2008`` profiles differ, are in :mod:`fake_massim.rules`.
 
 Grids are ``[x, y]``; see ``fake_massim.board`` for the bit codes.
 """
@@ -32,14 +32,15 @@ import numpy as np
 import numpy.typing as npt
 
 from fake_massim import board as B
+from fake_massim import rules
 from fake_massim.config import ScoringProfile, WorldConfig
 from fake_massim.perceive import PerceptionBuilder
 from herdteam.cowmodel import DIRECTION_OFFSETS, BoardSight, direction_indices, weight_tables
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception, SimStart
 
 IntArray = npt.NDArray[np.intp]
+FloatArray = npt.NDArray[np.float64]
 _DIR_INDEX: dict[Direction, int] = {d: i for i, d in enumerate(ALL_DIRECTIONS)}
-_NEIGHBOUR_OFFSETS = DIRECTION_OFFSETS[1:]  # the eight moves
 Actions = Sequence[Direction | None] | Mapping[int, Direction] | Mapping[str, Direction]
 
 
@@ -101,7 +102,7 @@ class World:
         self._sight = BoardSight(self.board, self._pad, config.weights, far, near)
         h = self.board.shape[1]
         # Flat-index step of each direction on the padded board.
-        self._step_flat = DIRECTION_OFFSETS[:, 0] * h + DIRECTION_OFFSETS[:, 1]
+        self._step_flat = rules.flat_steps(h)
         self._scores = [0, 0]
         self._removed_total = [0, 0]
         self._viewer = PerceptionBuilder(config, self._pad)
@@ -143,15 +144,47 @@ class World:
         self.cow_ids = tuple(str(i) for i in range(n))
         self.cow_pos = np.array(cfg.cows, dtype=np.intp).reshape(-1, 2)
         self.cow_alive = np.ones(n, dtype=bool)
-        self.cow_phase = self._rng.integers(0, cfg.cow_period, size=n).astype(np.intp)
+        self.cow_phase = rules.draw_cow_phases(self._rng, n, cfg.cow_period, cfg.rules)
+        # The board keeps one cow mark per cell (the server's board[x][y].cow / cowID): a
+        # start cell shared by two cows shows the later one; the other is hidden.
         self.cow_at = np.full((cfg.width, cfg.height), -1, dtype=np.int32)
-        self.cow_count = np.zeros((cfg.width, cfg.height), dtype=np.int16)
         for i, (x, y) in enumerate(cfg.cows):
-            # Shared start cells show the last cow of the config, as the server's board does.
             self.cow_at[x, y] = i
-            self.cow_count[x, y] += 1
             self.board[x + p, y + p] |= B.COW
-        self._stacked = int((self.cow_count > 1).sum())
+
+    def restore(
+        self,
+        step: int,
+        agent_pos: npt.ArrayLike,
+        cow_pos: npt.ArrayLike,
+        cow_shown: npt.ArrayLike,
+        cow_phase: npt.ArrayLike | None = None,
+    ) -> None:
+        """Put a recorded state into this world: positions, which cows the board shows.
+
+        For replaying a real server's world trace through these rules (fake_massim.fidelity)
+        and for tests. Scores are recounted; removed cows (protocol2008) are not restored.
+        """
+        p, w, h = self._pad, self.width, self.height
+        agents = np.array(agent_pos, dtype=np.intp).reshape(self.agent_pos.shape)
+        cows = np.array(cow_pos, dtype=np.intp).reshape(self.cow_pos.shape)
+        shown = np.asarray(cow_shown, dtype=bool).reshape(len(cows))
+        inner = self.board[p : p + w, p : p + h]
+        inner &= np.uint8(~(B.ANY_AGENT | B.COW) & 0xFF)
+        for (x, y), bit in zip(agents.tolist(), self._agent_bits.tolist(), strict=True):
+            inner[x, y] |= bit
+        self.cow_at[:] = -1
+        marked = np.flatnonzero(shown)
+        inner[cows[marked, 0], cows[marked, 1]] |= B.COW
+        self.cow_at[cows[marked, 0], cows[marked, 1]] = marked
+        self.agent_pos[:] = agents
+        self.cow_pos[:] = cows
+        self.cow_alive[:] = True
+        if cow_phase is not None:
+            self.cow_phase[:] = np.asarray(cow_phase, dtype=np.intp)
+        self._step = step
+        if self.config.scoring is ScoringProfile.MASSIM2011:
+            self._scores = list(self.cows_in_corrals())
 
     # --- read-only views --------------------------------------------------------------
 
@@ -316,107 +349,116 @@ class World:
                 out[self.agent_index(i)] = _DIR_INDEX[d]
         return out
 
-    def _move_agents(self, acts: IntArray) -> npt.NDArray[np.int8]:
+    def _flat(self, pos: IntArray) -> IntArray:
+        """Flat indices on the padded board of grid cells (n, 2)."""
         p, h = self._pad, self.board.shape[1]
+        return (pos[:, 0] + p) * h + (pos[:, 1] + p)
+
+    def _ranks(self, n: int) -> IntArray:
+        """A random processing order: rank of each of ``n`` movers."""
+        return self._rng.permutation(n).astype(np.intp)
+
+    def agent_targets(self, acts: IntArray, failed: npt.NDArray[np.bool_]) -> IntArray:
+        """Flat target cell per agent (-1: stays) for these action indices and failures."""
+        return rules.agent_targets(
+            self.board.ravel(), self._flat(self.agent_pos), acts, failed, self._step_flat
+        )
+
+    def _move_agents(self, acts: IntArray) -> npt.NDArray[np.int8]:
         n = len(acts)
         fail = self._rng.random(n) < self.config.p_fail
         outcomes = np.zeros(n, dtype=np.int8)
         wants = acts != 0
         outcomes[wants & fail] = AgentOutcome.FAILED
-        idx = np.flatnonzero(wants & ~fail)
-        if len(idx) == 0:
-            return outcomes
-        outcomes[idx] = AgentOutcome.BLOCKED
-        old = self.agent_pos[idx]
-        new = old + DIRECTION_OFFSETS[acts[idx]]
-        flat = self.board.ravel()
-        tflat = (new[:, 0] + p) * h + (new[:, 1] + p)
-        free = (flat[tflat] & B.BLOCKING) == 0
-        cand, tflat = idx[free], tflat[free]
+        outcomes[wants & ~fail] = AgentOutcome.BLOCKED
+        targets = self.agent_targets(acts, fail)
+        cand = np.flatnonzero(targets >= 0)
         if len(cand) == 0:
             return outcomes
-        winners = cand[_first_claims(tflat, self._rng)]
-        wold = self.agent_pos[winners]
-        wnew = wold + DIRECTION_OFFSETS[acts[winners]]
-        bits = self._agent_bits[winners]
+        keys = targets[cand]
+        if len(np.unique(keys)) < len(keys):  # a contested cell: a random agent gets it
+            cand = cand[rules.first_claims(keys, self._ranks(len(keys)))]
+        p = self._pad
+        wold = self.agent_pos[cand]
+        wnew = wold + DIRECTION_OFFSETS[acts[cand]]
+        bits = self._agent_bits[cand]
         self.board[wold[:, 0] + p, wold[:, 1] + p] &= ~bits
         self.board[wnew[:, 0] + p, wnew[:, 1] + p] |= bits
-        self.agent_pos[winners] = wnew
-        outcomes[winners] = AgentOutcome.MOVED
+        self.agent_pos[cand] = wnew
+        outcomes[cand] = AgentOutcome.MOVED
         return outcomes
 
-    def _cow_choices(self, due: IntArray) -> IntArray:
-        """Direction index per due cow after the blocked rule (0 = stay)."""
-        p, h = self._pad, self.board.shape[1]
-        pos = self.cow_pos[due]
-        d = direction_indices(self._sight.vectors(pos[:, 0], pos[:, 1]))
-        flat = self.board.ravel()
-        base = (pos[:, 0] + p) * h + (pos[:, 1] + p)
-        step_flat = self._step_flat
-        blocked = (d != 0) & ((flat[base + step_flat[d]] & B.BLOCKING) != 0)
-        if blocked.any():
-            b = np.flatnonzero(blocked)
-            nb_free = (flat[base[b, None] + step_flat[None, 1:]] & B.BLOCKING) == 0
-            counts = nb_free.sum(axis=1)
-            # Uniform over the free neighbours plus "stay" (pick == count).
-            pick = np.floor(self._rng.random(len(b)) * (counts + 1)).astype(np.intp)
-            ranks = np.cumsum(nb_free, axis=1)
-            chosen = np.argmax(ranks > pick[:, None], axis=1) + 1
-            d[b] = np.where(pick < counts, chosen, 0)
-        return d
+    def due_cows(self) -> IntArray:
+        """Indices of the live cows that move in the step about to be played."""
+        cfg = self.config
+        phase = rules.phase_of_world_step(self._step, cfg.cow_period, cfg.rules)
+        return np.flatnonzero(self.cow_alive & (self.cow_phase == phase))
+
+    def hidden_cows(self, cows: IntArray) -> npt.NDArray[np.bool_]:
+        """Which of ``cows`` the board does not show (a twin left their shared cell)."""
+        pos = self.cow_pos[cows]
+        return self.cow_at[pos[:, 0], pos[:, 1]] != cows
+
+    def cow_claim_table(self, cows: IntArray) -> FloatArray:
+        """(n, 9) probabilities of the move each of ``cows`` tries, from the current board."""
+        pos = self.cow_pos[cows]
+        vectors = self._sight.vectors(pos[:, 0], pos[:, 1])
+        wanted = direction_indices(vectors, self.config.rules.sector_rule)
+        return rules.cow_claims(
+            self.board.ravel(), self._flat(pos), wanted, self._step_flat, self.config.rules
+        )
 
     def _move_cows(self) -> int:
-        period = self.config.cow_period
-        due = np.flatnonzero(self.cow_alive & (self.cow_phase == self._step % period))
+        due = self.due_cows()
         if len(due) == 0:
             return 0
-        d = self._cow_choices(due)
-        movers = due[d != 0]
-        if len(movers) == 0:
-            return 0
-        new = self.cow_pos[movers] + DIRECTION_OFFSETS[d[d != 0]]
-        # Every target was free when the cows decided, so the only conflict left is two
-        # cows wanting the same cell: the first in a random order gets it.
-        keys = new[:, 0] * self.height + new[:, 1]
-        win = _first_claims(keys, self._rng)
-        movers, new = movers[win], new[win]
-        self._lift_cows(movers)
-        self._place_cows(movers, new)
-        return len(movers)
+        d = rules.sample_claims(self.cow_claim_table(due), self._rng)
+        rank = self._ranks(len(due))
+        if self.hidden_cows(due).any():
+            return self._move_cows_one_by_one(due, d, rank)
+        # Every due cow stands on its own marked cell and every claimed cell was free when
+        # the cows decided, so the only conflict left is two cows claiming one cell: the
+        # first in the order gets it, and no mark but the movers' changes.
+        movers = np.flatnonzero(d != 0)
+        new = self.cow_pos[due[movers]] + DIRECTION_OFFSETS[d[movers]]
+        win = rules.first_claims(self._flat(new), rank[movers])
+        cows, new = due[movers[win]], new[win]
+        self._lift_cows(cows)
+        self._place_cows(cows, new)
+        return len(cows)
+
+    def _move_cows_one_by_one(self, due: IntArray, d: IntArray, rank: IntArray) -> int:
+        """The server's move loop, cow by cow (only needed while some due cow is hidden)."""
+        p, moved = self._pad, 0
+        for i in np.argsort(rank).tolist():
+            cow, (x, y) = int(due[i]), self.cow_pos[due[i]].tolist()
+            dx, dy = DIRECTION_OFFSETS[d[i]].tolist()
+            nx, ny = x + dx, y + dy
+            if (dx or dy) and not self.board[nx + p, ny + p] & B.BLOCKING:
+                moved += 1
+            else:
+                nx, ny = x, y
+            # The server clears the mark of the cell left and marks the cell stood on.
+            self.board[x + p, y + p] &= np.uint8(~B.COW & 0xFF)
+            self.cow_at[x, y] = -1
+            self.board[nx + p, ny + p] |= B.COW
+            self.cow_at[nx, ny] = cow
+            self.cow_pos[cow] = (nx, ny)
+        return moved
 
     def _lift_cows(self, cows: IntArray) -> None:
+        """Clear the marks of the cells these cows stand on (a hidden twin stays hidden)."""
         p = self._pad
         old = self.cow_pos[cows]
-        if self._stacked == 0:
-            self.board[old[:, 0] + p, old[:, 1] + p] &= np.uint8(~B.COW & 0xFF)
-            self.cow_at[old[:, 0], old[:, 1]] = -1
-            self.cow_count[old[:, 0], old[:, 1]] = 0
-            return
-        # Rare path: cows sharing a cell (only from a hand-made map).
-        for i, (x, y) in zip(cows.tolist(), old.tolist(), strict=True):
-            left = int(self.cow_count[x, y]) - 1
-            self.cow_count[x, y] = left
-            if left == 0:
-                self.board[x + p, y + p] &= np.uint8(~B.COW & 0xFF)
-                self.cow_at[x, y] = -1
-                continue
-            if left == 1:
-                self._stacked -= 1
-            if self.cow_at[x, y] == i:
-                self.cow_at[x, y] = self._top_cow(x, y, exclude=i)
-
-    def _top_cow(self, x: int, y: int, exclude: int) -> int:
-        here = np.flatnonzero(
-            self.cow_alive & (self.cow_pos[:, 0] == x) & (self.cow_pos[:, 1] == y)
-        )
-        here = here[here != exclude]
-        return int(here.max()) if len(here) else -1
+        shown = self.cow_at[old[:, 0], old[:, 1]] == cows
+        old = old[shown]
+        self.board[old[:, 0] + p, old[:, 1] + p] &= np.uint8(~B.COW & 0xFF)
+        self.cow_at[old[:, 0], old[:, 1]] = -1
 
     def _place_cows(self, cows: IntArray, new: IntArray) -> None:
         p = self._pad
         self.board[new[:, 0] + p, new[:, 1] + p] |= B.COW
         self.cow_at[new[:, 0], new[:, 1]] = cows
-        self.cow_count[new[:, 0], new[:, 1]] = 1
         self.cow_pos[cows] = new
 
     def _count_score(self) -> tuple[int, int]:
@@ -442,21 +484,6 @@ def _read_only(arr: npt.NDArray[Any]) -> npt.NDArray[Any]:
     view = arr.view()
     view.flags.writeable = False
     return view
-
-
-def _first_claims(keys: IntArray, rng: np.random.Generator) -> IntArray:
-    """Indices into ``keys`` of one random claimant per distinct key.
-
-    Without a shared key everybody wins and no random number is drawn (the usual case).
-    """
-    if len(keys) == 1:
-        return np.zeros(1, dtype=np.intp)
-    ordered = np.sort(keys)
-    if not (ordered[1:] == ordered[:-1]).any():
-        return np.arange(len(keys))
-    order = rng.permutation(len(keys))
-    _, first = np.unique(keys[order], return_index=True)
-    return order[first]
 
 
 __all__ = ["AgentInfo", "AgentOutcome", "StepReport", "World", "simulation_rng"]

@@ -3,7 +3,7 @@
 Layout (every key optional unless noted; unknown keys are refused)::
 
     name = "scenario1"
-    steps = 50000            # line_of_sight, p_fail, p_distort, cow_period, scoring,
+    steps = 50000            # line_of_sight, p_fail, p_distort, cow_period, scoring, rules,
     seed = 1                 # step_timeout_ms, grace_ms, simulations: WorldConfig fields
 
     [cow_weights]            # CowWeights fields: agent, cow_attract, cow_scare, empty,
@@ -46,6 +46,7 @@ from fake_massim.config import (
     Account,
     Cell,
     Rect,
+    RulesProfile,
     ScoringProfile,
     TeamConfig,
     WorldConfig,
@@ -64,6 +65,7 @@ _SCALARS = {
     "p_distort": float,
     "cow_period": int,
     "scoring": str,
+    "rules": str,
     "step_timeout_ms": int,
     "grace_ms": int,
     "simulations": int,
@@ -184,12 +186,13 @@ def _top(doc: _Table) -> dict[str, Any]:
         value = doc.get(key, kind)
         if value is not None:
             out[key] = value
-    if "scoring" in out:
-        try:
-            out["scoring"] = ScoringProfile(out["scoring"])
-        except ValueError:
-            names = [p.value for p in ScoringProfile]
-            raise ConfigError(f"scoring: {out['scoring']!r} is not one of {names}") from None
+    for key, enum in (("scoring", ScoringProfile), ("rules", RulesProfile)):
+        if key in out:
+            try:
+                out[key] = enum(out[key])
+            except ValueError:
+                names = [p.value for p in enum]
+                raise ConfigError(f"{key}: {out[key]!r} is not one of {names}") from None
     if doc.has("cow_weights"):
         out["weights"] = _weights(doc.get("cow_weights", dict))
     return out
@@ -320,7 +323,7 @@ def config_to_toml(cfg: WorldConfig, header: str = "") -> str:
         if key == "name":
             continue
         value = getattr(cfg, key)
-        if isinstance(value, ScoringProfile):
+        if isinstance(value, ScoringProfile | RulesProfile):
             lines.append(f"{key} = {_q(value.value)}")
         else:
             lines.append(f"{key} = {value!r}")

@@ -15,10 +15,19 @@ cell times the cell's weight::
     empty or corral                         -> w(empty)        (1)
 
 A cell holding several things takes the first that applies in that order (the server's
-``weight`` method). The sum's components are truncated to two decimals ("number precision of
-two digits after decimal point without rounding"), and its angle, measured counter-clockwise
-from east with y growing *south* (a vector to smaller y points north), picks one of eight
-45-degree sectors, east being [-22.5, 22.5). A vector shorter than 0.01 means "stay".
+``weight`` method). A vector shorter than 0.01 means "stay"; otherwise its direction picks one
+of eight 45-degree sectors, by one of two rules (:class:`SectorRule`):
+
+- ``SERVER``, what a real MASSIM server does (``GridSimulationCowAgent.makeStep``): no
+  rounding; ``s = |v_y| / |v|``; ``s <= 0.382683`` moves along x (east if ``v_x > 0``, else
+  west), ``s >= 0.923879`` along y (north if ``v_y < 0``, else south), anything between
+  diagonally. The two constants are sin 22.5 and sin 67.5 cut to six decimals.
+- ``DOCUMENTS``, the 2008 documents read literally: the components are first truncated to two
+  decimals ("number precision of two digits after decimal point without rounding"), then the
+  angle, counter-clockwise from east with y growing *south*, picks the sector, east being
+  [-22.5, 22.5).
+
+The two differ only for vectors within a hundredth of a sector boundary.
 
 Grids are indexed ``[x, y]`` (x the column, y the row), like the server's ``board[x][y]``.
 """
@@ -27,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
@@ -289,22 +299,59 @@ def truncate2(vectors: npt.ArrayLike) -> FloatArray:
     return np.trunc(np.round(v * 100.0, 6)) / 100.0
 
 
-def direction_indices(vectors: npt.ArrayLike) -> IntArray:
-    """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
-    raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
-    v = truncate2(raw)
+class SectorRule(Enum):
+    """How a cow's weighted vector becomes one of the eight moves (see the module docstring)."""
+
+    SERVER = "server"
+    DOCUMENTS = "documents"
+
+
+#: sin 22.5 and sin 67.5 degrees as the real server writes them (six decimals, cut).
+_SIN_LOW = 0.382683
+_SIN_HIGH = 0.923879
+# Direction indices into ALL_DIRECTIONS (skip, then east counter-clockwise).
+_E, _NE, _N, _NW, _W, _SW, _S, _SE = range(1, 9)
+
+
+def _server_sectors(v: FloatArray) -> IntArray:
+    """The server's ``makeStep`` sector choice for non-zero vectors (n, 2)."""
+    vx, vy = v[:, 0], v[:, 1]
+    hyp = np.hypot(vx, vy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sin = np.abs(vy) / hyp
+    east = vx > 0
+    north = vy < 0
+    along_x = np.where(east, _E, _W)
+    along_y = np.where(north, _N, _S)
+    diagonal = np.where(north, np.where(east, _NE, _NW), np.where(east, _SE, _SW))
+    out = np.where(sin <= _SIN_LOW, along_x, np.where(sin >= _SIN_HIGH, along_y, diagonal))
+    return out.astype(np.intp)
+
+
+def _document_sectors(v: FloatArray) -> IntArray:
+    """The documents' rule: components cut to two decimals, then 45-degree sectors."""
+    t = truncate2(v)
     # The angle with y growing south is atan2(-y, x); in units of 45 degrees, shifted by
     # half a sector, its floor is the sector counted counter-clockwise from east, so east
     # is [-22.5, 22.5). (A two-decimal vector never lies exactly on a sector boundary.)
-    turns = np.arctan2(-v[:, 1], v[:, 0]) * (4.0 / np.pi) + 0.5
-    sector = np.floor(turns).astype(np.intp) % 8
-    still = ~v.any(axis=1) | (np.hypot(raw[:, 0], raw[:, 1]) < MIN_LENGTH)
-    return np.where(still, 0, sector + 1)
+    turns = np.arctan2(-t[:, 1], t[:, 0]) * (4.0 / np.pi) + 0.5
+    sector = np.floor(turns).astype(np.intp) % 8 + 1
+    return np.where(t.any(axis=1), sector, 0)
 
 
-def direction_of(vector: npt.ArrayLike) -> Direction:
+def direction_indices(
+    vectors: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER
+) -> IntArray:
+    """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
+    raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
+    sector = _server_sectors(raw) if rule is SectorRule.SERVER else _document_sectors(raw)
+    still = np.hypot(raw[:, 0], raw[:, 1]) < MIN_LENGTH
+    return np.where(still | (sector == 0), 0, sector)
+
+
+def direction_of(vector: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER) -> Direction:
     """The compass move a cow makes for one weighted vector (x, y), y growing south."""
-    return ALL_DIRECTIONS[int(direction_indices(np.asarray(vector).reshape(1, 2))[0])]
+    return ALL_DIRECTIONS[int(direction_indices(np.asarray(vector).reshape(1, 2), rule)[0])]
 
 
 def predict_directions(
@@ -313,9 +360,10 @@ def predict_directions(
     agents: npt.ArrayLike,
     cows: npt.ArrayLike,
     weights: CowWeights | None = None,
+    rule: SectorRule = SectorRule.SERVER,
 ) -> list[Direction]:
     """Preferred move of each cow (before blocking), from the given belief of the board."""
-    idx = direction_indices(cow_vectors(positions, obstacles, agents, cows, weights))
+    idx = direction_indices(cow_vectors(positions, obstacles, agents, cows, weights), rule)
     return [ALL_DIRECTIONS[i] for i in idx.tolist()]
 
 
@@ -334,6 +382,7 @@ __all__ = [
     "MIN_LENGTH",
     "BoardSight",
     "CowWeights",
+    "SectorRule",
     "SightKernel",
     "cow_vectors",
     "direction_indices",

@@ -10,8 +10,9 @@ import pytest
 
 from fake_massim.config import Account, Cell, Rect, TeamConfig, WorldConfig
 from fake_massim.core import AgentOutcome, World
+from fake_massim.rules import RulesProfile, phase_of_world_step
 from herdteam.cowmodel import CowWeights
-from herdteam.protocol.messages import Direction
+from herdteam.protocol.messages import Content, Direction
 
 E, W, N, S, SKIP = Direction.EAST, Direction.WEST, Direction.NORTH, Direction.SOUTH, Direction.SKIP
 CORNERS = (Rect(0, 0, 0, 0), Rect(19, 4, 19, 4))
@@ -136,11 +137,15 @@ def test_cows_decide_after_the_agents_moved() -> None:
     assert tuple(w.cow_pos[0]) == (6, 5)
 
 
-def test_blocked_cow_picks_a_free_neighbour_or_stays() -> None:
-    # Agent west of the cow, obstacle east of it: the preferred cell is blocked.
-    free = {(1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3), (2, 2)}
+@pytest.mark.parametrize("profile", list(RulesProfile))
+def test_blocked_cow_picks_a_free_neighbour_or_stays(profile: RulesProfile) -> None:
+    # Agent west of the cow, obstacle east of it: the preferred cell is blocked. Free
+    # neighbours: NW, SW (west of the cow), N, S, NE, SE; with "stay", seven draws.
+    west = {(1, 1), (1, 3)}
+    others = {(2, 1), (2, 3), (3, 1), (3, 3)}
     seen: Counter[Cell] = Counter()
-    for seed in range(700):
+    runs = 700
+    for seed in range(runs):
         w = make_world(
             size=(5, 5),
             team=((1, 2),),
@@ -148,11 +153,18 @@ def test_blocked_cow_picks_a_free_neighbour_or_stays() -> None:
             obstacles=((3, 2),),
             corrals=(Rect(0, 0, 0, 0), Rect(4, 4, 4, 4)),
             seed=seed,
+            rules=profile,
         )
         w.step([SKIP])
         seen[(int(w.cow_pos[0, 0]), int(w.cow_pos[0, 1]))] += 1
-    assert set(seen) == free
-    assert all(60 <= n <= 140 for n in seen.values()), seen
+    if profile is RulesProfile.PROTOCOL2008:
+        assert set(seen) == west | others | {(2, 2)}
+        assert all(60 <= n <= 140 for n in seen.values()), seen
+    else:
+        # The real server misspells the westward names: drawing one leaves the cow put.
+        assert set(seen) == others | {(2, 2)}
+        assert all(60 <= seen[c] <= 140 for c in others), seen
+        assert 3 * runs / 7 - 60 <= seen[(2, 2)] <= 3 * runs / 7 + 60, seen
 
 
 def test_two_cows_wanting_one_cell_one_gets_it() -> None:
@@ -184,11 +196,12 @@ def test_cows_move_only_in_their_phase() -> None:
     for step in range(300):
         before = w.cow_pos.copy()
         w.step([moves[int(rng.integers(0, 9))]])
+        phase = phase_of_world_step(step, 3, w.config.rules)
         for i in np.flatnonzero((w.cow_pos != before).any(axis=1)).tolist():
-            moved_at[i].add(step % 3)
+            moved_at[i].add(phase)
     assert any(moved_at.values())
-    for i, residues in moved_at.items():
-        assert residues <= {int(w.cow_phase[i])}
+    for i, phases in moved_at.items():
+        assert phases <= {int(w.cow_phase[i])}
 
 
 def test_board_stays_consistent_on_a_busy_map() -> None:
@@ -268,16 +281,48 @@ def test_world_cows_follow_the_cow_model() -> None:
     assert checked > 100
 
 
-def test_cows_sharing_a_start_cell_show_the_last_and_separate_cleanly() -> None:
+def test_cows_sharing_a_start_cell_show_the_last_and_separate_as_the_server_does() -> None:
+    # The board keeps one cow mark per cell, so the board shows the later cow of the pair.
+    # When both flee east to (5, 5), the first in the move order gets it and the second,
+    # blocked now, stays and marks its cell again: both are shown afterwards.
     for seed in range(10):
         w = make_world(size=(10, 10), team=((3, 5),), cows=((4, 5), (4, 5), (8, 8)), seed=seed)
         p = w.perception(0)
         assert [c for c in p.cows if c[1:] == (4, 5)] == [("1", 4, 5)]  # the later cow only
-        w.step([SKIP])  # both flee east to (5, 5): one gets it, the other stays
+        assert w.hidden_cows(np.arange(3)).tolist() == [True, False, False]
+        w.step([SKIP])
         at = [(int(x), int(y)) for x, y in w.cow_pos.tolist()[:2]]
         assert sorted(at) == [(4, 5), (5, 5)]
         for i, cell in enumerate(at):
-            assert int(w.cow_at[cell]) == i and int(w.cow_count[cell]) == 1
-            assert w.inner_board()[cell] & 2
-        seen = {c[0] for c in w.perception(0).cows}
-        assert {"0", "1"} <= seen
+            assert int(w.cow_at[cell]) == i and w.inner_board()[cell] & 2
+        assert {"0", "1"} <= {c[0] for c in w.perception(0).cows}
+
+
+def test_a_twin_left_behind_off_its_turn_stays_hidden_until_its_turn() -> None:
+    # Only the shown cow of the pair is due: it leaves and clears the shared cell's mark,
+    # which hides its twin; the twin's own turn marks the cell again.
+    w = make_world(size=(10, 10), team=((3, 5),), cows=((4, 5), (4, 5)), cow_period=3)
+    now = phase_of_world_step(0, 3, w.config.rules)
+    w.restore(0, [(3, 5)], [(4, 5), (4, 5)], [False, True], cow_phase=[(now + 1) % 3, now])
+    w.step([SKIP])
+    assert tuple(w.cow_pos[1]) == (5, 5) and tuple(w.cow_pos[0]) == (4, 5)
+    assert w.hidden_cows(np.array([0, 1])).tolist() == [True, False]
+    assert not w.inner_board()[4, 5] & 2
+    w.step([SKIP])  # the twin's turn: it moves away or stays, and is marked either way
+    assert not w.hidden_cows(np.array([0]))[0]
+
+
+def test_a_hidden_cow_is_free_ground_until_its_turn_marks_it_again() -> None:
+    # Cow 0 hides under cow 1 at (4, 5); cow 1 has left for (5, 5) and cow 0 is hidden.
+    w = make_world(size=(10, 10), team=((3, 5),), cows=((4, 5), (4, 5)), cow_period=3)
+    w.restore(0, [(3, 5)], [(4, 5), (5, 5)], [False, True], cow_phase=[2, 2])
+    p = w.perception(0)
+    cell = int(np.flatnonzero((p.xs == 4) & (p.ys == 5))[0])
+    assert p.contents[cell] == Content.EMPTY and ("0", 4, 5) not in p.cows
+    w.step([E])  # the agent steps onto the hidden cow's cell: it looks free
+    assert tuple(w.agent_pos[0]) == (4, 5)
+    assert w.hidden_cows(np.array([0])).tolist() == [True]
+    while int(w.cow_phase[0]) != phase_of_world_step(w.step_index, 3, w.config.rules):
+        w.step([SKIP])
+    w.step([SKIP])  # cow 0's turn: boxed in by the agent on its own cell, it is marked
+    assert not w.hidden_cows(np.array([0]))[0]

@@ -9,6 +9,7 @@ import pytest
 
 from herdteam.cowmodel import (
     CowWeights,
+    SectorRule,
     cow_vectors,
     direction_indices,
     direction_of,
@@ -154,21 +155,40 @@ def test_sectors(vector: tuple[float, float], expected: Direction) -> None:
     assert direction_of(vector) is expected
 
 
-def test_sector_boundaries_are_half_open() -> None:
+def test_document_sector_boundaries_are_half_open() -> None:
     # Exactly -22.5 degrees (337.5) is east; exactly 22.5 is northeast. With tan(22.5) =
     # sqrt2 - 1 = 0.4142..., (1.0, -0.41) is just under and stays east after truncation.
-    assert direction_of((100.0, 41.42)) is Direction.EAST  # 337.5 + a hair
-    assert direction_of((1.0, -0.41)) is Direction.EAST
-    assert direction_of((1.0, -0.42)) is Direction.NORTHEAST
+    docs = SectorRule.DOCUMENTS
+    assert direction_of((100.0, 41.42), docs) is Direction.EAST  # 337.5 + a hair
+    assert direction_of((1.0, -0.41), docs) is Direction.EAST
+    assert direction_of((1.0, -0.42), docs) is Direction.NORTHEAST
 
 
-def test_truncation_before_the_angle() -> None:
+def test_truncation_before_the_angle_in_the_documents_rule_only() -> None:
     # Raw angle 22.71 degrees would be northeast; truncated (0.92, -0.38) is 22.44: east.
     assert math.degrees(math.atan2(0.389, 0.929)) > 22.5
-    assert direction_of((0.929, -0.389)) is Direction.EAST
+    assert direction_of((0.929, -0.389), SectorRule.DOCUMENTS) is Direction.EAST
+    # The real server cuts nothing: sin = 0.389 / 1.0071 = 0.3862 > 0.382683 -> diagonal.
+    assert direction_of((0.929, -0.389), SectorRule.SERVER) is Direction.NORTHEAST
     np.testing.assert_array_equal(
         truncate2([[0.929, -0.389], [0.29, -0.57]]), [[0.92, -0.38], [0.29, -0.57]]
     )
+
+
+def test_server_sectors_follow_the_sine_thresholds() -> None:
+    # s = |vy| / |v|: <= 0.382683 along x, >= 0.923879 along y, diagonal between; ties of
+    # the sign go west and south, as the server's "else" branches do.
+    server = SectorRule.SERVER
+    lo, hi = 0.382683, 0.923879
+    along_x = (math.sqrt(1 - lo**2), -lo)  # s exactly at the low threshold
+    assert direction_of(along_x, server) is Direction.EAST
+    assert direction_of((-along_x[0], along_x[1]), server) is Direction.WEST
+    near = (math.sqrt(1 - (lo + 1e-6) ** 2), -(lo + 1e-6))
+    assert direction_of(near, server) is Direction.NORTHEAST
+    assert direction_of((math.sqrt(1 - hi**2), hi), server) is Direction.SOUTH
+    assert direction_of((0.0, 0.5), server) is Direction.SOUTH
+    assert direction_of((0.003, 0.003), server) is Direction.SKIP  # |v| < 0.01
+    assert direction_of((-0.5, 0.5), server) is Direction.SOUTHWEST
 
 
 def test_direction_indices_index_all_directions() -> None:

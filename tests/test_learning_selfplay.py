@@ -7,6 +7,11 @@ same team with the Q-tables frozen (``learn=False``: identical exploration sched
 heuristics, greedy steps on all-zero tables = random actions), and a random team. Scores
 are the captured share at the end of each evaluation game, averaged. Measured margins are
 in docs/learning.md; the thresholds below are well under them.
+
+The world runs the documents' rules (``protocol2008``): under the real server's
+(``massim2011``) a south-west corral leaks, because a blocked cow's westward escapes are
+misspelt on that server and it escapes east or north out of the corner instead (see
+docs/fidelity.md); herding against that is the contest team's job, measured in the league.
 """
 
 from __future__ import annotations
@@ -21,7 +26,12 @@ from herdteam.learning.team import LearningTeamPolicy
 from herdteam.policy import RandomPolicy, TeamPolicy
 
 pytest.importorskip("fake_massim.core")
+from fake_massim.rules import RulesProfile
 from herdteam.learning.selfplay import play, small_world
+
+
+def _world(seed: int) -> object:
+    return small_world(seed, steps=STEPS).with_changes(rules=RulesProfile.PROTOCOL2008)
 
 SEEDS = (1, 2, 3, 4)
 STEPS = 600
@@ -32,7 +42,7 @@ EPS = EpsilonSchedule(0.5, 0.05, TRAIN * STEPS)
 
 @functools.cache
 def _trained(seed: int, learn: bool) -> float:
-    cfg = small_world(seed, steps=STEPS)
+    cfg = _world(seed)
     pol = LearningTeamPolicy(LearningConfig(epsilon=EPS, learn=learn))
     if learn:
         for k in range(TRAIN):
@@ -45,7 +55,7 @@ def _trained(seed: int, learn: bool) -> float:
 
 @functools.cache
 def _random(seed: int) -> float:
-    cfg = small_world(seed, steps=STEPS)
+    cfg = _world(seed)
     return float(np.mean([play(cfg, RandomPolicy(), seed, k).final_herded for k in EVAL]))
 
 

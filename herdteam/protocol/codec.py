@@ -80,6 +80,12 @@ _ACTION_NAMES.update(
 )
 
 
+
+def action_direction(name: str) -> Direction | None:
+    """The move an action name means to a real server (case-insensitive, synonyms), or None."""
+    return _ACTION_NAMES.get(name.strip().lower())
+
+
 # --- parsing helpers -----------------------------------------------------------------
 
 
@@ -334,7 +340,7 @@ def _decode_agent_tree(root: Any, frame: bytes) -> AgentMessage:
     if kind == "action":
         el = f.child(root, "action")
         name = f.text(el, "type")
-        direction = _ACTION_NAMES.get(name.strip().lower())
+        direction = action_direction(name)
         if direction is None:
             raise ProtocolError(f"unknown action {name!r}", frame)
         return Action(f.text(el, "id"), direction)

@@ -1,0 +1,184 @@
+"""The world's rules as pure functions over a padded, bit-coded board: one place for both
+the simulator core (which samples them) and the fidelity check (which compares them with a
+real server's world traces, ``fake_massim.fidelity``).
+
+Two rule profiles (:class:`RulesProfile`):
+
+``MASSIM2011`` (the default) is what the real server does, read off its world traces and
+its source (``massim.competition2008.GridSimulation`` and ``GridSimulationCowAgent``):
+
+- a cow's move direction comes from the exact weighted vector (``SectorRule.SERVER``);
+- a cow whose wanted cell is taken (agent, cow, obstacle, off-grid) draws uniformly among
+  its free neighbours and "skip"; the server misspells the three westward names
+  ("weast", "southweast", "northweast"), so drawing one of them leaves the cow where it is;
+- the cows due in the step move one by one in a random order, each into its cell if that
+  is still free; every due cow then clears the board's cow mark of the cell it left and
+  marks the cell it stands on (also when it stayed). The board keeps one cow mark per
+  cell, so a cow whose twin left their shared cell is *hidden*: not perceived, not an
+  obstacle to agents or cows, until its own turn marks its cell again;
+- a cow's phase is drawn as the server does (``Math.random() > 0.66`` -> 0, ``< 0.33`` ->
+  1, else 2) and the cow moves in server step k when ``k % period == phase``; the server's
+  step k is the one that leads from perception k-1 to perception k.
+
+``PROTOCOL2008`` is the 2008 documents read literally: the vector's components cut to two
+decimals (``SectorRule.DOCUMENTS``), a blocked cow's draw over all free neighbours and
+staying, uniform phases, a cow due in world step s when ``s % period == phase``. The board
+mechanics (one mark per cell) are the same; the documents do not speak of shared cells.
+
+Agents are the same under both: an action fails (becomes a skip) with probability
+``p_fail``; a move needs its cell inside the grid and free (no agent, no cow mark, no
+obstacle) at the start of the step, and among several agents aiming at one cell a random
+one gets it.
+
+Directions are indices into ``ALL_DIRECTIONS`` (0 = skip, 1..8 = east counter-clockwise).
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+import numpy as np
+import numpy.typing as npt
+
+from fake_massim import board as B
+from herdteam.cowmodel import DIRECTION_OFFSETS, SectorRule
+from herdteam.protocol.messages import ALL_DIRECTIONS
+
+IntArray = npt.NDArray[np.intp]
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+N_MOVES = len(ALL_DIRECTIONS)  # skip + the eight directions
+#: The directions whose names the real server misspells in a blocked cow's draw.
+WESTWARD = np.array(["WEST" in d.name for d in ALL_DIRECTIONS], dtype=bool)
+
+
+class RulesProfile(Enum):
+    MASSIM2011 = "massim2011"
+    PROTOCOL2008 = "protocol2008"
+
+    @property
+    def sector_rule(self) -> SectorRule:
+        if self is RulesProfile.MASSIM2011:
+            return SectorRule.SERVER
+        return SectorRule.DOCUMENTS
+
+
+def flat_steps(board_height: int) -> IntArray:
+    """Flat-index offset of each direction on a padded board of ``board_height`` rows."""
+    return (DIRECTION_OFFSETS[:, 0] * board_height + DIRECTION_OFFSETS[:, 1]).astype(np.intp)
+
+
+# --- cow phases ---------------------------------------------------------------------------
+
+
+def draw_cow_phases(
+    rng: np.random.Generator, n: int, period: int, profile: RulesProfile
+) -> IntArray:
+    """Each cow's phase in ``0..period-1``."""
+    if profile is RulesProfile.MASSIM2011 and period == 3:
+        r = rng.random(n)
+        return np.where(r > 0.66, 0, np.where(r < 0.33, 1, 2)).astype(np.intp)
+    return rng.integers(0, period, size=n).astype(np.intp)
+
+
+def phase_of_world_step(step: int, period: int, profile: RulesProfile) -> int:
+    """The phase whose cows move in world step ``step`` (perception ``step`` -> ``step+1``)."""
+    server_step = step + 1 if profile is RulesProfile.MASSIM2011 else step
+    return server_step % period
+
+
+# --- cow claims -----------------------------------------------------------------------------
+
+
+def cow_claims(
+    flat_board: npt.NDArray[np.uint8],
+    base: IntArray,
+    wanted: IntArray,
+    steps: IntArray,
+    profile: RulesProfile,
+) -> FloatArray:
+    """Probability (n, 9) of the cell each cow claims: its wanted move, or the blocked draw.
+
+    ``base`` is each cow's flat index on the padded board, ``wanted`` its preferred direction
+    from the weighted vector (0 = stay). Column 0 is "stays put"; a claim only says where
+    the cow tries to go, the move phase (:func:`first_claims`) decides who gets a cell.
+    """
+    n = len(wanted)
+    probs = np.zeros((n, N_MOVES))
+    target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
+    plain = (wanted == 0) | target_free
+    probs[np.flatnonzero(plain), wanted[plain]] = 1.0
+    blocked = np.flatnonzero(~plain)
+    if len(blocked):
+        probs[blocked] = blocked_draw(flat_board, base[blocked], steps, profile)
+    return probs
+
+
+def blocked_draw(
+    flat_board: npt.NDArray[np.uint8], base: IntArray, steps: IntArray, profile: RulesProfile
+) -> FloatArray:
+    """(n, 9) outcome probabilities of blocked cows' draws over free neighbours + skip."""
+    free = (flat_board[base[:, None] + steps[None, 1:]] & B.BLOCKING) == 0
+    share = 1.0 / (free.sum(axis=1) + 1.0)
+    probs = np.zeros((len(base), N_MOVES))
+    probs[:, 1:] = free * share[:, None]
+    probs[:, 0] = share
+    if profile is RulesProfile.MASSIM2011:
+        # A misspelt westward name matches no move: the cow stays.
+        probs[:, 0] += probs[:, WESTWARD].sum(axis=1)
+        probs[:, WESTWARD] = 0.0
+    return probs
+
+
+def sample_claims(probs: FloatArray, rng: np.random.Generator) -> IntArray:
+    """One direction per row of ``probs``; rows with a single certain outcome draw nothing."""
+    out = np.argmax(probs, axis=1).astype(np.intp)
+    uncertain = np.flatnonzero(probs.max(axis=1) < 1.0)
+    if len(uncertain):
+        cum = np.cumsum(probs[uncertain], axis=1)
+        u = rng.random(len(uncertain)) * cum[:, -1]
+        out[uncertain] = np.argmax(cum > u[:, None], axis=1)
+    return out
+
+
+def first_claims(keys: IntArray, rank: IntArray) -> IntArray:
+    """Indices into ``keys`` of the claimant with the lowest ``rank`` for each distinct key."""
+    if len(keys) <= 1:
+        return np.arange(len(keys))
+    order = np.lexsort((rank, keys))
+    k = keys[order]
+    first = np.ones(len(k), dtype=bool)
+    first[1:] = k[1:] != k[:-1]
+    return order[first]
+
+
+# --- agents ---------------------------------------------------------------------------------
+
+
+def agent_targets(
+    flat_board: npt.NDArray[np.uint8],
+    base: IntArray,
+    actions: IntArray,
+    failed: BoolArray,
+    steps: IntArray,
+) -> IntArray:
+    """Flat target cell per agent, or -1 where it stays (skip, failed, or cell not free)."""
+    target = base + steps[actions]
+    free = (flat_board[target] & B.BLOCKING) == 0
+    return np.where((actions != 0) & ~failed & free, target, -1)
+
+
+__all__ = [
+    "N_MOVES",
+    "WESTWARD",
+    "RulesProfile",
+    "agent_targets",
+    "blocked_draw",
+    "cow_claims",
+    "draw_cow_phases",
+    "first_claims",
+    "flat_steps",
+    "phase_of_world_step",
+    "sample_claims",
+]
