@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from fake_massim.config import WorldConfig
+from fake_massim.pacing import load_pacing
 from fake_massim.rules import RulesProfile
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import ConfigError, HerdteamError
@@ -78,6 +79,17 @@ def _parser() -> argparse.ArgumentParser:
         "--no-ping", action="store_true", help="do not answer pings (as the real server)"
     )
     ap.add_argument("--world-log", type=Path, help="write the world state per step (JSON lines)")
+    ap.add_argument(
+        "--pacing",
+        metavar="real|FILE",
+        help="spread each team's perceptions of a step as a real server does: 'real' for the "
+        "recorded spread of a real MASSIM server, or a JSON file with 'offsets_ms' rows",
+    )
+    ap.add_argument(
+        "--rules",
+        choices=[p.value for p in RulesProfile],
+        help="override the config's rules profile (massim2011: the real server's)",
+    )
     ap.add_argument("-v", "--verbose", action="store_true", help="log connections and steps")
     return ap
 
@@ -154,11 +166,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
-    overrides = {
+    overrides: dict[str, Any] = {
         k: v
         for k, v in (("steps", args.steps), ("simulations", args.simulations), ("seed", args.seed))
         if v is not None
     }
+    if args.rules is not None:
+        overrides["rules"] = RulesProfile(args.rules)
     try:
         config = load_any_config(args.config, **overrides)
         if args.only_team:
@@ -171,6 +185,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             start_wait=args.start_wait,
             step_timeout_ms=args.timeout_ms,
             world_log=args.world_log,
+            pacing=None if args.pacing is None else load_pacing(args.pacing),
+            pacing_seed=config.seed,
         )
         result = asyncio.run(_serve(config, options))
     except HerdteamError as exc:

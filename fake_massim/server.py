@@ -30,6 +30,7 @@ import numpy as np
 
 from fake_massim.config import WorldConfig
 from fake_massim.core import World, simulation_rng
+from fake_massim.pacing import Pacing
 from herdteam.errors import FrameTooLarge, ProtocolError
 from herdteam.protocol.codec import decode_agent_message, encode
 from herdteam.protocol.framing import FrameBuffer, frame
@@ -48,6 +49,44 @@ from herdteam.protocol.messages import (
 )
 
 log = logging.getLogger("fake_massim")
+
+
+class DropLog:
+    """Logs the first few events of each kind per window, then one summary per window.
+
+    A flood of bad clients (thousands of connect/garbage/drop cycles) must not flood the
+    log: each kind ("dropped: flooding", "bad frame", ...) gets ``burst`` lines per
+    ``window`` seconds; the rest is counted and summarised when the window ends or at
+    :meth:`flush`.
+    """
+
+    def __init__(self, burst: int = 5, window: float = 10.0) -> None:
+        self.burst, self.window = burst, window
+        self._start = time.monotonic()
+        self._seen: dict[str, int] = {}
+        self._level: dict[str, int] = {}
+
+    def event(self, kind: str, level: int, message: str, *args: object) -> None:
+        now = time.monotonic()
+        if now - self._start >= self.window:
+            self.flush()
+            self._start = now
+        n = self._seen.get(kind, 0) + 1
+        self._seen[kind] = n
+        self._level[kind] = max(level, self._level.get(kind, logging.NOTSET))
+        if n <= self.burst:
+            log.log(level, message, *args)
+
+    def flush(self) -> None:
+        """Summarise what the window held back."""
+        for kind, n in sorted(self._seen.items()):
+            if n > self.burst:
+                log.log(
+                    self._level[kind],
+                    "%d more like that in %.0f s: %s", n - self.burst, self.window, kind,
+                )
+        self._seen.clear()
+        self._level.clear()
 
 
 def now_ms() -> int:
@@ -70,6 +109,8 @@ class ServerOptions:
     step_timeout_ms: int | None = None  # None: the config's
     grace_ms: int | None = None
     world_log: Path | None = None
+    pacing: Pacing | None = None  # spread each team's perceptions as a real server does
+    pacing_seed: int = 0
 
 
 @dataclass(slots=True)
@@ -126,9 +167,12 @@ class MatchResult:
 class _Client:
     """One TCP connection; sends never block the match (a slow reader gets dropped)."""
 
-    def __init__(self, writer: asyncio.StreamWriter, limit: int) -> None:
+    def __init__(
+        self, writer: asyncio.StreamWriter, limit: int, drops: DropLog | None = None
+    ) -> None:
         self.writer = writer
         self.limit = limit
+        self.drops = drops or DropLog()
         self.stalled = False  # dropped because it stopped reading
         peer = writer.get_extra_info("peername")
         self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
@@ -143,7 +187,10 @@ class _Client:
             self.closed = True
             return False
         if transport.get_write_buffer_size() > self.limit:
-            log.warning("%s (%s) stopped reading; dropping it", self.peer, self.account)
+            self.drops.event(
+                "dropped: stopped reading", logging.WARNING,
+                "%s (%s) stopped reading; dropping it", self.peer, self.account,
+            )
             self.stalled = True
             self.close()
             return False
@@ -163,6 +210,7 @@ class _StepState:
     done: asyncio.Future[None]
     request_ids: dict[str, str] = field(default_factory=dict)  # account -> id asked
     actions: dict[str, Direction] = field(default_factory=dict)
+    unsent: int = 0  # perceptions still held back by the pacing
 
     def finish(self) -> None:
         if not self.done.done():
@@ -187,6 +235,8 @@ class MatchServer:
         self._step: _StepState | None = None
         self._counter = 0  # the per-account message id counter (same for every account)
         self._tasks: set[asyncio.Task[None]] = set()
+        self._pacing_rng = np.random.default_rng([self.options.pacing_seed, 0x9ACE])
+        self.drops = DropLog()
         self.world: World | None = None
 
     @property
@@ -203,21 +253,27 @@ class MatchServer:
     async def start(self) -> int:
         """Listen; returns the port (useful with port 0)."""
         self._server = await asyncio.start_server(
-            self._on_connect, self.options.host, self.options.port, limit=1 << 16
+            self._accept, self.options.host, self.options.port, limit=1 << 16
         )
         port: int = self._server.sockets[0].getsockname()[1]
         log.info("listening on %s:%d", self.options.host, port)
         return port
 
     async def close(self) -> None:
-        for client in list(self.clients.values()):
-            client.close()
+        """Stop listening, close every connection and wait for their tasks to end."""
         if self._server is not None:
             self._server.close()
+        for client in list(self.clients.values()):
+            client.close()
+        tasks = list(self._tasks)
+        for task in tasks:
+            task.cancel()
+        if tasks:
+            await asyncio.gather(*tasks, return_exceptions=True)
+        if self._server is not None:
             with contextlib.suppress(Exception):
                 await self._server.wait_closed()
-        for task in list(self._tasks):
-            task.cancel()
+        self.drops.flush()
 
     def drop(self, username: str) -> bool:
         """Close an account's connection (for fault-injection tests and operators)."""
@@ -293,18 +349,18 @@ class MatchServer:
         loop = asyncio.get_running_loop()
         state = _StepState(loop.create_future())
         self._step = state
-        deadline = now_ms() + self.timeout_ms
+        delays = self._pacing_delays(world)
         for agent in world.agents:
-            client = self.clients.get(agent.username)
-            if client is None:
-                continue
-            p = world.perception(agent.index, deadline)
-            if p.request_id != request_id:  # the core counts steps, we count messages
-                p = dataclasses.replace(p, request_id=request_id)
-            if client.send(encode(RequestAction(p, now_ms()))):
-                state.request_ids[agent.username] = request_id
+            if delays is None or delays[agent.index] <= 0:
+                self._send_request(state, world, agent.index, request_id)
+            else:
+                state.unsent += 1
+                loop.call_later(
+                    delays[agent.index], self._send_held, state, world, agent.index, request_id
+                )
         self._check_done(state)
-        wait = (self.timeout_ms + self.grace_ms) / 1000.0
+        last = 0.0 if delays is None else float(delays.max())
+        wait = last + (self.timeout_ms + self.grace_ms) / 1000.0
         timer = loop.call_later(wait, state.finish)
         try:
             await state.done
@@ -319,7 +375,40 @@ class MatchServer:
         world.step(actions)
         self.result.steps += 1
 
+    def _pacing_delays(self, world: World) -> np.ndarray | None:
+        """Seconds to hold back each agent's perception this step (None: send at once)."""
+        pacing = self.options.pacing
+        if pacing is None:
+            return None
+        delays = np.zeros(len(world.agents))
+        for t, team in enumerate(self.config.teams):
+            members = [a.index for a in world.agents if a.team == t]
+            delays[members] = pacing.draw(self._pacing_rng, team.size)
+        return delays
+
+    def _send_request(self, state: _StepState, world: World, index: int, request_id: str) -> None:
+        agent = world.agents[index]
+        client = self.clients.get(agent.username)
+        if client is None:
+            return
+        # As the real server: the deadline is this message's own timestamp plus the timeout.
+        sent = now_ms()
+        p = world.perception(index, sent + self.timeout_ms)
+        if p.request_id != request_id:  # the core counts steps, we count messages
+            p = dataclasses.replace(p, request_id=request_id)
+        if client.send(encode(RequestAction(p, sent))):
+            state.request_ids[agent.username] = request_id
+
+    def _send_held(self, state: _StepState, world: World, index: int, request_id: str) -> None:
+        state.unsent -= 1
+        if state.done.done():
+            return
+        self._send_request(state, world, index, request_id)
+        self._check_done(state)
+
     def _check_done(self, state: _StepState) -> None:
+        if state.unsent:
+            return  # the pacing still holds perceptions back
         for name in state.request_ids:
             if name not in state.actions and name in self.clients:
                 return  # still waiting for someone connected
@@ -350,22 +439,28 @@ class MatchServer:
 
     # --- connections --------------------------------------------------------------------
 
+    def _accept(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        # A plain callback that owns the connection's task: handed a coroutine instead,
+        # asyncio (3.11) would call task.exception() on a task cancelled before it ran
+        # and log a CancelledError traceback at shutdown.
+        task = asyncio.get_running_loop().create_task(self._on_connect(reader, writer))
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
     async def _on_connect(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        task = asyncio.current_task()
-        if task is not None:
-            self._tasks.add(task)
-        client = _Client(writer, self.options.max_write_buffer)
+        client = _Client(writer, self.options.max_write_buffer, self.drops)
         try:
             await self._serve(client, reader)
         except (ConnectionError, OSError) as exc:
-            log.info("%s (%s): connection error: %s", client.peer, client.account, exc)
+            self.drops.event(
+                "connection error", logging.INFO,
+                "%s (%s): connection error: %s", client.peer, client.account, exc,
+            )
         except asyncio.CancelledError:
-            pass  # the server is closing: end this connection quietly (a top-level task)
+            pass  # the server is closing: end this connection quietly
         finally:
             self._forget(client)
             client.close()
-            if task is not None:
-                self._tasks.discard(task)
 
     async def _serve(self, client: _Client, reader: asyncio.StreamReader) -> None:
         buf = FrameBuffer(self.options.max_frame)
@@ -376,7 +471,10 @@ class MatchServer:
             try:
                 chunk = await asyncio.wait_for(reader.read(65536), timeout)
             except TimeoutError:
-                log.info("%s: no authentication within %.1f s; dropped", client.peer, timeout)
+                self.drops.event(
+                    "dropped: no authentication", logging.INFO,
+                    "%s: no authentication within %.1f s; dropped", client.peer, timeout,
+                )
                 self.result.dropped_clients += 1
                 return
             if not chunk:
@@ -384,14 +482,20 @@ class MatchServer:
             try:
                 frames = buf.feed(chunk)
             except FrameTooLarge:
-                log.warning("%s (%s): oversize frame; dropped", client.peer, client.account)
+                self.drops.event(
+                    "dropped: oversize frame", logging.WARNING,
+                    "%s (%s): oversize frame; dropped", client.peer, client.account,
+                )
                 self.result.dropped_clients += 1
                 return
             window_frames += len(frames)
             if time.monotonic() - window_start >= 1.0:
                 window_start, window_frames = time.monotonic(), len(frames)
             if window_frames > self.options.max_frames_per_second:
-                log.warning("%s (%s): flooding; dropped", client.peer, client.account)
+                self.drops.event(
+                    "dropped: flooding", logging.WARNING,
+                    "%s (%s): flooding; dropped", client.peer, client.account,
+                )
                 self.result.dropped_clients += 1
                 return
             for data in frames:
@@ -402,12 +506,18 @@ class MatchServer:
             msg = decode_agent_message(data)
         except ProtocolError as exc:
             self.result.bad_frames += 1
-            log.info("%s (%s): ignored a bad frame: %s", client.peer, client.account, exc.reason)
+            self.drops.event(
+                "bad frame", logging.INFO,
+                "%s (%s): ignored a bad frame: %s", client.peer, client.account, exc.reason,
+            )
             return
         if isinstance(msg, AuthRequest):
             self._on_auth(client, msg)
         elif client.account is None:
-            log.info("%s: %s before authentication; ignored", client.peer, type(msg).__name__)
+            self.drops.event(
+                "message before authentication", logging.INFO,
+                "%s: %s before authentication; ignored", client.peer, type(msg).__name__,
+            )
         elif isinstance(msg, Action):
             self._on_action(client, msg)
         elif isinstance(msg, Ping) and self.options.ping:
@@ -418,7 +528,10 @@ class MatchServer:
             return  # already logged in on this connection
         known = self.accounts.get(msg.username)
         if known is None or known[1].password != msg.password:
-            log.info("%s: authentication failed for %r", client.peer, msg.username)
+            self.drops.event(
+                "authentication failed", logging.INFO,
+                "%s: authentication failed for %r", client.peer, msg.username,
+            )
             client.send(encode(AuthResponse(AuthResult.FAIL, now_ms())))
             client.close()
             return

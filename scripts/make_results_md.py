@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _docs import replace_block as _replace_block
 from _machine import machine
 
 from herdteam.experiments.compare import load_results, table3_markdown
@@ -29,10 +29,7 @@ FIGURES = ROOT / "docs" / "figures"
 
 
 def replace_block(text: str, name: str, body: str) -> str:
-    pattern = re.compile(rf"(<!-- BEGIN {name} -->\n).*?(<!-- END {name} -->)", re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"docs/results.md has no '{name}' block markers")
-    return pattern.sub(lambda m: m.group(1) + body.rstrip() + "\n" + m.group(2), text)
+    return _replace_block(text, name, body, "docs/results.md")
 
 
 def herding_blocks(folder: Path) -> dict[str, str]:

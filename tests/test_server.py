@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import asyncio
+import itertools
+import json
+import logging
 from collections.abc import Awaitable, Callable
 from typing import Any
 
+import numpy as np
 import pytest
 
 from fake_massim.launch import spawn_server
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.protocol.codec import encode
+from herdteam.protocol.framing import frame
 from herdteam.protocol.messages import (
+    AuthRequest,
     AuthResponse,
     AuthResult,
     Bye,
@@ -393,3 +399,196 @@ def test_serves_the_real_2008_server_config(transcripts: Any) -> None:
     assert result.steps == 6 and len(logs) == 12
     first = next(m for m in logs[0] if isinstance(m, RequestAction)).perception
     assert first.position == (6, 35)  # participant1's start, as in the recordings
+
+
+def test_drop_log_keeps_a_burst_per_kind_and_summarises_the_rest(caplog: Any) -> None:
+    from fake_massim.server import DropLog
+
+    drops = DropLog(burst=3, window=60.0)
+    with caplog.at_level(logging.INFO, logger="fake_massim"):
+        for i in range(100):
+            drops.event("dropped: flooding", logging.WARNING, "client %d flooding; dropped", i)
+        drops.event("bad frame", logging.INFO, "a bad frame")
+        drops.flush()
+    lines = [r.getMessage() for r in caplog.records]
+    assert lines[:3] == [f"client {i} flooding; dropped" for i in range(3)]
+    assert "a bad frame" in lines
+    assert "97 more like that in 60 s: dropped: flooding" in lines
+    assert len(lines) == 5
+
+
+async def _flood(port: int, stop: asyncio.Event, counts: dict[str, int]) -> None:
+    """Bad clients in a loop until ``stop``: idle, garbage, endless-frame, wrong-password."""
+    idle: list[asyncio.StreamWriter] = []
+    kinds = ("idle", "garbage", "endless", "password")
+    n = 0
+    while not stop.is_set():
+        kind = kinds[n % len(kinds)]
+        n += 1
+        try:
+            r, w = await asyncio.open_connection(HOST, port)
+        except OSError:
+            await asyncio.sleep(0.01)
+            continue
+        counts[kind] = counts.get(kind, 0) + 1
+        if kind == "idle":
+            idle.append(w)
+            if len(idle) > 50:
+                idle.pop(0).close()
+        elif kind == "garbage":
+            w.write(b"\x00this is <not xml\x00" * 3)
+        elif kind == "endless":
+            w.write(b"<" * 80_000)  # never terminated: an oversize frame
+        else:
+            w.write(frame(encode(AuthRequest("red1", "wrong"))))
+        await asyncio.sleep(0.002)
+    for w in idle:
+        w.close()
+
+
+def test_a_flood_of_bad_clients_neither_floods_the_log_nor_breaks_shutdown(caplog: Any) -> None:
+    config = small_config(steps=120, teams=1, team_size=1, step_timeout_ms=1000, grace_ms=100)
+    handler_calls: list[dict[str, Any]] = []
+
+    async def main() -> tuple[MatchResult, list, dict[str, int]]:
+        asyncio.get_running_loop().set_exception_handler(
+            lambda loop, ctx: handler_calls.append(ctx)
+        )
+        server, port, task = await serve(config, auth_timeout=0.2, max_frame=65536)
+        good = clients_for(config, port)[0]
+        stop = asyncio.Event()
+        counts: dict[str, int] = {}
+        flooder = asyncio.create_task(_flood(port, stop, counts))
+        await asyncio.sleep(0.3)  # the flood is running before the good client comes
+
+        async def slow_player() -> list:
+            got = []
+            await good.connect()
+            while (msg := await good.next()) is not None:
+                got.append(msg)
+                if isinstance(msg, RequestAction):
+                    await asyncio.sleep(0.01)  # a slow match: the flood has time to hit
+                    good.act(msg.perception.request_id, Direction.EAST)
+            return got
+
+        got = await slow_player()
+        result = await task  # the server closes while bad clients are still connected
+        stop.set()
+        await flooder
+        await asyncio.sleep(0.1)
+        return result, got, counts
+
+    with caplog.at_level(logging.INFO, logger="fake_massim"):
+        result, got, counts = run(main())
+    assert sum(isinstance(m, RequestAction) for m in got) == 120
+    assert result.missed_actions == 0
+    bad = sum(counts.values())
+    assert bad > 200 and result.dropped_clients > 50, (counts, result.dropped_clients)
+    records = [r for r in caplog.records if r.name == "fake_massim"]
+    # A burst of 5 per kind per 10 s window, plus one summary per kind and window.
+    assert len(records) < 80, len(records)
+    assert any("more like that" in r.getMessage() for r in records)
+    assert not handler_calls, handler_calls
+    assert not any(r.exc_info for r in caplog.records)
+
+
+@pytest.mark.slow
+def test_the_cli_shuts_down_cleanly_with_bad_clients_still_connected(tmp_path: Any) -> None:
+    from fake_massim.tomlconfig import config_to_toml
+
+    config = small_config(steps=150, teams=1, team_size=1, step_timeout_ms=500, grace_ms=50)
+    path = tmp_path / "small.toml"
+    path.write_text(config_to_toml(config))
+    proc, port = spawn_server(path, "--json", "-v")
+
+    async def main() -> dict[str, int]:
+        stop = asyncio.Event()
+        counts: dict[str, int] = {}
+        flooder = asyncio.create_task(_flood(port, stop, counts))
+        good = clients_for(config, port)[0]
+        await good.connect()
+        while (msg := await good.next()) is not None:
+            if isinstance(msg, RequestAction):
+                await asyncio.sleep(0.01)  # a slow match: the flood has time to hit
+                good.act(msg.perception.request_id, Direction.EAST)
+        # The server is exiting now; keep hammering it until its port is gone.
+        for _ in range(100):
+            if proc.poll() is not None:
+                break
+            await asyncio.sleep(0.02)
+        stop.set()
+        await flooder
+        return counts
+
+    try:
+        counts = run(main())
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err[-2000:]
+    assert json.loads(out)["steps"] == 150
+    assert sum(counts.values()) > 100
+    for bad in ("Traceback", "CancelledError", "Exception in callback", "exception was never"):
+        assert bad not in err, err[-3000:]
+    assert len(err.splitlines()) < 150  # -v: connections and steps, throttled
+
+
+def test_pacing_spreads_a_teams_perceptions_like_the_recording(tmp_path: Any) -> None:
+    from fake_massim.pacing import load_pacing
+
+    spread = tmp_path / "pacing.json"
+    spread.write_text(json.dumps({"offsets_ms": [[0, 60, 120], [120, 0, 60]]}))
+    pacing = load_pacing(str(spread))
+    config = small_config(steps=12, teams=1, team_size=3, step_timeout_ms=1000, grace_ms=50)
+
+    async def main() -> list[list[tuple[float, int, int]]]:
+        server, port, task = await serve(config, pacing=pacing)
+        clients = clients_for(config, port)
+        loop = asyncio.get_running_loop()
+        seen: list[list[tuple[float, int, int]]] = [[] for _ in clients]
+
+        async def play(i: int, c: Client) -> None:
+            await c.connect()
+            while (msg := await c.next()) is not None:
+                if isinstance(msg, RequestAction):
+                    p = msg.perception
+                    seen[i].append((loop.time(), msg.timestamp, p.deadline))
+                    c.act(p.request_id)  # answer at once: the step must still wait for all
+
+        await asyncio.gather(*(play(i, c) for i, c in enumerate(clients)))
+        await task
+        return seen
+
+    seen = run(main())
+    assert all(len(s) == 12 for s in seen)
+    for step in range(12):
+        arrivals = sorted(s[step][0] for s in seen)
+        gaps = [b - a for a, b in itertools.pairwise(arrivals)]
+        assert all(0.03 < g < 0.11 for g in gaps), (step, gaps)  # 60 ms apart, as drawn
+        for _, stamp, deadline in (s[step] for s in seen):
+            assert deadline == stamp + 1000  # each its own timestamp plus the timeout
+
+
+def test_the_bundled_real_pacing_is_what_the_recording_says() -> None:
+    from fake_massim.pacing import load_pacing
+
+    pacing = load_pacing("real")
+    spreads = pacing.offsets.max(axis=1) * 1000
+    assert pacing.offsets.shape == (700, 6)
+    assert 4 < float(np.median(spreads)) < 12  # median 7 ms apart
+    assert 900 < float(spreads.max()) < 1300  # at most 1.1 s
+    rng = np.random.default_rng(1)
+    assert pacing.draw(rng, 6).shape == (6,) and pacing.draw(rng, 9).shape == (9,)
+
+
+def test_bad_pacing_files_are_config_errors(tmp_path: Any) -> None:
+    from fake_massim.pacing import load_pacing
+    from herdteam.errors import ConfigError
+
+    for text in ("{", '{"offsets_ms": []}', '{"offsets_ms": [[1, -2]]}', '{"x": 1}'):
+        (tmp_path / "p.json").write_text(text)
+        with pytest.raises(ConfigError):
+            load_pacing(str(tmp_path / "p.json"))
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_pacing(str(tmp_path / "missing.json"))
