@@ -1,6 +1,7 @@
 """``fake-massim``: serve one match of the 2008 scenario on loopback.
 
     fake-massim --config map2008 [--port 12300] [--host 127.0.0.1] [--json]
+    fake-massim fidelity TRACE... [--json] [--rules massim2011|protocol2008]
 
 The config is one of ours (TOML) or a real MASSIM server config (XML, e.g.
 ``../shared/reference/massim2008-conf/serverconfig.xml``). The match starts when every
@@ -19,9 +20,12 @@ import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from fake_massim.config import WorldConfig
 from fake_massim.configs import load_any_config
+from fake_massim.pacing import load_pacing
+from fake_massim.rules import RulesProfile
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import ConfigError, HerdteamError
 
@@ -68,8 +72,49 @@ def _parser() -> argparse.ArgumentParser:
         "--no-ping", action="store_true", help="do not answer pings (as the real server)"
     )
     ap.add_argument("--world-log", type=Path, help="write the world state per step (JSON lines)")
+    ap.add_argument(
+        "--pacing",
+        metavar="real|FILE",
+        help="spread each team's perceptions of a step as a real server does: 'real' for the "
+        "recorded spread of a real MASSIM server, or a JSON file with 'offsets_ms' rows",
+    )
+    ap.add_argument(
+        "--rules",
+        choices=[p.value for p in RulesProfile],
+        help="override the config's rules profile (massim2011: the real server's)",
+    )
     ap.add_argument("-v", "--verbose", action="store_true", help="log connections and steps")
     return ap
+
+
+def _fidelity_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="fake-massim fidelity",
+        description="replay real-server world traces through fake_massim's rules and report "
+        "how well they agree",
+    )
+    ap.add_argument("traces", nargs="+", type=Path, help="world traces (*.jsonl or *.jsonl.gz)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument(
+        "--rules",
+        choices=[p.value for p in RulesProfile],
+        default=RulesProfile.MASSIM2011.value,
+        help="the rules profile to check (default massim2011)",
+    )
+    return ap
+
+
+def fidelity_main(argv: Sequence[str]) -> int:
+    from fake_massim.fidelity import check_traces, format_report
+
+    args = _fidelity_parser().parse_args(argv)
+    try:
+        report = check_traces(args.traces, RulesProfile(args.rules))
+    except HerdteamError as exc:
+        print(f"fake-massim fidelity: error: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps(report) if args.json else format_report(report))
+    return 0
 
 
 def format_result(result: MatchResult) -> str:
@@ -106,16 +151,21 @@ async def _serve(config: WorldConfig, options: ServerOptions) -> MatchResult:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["fidelity"]:
+        return fidelity_main(argv[1:])
     args = _parser().parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
-    overrides = {
+    overrides: dict[str, Any] = {
         k: v
         for k, v in (("steps", args.steps), ("simulations", args.simulations), ("seed", args.seed))
         if v is not None
     }
+    if args.rules is not None:
+        overrides["rules"] = RulesProfile(args.rules)
     try:
         config = load_any_config(args.config, **overrides)
         if args.only_team:
@@ -128,6 +178,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             start_wait=args.start_wait,
             step_timeout_ms=args.timeout_ms,
             world_log=args.world_log,
+            pacing=None if args.pacing is None else load_pacing(args.pacing),
+            pacing_seed=config.seed,
         )
         result = asyncio.run(_serve(config, options))
     except HerdteamError as exc:

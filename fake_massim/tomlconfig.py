@@ -3,7 +3,7 @@
 Layout (every key optional unless noted; unknown keys are refused)::
 
     name = "scenario1"
-    steps = 50000            # line_of_sight, p_fail, p_distort, cow_period, scoring,
+    steps = 50000            # line_of_sight, p_fail, p_distort, cow_period, scoring, rules,
     seed = 1                 # step_timeout_ms, grace_ms, simulations: WorldConfig fields
 
     [cow_weights]            # CowWeights fields: agent, cow_attract, cow_scare, empty,
