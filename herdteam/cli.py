@@ -2,7 +2,7 @@
 
 Subcommands: ``replay`` (recorded sessions), ``run`` (play against a server), ``match``
 (a local match against the bundled fake server), ``experiment`` (the paper's
-experiments) and ``plot``. Every expected failure is a
+experiments), ``plot`` and ``view`` (a game as an HTML page). Every expected failure is a
 :class:`~herdteam.errors.HerdteamError`, printed as one line; exit codes: 0 ok,
 1 the command failed, 2 bad usage, 130 interrupted.
 """
@@ -77,8 +77,10 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 def _optional_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Subcommands of the later layers; each module adds its own parser."""
     from herdteam import commands
+    from herdteam.view.cli import add_view_parser
 
     commands.add_parsers(sub)
+    add_view_parser(sub)
 
 
 def build_parser() -> argparse.ArgumentParser:

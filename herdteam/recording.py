@@ -11,9 +11,12 @@ then one object per frame or event::
     {"t": 1797131034066.0, "dir": "recv", "conn": 1, "xml": "<?xml ..."}
     {"t": ..., "dir": "sent", "conn": 1, "b64": "..."}    # a frame that is not UTF-8
     {"t": ..., "event": "connect", "conn": 2, "detail": "127.0.0.1:12300"}
+    {"t": ..., "annotate": 1, "step": 12, "behaviour": "group_herding",
+     "target": [14, 60], "herd": ["3", "17"]}               # optional, see Annotation
 
 ``t`` is wall-clock epoch milliseconds (null when unknown, e.g. imported ``.sent``
-frames). Raw recordings as in ``shared/transcripts`` (``<account>.conn<n>.recv``,
+frames). A recording may be gzip-compressed (``.session.jsonl.gz``); the reader
+unpacks it. Raw recordings as in ``shared/transcripts`` (``<account>.conn<n>.recv``,
 ``.sent``, ``.recvchunks``) are imported into the same :class:`Session` shape.
 """
 
@@ -24,7 +27,8 @@ import json
 import os
 import re
 import time
-from collections.abc import Iterator
+import zlib
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -63,6 +67,38 @@ class Event:
 
 Entry = Frame | Event
 
+#: Version of the annotation line this code writes and reads.
+ANNOTATION_VERSION = 1
+#: The behaviour names an annotation uses: the paper's six (``Behaviour`` names, lower case).
+BEHAVIOUR_NAMES: tuple[str, ...] = (
+    "solo_herding",
+    "group_herding",
+    "solo_following",
+    "group_following",
+    "solo_transferring",
+    "group_transferring",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class Annotation:
+    """What one agent's policy was doing at one step; optional, for viewers.
+
+    A line ``{"annotate": 1, "step": N, ...}`` in the agent's own recording. Every field
+    but ``step`` may be missing: ``behaviour`` (one of :data:`BEHAVIOUR_NAMES`, or any
+    other name a policy uses), ``target`` (the cell it drives the herd to, e.g. its
+    corral entrance) and ``herd`` (ids of the cows it works on). It holds until the
+    agent's next annotation. ``position`` is the number of entries read before it, which
+    places it among the frames (and so in its simulation).
+    """
+
+    step: int
+    behaviour: str | None = None
+    target: tuple[int, int] | None = None
+    herd: tuple[str, ...] = ()
+    time_ms: float | None = None
+    position: int = 0
+
 
 @dataclass(slots=True)
 class Session:
@@ -72,6 +108,8 @@ class Session:
     entries: list[Entry] = field(default_factory=list)
     source: str = ""
     truncated: str = ""  # why the end of the file was unusable ("" if it was fine)
+    annotations: list[Annotation] = field(default_factory=list)
+    skipped: int = 0  # annotation lines of a newer version, left out
 
     def frames(self, way: Way | None = None) -> Iterator[Frame]:
         for e in self.entries:
@@ -111,6 +149,24 @@ class SessionWriter:
     def event(self, kind: str, conn: int, detail: str = "", time_ms: float | None = None) -> None:
         self._write({"t": _now(time_ms), "event": kind, "conn": conn, "detail": detail})
 
+    def annotation(
+        self,
+        step: int,
+        behaviour: str | None = None,
+        target: tuple[int, int] | None = None,
+        herd: Sequence[str] = (),
+        time_ms: float | None = None,
+    ) -> None:
+        """Record what the policy was doing at ``step`` (see :class:`Annotation`)."""
+        rec: dict[str, Any] = {"t": _now(time_ms), "annotate": ANNOTATION_VERSION, "step": step}
+        if behaviour is not None:
+            rec["behaviour"] = behaviour
+        if target is not None:
+            rec["target"] = [int(target[0]), int(target[1])]
+        if herd:
+            rec["herd"] = [str(c) for c in herd]
+        self._write(rec)
+
     def _write(self, rec: dict[str, Any]) -> None:
         if self._fh is None:
             raise RecordingError(f"recording {self.path} is closed")
@@ -139,7 +195,7 @@ def _now(time_ms: float | None) -> float:
 def read_session(path: Path) -> Session:
     """Read a ``.session.jsonl`` recording; RecordingError if it is not one."""
     path = Path(path)
-    raw = _read_bytes(path)
+    raw = read_bytes(path)
     lines = raw.split(b"\n")
     tail = lines.pop() if lines else b""
     session = Session(account="", source=str(path))
@@ -154,12 +210,88 @@ def read_session(path: Path) -> Session:
         raise RecordingError(f"{path}: unsupported recording version {header.get('version')!r}")
     session.account = str(header.get("account", ""))
     for number, line in enumerate(lines[1:], start=2):
-        if line.strip():
-            session.entries.append(_entry(path, number, _json_line(path, number, line)))
+        if not line.strip():
+            continue
+        rec = _json_line(path, number, line)
+        if isinstance(rec, dict) and "annotate" in rec:
+            _annotation(session, f"{path}:{number}", rec)
+        else:
+            session.entries.append(_entry(path, number, rec))
     return session
 
 
-def _read_bytes(path: Path) -> bytes:
+def _annotation(session: Session, where: str, rec: dict[str, Any]) -> None:
+    version = rec["annotate"]
+    if not isinstance(version, int) or version < 1:
+        raise RecordingError(f"{where}: 'annotate' must be a version number")
+    if version > ANNOTATION_VERSION:
+        session.skipped += 1  # a newer writer's line: tolerated, not understood
+        return
+    try:
+        step = rec["step"]
+        if isinstance(step, bool) or not isinstance(step, int):
+            raise TypeError("'step' must be an integer")
+        behaviour = rec.get("behaviour")
+        target = rec.get("target")
+        herd = rec.get("herd", [])
+        if not isinstance(herd, list):
+            raise TypeError("'herd' must be a list of cow ids")
+        t = rec.get("t")
+        session.annotations.append(
+            Annotation(
+                step=step,
+                behaviour=None if behaviour is None else str(behaviour),
+                target=None if target is None else (int(target[0]), int(target[1])),
+                herd=tuple(str(c) for c in herd),
+                time_ms=float(t) if isinstance(t, int | float) else None,
+                position=len(session.entries),
+            )
+        )
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise RecordingError(f"{where}: bad annotation line ({exc})") from None
+
+
+GZIP_MAGIC = b"\x1f\x8b"
+
+
+def _gunzip(path: Path, data: bytes) -> bytes:
+    """Unpack a gzip file (all members). A cut-off file gives what could be unpacked,
+    so the reader then sees an incomplete last line and says so."""
+    out: list[bytes] = []
+    while data:
+        unpacker = zlib.decompressobj(wbits=31)
+        try:
+            out.append(unpacker.decompress(data))
+        except zlib.error as exc:
+            raise RecordingError(f"{path}: not a readable gzip file ({exc})") from None
+        if not unpacker.eof:
+            break
+        data = unpacker.unused_data
+    return b"".join(out)
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes, unpacked if it is gzip."""
+    data = _read_raw(path)
+    return _gunzip(path, data) if data.startswith(GZIP_MAGIC) else data
+
+
+def head_of_file(path: Path, size: int = 4096) -> bytes:
+    """About the first ``size`` bytes of a file, unpacked if it is gzip (to tell kinds apart)."""
+    try:
+        with Path(path).open("rb") as fh:
+            head = fh.read(size)
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot read ({exc.strerror})") from None
+    if not head.startswith(GZIP_MAGIC):
+        return head
+    try:
+        return zlib.decompressobj(wbits=31).decompress(head)
+    except zlib.error as exc:
+        raise RecordingError(f"{path}: not a readable gzip file ({exc})") from None
+
+
+def _read_raw(path: Path) -> bytes:
     try:
         return path.read_bytes()
     except FileNotFoundError:
@@ -234,7 +366,7 @@ def import_raw(recv_path: Path, *, all_connections: bool = False) -> Session:
 
 
 def _split_stream(path: Path, session: Session) -> list[bytes]:
-    data = _read_bytes(path)
+    data = read_bytes(path)
     parts = data.split(b"\x00")
     tail = parts.pop()
     if tail.strip():
@@ -315,9 +447,7 @@ def load_any(path: Path, *, all_connections: bool = False) -> Session:
         raise RecordingError(f"{path}: is a directory, expected a recording or a .recv file")
     if not path.exists():
         raise RecordingError(f"{path}: no such file")
-    with path.open("rb") as fh:
-        head = fh.read(64)
-    if head.lstrip().startswith(b"{"):
+    if head_of_file(path).lstrip().startswith(b"{"):
         return read_session(path)
     return import_raw(path, all_connections=all_connections)
 

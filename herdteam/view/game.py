@@ -1,0 +1,114 @@
+"""What the viewer shows: one simulation as per-step arrays, whatever it was recorded from.
+
+Every input (a fake_massim world log, a real server's world trace, our team's session
+recordings, a raw stream) is turned into a :class:`Game`; the page and the PNG frames are
+drawn from it. Frame ``t`` is the world as the agents perceive step ``t`` (world logs and
+traces: the state after ``t`` steps; 0 is the initial placement).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+import numpy.typing as npt
+
+from fake_massim.config import Rect
+
+Cell = tuple[int, int]
+PosArray = npt.NDArray[np.int16]  # (frames, entities, 2); -1 where not shown
+ABSENT = -1
+UNKNOWN_SCORE = -1
+
+
+class SourceKind(Enum):
+    """The kinds of input ``herdteam view`` reads."""
+
+    WORLD_LOG = "fake_massim world log"
+    WORLD_TRACE = "real-server world trace"
+    TEAM_SESSIONS = "team session recordings"
+    RAW_STREAM = "raw real-server stream"
+
+
+@dataclass(frozen=True, slots=True)
+class AgentSlot:
+    name: str
+    team: int  # 0 or 1: index into Game.teams (and the team's colour)
+
+
+@dataclass(frozen=True, slots=True)
+class AgentNote:
+    """An annotation change: from ``step`` on (until the slot's next note) the agent at
+    ``slot`` does ``behaviour`` (index into Game.behaviours, -1 none) towards ``target``
+    on the cows ``herd`` (indices into Game.cow_ids)."""
+
+    step: int
+    slot: int
+    behaviour: int
+    target: Cell | None
+    herd: tuple[int, ...]
+
+
+@dataclass(slots=True)
+class Game:
+    title: str
+    kind: SourceKind
+    width: int
+    height: int
+    teams: tuple[str, str]
+    corrals: tuple[Rect | None, Rect | None]  # per team; None where unknown
+    obstacles: tuple[Cell, ...]
+    agents: tuple[AgentSlot, ...]
+    cow_ids: tuple[str, ...]
+    agent_pos: PosArray  # (frames, agents, 2)
+    cow_pos: PosArray  # (frames, cows, 2)
+    scores: npt.NDArray[np.int32]  # (frames, 2); UNKNOWN_SCORE where not known
+    # first frame each cell was seen ([y, x]; -1: never); None: the whole world is known
+    first_seen: npt.NDArray[np.int32] | None = None
+    behaviours: tuple[str, ...] = ()
+    notes: list[AgentNote] = field(default_factory=list)
+    simulations: int = 1  # how many the input held (this is one of them)
+    warnings: list[str] = field(default_factory=list)  # e.g. a truncated recording
+
+    @property
+    def frames(self) -> int:
+        return int(self.agent_pos.shape[0])
+
+    def positions(self) -> PosArray:
+        """Agents then cows, (frames, entities, 2): the order the page's stream uses."""
+        return np.concatenate([self.agent_pos, self.cow_pos], axis=1)
+
+    def notes_at(self, frame: int) -> dict[int, AgentNote]:
+        """The note in force for each agent slot at ``frame``."""
+        current: dict[int, AgentNote] = {}
+        for note in self.notes:
+            if note.step <= frame:
+                current[note.slot] = note
+        return current
+
+
+def check_game(game: Game) -> None:
+    """Raise RecordingError unless every shown position is on the grid."""
+    from herdteam.errors import RecordingError
+
+    for what, pos in (("agent", game.agent_pos), ("cow", game.cow_pos)):
+        shown = pos[..., 0] != ABSENT
+        xs, ys = pos[..., 0][shown], pos[..., 1][shown]
+        if xs.size and (xs.min() < 0 or ys.min() < 0 or xs.max() >= game.width or ys.max() >= game.height):
+            raise RecordingError(f"a {what} position is off the {game.width}x{game.height} grid")
+    for x, y in game.obstacles:
+        if not (0 <= x < game.width and 0 <= y < game.height):
+            raise RecordingError(f"obstacle ({x}, {y}) is off the {game.width}x{game.height} grid")
+
+
+def empty_positions(frames: int, entities: int) -> PosArray:
+    return np.full((frames, entities, 2), ABSENT, dtype=np.int16)
+
+
+def carry_forward(pos: PosArray, known: npt.NDArray[np.bool_]) -> None:
+    """Where ``known[t, e]`` is false, repeat the entity's position of frame t-1 (in place)."""
+    for t in range(1, pos.shape[0]):
+        missing = ~known[t]
+        if missing.any():
+            pos[t, missing] = pos[t - 1, missing]
