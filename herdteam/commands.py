@@ -51,6 +51,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_match(args: argparse.Namespace) -> int:
+    if args.view:
+        from herdteam.view.cli import match_with_view
+
+        return match_with_view(args, _cmd_match)
     from herdteam.runtime.play import MatchRequest, play_match
 
     req = MatchRequest(
@@ -62,6 +66,7 @@ def _cmd_match(args: argparse.Namespace) -> int:
         qtables=Path(args.qtables) if args.qtables else None,
         record=_record_dir(args),
         quiet=args.json,
+        world_log=getattr(args, "world_log", None),
     )
     out = asyncio.run(play_match(req))
     if args.json:
@@ -108,6 +113,7 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         default="baseline",
         help="the opponent team's policy (default: baseline)",
     )
+    match.add_argument("--view", metavar="PAGE", help="write the game as an HTML page (herdteam view)")
     _add_common(match)
     match.set_defaults(func=_cmd_match, policy=None)
 

@@ -122,6 +122,7 @@ class MatchRequest:
     record: Path | None = Path("runs")
     quiet: bool = False
     timing: TimingOptions = field(default_factory=TimingOptions)
+    world_log: Path | None = None  # the server's per-step world log (for `--view`)
 
 
 async def play_match(req: MatchRequest) -> dict[str, Any]:
@@ -137,7 +138,8 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     config = load_any_config(path, **overrides)
     if len(config.teams) != 2:
         raise ConfigError(f"{path}: a match needs two teams, the config has {len(config.teams)}")
-    server = MatchServer(config, ServerOptions(host="127.0.0.1", port=0, start_wait=30.0))
+    options_ = ServerOptions(host="127.0.0.1", port=0, start_wait=30.0, world_log=req.world_log)
+    server = MatchServer(config, options_)
     port = await server.start()
     ours_cfg, theirs_cfg = config.teams
     options = dict(req.policy_options)

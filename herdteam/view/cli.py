@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -91,6 +91,30 @@ def view_recording(
     game = load_game(recording, sim=sim)
     result = write_game(game, out, png_steps)
     return ViewResult(game, result.page, result.page_bytes, result.pngs, time.perf_counter() - start)
+
+
+def _sim_number(path: Path) -> int:
+    return int(path.stem.rsplit(".sim", 1)[1])
+
+
+def match_with_view(args: argparse.Namespace, play: Callable[[argparse.Namespace], int]) -> int:
+    """``herdteam match --view PAGE``: play with the server's world log switched on (into
+    a temporary folder), then write the page of each simulation played."""
+    import tempfile
+
+    from herdteam.view.load import load_game
+
+    page = Path(args.view)
+    with tempfile.TemporaryDirectory(prefix="herdteam-view-") as tmp:
+        log = Path(tmp) / "world.jsonl"
+        code = play(argparse.Namespace(**{**vars(args), "view": None, "world_log": log}))
+        logs = [log] if log.exists() else sorted(Path(tmp).glob("world.sim*.jsonl"), key=_sim_number)
+        for i, path in enumerate(logs, start=1):
+            out = page if len(logs) == 1 else page.with_name(f"{page.stem}.sim{i}{page.suffix}")
+            result = write_game(load_game(path), out)
+            # --json keeps stdout one JSON object
+            print(result.describe(), file=sys.stderr if args.json else sys.stdout)
+    return code
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
