@@ -113,7 +113,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         default="baseline",
         help="the opponent team's policy (default: baseline)",
     )
-    match.add_argument("--view", metavar="PAGE", help="write the game as an HTML page (herdteam view)")
+    match.add_argument(
+        "--view", metavar="PAGE", help="write the game as an HTML page (herdteam view)"
+    )
     _add_common(match)
     match.set_defaults(func=_cmd_match, policy=None)
 

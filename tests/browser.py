@@ -15,7 +15,9 @@ from typing import Any
 
 CHROMIUM = os.environ.get("HERDTEAM_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 CHROMEDRIVER = (
-    os.environ.get("HERDTEAM_CHROMEDRIVER") or shutil.which("chromedriver") or "/usr/bin/chromedriver"
+    os.environ.get("HERDTEAM_CHROMEDRIVER")
+    or shutil.which("chromedriver")
+    or "/usr/bin/chromedriver"
 )
 FLAGS = (
     "--headless",
@@ -41,7 +43,7 @@ def start_chromium(profile: Path, width: int = 1400, height: int = 1000) -> Any:
         from selenium.webdriver.chrome.service import Service
     except ImportError:
         raise BrowserUnavailable("selenium is not installed (pip install -e '.[test]')") from None
-    for what, path in (("chromium", CHROMIUM), ("chromium-driver", CHROMEDRIVER)):
+    for path in (CHROMIUM, CHROMEDRIVER):
         if not Path(path).exists():
             raise BrowserUnavailable(
                 f"{path} not found: apt-get install -y chromium chromium-driver (.ci/run does)"

@@ -53,6 +53,13 @@ def test_bench_runtime_prints_overheads_and_match_rates() -> None:
     assert re.search(r"random/random +median \d+ steps/s", out), out
 
 
+def test_bench_view_prints_size_and_build_time() -> None:
+    out = _script("scripts/bench_view.py", "--steps", "300", "--repeats", "1", "--no-browser")
+    assert re.search(r"world log: 300 steps, [\d.]+ MiB", out), out
+    assert re.search(r"page: [\d.]+ MiB \([\d.]+ bytes a step\); build .* median [\d.]+ s", out)
+    assert "load average" in out
+
+
 @pytest.mark.parametrize(
     "config",
     [

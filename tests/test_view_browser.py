@@ -137,8 +137,9 @@ def test_world_log_page_draws_the_known_board_and_score(
     assert _severe(browser) == []
 
 
-def test_play_pause_and_speed(browser: Any, recorded: RecordedGame, tmp_path: Path,
-                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_play_pause_and_speed(
+    browser: Any, recorded: RecordedGame, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from selenium.webdriver.support.ui import Select
 
     _open(browser, _page(recorded.world_log, tmp_path / "world.html", capsys))
@@ -188,7 +189,8 @@ def test_team_recordings_page_greys_the_unseen_and_draws_annotations(
 
     def under_a_line(c: tuple[int, int]) -> bool:  # the dashed agent-target lines
         return any(
-            min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+            min(a[0], b[0]) <= c[0] <= max(a[0], b[0])
+            and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
             for a, b in lines
         )
 

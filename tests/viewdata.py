@@ -60,8 +60,12 @@ class RecordedGame:
     # what team 0 perceived, per step (one step fewer: the final state is not perceived)
     seen_cows: list[dict[str, Cell]] = field(default_factory=list)
     seen: list[set[Cell]] = field(default_factory=list)  # cells seen up to the step
+    in_view: list[set[Cell]] = field(default_factory=list)  # cells seen at the step
     scores: list[tuple[int, int]] = field(default_factory=list)
     notes: dict[str, list[Note]] = field(default_factory=dict)  # per account
+
+    def seen_now(self, step: int) -> set[Cell]:
+        return self.in_view[step]
 
 
 def note_for(step: int, agent: int, config: WorldConfig, visible: list[str]) -> Note:
@@ -105,21 +109,24 @@ def play_and_record(
             if world.finished:  # the final state: the server sends sim-end, no perception
                 break
             visible: dict[str, Cell] = {}
+            now: set[Cell] = set()
             perceptions = world.perceptions()
             for a in ours:
                 p = perceptions[a.index]
                 w = writers[a.username]
                 w.frame(Way.RECV, 1, encode(RequestAction(p)), clock)
                 known = ~p.mask(Content.UNKNOWN)
-                seen.update(zip(p.xs[known].tolist(), p.ys[known].tolist(), strict=True))
+                now.update(zip(p.xs[known].tolist(), p.ys[known].tolist(), strict=True))
                 mine = [cow_id for cow_id, _, _ in p.cows]
                 visible.update({cow_id: (x, y) for cow_id, x, y in p.cows})
                 if annotate_every and step % annotate_every == 0:
                     note = note_for(step, a.number, config, mine)
                     w.annotation(step, note.behaviour, note.target, note.herd, clock)
                     game.notes.setdefault(a.username, []).append(note)
+            seen |= now
             game.seen_cows.append(visible)
             game.seen.append(set(seen))
+            game.in_view.append(now)
             moves = [ALL_DIRECTIONS[int(i)] for i in rng.integers(0, 9, len(world.agents))]
             for a in ours:
                 action = Action(perceptions[a.index].request_id, moves[a.index])

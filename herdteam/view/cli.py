@@ -38,7 +38,7 @@ class ViewResult:
 def _size(n: int) -> str:
     if n >= 1 << 20:
         return f"{n / (1 << 20):.1f} MiB"
-    return f"{n / 1024:.0f} KiB" if n >= 1024 else f"{n} bytes"
+    return f"{n / 1024:.1f} KiB" if n >= 1024 else f"{n} bytes"
 
 
 def parse_steps(text: str) -> list[int]:
@@ -90,7 +90,9 @@ def view_recording(
     start = time.perf_counter()
     game = load_game(recording, sim=sim)
     result = write_game(game, out, png_steps)
-    return ViewResult(game, result.page, result.page_bytes, result.pngs, time.perf_counter() - start)
+    return ViewResult(
+        game, result.page, result.page_bytes, result.pngs, time.perf_counter() - start
+    )
 
 
 def _sim_number(path: Path) -> int:
@@ -108,7 +110,9 @@ def match_with_view(args: argparse.Namespace, play: Callable[[argparse.Namespace
     with tempfile.TemporaryDirectory(prefix="herdteam-view-") as tmp:
         log = Path(tmp) / "world.jsonl"
         code = play(argparse.Namespace(**{**vars(args), "view": None, "world_log": log}))
-        logs = [log] if log.exists() else sorted(Path(tmp).glob("world.sim*.jsonl"), key=_sim_number)
+        logs = (
+            [log] if log.exists() else sorted(Path(tmp).glob("world.sim*.jsonl"), key=_sim_number)
+        )
         for i, path in enumerate(logs, start=1):
             out = page if len(logs) == 1 else page.with_name(f"{page.stem}.sim{i}{page.suffix}")
             result = write_game(load_game(path), out)

@@ -95,7 +95,9 @@ def check_game(game: Game) -> None:
     for what, pos in (("agent", game.agent_pos), ("cow", game.cow_pos)):
         shown = pos[..., 0] != ABSENT
         xs, ys = pos[..., 0][shown], pos[..., 1][shown]
-        if xs.size and (xs.min() < 0 or ys.min() < 0 or xs.max() >= game.width or ys.max() >= game.height):
+        if xs.size and (
+            xs.min() < 0 or ys.min() < 0 or xs.max() >= game.width or ys.max() >= game.height
+        ):
             raise RecordingError(f"a {what} position is off the {game.width}x{game.height} grid")
     for x, y in game.obstacles:
         if not (0 <= x < game.width and 0 <= y < game.height):

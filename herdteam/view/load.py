@@ -77,7 +77,9 @@ def load_game(path: Path, sim: int = 1) -> Game:
         if head_of_file(path, 2).startswith(GZIP_MAGIC):
             raise RecordingError(f"{path}: a gzip-compressed world log: unpack it first (gunzip)")
         if sim != 1:
-            raise RecordingError("--sim: a world log holds one simulation (the server writes .sim<N> files)")
+            raise RecordingError(
+                "--sim: a world log holds one simulation (the server writes .sim<N> files)"
+            )
         game = _guard(path, lambda: game_from_world_log(path))
     elif kind is SourceKind.WORLD_TRACE:
         if sim != 1:
@@ -100,11 +102,15 @@ def _team_sessions(path: Path) -> list[Session]:
         return [read_session(path)]
     files = sorted({p for g in SESSION_GLOBS for p in path.glob(g)})
     if not files:
-        raise RecordingError(f"{path}: no *.session.jsonl or *.session.jsonl.gz recordings in the folder")
+        raise RecordingError(
+            f"{path}: no *.session.jsonl or *.session.jsonl.gz recordings in the folder"
+        )
     sessions = [read_session(p) for p in files]
     accounts = [s.account for s in sessions]
     if len(set(accounts)) != len(accounts):
-        raise RecordingError(f"{path}: several recordings of one account ({sorted(accounts)}); give one file")
+        raise RecordingError(
+            f"{path}: several recordings of one account ({sorted(accounts)}); give one file"
+        )
     return sessions
 
 
@@ -113,7 +119,9 @@ def _warn_truncated(game: Game, sessions: list[Session]) -> None:
         if s.truncated:
             game.warnings.append(f"{s.source}: truncated: {s.truncated}")
         if s.skipped:
-            game.warnings.append(f"{s.source}: {s.skipped} annotation line(s) of a newer version skipped")
+            game.warnings.append(
+                f"{s.source}: {s.skipped} annotation line(s) of a newer version skipped"
+            )
 
 
 def _guard(path: Path, read: Callable[[], Game]) -> Game:

@@ -61,7 +61,9 @@ def _disc(cell: int) -> npt.NDArray[np.bool_]:
     return (centre[:, None] ** 2 + centre[None, :] ** 2) <= (0.45 * cell) ** 2
 
 
-def _dashed_line(img: Image, a: tuple[float, float], b: tuple[float, float], colour: palette.RGB) -> None:
+def _dashed_line(
+    img: Image, a: tuple[float, float], b: tuple[float, float], colour: palette.RGB
+) -> None:
     n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1])))
     if n == 0:
         return
@@ -90,12 +92,16 @@ def render_board(game: Game, t: int, cell: int | None = None) -> Image:
     inset = palette.cow_inset(cs)
     cows = game.cow_pos[t]
     for x, y in cows[cows[:, 0] != ABSENT].tolist():
-        img[y * cs + inset : (y + 1) * cs - inset, x * cs + inset : (x + 1) * cs - inset] = palette.COW
+        img[y * cs + inset : (y + 1) * cs - inset, x * cs + inset : (x + 1) * cs - inset] = (
+            palette.COW
+        )
     agents = game.agent_pos[t]
     notes = game.notes_at(t)
     thick = max(1, cs // 5)
     for slot, note in sorted(notes.items()):
-        colour = palette.behaviour_colour(game.behaviours[note.behaviour] if note.behaviour >= 0 else "")
+        colour = palette.behaviour_colour(
+            game.behaviours[note.behaviour] if note.behaviour >= 0 else ""
+        )
         for c in note.herd:
             x, y = cows[c].tolist()
             if x != ABSENT:
@@ -105,11 +111,18 @@ def render_board(game: Game, t: int, cell: int | None = None) -> Image:
             _ring(img, tx, ty, cs, thick, colour)
             ax, ay = agents[slot].tolist()
             if ax != ABSENT:
-                _dashed_line(img, ((ax + 0.5) * cs, (ay + 0.5) * cs), ((tx + 0.5) * cs, (ty + 0.5) * cs), colour)
+                _dashed_line(
+                    img,
+                    ((ax + 0.5) * cs, (ay + 0.5) * cs),
+                    ((tx + 0.5) * cs, (ty + 0.5) * cs),
+                    colour,
+                )
     disc = _disc(cs) if cs >= 5 else np.ones((cs, cs), dtype=np.bool_)
     for slot, (x, y) in enumerate(agents.tolist()):
         if x != ABSENT:
-            img[y * cs : (y + 1) * cs, x * cs : (x + 1) * cs][disc] = palette.TEAM[game.agents[slot].team]
+            img[y * cs : (y + 1) * cs, x * cs : (x + 1) * cs][disc] = palette.TEAM[
+                game.agents[slot].team
+            ]
     if cs >= 8:
         for slot, note in notes.items():
             x, y = agents[slot].tolist()
@@ -142,7 +155,9 @@ def encode_png(img: Image) -> bytes:
     raw[:, 1:] = img.reshape(h, 3 * w)
 
     def chunk(kind: bytes, body: bytes) -> bytes:
-        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+        return (
+            struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+        )
 
     header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)
     return (

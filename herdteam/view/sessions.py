@@ -88,7 +88,9 @@ def team_name(accounts: Iterable[str]) -> str:
 
 def game_from_sessions(sessions: list[Session], sim: int, kind: SourceKind) -> Game:
     """The ``sim``-th simulation (1-based) seen through the given accounts' recordings."""
-    per_account = sorted(((s.account or s.source, _simulations(s)) for s in sessions))
+    per_account = sorted(
+        ((s.account or s.source, _simulations(s)) for s in sessions), key=lambda a: a[0]
+    )
     count = max((len(sims) for _, sims in per_account), default=0)
     if count == 0:
         raise RecordingError("no simulation found (no sim-start message in the recording)")
@@ -96,9 +98,13 @@ def game_from_sessions(sessions: list[Session], sim: int, kind: SourceKind) -> G
         raise RecordingError(f"--sim {sim}: the recording has {count} simulation(s)")
     chosen = [(name, sims[sim - 1]) for name, sims in per_account if len(sims) >= sim]
     start = chosen[0][1].start
-    corrals = {(s.start.corralx0, s.start.corraly0, s.start.corralx1, s.start.corraly1) for _, s in chosen}
+    corrals = {
+        (s.start.corralx0, s.start.corraly0, s.start.corralx1, s.start.corraly1) for _, s in chosen
+    }
     if len(corrals) > 1:
-        raise RecordingError("recordings of more than one team (different corrals): give one team's")
+        raise RecordingError(
+            "recordings of more than one team (different corrals): give one team's"
+        )
     if not (0 < start.gsizex <= MAX_GRID and 0 < start.gsizey <= MAX_GRID):
         raise RecordingError(f"sim-start gives an impossible grid {start.gsizex}x{start.gsizey}")
     steps = [t for _, s in chosen for t in s.perceptions]
@@ -182,8 +188,8 @@ class _TeamSight:
         carry_forward(self.ours, self.ours_known)
         n_enemies = max((len(e) for e in self.enemies), default=0)
         enemies = empty_positions(self.frames, n_enemies)
-        for t, slots in enumerate(self.enemies):
-            for i, cell in enumerate(slots):
+        for t, seen in enumerate(self.enemies):
+            for i, cell in enumerate(seen):
                 if cell is not None:
                     enemies[t, i] = cell
         cows = empty_positions(self.frames, len(self.cow_index))
@@ -203,7 +209,10 @@ class _TeamSight:
             width=self.w,
             height=self.h,
             teams=names,
-            corrals=(Rect(s.corralx0, s.corraly0, s.corralx1, s.corraly1), _bounding(self.enemy_corral)),
+            corrals=(
+                Rect(s.corralx0, s.corraly0, s.corralx1, s.corraly1),
+                _bounding(self.enemy_corral),
+            ),
             obstacles=_cells(self.obstacle),
             agents=slots,
             cow_ids=tuple(self.cow_index),
@@ -243,7 +252,11 @@ def _match_slots(previous: list[Cell | None], cells: set[Cell]) -> list[Cell | N
             slots[i] = best
             left.remove(best)
     for c in left:
-        free = [i for i, v in enumerate(slots) if v is None and (i >= len(previous) or previous[i] is None)]
+        free = [
+            i
+            for i, v in enumerate(slots)
+            if v is None and (i >= len(previous) or previous[i] is None)
+        ]
         free = free or [i for i, v in enumerate(slots) if v is None]
         if free:
             slots[free[0]] = c

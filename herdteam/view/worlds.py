@@ -88,7 +88,9 @@ def game_from_world_trace(path: Path) -> Game:
     except RecordingError:
         raise
     except (ValueError, KeyError, TypeError, IndexError) as exc:
-        raise RecordingError(f"{path}: not a readable world trace ({type(exc).__name__}: {exc})") from None
+        raise RecordingError(
+            f"{path}: not a readable world trace ({type(exc).__name__}: {exc})"
+        ) from None
 
 
 def _trace_game(path: Path, rows: list[dict[str, Any]]) -> Game:
@@ -96,7 +98,7 @@ def _trace_game(path: Path, rows: list[dict[str, Any]]) -> Game:
     if not is_world_trace(first):
         raise RecordingError(f"{path}: line 1 is not a world trace's first line")
     width, height = int(first["grid"][0]), int(first["grid"][1])
-    teams = [str(t) for t in first["teams"]][:2] + ["", ""]
+    teams = [*[str(t) for t in first["teams"]][:2], "", ""]
     team_index = {name: i for i, name in enumerate(teams[:2])}
     corrals: list[Rect | None] = [None, None]
     for corral in first["corrals"].values():
@@ -104,7 +106,9 @@ def _trace_game(path: Path, rows: list[dict[str, Any]]) -> Game:
         if i is not None:
             (x0, x1), (y0, y1) = corral["x"], corral["y"]
             corrals[i] = Rect(int(x0), int(y0), int(x1), int(y1))
-    slots = tuple(AgentSlot(str(a["name"]), team_index.get(str(a["team"]), 1)) for a in first["agents"])
+    slots = tuple(
+        AgentSlot(str(a["name"]), team_index.get(str(a["team"]), 1)) for a in first["agents"]
+    )
     slot_of = {s.name: i for i, s in enumerate(slots)}
     cow_ids = tuple(str(c["id"]) for c in first["cows"])
     cow_of = {c: i for i, c in enumerate(cow_ids)}
