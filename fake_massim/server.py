@@ -275,6 +275,7 @@ class MatchServer:
             if self.config.simulations > 1:
                 path = path.with_name(f"{path.stem}.sim{sim}{path.suffix}")
             logger = WorldLogWriter.open(path, world)
+            logger.record(world)  # the initial state (played 0), as the format says
         try:
             while not world.finished:
                 self._counter += 1

@@ -59,6 +59,19 @@ def test_world_log_game_holds_every_position_and_score(recorded: RecordedGame) -
     assert (pos == game.positions()).all()
 
 
+def test_a_world_log_without_the_initial_state_starts_at_its_first_step(
+    recorded: RecordedGame, tmp_path: Path
+) -> None:
+    lines = recorded.world_log.read_text().splitlines(keepends=True)
+    cut = tmp_path / "late.jsonl"
+    cut.write_text(lines[0] + "".join(lines[4:]))  # played 0..2 missing
+    game, full = load_game(cut), load_game(recorded.world_log)
+    assert game.frames == full.frames
+    assert (game.positions()[3:] == full.positions()[3:]).all()
+    assert (game.positions()[:3] == full.positions()[3]).all()
+    assert game.warnings == [f"{cut}: the log starts at step 3"]
+
+
 def test_team_recordings_show_what_the_team_saw(recorded: RecordedGame) -> None:
     game = load_game(recorded.sessions)
     assert game.kind is SourceKind.TEAM_SESSIONS
@@ -280,7 +293,8 @@ def test_match_view_writes_the_page_of_the_game_played(
 ) -> None:
     page = tmp_path / "match.html"
     argv = ["match", "--steps", "12", "--policy", "random", "--opponent", "random"]
-    assert main([*argv, "--no-record", "--json", "--view", str(page)]) == 0
+    runs = tmp_path / "runs"
+    assert main([*argv, "--record-dir", str(runs), "--json", "--view", str(page)]) == 0
     captured = capsys.readouterr()
     result = json.loads(captured.out)  # --json: stdout stays one JSON object
     assert f"wrote {page}" in captured.err and "13 steps" in captured.err
@@ -288,3 +302,14 @@ def test_match_view_writes_the_page_of_the_game_played(
     assert data["frames"] == result["steps"] + 1 == 13
     final = data["scores"][-1]
     assert final[1:] == [result["score"]["ours"], result["score"]["theirs"]]
+    # the team's own recordings of that match (the runtime's recorder) show our agents
+    # where the server's world log has them
+    (folder,) = [p for p in runs.iterdir() if p.name.endswith("-participant")]
+    team = load_game(folder)
+    assert team.frames == 12
+    assert [a.name for a in team.agents[:6]] == [a["name"] for a in data["agents"][:6]]
+    import base64
+
+    entities = len(data["agents"]) + len(data["cows"])
+    world = decode_positions(base64.b64decode(data["stream"]), 13, entities, data["width"])
+    assert (team.agent_pos[:, :6] == world[:12, :6]).all()

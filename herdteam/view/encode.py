@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from herdteam.errors import RecordingError
 from herdteam.view.game import ABSENT, UNKNOWN_SCORE, Game, PosArray
+from herdteam.view.palette import cell_size
 
 STREAM_VERSION = 1
 #: (dx, dy) of move codes 0..7
@@ -178,6 +179,7 @@ def game_json(game: Game) -> dict[str, Any]:
         "kind": game.kind.value,
         "width": w,
         "height": game.height,
+        "cell": cell_size(w, game.height),
         "frames": game.frames,
         "simulations": game.simulations,
         "teams": list(game.teams),

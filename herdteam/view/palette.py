@@ -37,8 +37,8 @@ def behaviour_colour(name: str) -> RGB:
 
 
 def cell_size(width: int, height: int, board_px: int = 760) -> int:
-    """Pixels per cell: the board fits in about ``board_px``, between 2 and 12 px a cell."""
-    return max(2, min(12, board_px // max(width, height, 1)))
+    """Pixels per cell: the board fits in about ``board_px``, between 2 and 20 px a cell."""
+    return max(2, min(20, board_px // max(width, height, 1)))
 
 
 def cow_inset(cell: int) -> int:

@@ -46,8 +46,11 @@ def game_from_world_log(path: Path) -> Game:
         cows[s.played] = [(ABSENT, ABSENT) if c is None else c for c in s.cows]
         scores[s.played] = s.scores
         known[s.played] = True
+    first = min(s.played for s in snaps)
+    for arr in (agents, cows, scores):
+        arr[:first] = arr[first]  # a log without the initial state: show the first one
     _carry_frames(known, agents, cows, scores)
-    names = [n for n, _ in header.teams] + ["", ""]
+    names = [*(n for n, _ in header.teams), "", ""]
     return Game(
         title=f"{header.name}: {names[0]} vs {names[1]}",
         kind=SourceKind.WORLD_LOG,
@@ -61,6 +64,7 @@ def game_from_world_log(path: Path) -> Game:
         agent_pos=agents,
         cow_pos=cows,
         scores=scores,
+        warnings=[f"{path}: the log starts at step {first}"] if first else [],
     )
 
 

@@ -116,7 +116,7 @@
   function behaviourColour(b) { return P.behaviour[behaviourName(b)] || P.other_behaviour; }
 
   // --- the board ------------------------------------------------------------------------
-  const CELL = Math.max(2, Math.min(12, Math.floor(760 / Math.max(W, H, 1))));
+  const CELL = D.cell; // pixels per cell, chosen in Python (palette.cell_size) like the PNGs
   const INSET = CELL >= 4 ? 1 : 0;
   const board = $("board");
   board.width = W * CELL;
