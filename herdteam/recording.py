@@ -276,6 +276,14 @@ def read_bytes(path: Path) -> bytes:
     return _gunzip(path, data) if data.startswith(GZIP_MAGIC) else data
 
 
+def is_gzip(path: Path) -> bool:
+    try:
+        with Path(path).open("rb") as fh:
+            return fh.read(2) == GZIP_MAGIC
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot read ({exc.strerror})") from None
+
+
 def head_of_file(path: Path, size: int = 4096) -> bytes:
     """About the first ``size`` bytes of a file, unpacked if it is gzip (to tell kinds apart)."""
     try:

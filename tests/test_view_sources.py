@@ -244,6 +244,7 @@ def test_view_command_writes_the_page_and_says_its_size(
         (b"<?xml version='1.0'?><message type='bye'/>\x00", "no simulation"),
         (gzip.compress(b"\x00" * 100), "not a recording"),
         (b"\x1f\x8b garbage", "gzip"),
+        (gzip.compress(b'{"format": "fake_massim.worldlog", "version": 1}\n'), "gunzip"),
     ],
 )
 def test_bad_input_is_one_line(

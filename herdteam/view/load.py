@@ -11,14 +11,16 @@ gzip is unpacked first. Anything else is a one-line :class:`RecordingError`.
 
 from __future__ import annotations
 
+import gzip
 import json
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 
 from fake_massim.worldlog import FORMAT as WORLD_LOG_FORMAT
 from herdteam.errors import RecordingError
 from herdteam.recording import FORMAT as SESSION_FORMAT
-from herdteam.recording import GZIP_MAGIC, Session, head_of_file, import_raw, read_session
+from herdteam.recording import Session, head_of_file, import_raw, is_gzip, read_session
 from herdteam.view.game import Game, SourceKind, check_game
 from herdteam.view.sessions import game_from_sessions
 from herdteam.view.worlds import game_from_world_log, game_from_world_trace, is_world_trace
@@ -38,7 +40,7 @@ def detect(path: Path) -> SourceKind:
     if stripped.startswith((b"<?xml", b"<message")):
         return SourceKind.RAW_STREAM
     if stripped.startswith(b"{"):
-        first = _first_json(head)
+        first = _first_json(path)
         if isinstance(first, dict) and first.get("format") == WORLD_LOG_FORMAT:
             return SourceKind.WORLD_LOG
         if isinstance(first, dict) and first.get("format") == SESSION_FORMAT:
@@ -51,22 +53,26 @@ def detect(path: Path) -> SourceKind:
     )
 
 
-def _first_json(head: bytes) -> object:
-    """The first line as JSON; a first line longer than the head is only sniffed."""
-    line = head.split(b"\n", 1)[0]
+FIRST_LINE_LIMIT = 4 << 20  # a world trace's first line (all obstacles and cows) is ~20 KB
+
+
+def _first_json(path: Path) -> object:
+    """The first line as JSON. A header cut off mid-line (a writer killed at once) is
+    still told by its format name, so the reader can say what is wrong with it."""
+    try:
+        opener = gzip.open if is_gzip(path) else open
+        with opener(path, "rb") as fh:
+            line = fh.readline(FIRST_LINE_LIMIT)
+    except (OSError, EOFError, zlib.error) as exc:
+        raise RecordingError(f"{path}: cannot read ({exc})") from None
     try:
         return json.loads(line)
     except ValueError:
         pass
     text = line.decode("utf-8", "replace")
-    if '"format"' in text:
-        for fmt in (WORLD_LOG_FORMAT, SESSION_FORMAT):
-            if f'"{fmt}"' in text:
-                return {"format": fmt}
-    keys = ('"step"', '"grid"', '"agents"', '"teams"')
-    if all(k in text for k in keys[:2]):
-        # a world trace's first line (with obstacles) is longer than any sniffing head
-        return {"step": 0, "grid": [], "agents": [], "cows": [], "teams": []}
+    for fmt in (WORLD_LOG_FORMAT, SESSION_FORMAT):
+        if f'"format": "{fmt}"' in text or f'"format":"{fmt}"' in text:
+            return {"format": fmt}
     return None
 
 
@@ -74,7 +80,7 @@ def load_game(path: Path, sim: int = 1) -> Game:
     path = Path(path)
     kind = detect(path)
     if kind is SourceKind.WORLD_LOG:
-        if head_of_file(path, 2).startswith(GZIP_MAGIC):
+        if is_gzip(path):
             raise RecordingError(f"{path}: a gzip-compressed world log: unpack it first (gunzip)")
         if sim != 1:
             raise RecordingError(
