@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from herdteam.cli import main
 from herdteam.errors import RecordingError
@@ -314,3 +316,66 @@ def test_match_view_writes_the_page_of_the_game_played(
     entities = len(data["agents"]) + len(data["cows"])
     world = decode_positions(base64.b64decode(data["stream"]), 13, entities, data["width"])
     assert (team.agent_pos[:, :6] == world[:12, :6]).all()
+
+
+def _mutations() -> st.SearchStrategy[tuple[str, int, int, bytes]]:
+    kinds = st.sampled_from(["world", "session", "trace-like"])
+    return st.tuples(kinds, st.integers(0, 10**6), st.integers(0, 40), st.binary(max_size=8))
+
+
+@settings(
+    max_examples=120,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(_mutations())
+def test_damaged_recordings_never_crash_the_viewer(
+    recorded: RecordedGame,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    case: tuple[str, int, int, bytes],
+) -> None:
+    """Cut, overwrite or splice any input: `herdteam view` succeeds or says one line."""
+    kind, where, cut, junk = case
+    if kind == "world":
+        data = recorded.world_log.read_bytes()
+    elif kind == "session":
+        data = (recorded.sessions / f"{recorded.accounts[0]}.session.jsonl").read_bytes()
+    else:
+        first = json.loads(recorded.world_log.read_text().splitlines()[1])
+        data = json.dumps({"step": 0, "grid": [24, 20], "teams": ["a", "b"], **first}).encode()
+    at = where % max(1, len(data))
+    damaged = data[:at] + junk + data[at + cut :]
+    path = tmp_path / "damaged.jsonl"
+    path.write_bytes(damaged)
+    code = main(["view", str(path), "-o", str(tmp_path / "d.html")])
+    err = capsys.readouterr().err
+    assert code in (0, 1)
+    if code == 1:
+        assert err.startswith("herdteam: error: ") and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"played": 10**9}, "out of range"),
+        ({"played": -1}, "negative"),
+        ({"agents": [[40000, 1]] * 6}, "unreadable"),
+        ({"agents": [[30, 1]] * 6}, "off the 24x20 grid"),
+    ],
+)
+def test_impossible_world_logs_are_refused(
+    recorded: RecordedGame, tmp_path: Path, change: dict[str, object], words: str
+) -> None:
+    lines = recorded.world_log.read_text().splitlines()
+    step = json.loads(lines[5])
+    step.update(change)
+    path = tmp_path / "w.jsonl"
+    path.write_text("\n".join([*lines[:5], json.dumps(step), *lines[6:]]) + "\n")
+    with pytest.raises(RecordingError, match=words):
+        load_game(path)
+    header = json.loads(lines[0])
+    header["width"] = 10**6
+    path.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
+    with pytest.raises(RecordingError, match="impossible grid"):
+        load_game(path)

@@ -15,11 +15,22 @@ import numpy as np
 import numpy.typing as npt
 
 from fake_massim.config import Rect
+from herdteam.errors import RecordingError
 
 Cell = tuple[int, int]
 PosArray = npt.NDArray[np.int16]  # (frames, entities, 2); -1 where not shown
 ABSENT = -1
 UNKNOWN_SCORE = -1
+MAX_FRAMES = 1_000_000
+MAX_GRID = 150  # the scenario's bound (fake_massim.config.MAX_GRID)
+
+
+def check_frames(path: object, frames: int, records: int) -> None:
+    """Step numbers come from the file: a few gaps are fine, a step of 10**9 is not."""
+    if frames > min(MAX_FRAMES, 2 * records + 10):
+        raise RecordingError(
+            f"{path}: step numbers out of range ({frames} steps, {records} records)"
+        )
 
 
 class SourceKind(Enum):
@@ -88,10 +99,14 @@ class Game:
         return current
 
 
-def check_game(game: Game) -> None:
-    """Raise RecordingError unless every shown position is on the grid."""
-    from herdteam.errors import RecordingError
+def check_grid(path: object, width: int, height: int) -> None:
+    if not (0 < width <= MAX_GRID and 0 < height <= MAX_GRID):
+        raise RecordingError(f"{path}: impossible grid {width}x{height}")
 
+
+def check_game(game: Game) -> None:
+    """Raise RecordingError unless the grid is possible and every position is on it."""
+    check_grid(game.title, game.width, game.height)
     for what, pos in (("agent", game.agent_pos), ("cow", game.cow_pos)):
         shown = pos[..., 0] != ABSENT
         xs, ys = pos[..., 0][shown], pos[..., 1][shown]

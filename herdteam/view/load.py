@@ -136,6 +136,6 @@ def _guard(path: Path, read: Callable[[], Game]) -> Game:
         game = read()
     except RecordingError:
         raise
-    except (UnicodeDecodeError, OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, OverflowError) as exc:
         raise RecordingError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from None
     return game

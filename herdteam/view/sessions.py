@@ -30,6 +30,7 @@ from herdteam.view.game import (
     Game,
     SourceKind,
     carry_forward,
+    check_frames,
     empty_positions,
 )
 
@@ -110,8 +111,9 @@ def game_from_sessions(sessions: list[Session], sim: int, kind: SourceKind) -> G
     steps = [t for _, s in chosen for t in s.perceptions]
     if not steps:
         raise RecordingError(f"simulation {sim} has no perception (no request-action)")
-    if min(steps) < 0 or max(steps) > 10 * start.steps + 10:
-        raise RecordingError(f"simulation {sim}: step numbers out of range")
+    if min(steps) < 0:
+        raise RecordingError(f"simulation {sim}: a negative step number")
+    check_frames(f"simulation {sim}", max(steps) + 1, len(steps))
     builder = _TeamSight(start, max(steps) + 1, [name for name, _ in chosen])
     for t in range(builder.frames):
         builder.add_frame(t, [(a, s.perceptions.get(t)) for a, (_, s) in enumerate(chosen)])

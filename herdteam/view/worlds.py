@@ -16,7 +16,15 @@ from fake_massim.config import Rect
 from fake_massim.worldlog import WorldLogHeader, WorldSnapshot, iter_world_log
 from herdteam.errors import RecordingError
 from herdteam.recording import read_bytes
-from herdteam.view.game import ABSENT, AgentSlot, Game, SourceKind, empty_positions
+from herdteam.view.game import (
+    ABSENT,
+    AgentSlot,
+    Game,
+    SourceKind,
+    check_frames,
+    check_grid,
+    empty_positions,
+)
 
 
 def game_from_world_log(path: Path) -> Game:
@@ -32,8 +40,10 @@ def game_from_world_log(path: Path) -> Game:
     if not snaps:
         raise RecordingError(f"{path}: the world log has a header but no step")
     frames = max(s.played for s in snaps) + 1
-    if frames > 10 * max(1, header.steps) + 10 or min(s.played for s in snaps) < 0:
-        raise RecordingError(f"{path}: step numbers out of range")
+    check_frames(path, frames, len(snaps))
+    if min(s.played for s in snaps) < 0:
+        raise RecordingError(f"{path}: a negative step number")
+    check_grid(path, header.width, header.height)
     slots = tuple(AgentSlot(user, t) for t, (_, users) in enumerate(header.teams) for user in users)
     agents = empty_positions(frames, len(slots))
     cows = empty_positions(frames, len(header.cow_ids))
@@ -91,7 +101,7 @@ def game_from_world_trace(path: Path) -> Game:
         return _trace_game(path, [json.loads(ln) for ln in lines])
     except RecordingError:
         raise
-    except (ValueError, KeyError, TypeError, IndexError) as exc:
+    except (ValueError, KeyError, TypeError, IndexError, OverflowError) as exc:
         raise RecordingError(
             f"{path}: not a readable world trace ({type(exc).__name__}: {exc})"
         ) from None
@@ -117,8 +127,8 @@ def _trace_game(path: Path, rows: list[dict[str, Any]]) -> Game:
     cow_ids = tuple(str(c["id"]) for c in first["cows"])
     cow_of = {c: i for i, c in enumerate(cow_ids)}
     frames = max(int(r["step"]) for r in rows) + 1
-    if frames > 10 * int(first.get("max_steps", frames)) + 10:
-        raise RecordingError(f"{path}: step numbers out of range")
+    check_frames(path, frames, len(rows))
+    check_grid(path, width, height)
     agents = empty_positions(frames, len(slots))
     cows = empty_positions(frames, len(cow_ids))
     scores = np.zeros((frames, 2), dtype=np.int32)
