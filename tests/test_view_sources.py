@@ -241,7 +241,7 @@ def test_view_command_writes_the_page_and_says_its_size(
         (b"hello\n", "not a recording herdteam view knows"),
         (b'{"format": "fake_massim.worldlog", "version": 1}\n', "world log"),
         (b'{"format": "fake_massim.worldlog", "version": 1, "name": "x"', "empty world log"),
-        (b'{"step": 0, "grid": [5, 5], "teams": [], "agents": [], "cows": 3}\n', "world trace"),
+        (b'{"step": 0, "grid": [5, 5], "teams": [], "agents": [], "cows": 3}\n', "missing key"),
         (b'{"format": "herdteam-session", "version": 1, "account": "a"}\n', "no simulation"),
         (b"<?xml version='1.0'?><message type='bye'/>\x00", "no simulation"),
         (gzip.compress(b"\x00" * 100), "not a recording"),
@@ -341,6 +341,10 @@ def test_damaged_recordings_never_crash_the_viewer(
         data = recorded.world_log.read_bytes()
     elif kind == "session":
         data = (recorded.sessions / f"{recorded.accounts[0]}.session.jsonl").read_bytes()
+    elif (TRACES / "br700-1.jsonl.gz").exists():  # three lines of a real trace
+        data = b"\n".join(
+            gzip.decompress((TRACES / "br700-1.jsonl.gz").read_bytes()).split(b"\n")[:3]
+        )
     else:
         first = json.loads(recorded.world_log.read_text().splitlines()[1])
         data = json.dumps({"step": 0, "grid": [24, 20], "teams": ["a", "b"], **first}).encode()

@@ -90,7 +90,8 @@ def load_game(path: Path, sim: int = 1) -> Game:
     elif kind is SourceKind.WORLD_TRACE:
         if sim != 1:
             raise RecordingError("--sim: a world trace holds one simulation")
-        game = game_from_world_trace(path)
+        # fake_massim.traces lets some malformed first lines through as ValueError
+        game = _guard(path, lambda: game_from_world_trace(path))
     elif kind is SourceKind.RAW_STREAM:
         session = import_raw(path, all_connections=True)
         game = game_from_sessions([session], sim, kind)
@@ -136,6 +137,6 @@ def _guard(path: Path, read: Callable[[], Game]) -> Game:
         game = read()
     except RecordingError:
         raise
-    except (OSError, ValueError, KeyError, TypeError, OverflowError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, IndexError, OverflowError) as exc:
         raise RecordingError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from None
     return game

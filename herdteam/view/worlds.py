@@ -6,16 +6,13 @@ Both hold every agent and every cow at every step, so the game they give has no 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fake_massim.config import Rect
 from fake_massim.worldlog import WorldLogHeader, WorldSnapshot, iter_world_log
 from herdteam.errors import RecordingError
-from herdteam.recording import read_bytes
 from herdteam.view.game import (
     ABSENT,
     AgentSlot,
@@ -94,70 +91,29 @@ def is_world_trace(first: Any) -> bool:
 
 
 def game_from_world_trace(path: Path) -> Game:
-    lines = [ln for ln in read_bytes(path).split(b"\n") if ln.strip()]
-    if not lines:
-        raise RecordingError(f"{path}: empty file")
-    try:
-        return _trace_game(path, [json.loads(ln) for ln in lines])
-    except RecordingError:
-        raise
-    except (ValueError, KeyError, TypeError, IndexError, OverflowError) as exc:
-        raise RecordingError(
-            f"{path}: not a readable world trace ({type(exc).__name__}: {exc})"
-        ) from None
+    """A real server's world trace, read by :func:`fake_massim.traces.load_trace`."""
+    from fake_massim.traces import load_trace
 
-
-def _trace_game(path: Path, rows: list[dict[str, Any]]) -> Game:
-    first = rows[0]
-    if not is_world_trace(first):
-        raise RecordingError(f"{path}: line 1 is not a world trace's first line")
-    width, height = int(first["grid"][0]), int(first["grid"][1])
-    teams = [*[str(t) for t in first["teams"]][:2], "", ""]
-    team_index = {name: i for i, name in enumerate(teams[:2])}
-    corrals: list[Rect | None] = [None, None]
-    for corral in first["corrals"].values():
-        i = team_index.get(str(corral["team"]))
-        if i is not None:
-            (x0, x1), (y0, y1) = corral["x"], corral["y"]
-            corrals[i] = Rect(int(x0), int(y0), int(x1), int(y1))
-    slots = tuple(
-        AgentSlot(str(a["name"]), team_index.get(str(a["team"]), 1)) for a in first["agents"]
-    )
-    slot_of = {s.name: i for i, s in enumerate(slots)}
-    cow_ids = tuple(str(c["id"]) for c in first["cows"])
-    cow_of = {c: i for i, c in enumerate(cow_ids)}
-    frames = max(int(r["step"]) for r in rows) + 1
-    check_frames(path, frames, len(rows))
-    check_grid(path, width, height)
-    agents = empty_positions(frames, len(slots))
-    cows = empty_positions(frames, len(cow_ids))
-    scores = np.zeros((frames, 2), dtype=np.int32)
-    known = np.zeros((frames,), dtype=np.bool_)
-    for r in rows:
-        t = int(r["step"])
-        if t < 0:
-            raise RecordingError(f"{path}: negative step {t}")
-        for a in r["agents"]:
-            agents[t, slot_of[str(a["name"])]] = (int(a["x"]), int(a["y"]))
-        for c in r["cows"]:
-            if not c.get("hidden"):  # stacked on another cow's cell: nobody sees it
-                cows[t, cow_of[str(c["id"])]] = (int(c["x"]), int(c["y"]))
-        for name, score in r["scores"].items():
-            if name in team_index:
-                scores[t, team_index[name]] = int(score)
-        known[t] = True
-    _carry_frames(known, agents, cows, scores)
+    trace = load_trace(path)
+    check_frames(path, trace.n_lines, trace.n_lines)
+    check_grid(path, trace.width, trace.height)
+    cows = trace.cow_pos.astype(np.int16)
+    cows[trace.cow_hidden] = ABSENT  # stacked on another cow's cell: nobody sees it
+    teams = [*trace.teams[:2], "", ""]
     return Game(
-        title=f"{first.get('simulation', path.name)}: {teams[0]} vs {teams[1]}",
+        title=f"{trace.name}: {teams[0]} vs {teams[1]}",
         kind=SourceKind.WORLD_TRACE,
-        width=width,
-        height=height,
+        width=trace.width,
+        height=trace.height,
         teams=(teams[0], teams[1]),
-        corrals=(corrals[0], corrals[1]),
-        obstacles=tuple((int(x), int(y)) for x, y in first["obstacles"]),
-        agents=slots,
-        cow_ids=cow_ids,
-        agent_pos=agents,
+        corrals=(trace.corrals[0], trace.corrals[1]),
+        obstacles=trace.obstacles,
+        agents=tuple(
+            AgentSlot(name, int(team))
+            for name, team in zip(trace.agent_names, trace.agent_team.tolist(), strict=True)
+        ),
+        cow_ids=tuple(str(i) for i in range(trace.n_cows)),  # the trace lists cows by id
+        agent_pos=trace.agent_pos.astype(np.int16),
         cow_pos=cows,
-        scores=scores,
+        scores=trace.scores.astype(np.int32),
     )
