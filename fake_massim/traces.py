@@ -150,11 +150,16 @@ def _header(line: _Line) -> dict[str, Any]:
     if len(teams) != 2 or set(by_team) != set(teams):
         raise line.fail(f"need two teams with a corral each, got teams {teams!r}")
     turns = line.get("cow_turn", dict)
+    try:
+        width, height = (int(v) for v in grid)
+        obstacles = tuple((int(x), int(y)) for x, y in line.get("obstacles", list))
+    except (TypeError, ValueError):
+        raise line.fail("grid must be [width, height] and obstacles [x, y] pairs") from None
     return {
-        "width": int(grid[0]),
-        "height": int(grid[1]),
+        "width": width,
+        "height": height,
         "teams": teams,
-        "obstacles": tuple((int(x), int(y)) for x, y in line.get("obstacles", list)),
+        "obstacles": obstacles,
         "corrals": (by_team[teams[0]], by_team[teams[1]]),
         "params": dict(line.get("params", dict)),
         "turns": turns,

@@ -184,3 +184,19 @@ def test_the_documents_rules_fail_against_the_real_server() -> None:
     report = check_traces(SHARED[:1], RulesProfile.PROTOCOL2008)
     assert report["random_part_p"] < 1e-6  # the westward escapes the real server never makes
     assert report["deterministic_agreement"] < 0.9995  # two-decimal truncation of the vector
+
+
+@pytest.mark.parametrize(
+    "patch",
+    [{"grid": [70]}, {"grid": ["a", 3]}, {"obstacles": [[1]]}, {"obstacles": [["x", 2]]},
+     {"corrals": {"s": {"team": "alpha"}}}, {"teams": ["alpha"]}],
+)
+def test_malformed_trace_headers_are_recording_errors(tmp_path: Path, patch: dict) -> None:
+    path = write_trace(tmp_path / "h.jsonl.gz", _world(5), 5)
+    with gzip.open(path, "rt") as f:
+        lines = [json.loads(x) for x in f]
+    lines[0].update(patch)
+    with gzip.open(path, "wt") as out:
+        out.writelines(json.dumps(line) + "\n" for line in lines)
+    with pytest.raises(RecordingError):
+        load_trace(path)
