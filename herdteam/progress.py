@@ -37,9 +37,10 @@ class StatusLine:
         self._shown = ""  # the status text on screen (TTY) or last printed (plain)
 
     def update(self, text: str, *, force: bool = False) -> None:
-        """Show ``text`` as the current status (rate-limited unless ``force``)."""
+        """Show ``text`` as the current status (rate-limited unless ``force``; the same
+        text twice in a row is shown once)."""
         now = self.clock()
-        if not force and (now - self._last < self.interval or text == self._shown):
+        if text == self._shown or (not force and now - self._last < self.interval):
             return
         self._last = now
         self._shown = text
@@ -49,9 +50,11 @@ class StatusLine:
             self.stream.write(text + "\n")
         self.stream.flush()
 
-    def line(self, text: str) -> None:
-        """A permanent line; on a TTY the status line is redrawn below it."""
+    def line(self, text: str, *, redraw: bool = True) -> None:
+        """A permanent line; on a TTY the status line is redrawn below it (or dropped)."""
         if self.tty:
+            if not redraw:
+                self._shown = ""
             self.stream.write(_CLEAR + text + "\n" + self._shown)
         else:
             self.stream.write(text + "\n")

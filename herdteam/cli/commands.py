@@ -133,7 +133,7 @@ def _cmd_herding(args: argparse.Namespace) -> int:
         Condition,
         Job,
         aggregate,
-        run_jobs,
+        run_all,
         write_results,
     )
 
@@ -163,7 +163,7 @@ def _cmd_herding(args: argparse.Namespace) -> int:
             out, aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant)
         )
 
-    run_jobs(jobs, out, min(n, len(jobs)), on_done=refresh)
+    run_all(jobs, out, min(n, len(jobs)), on_done=refresh)
     refresh()
     path = out / "results.json"
     print(f"{len(jobs)} games in {out}; results in {path}")

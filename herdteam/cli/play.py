@@ -11,6 +11,7 @@ import contextlib
 import signal
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,22 +20,27 @@ from herdteam.errors import ConfigError
 from herdteam.policies import make_policy
 from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
-from herdteam.runtime.team import StatusFn, TeamRunner, TeamStats, TeamStatus, TimingOptions
+from herdteam.runtime.team import TeamRunner, TeamStats, TeamStatus, TimingOptions
 
 
-def status_printer(prefix: str, quiet: bool) -> StatusFn | None:
+class StatusPrinter:
     """A team's progress on stderr: one updating line on a terminal, lines otherwise."""
-    if quiet:
-        return None
-    line = StatusLine()
 
-    def show(status: TeamStatus) -> None:
+    def __init__(self, prefix: str = "") -> None:
+        self.prefix = prefix
+        self.line = StatusLine()
+        self._connected = -1
+
+    def __call__(self, status: TeamStatus) -> None:
+        prefix = self.prefix
         if status.note:
-            line.line(prefix + status.note)
+            # a simulation that ended leaves no status worth redrawing under its line
+            self.line.line(prefix + status.note, redraw=status.simulation is not None)
             return
         if status.waiting and not status.connected:
-            line.update(f"{prefix}waiting for the server: {status.waiting}", force=True)
+            self.line.update(f"{prefix}waiting for the server: {status.waiting}", force=True)
             return
+        changed, self._connected = status.connected != self._connected, status.connected
         text = f"{prefix}{status.connected}/{status.accounts} connected"
         if status.simulation is not None:
             text += (
@@ -42,9 +48,10 @@ def status_printer(prefix: str, quiet: bool) -> StatusFn | None:
                 f"step {status.step + 1}/{status.steps}, score {status.score}, "
                 f"{status.fallbacks} fallbacks"
             )
-        line.update(text)
+        self.line.update(text, force=changed)
 
-    return show
+    def close(self) -> None:
+        self.line.close()
 
 
 def _percentile(values: list[float], q: float) -> float | None:
@@ -105,6 +112,7 @@ async def run_team(req: RunRequest) -> TeamStats:
     team = load_team_file(req.team_file)
     options = {**team.policy_options, **dict(req.policy_options)}
     policy = make_policy(req.policy or team.policy, options)
+    printer = None if req.quiet else StatusPrinter()
     link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
     runner = TeamRunner(
         team.accounts,
@@ -113,37 +121,50 @@ async def run_team(req: RunRequest) -> TeamStats:
         timing=team.timing,
         seed=req.seed,
         record_dir=record_dir_for(req.record, team.name),
-        on_status=status_printer("", req.quiet),
+        on_status=printer,
     )
-    return await run_interruptible(runner)
+    try:
+        return await run_interruptible(runner)
+    finally:
+        if printer is not None:
+            printer.close()
+
+
+class Interrupt:
+    """Ctrl-C (SIGINT) calls ``stop`` once; a second Ctrl-C raises KeyboardInterrupt.
+
+    The handler is the loop's (it wakes the loop from any thread the signal lands on) and
+    stops by flags, not by cancelling a task: on Python 3.11 a cancellation can be
+    swallowed by ``asyncio.wait_for`` and the team would play on."""
+
+    def __init__(self, stop: Callable[[], None]) -> None:
+        self.stop = stop
+        self.pressed = False
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def __enter__(self) -> Interrupt:
+        loop = asyncio.get_running_loop()
+        with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+            loop.add_signal_handler(signal.SIGINT, self._on_sigint)
+            self._loop = loop
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._loop is not None:
+            self._loop.remove_signal_handler(signal.SIGINT)
+
+    def _on_sigint(self) -> None:
+        if self.pressed:
+            raise KeyboardInterrupt  # a second Ctrl-C: out, now
+        self.pressed = True
+        self.stop()
 
 
 async def run_interruptible(runner: TeamRunner) -> TeamStats:
-    """Run a team; Ctrl-C (SIGINT) stops it at once and raises KeyboardInterrupt after.
-
-    The handler is the loop's (it wakes the loop from any thread the signal lands on) and
-    stops the team by a flag, not by cancelling a task: on Python 3.11 a cancellation
-    can be swallowed by ``asyncio.wait_for`` and the team would play on."""
-    loop = asyncio.get_running_loop()
-    presses = 0
-
-    def on_sigint() -> None:
-        nonlocal presses
-        presses += 1
-        if presses > 1:
-            raise KeyboardInterrupt  # a second Ctrl-C: out, now
-        runner.interrupt()
-
-    installed = False
-    with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
-        loop.add_signal_handler(signal.SIGINT, on_sigint)
-        installed = True
-    try:
+    """Run a team; Ctrl-C stops it at once and raises KeyboardInterrupt after."""
+    with Interrupt(runner.interrupt) as interrupt:
         stats = await runner.run()
-    finally:
-        if installed:
-            loop.remove_signal_handler(signal.SIGINT)
-    if runner.interrupted:
+    if interrupt.pressed:
         raise KeyboardInterrupt
     return stats
 
@@ -182,6 +203,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     ours_cfg, theirs_cfg = config.teams
     options = dict(req.policy_options)
     record = req.record
+    printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
     runners = []
     for team, name, opts, seed in (
         (ours_cfg, req.policy, options, req.seed),
@@ -195,19 +217,30 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
                 timing=req.timing,
                 seed=seed,
                 record_dir=record_dir_for(record, team.name) if record else None,
-                on_status=status_printer(f"[{team.name}] ", req.quiet or team is theirs_cfg),
+                on_status=printer if team is ours_cfg else None,
             )
         )
     server_task = asyncio.create_task(server.run())
     team_tasks = [asyncio.create_task(r.run()) for r in runners]
+
+    def stop() -> None:
+        for r in runners:
+            r.interrupt()
+        server_task.cancel()
+
     try:
-        result = await server_task
-        stats = await asyncio.gather(*team_tasks)
-    except BaseException:
-        for t in team_tasks:
-            t.cancel()
-        raise
+        with Interrupt(stop) as interrupt:
+            # the server ends the match; a team that fails (say, a Q-table file it cannot
+            # read) ends it too
+            await asyncio.wait([server_task, *team_tasks], return_when=asyncio.FIRST_EXCEPTION)
+            stats = await asyncio.gather(*team_tasks)
+        if interrupt.pressed:
+            raise KeyboardInterrupt
+        result = server_task.result()
     finally:
+        if printer is not None:
+            printer.close()
+        server_task.cancel()
         await server.close()
         for t in team_tasks:
             if not t.done():

@@ -12,12 +12,9 @@ results do not depend on ``--jobs``.
 from __future__ import annotations
 
 import json
-import os
-import sys
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +23,9 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.errors import ConfigError, HerdteamError
+from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
 from herdteam.experiments.metrics import curve_metrics, estimate
+from herdteam.files import atomic_write
 
 ROOT = Path(__file__).resolve().parents[2]
 STATE_SPACES = {1: (10, 5), 2: (20, 10)}  # Table 2: (d, a)
@@ -126,10 +125,7 @@ def scenario_config(scenario: int, seed: int, steps: int, scoring: str | None = 
     return parse_config(data, path.parent)
 
 
-ProgressQueue = Any  # a multiprocessing queue of (job key, steps done) or None
-
-
-def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
+def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
     from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning.config import LearningConfig
@@ -149,17 +145,16 @@ def run_job(job: Job, progress: ProgressQueue = None) -> dict[str, Any]:
         }
     )
     policy = LearningTeamPolicy(learning, config.weights)
-    key = f"{job.condition.key}/{job.stem}"
 
     def tick(step: int, _world: object) -> None:
         if progress is not None and (step + 1) % 1000 == 0:
-            progress.put((key, 1000))
+            progress.put(1000)
 
     started = time.perf_counter()
     result = play_inprocess(config, [policy], seeds=[job.seed], on_step=tick)
     seconds = time.perf_counter() - started
     if progress is not None:
-        progress.put((key, job.steps % 1000))
+        progress.put(job.steps % 1000)
     curve = result.herded[:, 0].astype(np.float64) * 100.0
     metrics = curve_metrics(curve)
     space = state_space_for(d, a, config.width, config.height)
@@ -195,20 +190,14 @@ def _commit() -> str | None:
 # --- files -----------------------------------------------------------------------------
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def save_job(out: Path, job: Job, summary: dict[str, Any]) -> None:
     folder = out / job.condition.key
     folder.mkdir(parents=True, exist_ok=True)
     curve: npt.NDArray[np.float64] = summary.pop("curve")
     lines = ["step,success"] + [f"{i},{v:.4f}" for i, v in enumerate(curve.tolist())]
-    _atomic_write(folder / f"{job.stem}.csv", ("\n".join(lines) + "\n").encode())
+    atomic_write(folder / f"{job.stem}.csv", ("\n".join(lines) + "\n").encode())
     # the json last: its presence marks the job done (the csv is already in place)
-    _atomic_write(folder / f"{job.stem}.json", json.dumps(summary, indent=1).encode())
+    atomic_write(folder / f"{job.stem}.json", json.dumps(summary, indent=1).encode())
 
 
 def load_job(out: Path, job: Job) -> dict[str, Any] | None:
@@ -238,50 +227,7 @@ def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.flo
 # --- running many jobs -----------------------------------------------------------------
 
 
-class Progress:
-    """An honest hand-made progress bar on stderr: steps done of steps planned, and ETA."""
-
-    def __init__(self, total_steps: int, done_jobs: int, total_jobs: int) -> None:
-        self.total = max(1, total_steps)
-        self.done = 0
-        self.jobs_done = done_jobs
-        self.jobs = total_jobs
-        self.started = time.monotonic()
-        self._last = 0.0
-        self.enabled = sys.stderr.isatty() or os.environ.get("HERDTEAM_PROGRESS") == "1"
-
-    def add(self, steps: int) -> None:
-        self.done += steps
-        self.show()
-
-    def job_done(self) -> None:
-        self.jobs_done += 1
-        self.show(force=True)
-
-    def show(self, force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now - self._last < 0.5:
-            return
-        self._last = now
-        share = min(1.0, self.done / self.total)
-        elapsed = now - self.started
-        eta = elapsed / share - elapsed if share > 0 else float("nan")
-        bar = "#" * int(share * 30)
-        text = (
-            f"\r[{bar:<30}] {share * 100:5.1f}%  jobs {self.jobs_done}/{self.jobs}  "
-            f"{self.done / max(elapsed, 1e-9):7.0f} steps/s  eta {eta:6.0f} s"
-        )
-        if self.enabled:
-            print(text, end="", file=sys.stderr, flush=True)
-        elif force:
-            print(text.strip("\r"), file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled:
-            print(file=sys.stderr)
-
-
-def run_jobs(
+def run_all(
     jobs: Sequence[Job],
     out: Path,
     n_workers: int,
@@ -293,52 +239,16 @@ def run_jobs(
     results.json there, so an interrupted run still has up-to-date results).
     """
     todo = [j for j in jobs if load_job(out, j) is None]
-    progress = Progress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
     if not todo:
         return
-    if n_workers <= 1:
-        for job in todo:
-            summary = run_job(job, None)
-            progress.add(job.steps)
-            save_job(out, job, summary)
-            progress.job_done()
-            if on_done is not None:
-                on_done(job)
-        progress.close()
-        return
-    import multiprocessing
+    progress = JobProgress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
 
-    ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-    manager = ctx.Manager()
-    queue = manager.Queue()
-    try:
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-            pending: dict[Future[dict[str, Any]], Job] = {
-                pool.submit(run_job, job, queue): job for job in todo
-            }
-            while pending:
-                finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                _drain(queue, progress)
-                for fut in finished:
-                    job = pending.pop(fut)
-                    save_job(out, job, fut.result())
-                    progress.job_done()
-                    if on_done is not None:
-                        on_done(job)
-    finally:
-        progress.close()
-        manager.shutdown()
+    def done(job: Job, summary: dict[str, Any]) -> None:
+        save_job(out, job, summary)
+        if on_done is not None:
+            on_done(job)
 
-
-def _drain(queue: Any, progress: Progress) -> None:
-    import queue as queue_mod
-
-    while True:
-        try:
-            _, steps = queue.get_nowait()
-        except queue_mod.Empty:
-            return
-        progress.add(int(steps))
+    run_jobs(todo, run_job, done, progress, workers=n_workers)
 
 
 # --- aggregation ---------------------------------------------------------------------
@@ -400,5 +310,5 @@ def write_results(out: Path, results: dict[str, Any]) -> Path:
         merged = dict(old.get("conditions", {}))
         merged.update(results["conditions"])
         results = {**results, "conditions": merged}
-    _atomic_write(path, json.dumps(results, indent=1).encode())
+    atomic_write(path, json.dumps(results, indent=1).encode())
     return path

@@ -14,8 +14,6 @@ target, so a crash never leaves a half-written table behind.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -25,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.errors import QTableFileError
+from herdteam.files import atomic_write
 
 FORMAT_VERSION = 1
 ACTION_FRAME = "herd-relative-9"
@@ -69,17 +68,10 @@ def save(path: Path, data: QTableFile) -> None:
     path = Path(path)
     if data.q.shape != data.m.shape:
         raise ValueError("q and m differ in shape")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, meta=np.array(data.meta.to_json()), q=data.q, m=data.m)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(
+        path,
+        lambda fh: np.savez_compressed(fh, meta=np.array(data.meta.to_json()), q=data.q, m=data.m),
+    )
 
 
 def load(path: Path) -> QTableFile:

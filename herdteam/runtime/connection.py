@@ -19,6 +19,7 @@ import asyncio
 import contextlib
 import functools
 import logging
+import os
 import socket
 import time
 from collections.abc import Callable
@@ -136,7 +137,8 @@ class AgentLink:
         self.recorder = SessionWriter(recording, username) if recording else None
         self.session: ClientSession | None = None
         self.conn = 0  # connection number, 1 for the first
-        self.reconnects = 0
+        self.reconnects = 0  # connections after the first successful one
+        self._attempts = 0  # connection attempts after the first (the limit counts these)
         self.ever_authenticated = False
         self.bad_frames = 0
         self._writer: asyncio.StreamWriter | None = None
@@ -181,7 +183,7 @@ class AgentLink:
         try:
             while not self._stop and not self._finished:
                 if self.conn >= 1:
-                    if self.reconnects >= self.options.max_reconnects:
+                    if self._attempts >= self.options.max_reconnects:
                         reason = "too many reconnects"
                         return
                     if self.clock() - last_ok > self.options.give_up_after:
@@ -191,7 +193,8 @@ class AgentLink:
                     delay = min(self.options.backoff_max, delay * 2)
                     if self._stop:
                         return
-                    self.reconnects += 1
+                    self._attempts += 1
+                    self.reconnects += self.ever_authenticated
                 if await self._one_connection(delay):
                     delay = self.options.backoff_initial
                     last_ok = self.clock()
@@ -220,7 +223,8 @@ class AgentLink:
             async with asyncio.timeout(self.options.connect_timeout):
                 reader, writer = await asyncio.open_connection(host, port, limit=1 << 20)
         except (OSError, TimeoutError) as exc:
-            why = getattr(exc, "strerror", None) or type(exc).__name__
+            errno = getattr(exc, "errno", None)
+            why = os.strerror(errno).lower() if errno else "timed out"
             log.info("%s: cannot connect to %s:%d (%s)", self.username, host, port, why)
             self._emit(LinkWaiting(f"cannot connect to {host}:{port} ({why})", next_delay))
             return False

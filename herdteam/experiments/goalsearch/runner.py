@@ -16,12 +16,9 @@ its index only).
 from __future__ import annotations
 
 import csv
+import io
 import json
-import os
-import sys
-import tempfile
-from collections.abc import Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,6 +27,8 @@ import numpy as np
 
 from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.methods import Method, run_method_trial
+from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
+from herdteam.files import atomic_write
 
 MARKER = "goalsearch.json"
 KIND = "goal-search"
@@ -58,15 +57,7 @@ class RunSpec:
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, json.dumps(data))
 
 
 def trial_path(out: Path, method: Method, trial: int) -> Path:
@@ -92,19 +83,11 @@ def load_trial(out: Path, spec: RunSpec, trial: int) -> list[list[int]] | None:
     return steps
 
 
-def _compute(spec: RunSpec, trial: int) -> tuple[int, list[list[int]]]:
-    return trial, run_method_trial(spec.method, spec.config, spec.episodes, spec.seed, trial)
-
-
-def _results(spec: RunSpec, missing: list[int], jobs: int) -> Iterator[tuple[int, list[list[int]]]]:
-    if jobs <= 1 or len(missing) <= 1:
-        for t in missing:
-            yield _compute(spec, t)
-        return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(_compute, spec, t) for t in missing]
-        for fut in as_completed(futures):
-            yield fut.result()
+def _compute(job: tuple[RunSpec, int], progress: Sink) -> list[list[int]]:
+    spec, trial = job
+    steps = run_method_trial(spec.method, spec.config, spec.episodes, spec.seed, trial)
+    progress.put(1)
+    return steps
 
 
 def run_experiment(spec: RunSpec, out: Path, jobs: int = 1, progress: bool = True) -> Path:
@@ -119,45 +102,22 @@ def run_experiment(spec: RunSpec, out: Path, jobs: int = 1, progress: bool = Tru
             missing.append(t)
         else:
             runs[t] = stored
-    bar = _progress(spec, len(runs), progress)
-    for t, steps in _results(spec, missing, jobs):
+
+    def done(job: tuple[RunSpec, int], steps: list[list[int]]) -> None:
+        t = job[1]
         write_json_atomic(trial_path(out, spec.method, t), {**spec.trial_header(t), "steps": steps})
         runs[t] = steps
-        bar.update(1)
-    bar.close()
+
+    bar = JobProgress(
+        len(missing),
+        len(runs),
+        spec.trials,
+        unit="trials",
+        label=f"goal-search {spec.method.value} ",
+        enabled=progress,
+    )
+    run_jobs([(spec, t) for t in missing], _compute, done, bar, workers=jobs)
     return write_summary(out, spec, [runs[t] for t in range(spec.trials)])
-
-
-class _Bar:
-    """tqdm if installed, else a plain counter on stderr (or nothing)."""
-
-    def __init__(self, total: int, done: int, desc: str, enabled: bool) -> None:
-        self._tqdm: Any = None
-        self._enabled = enabled
-        self._n, self._total, self._desc = done, total, desc
-        if not enabled:
-            return
-        try:
-            from tqdm import tqdm  # type: ignore[import-untyped]
-        except ImportError:
-            print(f"{desc}: {done}/{total} trials", file=sys.stderr)
-            return
-        self._tqdm = tqdm(total=total, initial=done, desc=desc, unit="trial", file=sys.stderr)
-
-    def update(self, n: int) -> None:
-        self._n += n
-        if self._tqdm is not None:
-            self._tqdm.update(n)
-        elif self._enabled:
-            print(f"{self._desc}: {self._n}/{self._total} trials", file=sys.stderr)
-
-    def close(self) -> None:
-        if self._tqdm is not None:
-            self._tqdm.close()
-
-
-def _progress(spec: RunSpec, done: int, enabled: bool) -> _Bar:
-    return _Bar(spec.trials, done, f"goal-search {spec.method.value}", enabled)
 
 
 def summarise(trials: Iterable[list[list[int]]]) -> tuple[np.ndarray, np.ndarray]:
@@ -170,21 +130,20 @@ def write_summary(out: Path, spec: RunSpec, trials: list[list[list[int]]]) -> Pa
     mean, std = summarise(trials)
     n_agents, n_episodes = mean.shape
     csv_path = out / f"{spec.method.value}-steps.csv"
-    tmp = csv_path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as fh:
-        w = csv.writer(fh)
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(
+        ["episode"]
+        + [f"agent{i + 1}_mean" for i in range(n_agents)]
+        + [f"agent{i + 1}_std" for i in range(n_agents)]
+    )
+    for e in range(n_episodes):
         w.writerow(
-            ["episode"]
-            + [f"agent{i + 1}_mean" for i in range(n_agents)]
-            + [f"agent{i + 1}_std" for i in range(n_agents)]
+            [e + 1]
+            + [f"{mean[i, e]:.2f}" for i in range(n_agents)]
+            + [f"{std[i, e]:.2f}" for i in range(n_agents)]
         )
-        for e in range(n_episodes):
-            w.writerow(
-                [e + 1]
-                + [f"{mean[i, e]:.2f}" for i in range(n_agents)]
-                + [f"{std[i, e]:.2f}" for i in range(n_agents)]
-            )
-    os.replace(tmp, csv_path)
+    atomic_write(csv_path, text.getvalue())
     write_json_atomic(
         out / f"{spec.method.value}-steps.json",
         {

@@ -1,0 +1,138 @@
+"""One job runner and one progress bar for the experiments (herding, goal search).
+
+:func:`run_jobs` runs jobs in this process or in ``workers`` spawned processes (spawn: no
+fork of a threaded parent) and hands each result to ``on_done`` in the parent, in the
+order they finish, so the caller writes each job's files as soon as it is done and an
+interrupted run resumes from what was written. A job reports progress in units (steps,
+trials) through the sink it gets; :class:`JobProgress` shows units done of units planned,
+jobs done, the rate and the ETA on one status line (:mod:`herdteam.progress`).
+"""
+
+from __future__ import annotations
+
+import queue as queue_mod
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any, Protocol, TypeVar
+
+from herdteam.progress import StatusLine
+
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+class Sink(Protocol):
+    """Where a job puts the units of work it finished (a queue across processes)."""
+
+    def put(self, units: int) -> None: ...
+
+
+class JobProgress:
+    """Units done of units planned, jobs done, rate and ETA, on one status line."""
+
+    def __init__(
+        self,
+        total_units: int,
+        done_jobs: int,
+        total_jobs: int,
+        *,
+        unit: str = "steps",
+        label: str = "",
+        enabled: bool = True,
+        line: StatusLine | None = None,
+    ) -> None:
+        self.total = max(1, total_units)
+        self.done = 0
+        self.jobs_done, self.jobs = done_jobs, total_jobs
+        self.unit, self.label, self.enabled = unit, label, enabled
+        self.started = time.monotonic()
+        self.line = line or StatusLine()
+
+    def put(self, units: int) -> None:
+        """A job finished ``units`` more units (a :class:`Sink` in this process)."""
+        self.done += units
+        self._show()
+
+    def job_done(self) -> None:
+        self.jobs_done += 1
+        self._show(force=True)
+
+    def text(self) -> str:
+        share = min(1.0, self.done / self.total)
+        elapsed = time.monotonic() - self.started
+        eta = f"{elapsed / share - elapsed:6.0f} s" if share > 0 else "     ? s"
+        bar = "#" * int(share * 30)
+        rate = self.done / max(elapsed, 1e-9)
+        return (
+            f"{self.label}[{bar:<30}] {share * 100:5.1f}%  jobs {self.jobs_done}/{self.jobs}  "
+            f"{rate:7.0f} {self.unit}/s  eta {eta}"
+        )
+
+    def _show(self, force: bool = False) -> None:
+        if self.enabled:
+            self.line.update(self.text(), force=force)
+
+    def close(self) -> None:
+        if self.enabled:
+            self.line.close()
+
+
+def run_jobs(
+    jobs: Sequence[J],
+    work: Callable[[J, Sink], R],
+    on_done: Callable[[J, R], None],
+    progress: JobProgress,
+    *,
+    workers: int = 1,
+) -> None:
+    """Run ``work(job, sink)`` for every job; ``on_done(job, result)`` in this process.
+
+    ``work`` must be a module-level function (it is pickled for the worker processes).
+    """
+    try:
+        if workers <= 1 or len(jobs) <= 1:
+            for job in jobs:
+                result = work(job, progress)
+                on_done(job, result)
+                progress.job_done()
+            return
+        _run_in_processes(jobs, work, on_done, progress, workers)
+    finally:
+        progress.close()
+
+
+def _run_in_processes(
+    jobs: Sequence[J],
+    work: Callable[[J, Sink], R],
+    on_done: Callable[[J, R], None],
+    progress: JobProgress,
+    workers: int,
+) -> None:
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+    manager = ctx.Manager()
+    sink: Any = manager.Queue()
+    try:
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+            pending: dict[Future[R], J] = {pool.submit(work, job, sink): job for job in jobs}
+            while pending:
+                finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                _drain(sink, progress)
+                for fut in finished:
+                    job = pending.pop(fut)
+                    on_done(job, fut.result())
+                    progress.job_done()
+            _drain(sink, progress)
+    finally:
+        manager.shutdown()
+
+
+def _drain(sink: Any, progress: JobProgress) -> None:
+    while True:
+        try:
+            units = sink.get_nowait()
+        except queue_mod.Empty:
+            return
+        progress.put(int(units))
