@@ -10,10 +10,10 @@ Everything herdteam raises on purpose derives from :class:`HerdteamError`, so a 
     ├── RecordingError           an unreadable or truncated session recording
     ├── ConfigError              a bad config file or value (names the field)
     ├── QTableFileError          a Q-table file that is unreadable or does not fit
-    └── TransportError           anything network-side
+    ├── ResultsError             experiment results (or an output file) missing or unusable
+    └── TransportError           anything network-side (raised as one of its leaves)
         ├── ConnectError         could not connect (after retries)
-        ├── AuthenticationFailed the server said "fail" for an account
-        └── ConnectionLost       the server went away mid-game
+        └── AuthenticationFailed the server said "fail" for an account
 """
 
 from __future__ import annotations
@@ -67,6 +67,10 @@ class QTableFileError(HerdteamError):
     """A Q-table file that cannot be read or does not match the current settings."""
 
 
+class ResultsError(HerdteamError):
+    """Experiment results (or a file to write) that are missing, unreadable or unusable."""
+
+
 class TransportError(HerdteamError):
     """Network-side failure."""
 
@@ -82,6 +86,3 @@ class AuthenticationFailed(TransportError):
         self.username = username
         super().__init__(f"the server rejected the credentials of account {username!r}")
 
-
-class ConnectionLost(TransportError):
-    """The server closed the connection or stopped answering."""

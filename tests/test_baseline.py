@@ -65,6 +65,7 @@ def test_baseline_is_a_team_policy_and_deterministic() -> None:
     assert a.actions == b.actions
 
 
+@pytest.mark.slow
 def test_baseline_herds_a_small_world_far_better_than_random() -> None:
     from fake_massim.maps import small_world
     from fake_massim.rules import RulesProfile
@@ -104,6 +105,7 @@ def _mirrored(cfg: Any) -> Any:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_the_real_rules_make_a_south_west_corral_leak() -> None:
     """The real server's misspelt westward escapes: pressed into a south-west corner, a

@@ -76,6 +76,7 @@ def _run(out: Path, jobs: int, steps: int = 300) -> list[Job]:
 
 
 @pytest.mark.slow
+@pytest.mark.slow
 def test_smoke_run_resume_and_jobs_independence(tmp_path: Path) -> None:
     one, two = tmp_path / "one", tmp_path / "two"
     jobs = _run(one, 1)
@@ -108,6 +109,7 @@ def test_interrupted_job_reruns(tmp_path: Path) -> None:
     assert herding.load_job(tmp_path, job) is None
 
 
+@pytest.mark.slow
 def test_cli_smoke_and_clear_errors(tmp_path: Path) -> None:
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "herdteam.cli"]
@@ -153,6 +155,7 @@ def test_cli_smoke_and_clear_errors(tmp_path: Path) -> None:
     assert "Traceback" not in missing.stderr
 
 
+@pytest.mark.slow
 def test_herdteam_cli_dispatches_goal_search_and_its_plots(tmp_path: Path) -> None:
     from herdteam.cli import main
 

@@ -165,6 +165,7 @@ def test_bad_trace_files_are_one_line_errors(tmp_path: Path, capsys: Any) -> Non
 # --- the real server's traces ---------------------------------------------------------------
 
 
+@pytest.mark.slow
 @needs_traces
 @pytest.mark.slow
 def test_the_real_traces_meet_the_fidelity_targets(capsys: Any) -> None:
@@ -179,6 +180,7 @@ def test_the_real_traces_meet_the_fidelity_targets(capsys: Any) -> None:
     assert len(report["traces"]) == len(SHARED)
 
 
+@pytest.mark.slow
 @needs_traces
 def test_the_documents_rules_fail_against_the_real_server() -> None:
     report = check_traces(SHARED[:1], RulesProfile.PROTOCOL2008)

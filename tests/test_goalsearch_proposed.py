@@ -88,6 +88,7 @@ def test_area_merge_by_hand() -> None:
     assert [t.m[j][1][s][up] for j in range(3)] == [4, 1, 1]  # counts stay per agent
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("faithful", [True, False])
 def test_incremental_merge_equals_full_eq5_every_step(faithful: bool) -> None:
     cfg = GoalSearchConfig()  # default: with traces, so several entries change per step

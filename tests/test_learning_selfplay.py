@@ -75,6 +75,7 @@ def test_learning_policy_is_a_team_policy() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.slow
 def test_trained_team_beats_a_random_team() -> None:
     learned = [_trained(s, True) for s in SEEDS]
     random = [_random(s) for s in SEEDS]
@@ -83,6 +84,7 @@ def test_trained_team_beats_a_random_team() -> None:
     assert sum(a > b for a, b in zip(learned, random, strict=True)) >= len(SEEDS) - 1
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_trained_team_beats_the_same_team_with_learning_off() -> None:
     learned = [_trained(s, True) for s in SEEDS]

@@ -291,6 +291,7 @@ def test_bad_clients_never_stop_a_good_one() -> None:
     assert seconds < 25  # the evil client's absence costs at most timeout+grace a step
 
 
+@pytest.mark.slow
 def test_flooding_client_is_dropped() -> None:
     config = small_config(steps=3, teams=1, team_size=1)
 
@@ -446,6 +447,7 @@ async def _flood(port: int, stop: asyncio.Event, counts: dict[str, int]) -> None
         w.close()
 
 
+@pytest.mark.slow
 def test_a_flood_of_bad_clients_neither_floods_the_log_nor_breaks_shutdown(caplog: Any) -> None:
     config = small_config(steps=120, teams=1, team_size=1, step_timeout_ms=1000, grace_ms=100)
     handler_calls: list[dict[str, Any]] = []
@@ -492,6 +494,7 @@ def test_a_flood_of_bad_clients_neither_floods_the_log_nor_breaks_shutdown(caplo
     assert not any(r.exc_info for r in caplog.records)
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_the_cli_shuts_down_cleanly_with_bad_clients_still_connected(tmp_path: Any) -> None:
     from fake_massim.tomlconfig import config_to_toml

@@ -158,6 +158,7 @@ def test_real_server_world_trace() -> None:
     assert game.corrals[0] is not None and (game.corrals[0].x0, game.corrals[0].y1) == (0, 69)
 
 
+@pytest.mark.slow
 def test_our_recordings_of_that_game_agree_with_the_servers_trace() -> None:
     """s700-baseline-vs-random is br700-2 as our agents received it: every position our
     team's page shows at step N is the server's at step N."""
@@ -328,6 +329,7 @@ def _mutations() -> st.SearchStrategy[tuple[str, int, int, bytes]]:
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
+@pytest.mark.slow
 @given(_mutations())
 def test_damaged_recordings_never_crash_the_viewer(
     recorded: RecordedGame,

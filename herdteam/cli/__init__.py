@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from herdteam import __version__
-from herdteam.errors import HerdteamError
+from herdteam.errors import HerdteamError, RecordingError
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -44,7 +44,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     session = load_any(path, all_connections=args.all_connections)
     summary = summarise(session)
     if summary.messages == 0 and summary.sent == 0:
-        raise HerdteamError(f"{args.path}: no MASSIM frames found")
+        raise RecordingError(f"{args.path}: no MASSIM frames found")
     if args.json:
         print(json.dumps(summary.to_json(with_steps=args.steps), indent=None))
     else:

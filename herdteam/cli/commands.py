@@ -180,11 +180,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from herdteam.errors import HerdteamError
+    from herdteam.errors import ResultsError
 
     folder = Path(args.dir)
     if not folder.is_dir():
-        raise HerdteamError(f"{folder}: no such results folder")
+        raise ResultsError(f"{folder}: no such results folder")
     from herdteam.experiments.goalsearch.plots import plot_goal_search
     from herdteam.experiments.goalsearch.runner import is_goal_search_dir
 

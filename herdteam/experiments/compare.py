@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from herdteam.errors import HerdteamError
+from herdteam.errors import ResultsError
 from herdteam.experiments.herding import RESULTS, TABLE3, Condition
 from herdteam.experiments.metrics import transfer_rate
 
@@ -31,11 +31,11 @@ def load_results(out: Path) -> dict[str, Any]:
     try:
         data: dict[str, Any] = json.loads(path.read_text())
     except FileNotFoundError:
-        raise HerdteamError(f"{path}: not found; run 'herdteam experiment herding' first") from None
+        raise ResultsError(f"{path}: not found; run 'herdteam experiment herding' first") from None
     except (OSError, ValueError) as exc:
-        raise HerdteamError(f"{path}: unreadable ({exc})") from None
+        raise ResultsError(f"{path}: unreadable ({exc})") from None
     if data.get("kind") != "herding":
-        raise HerdteamError(f"{path}: not herding experiment results")
+        raise ResultsError(f"{path}: not herding experiment results")
     return data
 
 

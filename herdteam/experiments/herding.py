@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from herdteam.errors import ConfigError, HerdteamError
+from herdteam.errors import ConfigError, ResultsError
 from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
 from herdteam.experiments.metrics import curve_metrics, estimate
 from herdteam.files import atomic_write
@@ -61,7 +61,7 @@ class Condition:
             s, ss, t, h = key.split("-")
             return cls(int(s[1:]), int(ss[2:]), t == "transfer", h == "heur")
         except (ValueError, IndexError):
-            raise HerdteamError(f"{key!r} is not a condition folder name") from None
+            raise ResultsError(f"{key!r} is not a condition folder name") from None
 
 
 #: Table 3's eight conditions, plus the two Fig. 14 needs (heuristics on/off).
@@ -220,7 +220,7 @@ def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.flo
     try:
         data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError) as exc:
-        raise HerdteamError(f"{path}: unreadable success curve ({exc})") from None
+        raise ResultsError(f"{path}: unreadable success curve ({exc})") from None
     return np.asarray(data[:, 1], dtype=np.float64)
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from herdteam.errors import HerdteamError
+from herdteam.errors import ResultsError
 from herdteam.experiments.compare import load_results
 from herdteam.experiments.herding import Condition, load_curve
 from herdteam.experiments.metrics import mean_band
@@ -22,7 +22,7 @@ def _pyplot() -> Any:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise HerdteamError(
+        raise ResultsError(
             "plotting needs matplotlib: pip install -e '.[plot]' (or pip install matplotlib)"
         ) from None
     return plt
@@ -99,5 +99,5 @@ def plot_herding(out: Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
     if not written:
-        raise HerdteamError(f"{out}: no condition with results to plot")
+        raise ResultsError(f"{out}: no condition with results to plot")
     return written

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,9 +36,10 @@ class Settings:
     weights: CowWeights
 
 
-@dataclass(slots=True)
+@dataclass(slots=True, kw_only=True)
 class StepContext:
-    """Per-step facts shared by the six players (mutable only inside the team policy)."""
+    """Per-step facts shared by the six players (mutable only inside the team policy).
+    Built by keyword only: fourteen positional arguments are a bug waiting to happen."""
 
     settings: Settings
     step: int
@@ -93,6 +93,3 @@ class StepContext:
             self._sightings = TeamSightings(self.cows, thr, self.cow_keys)
         return self._sightings
 
-    @property
-    def blocked(self) -> Callable[[int, int], bool]:
-        return self.is_blocked

@@ -8,8 +8,10 @@ Units of Fig. 3 and where they live:
   :func:`herdteam.tactics.herd.aggregate_herds`;
 - behavioural decomposer: :func:`herdteam.learning.behaviours.decompose`;
 - state abstractor: :class:`herdteam.learning.state.StateSpace` (Eq. 3 / Eq. 4);
-- action selection: :meth:`PlayerAgent._select` (IsExploring + Q-table / heuristics);
-- action mapper: :func:`herdteam.learning.actionmap.map_action`;
+- action selection: :meth:`PlayerAgent._herd_step` (IsExploring, drawn in
+  :meth:`PlayerAgent.perceive`, then the Q-table or the heuristics);
+- action mapper: :func:`herdteam.learning.actionmap.map_actions`, batched over the team
+  by the team policy (one :class:`~herdteam.learning.actionmap.MapRequest` per player);
 - reward calculation: :meth:`PlayerAgent._learn` (Algorithm 2 line 23);
 - communication unit: :meth:`PlayerAgent.send` / :meth:`PlayerAgent.get_message`.
 

@@ -22,7 +22,7 @@ One step of :meth:`LearningTeamPolicy.act`, message by message:
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -50,15 +50,32 @@ class LearningTeamPolicy:
 
     name = "learning"
 
+    # Set by start() for each simulation (they need its SimStart).
+    sim: SimStart
+    settings: Settings
+    coordinator: Coordinator
+    _board: CowBoard
+
     def __init__(
         self, config: LearningConfig | None = None, weights: CowWeights | None = None
     ) -> None:
         self.config = config or LearningConfig()
         self.weights = weights or CowWeights()
-        self.trained_steps = 0
+        self.trained_steps = 0  # across simulations: it drives the epsilon schedule
         self.decision_seconds: list[float] = []
         self.record_timing = False
         self._started = False
+        # the state of the running simulation, made afresh by start()
+        self.agent_names: tuple[str, ...] = ()
+        self.rng = np.random.default_rng(0)
+        self.bus = MessageBus()
+        self.players: list[PlayerAgent] = []
+        self.transfer_unit: KnowledgeTransferUnit | None = None
+        self._handlers: dict[str, Callable[[AnyMessage], None]] = {}
+        self._by_name: dict[str, PlayerAgent] = {}
+        self.step = 0
+        self._score = 0
+        self._cow_key: dict[str, int] = {}  # every cow id seen -> a stable integer key
 
     # --- lifecycle ------------------------------------------------------------------------
 
@@ -82,7 +99,7 @@ class LearningTeamPolicy:
             PlayerAgent(name, i, self.bus, tables[i], provisional)
             for i, name in enumerate(self.agent_names)
         ]
-        self.transfer_unit: KnowledgeTransferUnit | None = None
+        self.transfer_unit = None
         if cfg.transfer:
             cm = ConflictManager(len(self.players), shape)
             self.transfer_unit = KnowledgeTransferUnit(cm, self.bus, self.agent_names)
@@ -98,7 +115,7 @@ class LearningTeamPolicy:
         self._by_name = {p.name: p for p in self.players}
         self.step = 0
         self._score = 0
-        self._cow_key: dict[str, int] = {}  # every cow id seen -> a stable integer key
+        self._cow_key = {}
         self._board = CowBoard(self.weights, sim.gsizex, sim.gsizey)
         self._started = True
 
@@ -223,20 +240,20 @@ class LearningTeamPolicy:
         occupied.update(agent_cells)
         epsilon = cfg.epsilon.at(self.trained_steps)
         return StepContext(
-            self.settings,
-            self.step,
-            view,
-            self.rng,
-            occupied,
-            cow_cells,
-            agent_cells,
-            reward,
-            epsilon,
-            cows,
-            self._board,
-            100.0 / total,
-            keys,
-            now,
+            settings=self.settings,
+            step=self.step,
+            view=view,
+            rng=self.rng,
+            occupied=occupied,
+            cow_cells=cow_cells,
+            agent_cells=agent_cells,
+            reward=reward,
+            epsilon=epsilon,
+            cows=cows,
+            board=self._board,
+            reward_unit=100.0 / total,
+            cow_keys=keys,
+            cow_now=now,
         )
 
     def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:
@@ -277,11 +294,3 @@ class LearningTeamPolicy:
             self._by_name[name].publish_group()
         self.bus.deliver(self._handlers)
 
-    # --- introspection ------------------------------------------------------------------
-
-    def handlers(self) -> Mapping[str, object]:
-        return self._handlers
-
-    def deliver(self, message: AnyMessage, recipient: str) -> None:
-        self.bus.send(recipient, message)
-        self.bus.deliver(self._handlers)

@@ -68,10 +68,6 @@ def _escape_attr(value: str) -> str:
     return value.replace("\t", "&#9;").replace("\n", "&#10;").replace("\r", "&#13;")
 
 
-def render_cell(rx: int, ry: int, flags: int, cow_id: str | None = None) -> bytes:
-    return b'<cell x="%d" y="%d">\n' % (rx, ry) + render_children(flags, cow_id) + b"</cell>\n"
-
-
 # Flag combinations a cow-free cell can have on the wire (the table's rows).
 _PLAIN_FLAGS: tuple[int, ...] = tuple(
     sorted(

@@ -44,12 +44,6 @@ class Direction(Enum):
     def offset(self) -> tuple[int, int]:
         return _OFFSETS[self]
 
-    @classmethod
-    def from_offset(cls, dx: int, dy: int) -> Direction:
-        """The direction of a step (dx, dy), each clipped to -1..1."""
-        key = (max(-1, min(1, dx)), max(-1, min(1, dy)))
-        return _BY_OFFSET[key]
-
 
 _OFFSETS: dict[Direction, tuple[int, int]] = {
     Direction.SKIP: (0, 0),

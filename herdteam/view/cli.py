@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from herdteam.errors import HerdteamError
+from herdteam.errors import ConfigError, ResultsError
 
 if TYPE_CHECKING:
     from herdteam.view.game import Game
@@ -46,9 +46,9 @@ def parse_steps(text: str) -> list[int]:
     try:
         steps = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
-        raise HerdteamError(f"--png {text!r}: expected steps like 0,100,250") from None
+        raise ConfigError(f"--png {text!r}: expected steps like 0,100,250") from None
     if not steps:
-        raise HerdteamError("--png: give at least one step")
+        raise ConfigError("--png: give at least one step")
     return steps
 
 
@@ -66,7 +66,7 @@ def write_game(game: Game, out: Path, png_steps: Sequence[int] = ()) -> ViewResu
     for s in png_steps:
         t = s + game.frames if s < 0 else s
         if not 0 <= t < game.frames:
-            raise HerdteamError(f"--png {s}: the game has steps 0..{game.frames - 1}")
+            raise ConfigError(f"--png {s}: the game has steps 0..{game.frames - 1}")
         frames.append(t)
     data = render_page(game).encode("utf-8")
     pngs = []
@@ -78,7 +78,7 @@ def write_game(game: Game, out: Path, png_steps: Sequence[int] = ()) -> ViewResu
             path.write_bytes(render_png(game, t))
             pngs.append(path)
     except OSError as exc:
-        raise HerdteamError(f"cannot write {exc.filename or out}: {exc.strerror}") from None
+        raise ResultsError(f"cannot write {exc.filename or out}: {exc.strerror}") from None
     return ViewResult(game, out, len(data), tuple(pngs), time.perf_counter() - start)
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from herdteam.errors import HerdteamError
+from herdteam.errors import HerdteamError, ResultsError
 from herdteam.experiments.goalsearch.config import EnvConfig, GoalSearchConfig
 from herdteam.experiments.goalsearch.configfile import apply_sections
 from herdteam.experiments.goalsearch.methods import Method
@@ -178,7 +178,7 @@ def plot_goal_search(dir: Path) -> list[Path]:
     """Figs. 16-18 and the layout into DIR, plus DIR/goalsearch-tables.md; returns paths."""
     summaries = load_summaries(dir)
     if not summaries:
-        raise HerdteamError(f"{dir}: no goal-search results (*-steps.json) to plot")
+        raise ResultsError(f"{dir}: no goal-search results (*-steps.json) to plot")
     tables = dir / "goalsearch-tables.md"
     tables.write_text(tables_markdown(summaries))
     paths = plot_agents(summaries, dir)
