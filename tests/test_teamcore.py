@@ -293,3 +293,14 @@ def test_session_notices_a_server_that_ignores_our_moves() -> None:
         flags.append(ev.server_ignores_us)
         s.send_action(str(step + 1), Direction.EAST)  # into the empty cell (6, 5)
     assert flags == [False, False, False, True, True]
+
+
+def test_a_decision_still_running_at_the_sim_end_is_dropped() -> None:
+    core, policy, clock = started()
+    for agent in AGENTS:
+        core.perceived(agent, request(0), clock.now)
+    late = core.take_decision()
+    assert late is not None
+    core.sim_ended("a1", SimEnd(0, SimResult.DRAW))
+    core.completed(late, late.run())
+    assert core.take_sends() == [] and core.stats.decisions == 0 and not core.busy

@@ -235,6 +235,8 @@ class TeamCore:
             return
         self.in_simulation = False
         self._pending = None
+        if self._thinking is not None:
+            self._thinking.abandoned = True  # its simulation is over: drop its result
         record = self.stats.simulations[-1]
         record.result, record.score = end.result.value, end.score
         self.policy.end(end.score)
