@@ -323,7 +323,10 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
                 break
             time.sleep(0.1)
         team.send_signal(signal.SIGINT)
-        _, err = team.communicate(timeout=30)
+        try:
+            _, err = team.communicate(timeout=30)
+        finally:
+            team.kill()  # a team that ignored Ctrl-C must not outlive the test
     finally:
         server.kill()
         server.communicate()
