@@ -34,10 +34,6 @@ class Behaviour(Enum):
         return self.value
 
     @property
-    def is_group(self) -> bool:
-        return self.value % 2 == 1
-
-    @property
     def is_herding(self) -> bool:
         return self in (Behaviour.SOLO_HERDING, Behaviour.GROUP_HERDING)
 

@@ -222,10 +222,6 @@ class SimStart:
     line_of_sight: int | None = None
     timestamp: int = 0
 
-    @property
-    def corral_center(self) -> tuple[float, float]:
-        return ((self.corralx0 + self.corralx1) / 2.0, (self.corraly0 + self.corraly1) / 2.0)
-
 
 @dataclass(frozen=True, slots=True)
 class RequestAction:

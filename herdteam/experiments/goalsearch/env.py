@@ -44,10 +44,6 @@ class RandomStream:
         self._n: list[float] = []
         self._ni = 0
 
-    @property
-    def generator(self) -> np.random.Generator:
-        return self._rng
-
     def uniform(self) -> float:
         """A float in [0, 1)."""
         i = self._ui
