@@ -322,9 +322,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
             if len(recordings) == 2 and all(p.stat().st_size > 20_000 for p in recordings):
                 break
             time.sleep(0.1)
+        sent = time.monotonic()
         team.send_signal(signal.SIGINT)
         try:
             _, err = team.communicate(timeout=30)
+            stopped_after = time.monotonic() - sent
         finally:
             team.kill()  # a team that ignored Ctrl-C must not outlive the test
     finally:
@@ -332,6 +334,8 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
         server.communicate()
     assert team.returncode == 130
     assert "Traceback" not in err and "interrupted" in err
+    # about 0.15 s on a quiet machine; the bound leaves room for a loaded CI
+    assert stopped_after < 5.0
     for path in recordings:
         summary = summarise(read_session(path))
         assert summary.steps > 0 and summary.errors == 0
