@@ -144,7 +144,7 @@ class TeamRunner:
         return self.stats
 
     def stop(self) -> None:
-        """End the run now (thread-safe only from the loop's thread)."""
+        """End the run now (call it from the loop's thread, e.g. a loop signal handler)."""
         for link in self.links.values():
             link.stop()
         if self._done is not None and not self._done.done():
