@@ -460,8 +460,9 @@ def load_any(path: Path, *, all_connections: bool = False) -> Session:
 
 
 def load_folder(folder: Path) -> list[Session]:
-    """Every ``*.session.jsonl`` of a run folder (one team's accounts), by file name."""
-    paths = sorted(Path(folder).glob("*.session.jsonl"))
+    """Every ``*.session.jsonl[.gz]`` of a run folder (one team's accounts), by file name."""
+    folder = Path(folder)
+    paths = sorted([*folder.glob("*.session.jsonl"), *folder.glob("*.session.jsonl.gz")])
     if not paths:
-        raise RecordingError(f"{folder}: no *.session.jsonl recordings in this folder")
+        raise RecordingError(f"{folder}: no *.session.jsonl[.gz] recordings in this folder")
     return [read_session(p) for p in paths]

@@ -85,3 +85,23 @@ def test_replay_cli_json_counts(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert main([*argv, "--seed", str(SEED)]) == 0
     got = json.loads(capsys.readouterr().out)
     assert (got["simulations"], got["compared"], got["different"]) == (2, 60, 0)
+
+
+def test_on_a_real_servers_arrival_times_the_gathering_sends_no_fallback(
+    transcripts: Path,
+) -> None:
+    """Our team's recordings of a 700-step game on a real MASSIM server, with the arrival
+    time of every perception (spread up to 1.1 s), replayed through the team core on
+    those times: waiting as long as the deadline allows, not one fallback; a 60 ms
+    window (the old fixed one: 4 s timeout, 35 % reserve, thinking kept 2.54 s) sends
+    many."""
+    from herdteam.teamcore.team import TimingOptions
+
+    folder = transcripts / "s700-baseline-vs-random"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is absent")
+    sessions = team_order(load_folder(folder))
+    now = diff_policy(sessions, make_policy("baseline"))
+    assert now.steps == 6 * 700 and now.fallbacks == 0
+    old = diff_policy(sessions, make_policy("baseline"), timing=TimingOptions(think_ms=2540.0))
+    assert old.fallbacks >= 5
