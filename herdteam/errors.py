@@ -6,13 +6,14 @@ Everything herdteam raises on purpose derives from :class:`HerdteamError`, so a 
     HerdteamError
     ├── ProtocolError            bad bytes on the wire (carries the raw bytes)
     │   └── FrameTooLarge        a frame grew past the configured cap
+    ├── LocalProtocolError       we tried to send what the protocol does not allow
     ├── RecordingError           an unreadable or truncated session recording
     ├── ConfigError              a bad config file or value (names the field)
     ├── QTableFileError          a Q-table file that is unreadable or does not fit
-    └── TransportError           anything network-side
+    ├── ResultsError             experiment results (or an output file) missing or unusable
+    └── TransportError           anything network-side (raised as one of its leaves)
         ├── ConnectError         could not connect (after retries)
-        ├── AuthenticationFailed the server said "fail" for an account
-        └── ConnectionLost       the server went away mid-game
+        └── AuthenticationFailed the server said "fail" for an account
 """
 
 from __future__ import annotations
@@ -49,6 +50,11 @@ class FrameTooLarge(ProtocolError):
     """The peer sent more than ``max_frame`` bytes without a 0x00 terminator."""
 
 
+class LocalProtocolError(HerdteamError):
+    """Our side broke the protocol (h11's LocalProtocolError): e.g. an action for a
+    request we were not sent or already answered. A bug of ours, never the server's."""
+
+
 class RecordingError(HerdteamError):
     """A session recording that cannot be read."""
 
@@ -59,6 +65,10 @@ class ConfigError(HerdteamError):
 
 class QTableFileError(HerdteamError):
     """A Q-table file that cannot be read or does not match the current settings."""
+
+
+class ResultsError(HerdteamError):
+    """Experiment results (or a file to write) that are missing, unreadable or unusable."""
 
 
 class TransportError(HerdteamError):
@@ -76,6 +86,3 @@ class AuthenticationFailed(TransportError):
         self.username = username
         super().__init__(f"the server rejected the credentials of account {username!r}")
 
-
-class ConnectionLost(TransportError):
-    """The server closed the connection or stopped answering."""

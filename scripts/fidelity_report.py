@@ -35,7 +35,7 @@ from fake_massim.fidelity import check_traces
 from fake_massim.rules import RulesProfile, phase_of_world_step
 from fake_massim.tomlconfig import load_config
 from fake_massim.traces import load_trace
-from herdteam.experiments.inprocess import play_inprocess
+from herdteam.drivers.inprocess import play_inprocess
 from herdteam.policies import make_policy
 from herdteam.protocol.messages import ALL_DIRECTIONS
 

@@ -55,8 +55,8 @@ def test_corral_field_leads_round_a_fence() -> None:
 
 
 def test_baseline_is_a_team_policy_and_deterministic() -> None:
-    from herdteam.experiments.inprocess import play_inprocess
-    from herdteam.learning.selfplay import small_world
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
 
     assert isinstance(BaselinePolicy(), TeamPolicy)
     cfg = small_world(2, size=30, cows=15, steps=120)
@@ -65,9 +65,11 @@ def test_baseline_is_a_team_policy_and_deterministic() -> None:
     assert a.actions == b.actions
 
 
+@pytest.mark.slow
 def test_baseline_herds_a_small_world_far_better_than_random() -> None:
+    from fake_massim.maps import small_world
     from fake_massim.rules import RulesProfile
-    from herdteam.learning.selfplay import play, small_world
+    from herdteam.drivers.inprocess import play_inprocess
 
     got, rnd = [], []
     for s in (1, 2, 3):
@@ -75,8 +77,8 @@ def test_baseline_herds_a_small_world_far_better_than_random() -> None:
         # The documents' rules: under the real server's, this south-west corral leaks
         # (see test_the_real_rules_make_a_south_west_corral_leak).
         cfg = cfg.with_changes(rules=RulesProfile.PROTOCOL2008)
-        got.append(play(cfg, BaselinePolicy(), s).final_herded)
-        rnd.append(play(cfg, RandomPolicy(), s).final_herded)
+        got.append(play_inprocess(cfg, [BaselinePolicy()], seeds=[s]).final_herded)
+        rnd.append(play_inprocess(cfg, [RandomPolicy()], seeds=[s]).final_herded)
     # Measured: about 0.9 per seed for the baseline, about 0 for random.
     assert all(g > r + 0.3 for g, r in zip(got, rnd, strict=True)), (got, rnd)
     assert sum(got) / 3 > 0.5
@@ -104,16 +106,18 @@ def _mirrored(cfg: Any) -> Any:
 
 
 @pytest.mark.slow
+@pytest.mark.slow
 def test_the_real_rules_make_a_south_west_corral_leak() -> None:
     """The real server's misspelt westward escapes: pressed into a south-west corner, a
     blocked cow can only escape east, north-east or north, out of the corral; pressed into
     a north-east corner, its escapes are the misspelt ones and it stays. The same world and
     team herd far more into the north-east corral (measured: about 0.8 against 0.0-0.1)."""
-    from herdteam.learning.selfplay import play, small_world
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
 
     sw, ne = [], []
     for s in (1, 2, 3):
         cfg = small_world(s, size=40, cows=30, obstacles=15, corral=8, steps=1500)
-        sw.append(play(cfg, BaselinePolicy(), s).mean_herded)
-        ne.append(play(_mirrored(cfg), BaselinePolicy(), s).mean_herded)
+        sw.append(play_inprocess(cfg, [BaselinePolicy()], seeds=[s]).mean_herded)
+        ne.append(play_inprocess(_mirrored(cfg), [BaselinePolicy()], seeds=[s]).mean_herded)
     assert sum(ne) / 3 > sum(sw) / 3 + 0.3, (sw, ne)

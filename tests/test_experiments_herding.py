@@ -13,7 +13,7 @@ import pytest
 
 from herdteam.experiments import herding
 from herdteam.experiments.compare import compare
-from herdteam.experiments.herding import Condition, Job, aggregate, run_jobs, write_results
+from herdteam.experiments.herding import Condition, Job, aggregate, run_all, write_results
 from herdteam.experiments.metrics import (
     convergence_step,
     curve_metrics,
@@ -70,11 +70,12 @@ def test_condition_keys_round_trip() -> None:
 def _run(out: Path, jobs: int, steps: int = 300) -> list[Job]:
     conds = [Condition(1, 2, True), Condition(1, 2, False)]
     job_list = [Job(c, s, steps) for c in conds for s in (0, 1)]
-    run_jobs(job_list, out, jobs)
+    run_all(job_list, out, jobs)
     write_results(out, aggregate(out, conds, [0, 1], steps))
     return job_list
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_smoke_run_resume_and_jobs_independence(tmp_path: Path) -> None:
     one, two = tmp_path / "one", tmp_path / "two"
@@ -108,6 +109,7 @@ def test_interrupted_job_reruns(tmp_path: Path) -> None:
     assert herding.load_job(tmp_path, job) is None
 
 
+@pytest.mark.slow
 def test_cli_smoke_and_clear_errors(tmp_path: Path) -> None:
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "herdteam.cli"]
@@ -153,6 +155,7 @@ def test_cli_smoke_and_clear_errors(tmp_path: Path) -> None:
     assert "Traceback" not in missing.stderr
 
 
+@pytest.mark.slow
 def test_herdteam_cli_dispatches_goal_search_and_its_plots(tmp_path: Path) -> None:
     from herdteam.cli import main
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from herdteam.errors import ConfigError
-from herdteam.goalsearch.config import EnvConfig, EpisodeMode, GoalSearchConfig, Rect
-from herdteam.goalsearch.configfile import load_config
-from herdteam.goalsearch.env import Action, GoalSearchEnv, RandomStream
-from herdteam.goalsearch.methods import Method, run_method_trial
-from herdteam.goalsearch.trial import run_trial
+from herdteam.experiments.goalsearch.config import EnvConfig, EpisodeMode, GoalSearchConfig, Rect
+from herdteam.experiments.goalsearch.configfile import load_config
+from herdteam.experiments.goalsearch.env import Action, GoalSearchEnv, RandomStream
+from herdteam.experiments.goalsearch.methods import Method, run_method_trial
+from herdteam.experiments.goalsearch.trial import run_trial
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -131,7 +131,7 @@ def test_config_files_equal_the_defaults() -> None:
     [
         ("[env]\nstepp = 3.0\n", "unknown key"),
         ("[nope]\n", "unknown section"),
-        ("[env]\nepisode_mode = 'later'\n", "not one of"),
+        ("[env]\nepisode_mode = 'later'\n", "must be one of"),
         ("[env]\nobstacles = [[10, 10, 12, 200]]\n", "thinner"),
         ("[env]\ngoal = [95, 150, 105, 160]\n", "goal"),
         ("[env]\nareas = [[0, 0, 100, 300]]\n", "cover"),

@@ -26,12 +26,14 @@ from herdteam.learning.team import LearningTeamPolicy
 from herdteam.policy import RandomPolicy, TeamPolicy
 
 pytest.importorskip("fake_massim.core")
+from fake_massim.maps import small_world
 from fake_massim.rules import RulesProfile
-from herdteam.learning.selfplay import play, small_world
+from herdteam.drivers.inprocess import play_inprocess
 
 
 def _world(seed: int) -> object:
     return small_world(seed, steps=STEPS).with_changes(rules=RulesProfile.PROTOCOL2008)
+
 
 SEEDS = (1, 2, 3, 4)
 STEPS = 600
@@ -46,23 +48,33 @@ def _trained(seed: int, learn: bool) -> float:
     pol = LearningTeamPolicy(LearningConfig(epsilon=EPS, learn=learn))
     if learn:
         for k in range(TRAIN):
-            play(cfg, pol, seed, simulation=k)
+            play_inprocess(cfg, [pol], seeds=[seed], simulation=k)
     else:
         # Frozen tables stay all-zero through training; only the epsilon clock would move.
         pol.trained_steps = TRAIN * STEPS
-    return float(np.mean([play(cfg, pol, seed, simulation=k).final_herded for k in EVAL]))
+    return float(
+        np.mean([play_inprocess(cfg, [pol], seeds=[seed], simulation=k).final_herded for k in EVAL])
+    )
 
 
 @functools.cache
 def _random(seed: int) -> float:
     cfg = _world(seed)
-    return float(np.mean([play(cfg, RandomPolicy(), seed, k).final_herded for k in EVAL]))
+    return float(
+        np.mean(
+            [
+                play_inprocess(cfg, [RandomPolicy()], seeds=[seed], simulation=k).final_herded
+                for k in EVAL
+            ]
+        )
+    )
 
 
 def test_learning_policy_is_a_team_policy() -> None:
     assert isinstance(LearningTeamPolicy(), TeamPolicy)
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_trained_team_beats_a_random_team() -> None:
     learned = [_trained(s, True) for s in SEEDS]
@@ -72,6 +84,7 @@ def test_trained_team_beats_a_random_team() -> None:
     assert sum(a > b for a, b in zip(learned, random, strict=True)) >= len(SEEDS) - 1
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_trained_team_beats_the_same_team_with_learning_off() -> None:
     learned = [_trained(s, True) for s in SEEDS]

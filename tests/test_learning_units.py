@@ -10,7 +10,10 @@ import pytest
 from herdteam.errors import ConfigError
 from herdteam.learning.behaviours import Behaviour, decompose
 from herdteam.learning.config import CreditKind, EpsilonSchedule, LearningConfig, RewardKind
-from herdteam.learning.entrances import (
+from herdteam.learning.player import PUSH_GAP, herd_progress, push_potential
+from herdteam.learning.qlearning import QTables
+from herdteam.learning.state import Features, StateSpace, angle_at, features, state_space_for
+from herdteam.tactics.corral import (
     Corral,
     Entrance,
     Side,
@@ -19,10 +22,7 @@ from herdteam.learning.entrances import (
     provisional_entrances,
     zone_of,
 )
-from herdteam.learning.herd import Herd, aggregate_herds, cluster_labels, detect_herd
-from herdteam.learning.player import PUSH_GAP, herd_progress, push_potential
-from herdteam.learning.qlearning import QTables
-from herdteam.learning.state import Features, StateSpace, angle_at, features, state_space_for
+from herdteam.tactics.herd import Herd, aggregate_herds, cluster_labels, detect_herd
 
 # --- state abstractor (Eq. 3, Eq. 4) ---------------------------------------------------
 
@@ -248,8 +248,9 @@ def test_herd_progress_counts_own_cows() -> None:
 
 
 def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning import player
-    from herdteam.learning.selfplay import play, small_world
     from herdteam.learning.team import LearningTeamPolicy
 
     checked = []
@@ -265,7 +266,7 @@ def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPa
         return reference(self, ctx, p)  # type: ignore[arg-type]
 
     monkeypatch.setattr(player.PlayerAgent, "reward", reward)
-    play(small_world(2, steps=300), LearningTeamPolicy(), 2)
+    play_inprocess(small_world(2, steps=300), [LearningTeamPolicy()], seeds=[2])
     assert len(checked) > 100 and any(n for n, _ in checked)
 
 
@@ -278,8 +279,9 @@ def test_push_potential_peaks_behind_the_herd() -> None:
 
 
 def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning import context
-    from herdteam.learning.selfplay import play, small_world
     from herdteam.learning.team import LearningTeamPolicy
     from herdteam.protocol.messages import ALL_DIRECTIONS
 
@@ -297,23 +299,24 @@ def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -
         return got
 
     monkeypatch.setattr(context.StepContext, "feasible_moves", checked)
-    play(small_world(3, steps=200), LearningTeamPolicy(), 3)
+    play_inprocess(small_world(3, steps=200), [LearningTeamPolicy()], seeds=[3])
     assert len(calls) > 100 and not all(all(c) for c in calls)
 
 
 def test_paper_reward_and_haql_variants_run_and_parse_from_cli() -> None:
     import argparse
 
-    from herdteam.learning.config import add_cli_arguments
-    from herdteam.learning.selfplay import play, small_world
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
+    from herdteam.learning.config import add_cli_arguments, cli_table
     from herdteam.learning.team import LearningTeamPolicy
 
     ap = argparse.ArgumentParser()
     add_cli_arguments(ap)
     args = ap.parse_args(["--credit", "team", "--no-shaping", "--gamma", "0.9", "--haql", "0.5"])
-    cfg = LearningConfig.from_cli_args(args)
+    cfg = LearningConfig.from_mapping(cli_table(args))
     assert (cfg.credit, cfg.shaping, cfg.gamma, cfg.haql) == (CreditKind.TEAM, False, 0.9, 0.5)
     for variant in (cfg, LearningConfig(credit=CreditKind.TEAM, shaping=False, gamma=0.9)):
         pol = LearningTeamPolicy(variant)
-        play(small_world(1, steps=150), pol, 1)
+        play_inprocess(small_world(1, steps=150), [pol], seeds=[1])
         assert pol.players[0].q.m.sum() > 0

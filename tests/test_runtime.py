@@ -94,7 +94,7 @@ def test_whole_match_of_two_teams_with_recordings(tmp_path: Path) -> None:
 
 
 def test_dropped_connection_reconnects_and_keeps_playing() -> None:
-    config = small_config(steps=40, team_size=2, teams=1, step_timeout_ms=500, grace_ms=50)
+    config = small_config(steps=400, team_size=2, teams=1, step_timeout_ms=500, grace_ms=50)
 
     async def during(server: MatchServer) -> None:
         while server.result.steps < 8:
@@ -104,7 +104,7 @@ def test_dropped_connection_reconnects_and_keeps_playing() -> None:
     result, (stats,) = asyncio.run(play(config, lambda port: [runner_for(config, 0, port)], during))
     assert stats.reconnects >= 1
     assert result.logins == 3
-    assert result.steps == 40
+    assert result.steps == 400
     # at most a couple of steps are lost around the drop; the agent acts again after
     assert result.missed_actions <= 3
     assert [s.result for s in stats.simulations] == ["win"]
@@ -322,13 +322,73 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
             if len(recordings) == 2 and all(p.stat().st_size > 20_000 for p in recordings):
                 break
             time.sleep(0.1)
+        sent = time.monotonic()
         team.send_signal(signal.SIGINT)
-        _, err = team.communicate(timeout=30)
+        try:
+            _, err = team.communicate(timeout=30)
+            stopped_after = time.monotonic() - sent
+        finally:
+            team.kill()  # a team that ignored Ctrl-C must not outlive the test
     finally:
         server.kill()
         server.communicate()
     assert team.returncode == 130
     assert "Traceback" not in err and "interrupted" in err
+    # about 0.15 s on a quiet machine; the bound leaves room for a loaded CI
+    assert stopped_after < 5.0
     for path in recordings:
         summary = summarise(read_session(path))
         assert summary.steps > 0 and summary.errors == 0
+
+
+_SELF_INTERRUPT = """
+import asyncio, os, signal, sys
+from fake_massim.server import MatchServer, ServerOptions
+from herdteam.policy import RandomPolicy
+from herdteam.runtime.connection import LinkOptions
+from herdteam.cli.play import run_interruptible
+from herdteam.runtime.team import TeamRunner
+from tests.massim_client import small_config
+
+class Interrupting(RandomPolicy):
+    def act(self, view, perceptions):
+        step = next(iter(perceptions.values())).step
+        if step == int(sys.argv[1]):
+            os.kill(os.getpid(), signal.SIGINT)  # lands while the loop waits for this result
+        return super().act(view, perceptions)
+
+async def main():
+    config = small_config(steps=100000, team_size=2, teams=1)
+    server = MatchServer(config, ServerOptions(host="127.0.0.1", port=0))
+    port = await server.start()
+    runner = TeamRunner([("red1", "1"), ("red2", "2")], Interrupting(),
+                        LinkOptions(host="127.0.0.1", port=port))
+    asyncio.create_task(server.run())
+    try:
+        await run_interruptible(runner)
+    finally:
+        print("steps", runner.stats.steps, flush=True)
+
+try:
+    asyncio.run(main())
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+@pytest.mark.parametrize("step", [0, 3, 17])
+def test_ctrl_c_while_the_policy_returns_stops_the_team_at_once(step: int) -> None:
+    """SIGINT lands in the worker thread just as the policy's result comes back: on 3.11
+    a task cancellation there can be swallowed by asyncio.wait_for, and the team played on
+    (the flaky Ctrl-C test). The stop flag cannot be lost."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _SELF_INTERRUPT, str(step)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr
+    played = int(proc.stdout.split("steps")[1])
+    assert step + 1 <= played <= step + 3  # stopped right there, not 100,000 steps later

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-from herdteam.learning.entrances import Zone
+from herdteam.tactics.corral import Zone
 
 
 class Behaviour(Enum):
@@ -32,10 +32,6 @@ class Behaviour(Enum):
     @property
     def index(self) -> int:
         return self.value
-
-    @property
-    def is_group(self) -> bool:
-        return self.value % 2 == 1
 
     @property
     def is_herding(self) -> bool:

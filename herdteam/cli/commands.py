@@ -1,0 +1,267 @@
+"""Registration of the subcommands beyond ``replay``: run, match, experiment, plot.
+
+Kept apart from :mod:`herdteam.cli` so each layer's command code lives with its layer;
+handlers import their layer lazily, which keeps ``herdteam --help`` fast and lets the
+optional extras (matplotlib) be missing until used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+from pathlib import Path
+
+from herdteam.learning.config import add_cli_arguments, cli_table
+from herdteam.policies import POLICIES
+
+
+def _record_dir(args: argparse.Namespace) -> Path | None:
+    return None if args.no_record else Path(args.record_dir)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from herdteam.cli.play import RunRequest, run_team, stats_json
+
+    req = RunRequest(
+        team_file=Path(args.team),
+        host=args.host,
+        port=args.port,
+        policy=args.policy,
+        policy_options=tuple(cli_table(args).items()),
+        seed=args.seed,
+        record=_record_dir(args),
+        quiet=args.json,
+    )
+    stats = asyncio.run(run_team(req))  # Ctrl-C: cli.main prints one line, exit 130
+    if args.json:
+        print(json.dumps(stats_json(stats)))
+    else:
+        for s in stats.simulations:
+            print(
+                f"simulation {s.sim_id} vs {s.opponent or '(no opponent)'}: "
+                f"{s.result or 'unfinished'}, "
+                f"score {s.score}"
+            )
+        print(
+            f"final: {stats.steps} steps, {len(stats.simulations)} simulation(s), "
+            f"{stats.fallbacks} fallbacks, {stats.reconnects} reconnects"
+        )
+    return 0
+
+
+def _cmd_match(args: argparse.Namespace) -> int:
+    if args.view:
+        from herdteam.view.cli import match_with_view
+
+        return match_with_view(args, _cmd_match)
+    from herdteam.cli.play import MatchRequest, play_match
+
+    req = MatchRequest(
+        config=Path(args.config) if args.config else None,
+        steps=args.steps,
+        seed=args.seed,
+        policy=args.policy or "learning",
+        opponent=args.opponent,
+        policy_options=tuple(cli_table(args).items()),
+        record=_record_dir(args),
+        quiet=args.json,
+        world_log=getattr(args, "world_log", None),
+    )
+    out = asyncio.run(play_match(req))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        s = out["score"]
+        print(
+            f"match on {out['config']}: ours ({out['teams']['ours']}, {out['policy']}) "
+            f"{s['ours']} - {s['theirs']} theirs ({out['teams']['theirs']}, "
+            f"{out['opponent']}); winner: {out['winner']}"
+        )
+        print(
+            f"{out['steps']} steps at {out['steps_per_second']} steps/s, "
+            f"{out['missed_deadlines']} missed deadlines, {out['reconnects']} reconnects"
+        )
+    return 0
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--policy", choices=sorted(POLICIES), help="our team's policy")
+    p.add_argument("--seed", type=int, default=0, help="seed of the team's random streams")
+    p.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    p.add_argument("--record-dir", default="runs", help="where session recordings go")
+    p.add_argument("--no-record", action="store_true", help="do not record the sessions")
+    add_cli_arguments(p)  # the learning policy's options, the team file's [policy] keys
+
+
+def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    run = sub.add_parser("run", help="play against a MASSIM 2008 server")
+    run.add_argument("--team", required=True, help="team file (TOML), e.g. configs/team-2008.toml")
+    run.add_argument("--host", help="server host (default: the team file's, else 127.0.0.1)")
+    run.add_argument("--port", type=int, help="server port (default: the team file's)")
+    _add_common(run)
+    run.set_defaults(func=_cmd_run)
+
+    match = sub.add_parser(
+        "match", help="a local match against the bundled fake server and an opponent team"
+    )
+    match.add_argument("--config", help="world config (TOML or MASSIM XML); default: the 2008 map")
+    match.add_argument("--steps", type=int, help="override the number of steps")
+    match.add_argument(
+        "--opponent",
+        choices=sorted(POLICIES),
+        default="baseline",
+        help="the opponent team's policy (default: baseline)",
+    )
+    match.add_argument(
+        "--view", metavar="PAGE", help="write the game as an HTML page (herdteam view)"
+    )
+    _add_common(match)
+    match.set_defaults(func=_cmd_match, policy=None)
+
+    _add_experiment(sub)
+    plot = sub.add_parser("plot", help="figures from experiment results (needs matplotlib)")
+    plot.add_argument("dir", help="an experiment's --out folder")
+    plot.set_defaults(func=_cmd_plot)
+
+
+def _cmd_herding(args: argparse.Namespace) -> int:
+    from herdteam.experiments.herding import (
+        FIG14,
+        TABLE3,
+        Condition,
+        Job,
+        aggregate,
+        run_all,
+        write_results,
+    )
+
+    transfers = [args.transfer] if args.transfer is not None else [True, False]
+    heuristics = [args.heuristics] if args.heuristics is not None else [True]
+    if args.preset == "table3":
+        conditions = [*TABLE3, *FIG14]
+    else:
+        conditions = [
+            Condition(s, ss, t, h)
+            for s in args.scenario
+            for ss in args.state_space
+            for t in transfers
+            for h in heuristics
+        ]
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    # seed-major order: an interrupted run has about as many seeds for every condition
+    jobs = [
+        Job(c, seed, args.steps, args.scoring, args.variant) for seed in seeds for c in conditions
+    ]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = args.jobs or os.cpu_count() or 1
+
+    def refresh(_job: Job | None = None) -> None:
+        write_results(
+            out, aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant)
+        )
+
+    run_all(jobs, out, min(n, len(jobs)), on_done=refresh)
+    refresh()
+    path = out / "results.json"
+    print(f"{len(jobs)} games in {out}; results in {path}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from herdteam.experiments.compare import compare
+
+    text, path = compare(Path(args.dir))
+    print(text, end="")
+    print(f"(written to {path})")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from herdteam.errors import ResultsError
+
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder}: no such results folder")
+    from herdteam.experiments.goalsearch.plots import plot_goal_search
+    from herdteam.experiments.goalsearch.runner import is_goal_search_dir
+
+    if is_goal_search_dir(folder):
+        written = plot_goal_search(folder)
+    else:
+        from herdteam.experiments.plots import plot_herding
+
+        written = plot_herding(folder)
+    for path in written:
+        print(path)
+    return 0
+
+
+def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    exp = sub.add_parser("experiment", help="run the paper's experiments (in-process, no TCP)")
+    kinds = exp.add_subparsers(dest="experiment", metavar="EXPERIMENT")
+    kinds.required = True
+    h = kinds.add_parser("herding", help="Table 3 / Figs 8-14: knowledge transfer in herding")
+    h.add_argument(
+        "--scenario",
+        type=int,
+        nargs="+",
+        choices=(1, 2, 3),
+        default=[1],
+        help="Table 1 scenario(s)",
+    )
+    h.add_argument(
+        "--state-space",
+        type=int,
+        nargs="+",
+        choices=(1, 2),
+        default=[2],
+        help="Table 2 state space(s): 1 = d10/a5, 2 = d20/a10",
+    )
+    h.add_argument(
+        "--transfer",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="with (--transfer) or without (--no-transfer); default both",
+    )
+    h.add_argument(
+        "--heuristics",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="exploration heuristics of Section 3.4 (default on)",
+    )
+    h.add_argument(
+        "--preset",
+        choices=("table3",),
+        default=None,
+        help="table3: Table 3's eight conditions plus Fig. 14's two without "
+        "heuristics (overrides --scenario/--state-space/--transfer/--heuristics)",
+    )
+    h.add_argument("--steps", type=int, default=50000, help="steps per game (paper: 50,000)")
+    h.add_argument("--seeds", type=int, default=10, help="games (seeds) per condition")
+    h.add_argument("--first-seed", type=int, default=0)
+    h.add_argument(
+        "--scoring",
+        choices=("massim2011", "protocol2008"),
+        default=None,
+        help="override the scenario's scoring profile",
+    )
+    h.add_argument(
+        "--variant",
+        choices=("paper", "tuned"),
+        default="paper",
+        help="paper: the paper's reward as printed (team credit, no shaping, "
+        "gamma 0.9); tuned: the package defaults (own-herd credit, shaping, "
+        "gamma 0.95; docs/learning.md)",
+    )
+    h.add_argument("--jobs", type=int, default=None, help="processes (default: the cores)")
+    h.add_argument("--out", required=True, help="results folder (resumable)")
+    h.set_defaults(func=_cmd_herding)
+    c = kinds.add_parser("compare", help="Table 3, jumpstart and transfer rate (Eq. 6)")
+    c.add_argument("dir", help="a herding --out folder")
+    c.set_defaults(func=_cmd_compare)
+    from herdteam.cli.goalsearch import add_goal_search_parser
+
+    add_goal_search_parser(kinds)

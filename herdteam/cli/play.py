@@ -1,0 +1,270 @@
+"""Wiring for ``herdteam run`` (against any server) and ``herdteam match`` (local).
+
+``match`` starts the bundled fake server in this process on a free loopback port and
+plays our team against a bundled opponent team, both over real TCP, in one event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import signal
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from herdteam.errors import ConfigError
+from herdteam.policies import make_policy
+from herdteam.progress import StatusLine
+from herdteam.runtime.connection import LinkOptions
+from herdteam.runtime.team import TeamRunner, TeamStats, TeamStatus, TimingOptions
+
+
+class StatusPrinter:
+    """A team's progress on stderr: one updating line on a terminal, lines otherwise."""
+
+    def __init__(self, prefix: str = "") -> None:
+        self.prefix = prefix
+        self.line = StatusLine()
+        self._connected = -1
+
+    def __call__(self, status: TeamStatus) -> None:
+        prefix = self.prefix
+        if status.note:
+            # a simulation that ended leaves no status worth redrawing under its line
+            self.line.line(prefix + status.note, redraw=status.simulation is not None)
+            return
+        if status.waiting and not status.connected:
+            self.line.update(f"{prefix}waiting for the server: {status.waiting}", force=True)
+            return
+        changed, self._connected = status.connected != self._connected, status.connected
+        text = f"{prefix}{status.connected}/{status.accounts} connected"
+        if status.simulation is not None:
+            text += (
+                f", simulation {status.simulation} vs {status.opponent or '(no opponent)'}, "
+                f"step {status.step + 1}/{status.steps}, score {status.score}, "
+                f"{status.fallbacks} fallbacks"
+            )
+        self.line.update(text, force=changed)
+
+    def close(self) -> None:
+        self.line.close()
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def stats_json(stats: TeamStats) -> dict[str, Any]:
+    pol = stats.policy_seconds
+    ovh = stats.overhead_seconds
+    return {
+        "steps": stats.steps,
+        "decisions": stats.decisions,
+        "fallbacks": stats.fallbacks,
+        "late_perceptions": stats.late_perceptions,
+        "missed_deadlines": stats.missed_deadlines,
+        "reconnects": stats.reconnects,
+        "policy_ms_median": round(statistics.median(pol) * 1000, 3) if pol else None,
+        "policy_ms_p99": round((_percentile(pol, 0.99) or 0) * 1000, 3) if pol else None,
+        "overhead_ms_median": round(statistics.median(ovh) * 1000, 3) if ovh else None,
+        "overhead_ms_p99": round((_percentile(ovh, 0.99) or 0) * 1000, 3) if ovh else None,
+        "simulations": [
+            {"id": s.sim_id, "opponent": s.opponent, "result": s.result, "score": s.score}
+            for s in stats.simulations
+        ],
+    }
+
+
+def record_dir_for(base: Path | None, label: str) -> Path | None:
+    if base is None:
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = base / f"{stamp}-{label}"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+# --- herdteam run ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class RunRequest:
+    team_file: Path
+    host: str | None = None
+    port: int | None = None
+    policy: str | None = None
+    policy_options: tuple[tuple[str, Any], ...] = ()  # over the team file's [policy]
+    seed: int = 0
+    record: Path | None = Path("runs")
+    quiet: bool = False
+
+
+async def run_team(req: RunRequest) -> TeamStats:
+    from herdteam.runtime.teamfile import load_team_file
+
+    team = load_team_file(req.team_file)
+    options = {**team.policy_options, **dict(req.policy_options)}
+    policy = make_policy(req.policy or team.policy, options)
+    printer = None if req.quiet else StatusPrinter()
+    link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
+    runner = TeamRunner(
+        team.accounts,
+        policy,
+        link,
+        timing=team.timing,
+        seed=req.seed,
+        record_dir=record_dir_for(req.record, team.name),
+        on_status=printer,
+    )
+    try:
+        return await run_interruptible(runner)
+    finally:
+        if printer is not None:
+            printer.close()
+
+
+class Interrupt:
+    """Ctrl-C (SIGINT) calls ``stop`` once; a second Ctrl-C raises KeyboardInterrupt.
+
+    The handler is the loop's (it wakes the loop from any thread the signal lands on) and
+    stops by flags, not by cancelling a task: on Python 3.11 a cancellation can be
+    swallowed by ``asyncio.wait_for`` and the team would play on."""
+
+    def __init__(self, stop: Callable[[], None]) -> None:
+        self.stop = stop
+        self.pressed = False
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def __enter__(self) -> Interrupt:
+        loop = asyncio.get_running_loop()
+        with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+            loop.add_signal_handler(signal.SIGINT, self._on_sigint)
+            self._loop = loop
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._loop is not None:
+            self._loop.remove_signal_handler(signal.SIGINT)
+
+    def _on_sigint(self) -> None:
+        if self.pressed:
+            raise KeyboardInterrupt  # a second Ctrl-C: out, now
+        self.pressed = True
+        self.stop()
+
+
+async def run_interruptible(runner: TeamRunner) -> TeamStats:
+    """Run a team; Ctrl-C stops it at once and raises KeyboardInterrupt after."""
+    with Interrupt(runner.interrupt) as interrupt:
+        stats = await runner.run()
+    if interrupt.pressed:
+        raise KeyboardInterrupt
+    return stats
+
+
+# --- herdteam match --------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class MatchRequest:
+    config: Path | str | None = None  # a file or a bundled config's name
+    steps: int | None = None
+    seed: int = 0
+    policy: str = "learning"
+    opponent: str = "baseline"
+    policy_options: tuple[tuple[str, Any], ...] = ()
+    record: Path | None = Path("runs")
+    quiet: bool = False
+    timing: TimingOptions = field(default_factory=TimingOptions)
+    world_log: Path | None = None  # the server's per-step world log (for `--view`)
+
+
+async def play_match(req: MatchRequest) -> dict[str, Any]:
+    from fake_massim.configs import DEFAULT_MATCH, load_any_config
+    from fake_massim.server import MatchServer, ServerOptions
+
+    path = req.config or DEFAULT_MATCH
+    overrides: dict[str, Any] = {"seed": req.seed}
+    if req.steps is not None:
+        overrides["steps"] = req.steps
+    config = load_any_config(path, **overrides)
+    if len(config.teams) != 2:
+        raise ConfigError(f"{path}: a match needs two teams, the config has {len(config.teams)}")
+    options_ = ServerOptions(host="127.0.0.1", port=0, start_wait=30.0, world_log=req.world_log)
+    server = MatchServer(config, options_)
+    port = await server.start()
+    ours_cfg, theirs_cfg = config.teams
+    options = dict(req.policy_options)
+    record = req.record
+    printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
+    runners = []
+    for team, name, opts, seed in (
+        (ours_cfg, req.policy, options, req.seed),
+        (theirs_cfg, req.opponent, {}, req.seed + 1),
+    ):
+        runners.append(
+            TeamRunner(
+                [(a.username, a.password) for a in team.accounts],
+                make_policy(name, opts),
+                LinkOptions(host="127.0.0.1", port=port),
+                timing=req.timing,
+                seed=seed,
+                record_dir=record_dir_for(record, team.name) if record else None,
+                on_status=printer if team is ours_cfg else None,
+            )
+        )
+    server_task = asyncio.create_task(server.run())
+    team_tasks = [asyncio.create_task(r.run()) for r in runners]
+
+    def stop() -> None:
+        for r in runners:
+            r.interrupt()
+        server_task.cancel()
+
+    try:
+        with Interrupt(stop) as interrupt:
+            # the server ends the match; a team that fails (say, a Q-table file it cannot
+            # read) ends it too
+            await asyncio.wait([server_task, *team_tasks], return_when=asyncio.FIRST_EXCEPTION)
+            stats = await asyncio.gather(*team_tasks)
+        if interrupt.pressed:
+            raise KeyboardInterrupt
+        result = server_task.result()
+    finally:
+        if printer is not None:
+            printer.close()
+        server_task.cancel()
+        await server.close()
+        for t in team_tasks:
+            if not t.done():
+                t.cancel()
+                with contextlib.suppress(BaseException):
+                    await t
+    ours, theirs = stats
+    totals = result.totals
+    winner = result.winner
+    return {
+        "config": str(path),
+        "steps": result.steps,
+        "simulations": len(result.simulations),
+        "teams": {"ours": ours_cfg.name, "theirs": theirs_cfg.name},
+        "policy": req.policy,
+        "opponent": req.opponent,
+        "score": {"ours": totals[0], "theirs": totals[1]},
+        "winner": "ours" if winner == ours_cfg.name else "theirs" if winner else "draw",
+        "seconds": round(result.seconds, 3),
+        "steps_per_second": round(result.steps / result.seconds, 1) if result.seconds else None,
+        # actions of ours the server did not get in time (what a real server would skip)
+        "missed_deadlines": result.missed_by_team[0],
+        "missed_deadlines_theirs": result.missed_by_team[1],
+        "reconnects": ours.reconnects,
+        "ours": stats_json(ours),
+        "theirs": stats_json(theirs),
+    }
