@@ -121,6 +121,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     match.set_defaults(func=_cmd_match, policy=None)
 
     _add_experiment(sub)
+    from herdteam.cli.tournament import add_tournament_parser
+
+    add_tournament_parser(sub)
     plot = sub.add_parser("plot", help="figures from experiment results (needs matplotlib)")
     plot.add_argument("dir", help="an experiment's --out folder")
     plot.set_defaults(func=_cmd_plot)

@@ -11,16 +11,21 @@ import contextlib
 import signal
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from herdteam.errors import ConfigError
 from herdteam.policies import make_policy
+from herdteam.policy import TeamPolicy
 from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
 from herdteam.runtime.team import TeamRunner, TeamStats, TeamStatus, TimingOptions
+
+if TYPE_CHECKING:
+    from fake_massim.config import WorldConfig
+    from fake_massim.server import MatchResult
 
 
 class StatusPrinter:
@@ -186,40 +191,42 @@ class MatchRequest:
     world_log: Path | None = None  # the server's per-step world log (for `--view`)
 
 
-async def play_match(req: MatchRequest) -> dict[str, Any]:
-    from fake_massim.configs import DEFAULT_MATCH, load_any_config
+@dataclass(frozen=True, slots=True)
+class TcpTeam:
+    """One team of a local match over TCP: its policy, seed, recordings and status."""
+
+    policy: TeamPolicy
+    seed: int
+    record_dir: Path | None = None
+    on_status: Callable[[TeamStatus], None] | None = None
+
+
+async def play_over_tcp(
+    config: WorldConfig,
+    teams: Sequence[TcpTeam],
+    *,
+    timing: TimingOptions | None = None,
+    world_log: Path | None = None,
+) -> tuple[MatchResult, list[TeamStats]]:
+    """The bundled server on a free loopback port and one team per config team, each over
+    real TCP, in this event loop; Ctrl-C stops all of it (KeyboardInterrupt after)."""
     from fake_massim.server import MatchServer, ServerOptions
 
-    path = req.config or DEFAULT_MATCH
-    overrides: dict[str, Any] = {"seed": req.seed}
-    if req.steps is not None:
-        overrides["steps"] = req.steps
-    config = load_any_config(path, **overrides)
-    if len(config.teams) != 2:
-        raise ConfigError(f"{path}: a match needs two teams, the config has {len(config.teams)}")
-    options_ = ServerOptions(host="127.0.0.1", port=0, start_wait=30.0, world_log=req.world_log)
+    options_ = ServerOptions(host="127.0.0.1", port=0, start_wait=30.0, world_log=world_log)
     server = MatchServer(config, options_)
     port = await server.start()
-    ours_cfg, theirs_cfg = config.teams
-    options = dict(req.policy_options)
-    record = req.record
-    printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
-    runners = []
-    for team, name, opts, seed in (
-        (ours_cfg, req.policy, options, req.seed),
-        (theirs_cfg, req.opponent, {}, req.seed + 1),
-    ):
-        runners.append(
-            TeamRunner(
-                [(a.username, a.password) for a in team.accounts],
-                make_policy(name, opts),
-                LinkOptions(host="127.0.0.1", port=port),
-                timing=req.timing,
-                seed=seed,
-                record_dir=record_dir_for(record, team.name) if record else None,
-                on_status=printer if team is ours_cfg else None,
-            )
+    runners = [
+        TeamRunner(
+            [(a.username, a.password) for a in team_cfg.accounts],
+            team.policy,
+            LinkOptions(host="127.0.0.1", port=port),
+            timing=timing or TimingOptions(),
+            seed=team.seed,
+            record_dir=team.record_dir,
+            on_status=team.on_status,
         )
+        for team_cfg, team in zip(config.teams, teams, strict=True)
+    ]
     server_task = asyncio.create_task(server.run())
     team_tasks = [asyncio.create_task(r.run()) for r in runners]
 
@@ -236,10 +243,8 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
             stats = await asyncio.gather(*team_tasks)
         if interrupt.pressed:
             raise KeyboardInterrupt
-        result = server_task.result()
+        return server_task.result(), list(stats)
     finally:
-        if printer is not None:
-            printer.close()
         server_task.cancel()
         await server.close()
         for t in team_tasks:
@@ -247,6 +252,40 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
                 t.cancel()
                 with contextlib.suppress(BaseException):
                     await t
+
+
+async def play_match(req: MatchRequest) -> dict[str, Any]:
+    from fake_massim.configs import DEFAULT_MATCH, load_any_config
+
+    path = req.config or DEFAULT_MATCH
+    overrides: dict[str, Any] = {"seed": req.seed}
+    if req.steps is not None:
+        overrides["steps"] = req.steps
+    config = load_any_config(path, **overrides)
+    if len(config.teams) != 2:
+        raise ConfigError(f"{path}: a match needs two teams, the config has {len(config.teams)}")
+    ours_cfg, theirs_cfg = config.teams
+    record = req.record
+    printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
+    teams = [
+        TcpTeam(
+            make_policy(name, opts),
+            seed,
+            record_dir_for(record, team.name) if record else None,
+            printer if team is ours_cfg else None,
+        )
+        for team, name, opts, seed in (
+            (ours_cfg, req.policy, dict(req.policy_options), req.seed),
+            (theirs_cfg, req.opponent, {}, req.seed + 1),
+        )
+    ]
+    try:
+        result, stats = await play_over_tcp(
+            config, teams, timing=req.timing, world_log=req.world_log
+        )
+    finally:
+        if printer is not None:
+            printer.close()
     ours, theirs = stats
     totals = result.totals
     winner = result.winner

@@ -1,0 +1,186 @@
+"""Playing one league game, and what is kept of it.
+
+Each team's policy is wrapped in a :class:`Witness` that keeps what the team itself was
+told: the corral its sim-start gave it and the score its sim-end gave it. Both drivers
+(in process, and over TCP in :mod:`herdteam.cli.tournament`) call the same policy
+methods, so the game record says the same things, taken the same way, for either; the
+score is the world's after the last step (the real server's rule for the winner).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fake_massim.config import WorldConfig
+from fake_massim.core import World, simulation_rng
+from herdteam.errors import HerdteamError
+from herdteam.experiments.jobs import Sink
+from herdteam.experiments.tournament.spec import Game
+from herdteam.policy import TeamPolicy
+from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.teamview import TeamView
+
+PROGRESS_EVERY = 50  # steps between progress reports
+
+
+class Witness:
+    """A team's policy, unchanged, plus what the team's sim-start and sim-end said."""
+
+    def __init__(self, inner: TeamPolicy) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.corral: tuple[int, int, int, int] | None = None
+        self.score: int | None = None
+
+    def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
+        self.corral = (sim.corralx0, sim.corraly0, sim.corralx1, sim.corraly1)
+        self.inner.start(sim, agents, rng)
+
+    def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
+        return self.inner.act(view, perceptions)
+
+    def end(self, score: int | None) -> None:
+        self.score = score
+        self.inner.end(score)
+
+
+@dataclass(frozen=True, slots=True)
+class TeamRecord:
+    policy: str  # the league name of the policy that played this team
+    team: str  # the world's name of the team (participant, bot on the 2008 map)
+    corral: tuple[int, int, int, int]  # x0, y0, x1, y1 as the team's sim-start said
+    score: int  # after the last step
+
+    def to_json(self) -> dict[str, Any]:
+        return {"policy": self.policy, "team": self.team, "corral": list(self.corral),
+                "score": self.score}
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> TeamRecord:
+        x0, y0, x1, y1 = (int(v) for v in d["corral"])
+        return cls(str(d["policy"]), str(d["team"]), (x0, y0, x1, y1), int(d["score"]))
+
+
+@dataclass(frozen=True, slots=True)
+class GameRecord:
+    settings: dict[str, Any]  # Game.settings() of the game played
+    teams: tuple[TeamRecord, TeamRecord]  # by team slot (0: the first team)
+    steps: int
+    seconds: float
+
+    def score_of(self, policy: str) -> int:
+        return next(t.score for t in self.teams if t.policy == policy)
+
+    def conceded_by(self, policy: str) -> int:
+        return next(t.score for t in self.teams if t.policy != policy)
+
+    @property
+    def winner(self) -> str | None:
+        """The league name of the winner (the higher score after the last step), None: draw."""
+        first, second = self.teams
+        if first.score == second.score:
+            return None
+        return first.policy if first.score > second.score else second.policy
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "settings": self.settings,
+            "teams": [t.to_json() for t in self.teams],
+            "winner": self.winner,
+            "steps": self.steps,
+            "seconds": round(self.seconds, 3),
+        }
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> GameRecord:
+        first, second = (TeamRecord.from_json(t) for t in d["teams"])
+        return cls(dict(d["settings"]), (first, second), int(d["steps"]), float(d["seconds"]))
+
+
+def game_record(
+    game: Game,
+    config: WorldConfig,
+    witnesses: Sequence[Witness],
+    scores: Sequence[int],
+    steps: int,
+    seconds: float,
+) -> GameRecord:
+    """The record of a game played: each team's policy, corral (as its sim-start said)
+    and score (the world's or the server's after the last step)."""
+    teams = []
+    for slot, (spec, witness) in enumerate(zip(game.order, witnesses, strict=True)):
+        if witness.corral is None:
+            raise HerdteamError(f"{game.describe()}: team {slot + 1} never got a sim-start")
+        teams.append(TeamRecord(spec.name, config.teams[slot].name, witness.corral, scores[slot]))
+    return GameRecord(game.settings(), (teams[0], teams[1]), steps, seconds)
+
+
+def write_page(game: Game, world_log: Path) -> None:
+    """The game's page (herdteam view), its teams labelled with the policies."""
+    from herdteam.view.cli import write_game
+    from herdteam.view.load import load_game
+
+    assert game.view is not None
+    view = load_game(world_log)
+    first, second = game.order
+    view = dataclasses.replace(
+        view,
+        title=f"league game: {game.describe()}",
+        teams=(f"{first.name} ({view.teams[0]})", f"{second.name} ({view.teams[1]})"),
+    )
+    write_game(view, game.view)
+
+
+def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord:
+    """Play one league game through the team cores' in-process driver (a job of
+    :func:`herdteam.experiments.jobs.run_jobs`)."""
+    from herdteam.drivers.inprocess import play_inprocess
+
+    config = game.world()
+    witnesses = [Witness(spec.build()) for spec in game.order]
+    with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
+        log_path = Path(tmp) / "world.jsonl"
+        log = _open_world_log(config, log_path) if game.view is not None else None
+        final: list[int] = [0, 0]
+
+        def tick(step: int, world: World) -> None:
+            final[:] = world.scores[:2]
+            if log is not None:
+                log.record(world)
+            if progress is not None and (step + 1) % PROGRESS_EVERY == 0:
+                progress.put(PROGRESS_EVERY)
+
+        started = time.perf_counter()
+        try:
+            result = play_inprocess(
+                config, witnesses, seeds=list(game.seeds.teams), on_step=tick
+            )
+        finally:
+            if log is not None:
+                log.close()
+        seconds = time.perf_counter() - started
+        if progress is not None:
+            progress.put(result.steps % PROGRESS_EVERY)
+        if game.view is not None:
+            write_page(game, log_path)
+    return game_record(game, config, witnesses, final, result.steps, seconds)
+
+
+def _open_world_log(config: WorldConfig, path: Path) -> Any:
+    """A world log opened on the game's initial state. The in-process driver builds its
+    world inside; a world built from the same config starts the same (the initial
+    placement is the config's), so it gives the first line."""
+    from fake_massim.worldlog import WorldLogWriter
+
+    start = World(config, simulation_rng(config, 0))
+    log = WorldLogWriter.open(path, start)
+    log.record(start)
+    return log

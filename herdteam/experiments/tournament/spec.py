@@ -1,0 +1,301 @@
+"""What a league is made of: its policies, its maps, its games, and the one seed rule.
+
+A policy is a registered name (:data:`herdteam.policies.POLICIES`) or a *policy file*, a
+small TOML file naming a registered policy and its options::
+
+    # policies/learning-frozen.toml
+    name = "frozen"          # optional: the name in the league (default: the file's stem)
+    policy = "learning"      # a registered policy
+    [options]                # that policy's options (for learning: a team file's [policy])
+    learn = false
+
+A map is a world config as ``herdteam match --config`` takes it (a bundled name such as
+``map2008``, a TOML file, a real server's XML file). Every league game plays a fresh copy
+of each policy on a world built for that game alone, so no game depends on another: the
+results do not depend on the order the games run in, on ``--jobs`` or on a resume.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+from fake_massim.config import WorldConfig
+from herdteam.errors import ConfigError, HerdteamError
+from herdteam.policies import POLICIES, make_policy
+from herdteam.policy import TeamPolicy
+from herdteam.typedconfig import from_table, load_toml
+
+#: Names that are safe as file names and unambiguous in a table.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+DEFAULT_MAP = "map2008"
+DEFAULT_STEPS = 700  # the contest's length
+
+
+class Driver(Enum):
+    INPROCESS = "inprocess"  # the team cores fed straight from the simulator
+    TCP = "tcp"  # the bundled server on loopback, both teams over real TCP
+
+
+@dataclass(frozen=True, slots=True)
+class PolicyFile:
+    """The document of a policy file (read by :mod:`herdteam.typedconfig`)."""
+
+    policy: str
+    name: str = ""
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class PolicySpec:
+    name: str  # the name in the league's tables, as given on the command line
+    policy: str  # the registered policy
+    options: dict[str, Any] = field(default_factory=dict, hash=False)
+    source: str = ""  # the policy file ("" for a registered name)
+
+    def build(self) -> TeamPolicy:
+        """A fresh policy object (one per game)."""
+        return make_policy(self.policy, self.options)
+
+    def identity(self) -> dict[str, Any]:
+        """What decides how this policy plays (a cached game is reused only if it matches)."""
+        return {"policy": self.policy, "options": _plain(self.options)}
+
+
+def _plain(value: Any) -> Any:
+    """TOML values as JSON values (dates and paths as text) for the game files."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in sorted(value.items())}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, bool | int | float | str) or value is None:
+        return value
+    return str(value)
+
+
+def _check_name(name: str, where: str) -> str:
+    if not _NAME.fullmatch(name):
+        raise ConfigError(
+            f"{where}: the name {name!r} must be letters, digits and _ . + - (no spaces)"
+        )
+    return name
+
+
+def _league_options(options: dict[str, Any], base: Path) -> dict[str, Any]:
+    """A policy file's options for league play: a relative Q-table path is the file's
+    neighbour, and a league never writes Q-tables back (each game starts from the same
+    tables, or the results would depend on the order the games ran in)."""
+    options = dict(options)
+    if options.get("save_qtables") is True:
+        raise ConfigError(
+            "options.save_qtables: a league never saves Q-tables (its games must not "
+            "depend on each other); leave it out"
+        )
+    if isinstance(options.get("qtables"), str):
+        path = Path(options["qtables"]).expanduser()
+        options["qtables"] = str(path if path.is_absolute() else (base / path).resolve())
+        options["save_qtables"] = False
+    return options
+
+
+def load_policy_file(path: Path) -> PolicySpec:
+    data = load_toml(path)
+    try:
+        doc = from_table(PolicyFile, data, "")
+        if doc.policy not in POLICIES:
+            known = ", ".join(sorted(POLICIES))
+            raise ConfigError(f"policy: unknown policy {doc.policy!r} (known: {known})")
+        name = _check_name(doc.name or path.stem, "name")
+        spec = PolicySpec(name, doc.policy, _league_options(doc.options, path.parent), str(path))
+        spec.build()  # bad options fail now, as one line naming the file
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return spec
+
+
+def policy_spec(arg: str) -> PolicySpec:
+    """``--policy``'s value: a registered policy's name, else a policy file."""
+    if arg in POLICIES:
+        spec = PolicySpec(arg, arg)
+        spec.build()  # a policy whose module cannot load fails before any game
+        return spec
+    path = Path(arg)
+    if path.suffix.lower() == ".toml" or path.exists():
+        return load_policy_file(path)
+    known = ", ".join(sorted(POLICIES))
+    raise ConfigError(f"--policy {arg!r}: not a registered policy ({known}) nor a policy file")
+
+
+def league_policies(args: list[str]) -> list[PolicySpec]:
+    specs = [policy_spec(a) for a in args]
+    if len(specs) < 2:
+        raise ConfigError("a league needs at least two policies (--policy A --policy B ...)")
+    names = [s.name for s in specs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(
+            f"--policy: {', '.join(twice)} given twice (a variant needs its own name: "
+            "name = \"...\" in its policy file)"
+        )
+    return specs
+
+
+# --- maps ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class MapSpec:
+    label: str  # the name in the tables and in the seed rule: the file's stem
+    path: Path
+    digest: str  # of the file's bytes: an edited map is not served from the cache
+
+    def world(self, seed: int, steps: int) -> WorldConfig:
+        """The world of one league game: this map with ``seed`` as its seed (a generated
+        map is generated from it too, unless the file fixes ``[map] seed``), ``steps``
+        steps and one simulation, both teams included."""
+        if self.path.suffix.lower() == ".xml":
+            from fake_massim.massimxml import load_server_config
+
+            config = load_server_config(self.path, seed=seed, steps=steps, simulations=1)
+        else:
+            from fake_massim.tomlconfig import parse_config
+
+            data = load_toml(self.path)
+            data.update(seed=seed, steps=steps, simulations=1)
+            try:
+                config = parse_config(data, self.path.parent, include_optional=True)
+            except ConfigError as exc:
+                raise ConfigError(f"{self.path}: {exc}") from None
+        if len(config.teams) != 2:
+            n = len(config.teams)
+            raise ConfigError(f"{self.path}: a league game needs two teams, not {n}")
+        return config
+
+
+def map_spec(arg: str) -> MapSpec:
+    from fake_massim.configs import resolve
+
+    path = resolve(arg)
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    return MapSpec(_check_name(path.stem, f"--config {arg}"), path, digest)
+
+
+def league_maps(args: list[str] | None, steps: int) -> list[MapSpec]:
+    maps = [map_spec(a) for a in (args or [DEFAULT_MAP])]
+    labels = [m.label for m in maps]
+    twice = sorted({n for n in labels if labels.count(n) > 1})
+    if twice:
+        raise ConfigError(f"--config: two maps named {', '.join(twice)} (rename one file)")
+    for m in maps:
+        m.world(0, steps)  # a bad map fails before any game
+    return maps
+
+
+# --- the one seed rule ------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class GameSeeds:
+    world: int  # the world's seed (its dynamics, and a generated map's layout)
+    teams: tuple[int, int]  # the policies' seeds, by team slot (0: the first team)
+
+
+def _derive(*parts: object) -> int:
+    text = "|".join(str(p) for p in ("herdteam-league", *parts))
+    return int.from_bytes(hashlib.blake2b(text.encode(), digest_size=4).digest(), "big") >> 1
+
+
+def game_seeds(map_label: str, seed: int, side: int) -> GameSeeds:
+    """The seeds of the game on ``map_label`` with league seed ``seed`` played from
+    ``side``. The world's seed ignores the side, so both sides of a pairing play the same
+    world (the same generated map, the same cow dynamics' seed) with the teams swapped;
+    the team seeds depend on the side and the slot, and not on who plays, so every
+    pairing sees the same worlds and seeds (common random numbers)."""
+    if seed < 0:
+        raise HerdteamError(f"seed {seed}: league seeds are >= 0")
+    world = _derive("world", map_label, seed)
+    teams = (_derive("team", map_label, seed, side, 0), _derive("team", map_label, seed, side, 1))
+    return GameSeeds(world, teams)
+
+
+# --- games -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Game:
+    """One league game: ``a`` against ``b`` on ``map`` with league seed ``seed``; side 0:
+    ``a`` plays the first team (the first corral), side 1: ``b`` does."""
+
+    a: PolicySpec
+    b: PolicySpec
+    map: MapSpec
+    seed: int
+    side: int
+    steps: int
+    driver: Driver = Driver.INPROCESS
+    view: Path | None = None  # the game's page, if one is wanted
+
+    @property
+    def order(self) -> tuple[PolicySpec, PolicySpec]:
+        """The policies by team slot."""
+        return (self.a, self.b) if self.side == 0 else (self.b, self.a)
+
+    @property
+    def seeds(self) -> GameSeeds:
+        return game_seeds(self.map.label, self.seed, self.side)
+
+    @property
+    def stem(self) -> str:
+        first = self.order[0].name
+        return f"{self.map.label}/{self.a.name}-vs-{self.b.name}/seed{self.seed}-{first}-first"
+
+    def describe(self) -> str:
+        first, second = self.order
+        return f"{first.name} vs {second.name} on {self.map.label}, seed {self.seed}"
+
+    def world(self) -> WorldConfig:
+        return self.map.world(self.seeds.world, self.steps)
+
+    def settings(self) -> dict[str, Any]:
+        """Everything that decides the game's result (its cache key)."""
+        s = self.seeds
+        return {
+            "a": {"name": self.a.name, **self.a.identity()},
+            "b": {"name": self.b.name, **self.b.identity()},
+            "map": {"label": self.map.label, "digest": self.map.digest},
+            "seed": self.seed,
+            "side": self.side,
+            "steps": self.steps,
+            "driver": self.driver.value,
+            "world_seed": s.world,
+            "team_seeds": list(s.teams),
+        }
+
+
+def league_games(
+    policies: list[PolicySpec],
+    maps: list[MapSpec],
+    seeds: range,
+    steps: int,
+    driver: Driver = Driver.INPROCESS,
+    view: Path | None = None,
+) -> list[Game]:
+    """Every pairing (in command-line order) on every map, every seed, both sides; seed
+    by seed, so an interrupted league has about as many seeds for every pairing."""
+    games = []
+    for seed in seeds:
+        for m in maps:
+            for i, a in enumerate(policies):
+                for b in policies[i + 1 :]:
+                    for side in (0, 1):
+                        game = Game(a, b, m, seed, side, steps, driver)
+                        page = None if view is None else view / f"{game.stem}.html"
+                        games.append(Game(a, b, m, seed, side, steps, driver, page))
+    return games
