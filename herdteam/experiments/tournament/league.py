@@ -35,8 +35,15 @@ def game_file(out: Path, game: Game) -> Path:
     return out / GAMES / f"{game.stem}.json"
 
 
+def _write(path: Path, text: str) -> None:
+    try:
+        atomic_write(path, text)
+    except OSError as exc:
+        raise HerdteamError(f"cannot write {exc.filename or path}: {exc.strerror}") from None
+
+
 def save_record(out: Path, game: Game, record: GameRecord) -> None:
-    atomic_write(game_file(out, game), json.dumps(record.to_json(), indent=1) + "\n")
+    _write(game_file(out, game), json.dumps(record.to_json(), indent=1) + "\n")
 
 
 def load_record(out: Path, game: Game) -> GameRecord | None:
@@ -227,8 +234,7 @@ def tally_league(
 
 
 def write_league(out: Path, league: dict[str, Any], markdown: str) -> tuple[Path, Path]:
-    out.mkdir(parents=True, exist_ok=True)
     json_path, md_path = out / LEAGUE_JSON, out / LEAGUE_MD
-    atomic_write(json_path, json.dumps(league, indent=1) + "\n")
-    atomic_write(md_path, markdown)
+    _write(json_path, json.dumps(league, indent=1) + "\n")
+    _write(md_path, markdown)
     return json_path, md_path
