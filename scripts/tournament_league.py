@@ -66,16 +66,18 @@ def main() -> int:
     exe = Path(sys.executable).parent / "herdteam"
     load_before = _load()
     started = time.monotonic()
-    done = subprocess.run([str(exe), *cmd[1:]], cwd=ROOT, stdout=subprocess.DEVNULL)
+    done = subprocess.run([str(exe), *cmd[1:]], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     seconds = time.monotonic() - started
     if done.returncode != 0:
         return done.returncode
+    # the command's last line: "N games (P played now, R from earlier runs); written to ..."
+    played = done.stdout.strip().splitlines()[-1].split(";")[0]
     league = (ROOT / args.out / "league.md").read_text(encoding="utf-8")
     body = (
         f"Produced by `python scripts/tournament_league.py` running `{shlex.join(cmd)}` "
-        f"at commit {_commit()}, on {machine()}: {seconds:.0f} s wall time with "
-        f"`--jobs {args.jobs}` (games resumed from an earlier run take no time); load "
-        f"average {load_before} before, {_load()} after.\n\n{league}"
+        f"at commit {_commit()}, on {machine()}: {played}, {seconds:.0f} s wall time with "
+        f"`--jobs {args.jobs}`; load average (1, 5, 15 min) {load_before} before, "
+        f"{_load()} after.\n\n{league}"
     )
     doc = args.doc.read_text(encoding="utf-8")
     args.doc.write_text(replace_block(doc, args.block, body, str(args.doc)), encoding="utf-8")

@@ -193,6 +193,7 @@ def _map_json(m: MapSpec, games: Sequence[Game], records: Sequence[GameRecord]) 
         corrals.append(list(rects.pop()) if len(rects) == 1 else None)
     return {
         "label": m.label,
+        "source": m.source,
         "file": str(m.path),
         "teams": [t.team for t in seen[0]] if seen else [],
         "corrals": corrals,

@@ -42,7 +42,8 @@ def _map_line(m: dict[str, Any]) -> str:
             f"({corral[0]},{corral[1]})-({corral[2]},{corral[3]})"
         )
         parts.append(f"{'first' if slot == 0 else 'second'} team {team}, corral {where}")
-    return f"- `{m['label']}` ({m['file']}): " + "; ".join(parts) + "\n"
+    name = m["label"] if m["source"] == m["label"] else f"{m['label']} ({m['source']})"
+    return f"- `{name}`: " + "; ".join(parts) + "\n"
 
 
 def league_markdown(league: dict[str, Any]) -> str:

@@ -150,6 +150,7 @@ def league_policies(args: list[str]) -> list[PolicySpec]:
 @dataclass(frozen=True, slots=True)
 class MapSpec:
     label: str  # the name in the tables and in the seed rule: the file's stem
+    source: str  # as given (a bundled name or a path)
     path: Path
     digest: str  # of the file's bytes: an edited map is not served from the cache
 
@@ -184,7 +185,7 @@ def map_spec(arg: str) -> MapSpec:
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    return MapSpec(_check_name(path.stem, f"--config {arg}"), path, digest)
+    return MapSpec(_check_name(path.stem, f"--config {arg}"), arg, path, digest)
 
 
 def league_maps(args: list[str] | None, steps: int) -> list[MapSpec]:
