@@ -183,6 +183,7 @@ def test_a_generated_map_is_new_per_seed_and_the_same_from_both_sides(files: Pat
     assert all(w.steps == 10 and w.simulations == 1 for w in worlds.values())
 
 
+@pytest.mark.slow  # worker processes
 def test_results_do_not_depend_on_jobs(files: Path, league: tuple[Path, Any],
                                        tmp_path: Path) -> None:
     out, one_job = league
@@ -219,6 +220,7 @@ def test_a_rerun_plays_only_the_games_not_finished(files: Path, tmp_path: Path) 
     assert len(played) == 6
 
 
+@pytest.mark.slow  # two 150-step games over TCP
 def test_tcp_games_equal_in_process_games(tmp_path: Path) -> None:
     policies = league_policies(["random", "baseline"])
     maps = league_maps(None, 150)
