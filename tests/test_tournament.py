@@ -229,6 +229,7 @@ def test_tcp_games_equal_in_process_games(tmp_path: Path) -> None:
     over_tcp = run_league(tcp, tmp_path / "tcp", play_tcp_game, show_progress=False).records
     in_process = run_league(local, tmp_path / "local", play_inprocess_game,
                             show_progress=False).records
+    assert not any(r.disturbed for r in over_tcp), "fallbacks over TCP: the machine too slow?"
     assert [r.teams for r in over_tcp] == [r.teams for r in in_process]
     assert [r.steps for r in over_tcp] == [150, 150]
     assert sum(t.score for r in over_tcp for t in r.teams) > 0, "no cow herded: a weak check"

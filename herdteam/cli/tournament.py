@@ -48,7 +48,7 @@ async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord:
     with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
         log = Path(tmp) / "world.jsonl" if game.view is not None else None
         started = time.perf_counter()
-        result, _stats = await play_over_tcp(config, teams, world_log=log)
+        result, stats = await play_over_tcp(config, teams, world_log=log)
         seconds = time.perf_counter() - started
         if log is not None:
             write_page(game, log)
@@ -57,7 +57,9 @@ async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord:
     if len(result.simulations) != 1:
         raise HerdteamError(f"{game.describe()}: the server played no simulation")
     played = result.simulations[0]
-    return game_record(game, config, witnesses, played.scores, played.steps, seconds)
+    fallbacks = [s.fallbacks for s in stats]
+    return game_record(game, config, witnesses, played.scores, played.steps, seconds,
+                       fallbacks, result.missed_by_team)
 
 
 def _cmd_tournament(args: argparse.Namespace) -> int:

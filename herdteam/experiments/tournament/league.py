@@ -225,6 +225,7 @@ def tally_league(
         "driver": games[0].driver.value if games else None,
         "games": len(games),
         "game_seconds": round(sum(r.seconds for r in records), 1),
+        "disturbed_games": sum(r.disturbed for r in records),  # see TeamRecord.fallbacks
         "pairings": [
             _pairing(a, b, games, records, maps)
             for i, a in enumerate(names)

@@ -58,15 +58,20 @@ class TeamRecord:
     team: str  # the world's name of the team (participant, bot on the 2008 map)
     corral: tuple[int, int, int, int]  # x0, y0, x1, y1 as the team's sim-start said
     score: int  # after the last step
+    # over TCP: actions the team core sent as fallbacks (the policy was late), and actions
+    # the server did not get in time; either makes the game differ from its in-process twin
+    fallbacks: int = 0
+    missed: int = 0
 
     def to_json(self) -> dict[str, Any]:
         return {"policy": self.policy, "team": self.team, "corral": list(self.corral),
-                "score": self.score}
+                "score": self.score, "fallbacks": self.fallbacks, "missed": self.missed}
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> TeamRecord:
         x0, y0, x1, y1 = (int(v) for v in d["corral"])
-        return cls(str(d["policy"]), str(d["team"]), (x0, y0, x1, y1), int(d["score"]))
+        return cls(str(d["policy"]), str(d["team"]), (x0, y0, x1, y1), int(d["score"]),
+                   int(d.get("fallbacks", 0)), int(d.get("missed", 0)))
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +86,11 @@ class GameRecord:
 
     def conceded_by(self, policy: str) -> int:
         return next(t.score for t in self.teams if t.policy != policy)
+
+    @property
+    def disturbed(self) -> bool:
+        """Some action was a fallback or came too late (TCP under load)."""
+        return any(t.fallbacks or t.missed for t in self.teams)
 
     @property
     def winner(self) -> str | None:
@@ -112,6 +122,8 @@ def game_record(
     scores: Sequence[int],
     steps: int,
     seconds: float,
+    fallbacks: Sequence[int] = (0, 0),
+    missed: Sequence[int] = (0, 0),
 ) -> GameRecord:
     """The record of a game played: each team's policy, corral (as its sim-start said)
     and score (the world's or the server's after the last step)."""
@@ -119,7 +131,10 @@ def game_record(
     for slot, (spec, witness) in enumerate(zip(game.order, witnesses, strict=True)):
         if witness.corral is None:
             raise HerdteamError(f"{game.describe()}: team {slot + 1} never got a sim-start")
-        teams.append(TeamRecord(spec.name, config.teams[slot].name, witness.corral, scores[slot]))
+        teams.append(
+            TeamRecord(spec.name, config.teams[slot].name, witness.corral, scores[slot],
+                       fallbacks[slot], missed[slot])
+        )
     return GameRecord(game.settings(), (teams[0], teams[1]), steps, seconds)
 
 

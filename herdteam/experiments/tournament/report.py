@@ -55,6 +55,12 @@ def league_markdown(league: dict[str, Any]) -> str:
         f"{_seeds(league['seeds'])}, every pairing from both sides on every map, "
         f"{driver} ({league['game_seconds']:.0f} s of games).\n\n"
     )
+    if league["disturbed_games"]:
+        text += (
+            f"In {league['disturbed_games']} games a team sent fallback actions or the server "
+            "missed some (the machine was too slow for the timing): those games may differ "
+            "from the same games in process.\n\n"
+        )
     text += "".join(_map_line(m) for m in league["maps"]) + "\n"
     text += "Cows per game: the score after the last step, mean [95 % CI]. " \
             "The winner has the higher score (the real server's rule).\n\n"
