@@ -208,7 +208,6 @@ def tally_league(
 ) -> dict[str, Any]:
     """The league as one JSON object (``league.json``, and ``--json``'s output)."""
     seeds = sorted({g.seed for g in games})
-    steps = sorted({g.steps for g in games})
     names = [p.name for p in policies]
     standings = [_standing(n, records) for n in names]
     standings.sort(key=lambda s: (-s["points"], -(s["cows_mean"] - s["conceded_mean"])))
@@ -221,7 +220,7 @@ def tally_league(
         ],
         "maps": [_map_json(m, games, records) for m in maps],
         "seeds": seeds,
-        "steps": steps[0] if len(steps) == 1 else steps,
+        "steps": games[0].steps if games else None,
         "driver": games[0].driver.value if games else None,
         "games": len(games),
         "game_seconds": round(sum(r.seconds for r in records), 1),

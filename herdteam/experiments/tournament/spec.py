@@ -17,6 +17,7 @@ results do not depend on the order the games run in, on ``--jobs`` or on a resum
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import re
 from dataclasses import dataclass, field
@@ -297,6 +298,7 @@ def league_games(
                 for b in policies[i + 1 :]:
                     for side in (0, 1):
                         game = Game(a, b, m, seed, side, steps, driver)
-                        page = None if view is None else view / f"{game.stem}.html"
-                        games.append(Game(a, b, m, seed, side, steps, driver, page))
+                        if view is not None:
+                            game = dataclasses.replace(game, view=view / f"{game.stem}.html")
+                        games.append(game)
     return games
