@@ -28,10 +28,11 @@ def _baseline(options: dict[str, Any]) -> TeamPolicy:
 
 
 def _learning(options: dict[str, Any]) -> TeamPolicy:
-    from herdteam.learning.config import LearningConfig
+    from herdteam.learning.shipped import contest_config
     from herdteam.learning.team import LearningTeamPolicy
 
-    return LearningTeamPolicy(LearningConfig.from_mapping(options))
+    # the shipped tables at the contest exploration rate unless the options say otherwise
+    return LearningTeamPolicy(contest_config(options))
 
 
 POLICIES: dict[str, Callable[[dict[str, Any]], TeamPolicy]] = {

@@ -31,8 +31,8 @@ def _team_file(tmp_path: Path, policy_table: str) -> Path:
 )
 def test_documented_flags_are_accepted_by_match(flags: list[str], tmp_path: Path) -> None:
     qtables = tmp_path / "q.npz"
-    argv = ["match", "--steps", "3", "--json", "--no-record", "--qtables", str(qtables), *flags]
-    assert main(argv) == 0
+    argv = ["match", "--steps", "3", "--json", "--no-record", "--save-qtables", str(qtables)]
+    assert main([*argv, *flags]) == 0
     assert qtables.exists()  # the flag reached the learning policy: it saved its tables
 
 

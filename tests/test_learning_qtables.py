@@ -1,4 +1,5 @@
-"""Q-table files: round trip, atomic versioned writes, clear mismatch errors."""
+"""Q-table files: round trip, atomic versioned writes, clear mismatch errors; the tables
+stay in memory across simulations and are saved only where asked."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from herdteam.errors import QTableFileError
-from herdteam.learning import qtable_io
+from herdteam.learning import knowledge, qtable_io
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.team import LearningTeamPolicy
 from herdteam.protocol.messages import SimStart
@@ -19,15 +20,18 @@ def _sim(size: int = 30) -> SimStart:
     return SimStart("0", "", 100, size, size, 0, 5, size - 6, size - 1, 17)
 
 
-def _started(path: Path, **kw: object) -> LearningTeamPolicy:
-    pol = LearningTeamPolicy(LearningConfig(qtables=path, **kw))  # type: ignore[arg-type]
-    pol.start(_sim(), [f"a{i}" for i in range(6)], np.random.default_rng(0))
+def _started(
+    path: Path | None = None, save: Path | None = None, size: int = 30, **kw: object
+) -> LearningTeamPolicy:
+    cfg = LearningConfig(qtables=path, save_qtables=save, **kw)  # type: ignore[arg-type]
+    pol = LearningTeamPolicy(cfg)
+    pol.start(_sim(size), [f"a{i}" for i in range(6)], np.random.default_rng(0))
     return pol
 
 
 def test_round_trip_carries_tables_and_counts(tmp_path: Path) -> None:
     path = tmp_path / "q" / "tables.npz"
-    pol = _started(path)
+    pol = _started(save=path)
     pol.players[2].q.q[1, 3, 4] = 2.5
     pol.players[2].q.m[1, 3, 4] = 7
     pol.players[4].q.q[1, 3, 4] = 0.5
@@ -44,11 +48,70 @@ def test_round_trip_carries_tables_and_counts(tmp_path: Path) -> None:
     assert indep.players[4].q.q[1, 3, 4] == 0.5
 
 
+def test_tables_stay_in_memory_across_simulations_and_are_saved_only_where_asked(
+    tmp_path: Path,
+) -> None:
+    source = tmp_path / "start.npz"
+    first = _started(save=source)
+    first.players[0].q.q[0, 5, 2] = 3.0
+    first.players[0].q.m[0, 5, 2] = 2
+    first.end(0)
+    before = source.read_bytes()
+    pol = _started(source)  # loads, saves nowhere
+    assert pol.players[3].q.q[0, 5, 2] == 3.0  # merged to every agent at start
+    pol.players[1].q.q[0, 6, 1] = -1.0
+    pol.players[1].q.m[0, 6, 1] = 1
+    pol.end(0)
+    assert source.read_bytes() == before  # --qtables alone never writes the file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["start.npz"]
+    pol.start(_sim(), [f"a{i}" for i in range(6)], np.random.default_rng(1))
+    assert pol.players[0].q.q[0, 6, 1] == -1.0  # the second simulation goes on learning
+    assert pol.players[0].q.q[0, 5, 2] == 3.0
+
+
+def test_tables_for_another_grid_start_empty_and_both_are_kept(tmp_path: Path) -> None:
+    path = tmp_path / "q.npz"
+    pol = _started(save=path, size=30)
+    pol.players[0].q.q[0, 1, 1] = 1.5
+    pol.players[0].q.m[0, 1, 1] = 1
+    pol.end(0)
+    pol.start(_sim(100), [f"a{i}" for i in range(6)], np.random.default_rng(0))
+    assert not pol.players[0].q.q.any()  # no tables for a 100x100 grid yet
+    assert "no tables for grid side 100" in pol.tables_note
+    pol.players[0].q.q[0, 2, 2] = 2.5
+    pol.players[0].q.m[0, 2, 2] = 1
+    pol.end(0)
+    both = knowledge.load(path)
+    assert sorted(k.grid_side for k in both.entries) == [30, 100]
+    small = _started(path, size=30)
+    assert small.players[5].q.q[0, 1, 1] == 1.5
+    big = _started(path, size=100)
+    assert big.players[5].q.q[0, 2, 2] == 2.5
+
+
+def test_a_missing_file_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(QTableFileError, match="no such Q-table file"):
+        _started(tmp_path / "nothing.npz")
+
+
 def test_mismatch_is_a_clear_error(tmp_path: Path) -> None:
     path = tmp_path / "t.npz"
-    _started(path).end(0)
+    _started(save=path).end(0)
     with pytest.raises(QTableFileError, match="d is 20 in the file but 10 now"):
         _started(path, d=10)
+
+
+def test_version_one_files_still_load(tmp_path: Path) -> None:
+    pol = _started()
+    shape = (6, 6, pol.settings.space.size, 9)
+    q = np.zeros(shape)
+    m = np.zeros(shape, dtype=np.int64)
+    q[:, 2, 7, 3] = 4.0
+    m[1, 2, 7, 3] = 3
+    path = tmp_path / "old.npz"
+    qtable_io.save(path, qtable_io.QTableFile(replace(pol._meta(), trained_steps=99), q, m))
+    old = _started(path)
+    assert old.trained_steps == 99 and old.players[4].q.q[2, 7, 3] == 4.0
 
 
 def test_garbage_and_wrong_version(tmp_path: Path) -> None:
@@ -57,7 +120,7 @@ def test_garbage_and_wrong_version(tmp_path: Path) -> None:
     with pytest.raises(QTableFileError):
         qtable_io.load(bad)
     path = tmp_path / "t.npz"
-    pol = _started(path)
+    pol = _started()
     meta = pol._meta()
     shape = (6, 6, pol.settings.space.size, 9)
     data = qtable_io.QTableFile(

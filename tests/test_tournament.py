@@ -10,7 +10,7 @@ import pytest
 
 from herdteam.cli import main
 from herdteam.cli.tournament import play_tcp_game
-from herdteam.errors import ConfigError
+from herdteam.errors import ConfigError, QTableFileError
 from herdteam.experiments.jobs import Sink
 from herdteam.experiments.tournament.league import (
     game_file,
@@ -315,13 +315,19 @@ def test_bad_input_is_one_line(
 
 
 def test_policy_file_options(tmp_path: Path) -> None:
+    from herdteam.learning import knowledge
+
     (tmp_path / "q").mkdir()
+    knowledge.save(tmp_path / "q" / "tables.npz", knowledge.Knowledge())
     path = tmp_path / "q" / "shipped.toml"
     path.write_text('policy = "learning"\n[options]\nqtables = "tables.npz"\n')
     spec = load_policy_file(path)
     assert spec.name == "shipped"  # the file's stem
     assert spec.options["qtables"] == str(tmp_path / "q" / "tables.npz")
-    assert spec.options["save_qtables"] is False  # league games never write tables
-    path.write_text('policy = "learning"\n[options]\nqtables = "t.npz"\nsave_qtables = true\n')
-    with pytest.raises(ConfigError, match="never saves Q-tables"):
+    assert "tables_digest" in spec.identity()  # a retrained file is not served from cache
+    path.write_text('policy = "learning"\n[options]\nsave_qtables = "t.npz"\n')
+    with pytest.raises(ConfigError, match="never saves Q-tables"):  # league games never write
+        load_policy_file(path)
+    path.write_text('policy = "learning"\n[options]\nqtables = "missing.npz"\n')
+    with pytest.raises(QTableFileError, match="no such Q-table file"):
         load_policy_file(path)

@@ -83,6 +83,10 @@ def _cmd_match(args: argparse.Namespace) -> int:
             f"{out['steps']} steps at {out['steps_per_second']} steps/s, "
             f"{out['missed_deadlines']} missed deadlines, {out['reconnects']} reconnects"
         )
+        if out["tables"] is not None:
+            t = out["tables"]
+            which = "shipped" if t["shipped"] else t["file"] or "empty"
+            print(f"ours' Q-tables ({which}): {t['note']}")
     return 0
 
 
@@ -122,8 +126,10 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 
     _add_experiment(sub)
     from herdteam.cli.tournament import add_tournament_parser
+    from herdteam.cli.train import add_train_parser
 
     add_tournament_parser(sub)
+    add_train_parser(sub)
     plot = sub.add_parser("plot", help="figures from experiment results (needs matplotlib)")
     plot.add_argument("dir", help="an experiment's --out folder")
     plot.set_defaults(func=_cmd_plot)

@@ -306,4 +306,23 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
         "reconnects": ours.reconnects,
         "ours": stats_json(ours),
         "theirs": stats_json(theirs),
+        "tables": tables_json(teams[0].policy),
+    }
+
+
+def tables_json(policy: TeamPolicy) -> dict[str, Any] | None:
+    """Which Q-tables a learning team played with (None for a policy without tables)."""
+    from herdteam.learning.knowledge import Knowledge
+    from herdteam.learning.shipped import shipped_path
+
+    knowledge = getattr(policy, "knowledge", None)
+    if not isinstance(knowledge, Knowledge):
+        return None
+    path = getattr(getattr(policy, "config", None), "qtables", None)
+    shipped = shipped_path()
+    return {
+        "file": str(path) if path is not None else None,
+        "shipped": path is not None and shipped is not None and Path(path) == shipped,
+        "note": getattr(policy, "tables_note", ""),
+        **knowledge.summary(),
     }

@@ -172,19 +172,9 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
 
 def _commit() -> str | None:
     """The code version a job ran with (recorded, not part of its settings)."""
-    import subprocess
+    from herdteam.experiments.provenance import code_version
 
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
+    return code_version().short()
 
 
 # --- files -----------------------------------------------------------------------------

@@ -91,7 +91,9 @@ class LearningConfig:
     of the behavioural decomposer. cluster_threshold: cows within this Chebyshev distance
     belong to one herd. reward: see :class:`RewardKind`. total_cows: the true number of
     cows if the runner knows it (None: estimate from the distinct cow ids seen).
-    qtables: a file to load at start (if it exists) and save at the end.
+    qtables: a Q-table file to start from (it must exist; None: empty tables). The tables
+    stay in memory across the simulations the policy plays, learning on.
+    save_qtables: where to save the tables after every simulation (None: nowhere).
     """
 
     d: int = field(default=20, metadata=in_range(1))
@@ -114,7 +116,7 @@ class LearningConfig:
     haql: float = field(default=0.0, metadata=in_range(0.0))
     total_cows: int | None = field(default=None, metadata=in_range(1))
     qtables: Path | None = None
-    save_qtables: bool = True
+    save_qtables: Path | None = None
 
     def __post_init__(self) -> None:
         for name in ("d", "a", "cluster_threshold"):
@@ -166,7 +168,24 @@ def add_cli_arguments(parser: argparse.ArgumentParser) -> None:
         dest="policy_qtables",
         type=str,
         default=None,
-        help="Q-table file: loaded at start if present, saved at the end",
+        metavar="PATH",
+        help="start from the Q-tables in PATH instead of the shipped ones",
+    )
+    g.add_argument(
+        "--fresh",
+        dest="policy_fresh",
+        action="store_const",
+        const=True,
+        default=None,
+        help="start from empty Q-tables instead of the shipped ones",
+    )
+    g.add_argument(
+        "--save-qtables",
+        dest="policy_save_qtables",
+        type=str,
+        default=None,
+        metavar="PATH",
+        help="save the Q-tables to PATH after every simulation (nothing is saved otherwise)",
     )
     g.add_argument("--d", dest="policy_d", type=int, default=None, help="distance bin (Eq. 3)")
     g.add_argument("--a", dest="policy_a", type=int, default=None, help="angle bin in degrees")

@@ -2,10 +2,10 @@
 
 Construct with a :class:`~herdteam.learning.config.LearningConfig`::
 
-    policy = LearningTeamPolicy(LearningConfig(d=20, a=10, qtables=Path("q.npz")))
-    policy.start(sim_start, agent_names, rng)      # loads q.npz if it exists
+    policy = LearningTeamPolicy(LearningConfig(qtables=Path("q.npz"), save_qtables=Path("q.npz")))
+    policy.start(sim_start, agent_names, rng)      # reads q.npz (at the first start)
     actions = policy.act(view, perceptions)         # every step
-    policy.end(score)                               # saves q.npz
+    policy.end(score)                               # keeps the tables, saves q.npz
 
 One step of :meth:`LearningTeamPolicy.act`, message by message:
 
@@ -29,12 +29,14 @@ import numpy as np
 
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import QTableFileError
+from herdteam.learning import knowledge as knowledge_io
 from herdteam.learning import qtable_io
 from herdteam.learning.actionmap import N_ACTIONS, CowBoard, MapRequest, map_actions
 from herdteam.learning.behaviours import BEHAVIOURS
 from herdteam.learning.config import CreditKind, LearningConfig, RewardKind
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.coordinator import ConflictManager, Coordinator, KnowledgeTransferUnit
+from herdteam.learning.knowledge import Knowledge, TableKey, TableSet, key_of
 from herdteam.learning.messages import COORDINATOR, AnyMessage, MessageBus
 from herdteam.learning.player import PlayerAgent, herd_progress_batch
 from herdteam.learning.qlearning import QTables
@@ -57,11 +59,18 @@ class LearningTeamPolicy:
     _board: CowBoard
 
     def __init__(
-        self, config: LearningConfig | None = None, weights: CowWeights | None = None
+        self,
+        config: LearningConfig | None = None,
+        weights: CowWeights | None = None,
+        knowledge: Knowledge | None = None,
     ) -> None:
         self.config = config or LearningConfig()
         self.weights = weights or CowWeights()
-        self.trained_steps = 0  # across simulations: it drives the epsilon schedule
+        # The tables across simulations (in memory; config.qtables is read into it at the
+        # first start). A trainer hands one in and reads it back after the game.
+        self.knowledge = knowledge
+        self.trained_steps = knowledge.trained_steps if knowledge else 0  # epsilon clock
+        self.tables_note = ""  # what start() loaded, in words
         self.decision_seconds: list[float] = []
         self.record_timing = False
         self._started = False
@@ -120,8 +129,12 @@ class LearningTeamPolicy:
         self._started = True
 
     def end(self, score: int | None) -> None:
-        if self._started and self.config.qtables is not None and self.config.save_qtables:
-            self.save(self.config.qtables)
+        """Keep the tables for the next simulation; save them where the config says."""
+        if not self._started:
+            return
+        self._keep()
+        if self.config.save_qtables is not None:
+            self.save(self.config.save_qtables)
 
     # --- Q-table files -------------------------------------------------------------------
 
@@ -141,26 +154,46 @@ class LearningTeamPolicy:
             self.trained_steps,
         )
 
+    def _key(self) -> TableKey:
+        return key_of(self._meta(), self.settings.space.size)
+
     def _load(self, tables: list[QTables]) -> bool:
-        path = self.config.qtables
-        if path is None or not Path(path).exists():
+        """Fill ``tables`` from the knowledge (read from ``config.qtables`` at the first
+        start); False if it has none for this simulation's state space."""
+        if self.knowledge is None:
+            path = self.config.qtables
+            self.knowledge = knowledge_io.load(path) if path is not None else Knowledge()
+            self.trained_steps = self.knowledge.trained_steps
+        source = self.config.qtables or "in memory"
+        found = self.knowledge.lookup(self._key(), source)
+        if found is None:
+            self.tables_note = f"no tables for {self._key().describe()}: starting empty"
             return False
-        data = qtable_io.load(path)
-        qtable_io.check(path, data.meta, self._meta())
-        if data.q.shape[2] != tables[0].q.shape[1]:
+        if found.q.shape[1:] != tables[0].q.shape or found.q.shape[0] != len(tables):
             raise QTableFileError(
-                f"Q-table file {path}: {data.q.shape[2]} states, expected {tables[0].q.shape[1]}"
+                f"Q-table file {source}: tables of shape {found.q.shape[1:]}, "
+                f"expected {tables[0].q.shape}"
             )
         for i, t in enumerate(tables):
-            t.q[...] = data.q[i]
-            t.m[...] = data.m[i]
-        self.trained_steps = data.meta.trained_steps
+            t.q[...] = found.q[i]
+            t.m[...] = found.m[i]
+        self.tables_note = f"tables for {self._key().describe()} from {source}"
         return True
 
-    def save(self, path: Path) -> None:
+    def _keep(self) -> None:
+        """The current tables into the knowledge, for the next simulation and for saving."""
+        if self.knowledge is None:
+            self.knowledge = Knowledge()
         q = np.stack([p.q.q for p in self.players])
         m = np.stack([p.q.m for p in self.players])
-        qtable_io.save(Path(path), qtable_io.QTableFile(self._meta(), q, m))
+        self.knowledge.put(self._key(), TableSet(q, m))
+        self.knowledge.trained_steps = self.trained_steps
+
+    def save(self, path: Path) -> None:
+        """Write the knowledge, with the current simulation's tables, to ``path``."""
+        self._keep()
+        assert self.knowledge is not None
+        knowledge_io.save(Path(path), self.knowledge)
 
     # --- one step ---------------------------------------------------------------------------
 

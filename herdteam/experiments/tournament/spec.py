@@ -18,6 +18,7 @@ results do not depend on the order the games run in, on ``--jobs`` or on a resum
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import re
 from dataclasses import dataclass, field
@@ -63,8 +64,21 @@ class PolicySpec:
         return make_policy(self.policy, self.options)
 
     def identity(self) -> dict[str, Any]:
-        """What decides how this policy plays (a cached game is reused only if it matches)."""
-        return {"policy": self.policy, "options": _plain(self.options)}
+        """What decides how this policy plays (a cached game is reused only if it matches):
+        the policy, its options and the content of the Q-tables it starts from."""
+        out = {"policy": self.policy, "options": _plain(self.options)}
+        config = getattr(self.build(), "config", None)  # the learning policy's
+        path = getattr(config, "qtables", None)
+        if isinstance(path, Path) and path.is_file():
+            stat = path.stat()
+            out["tables_digest"] = _digest(str(path), stat.st_mtime_ns, stat.st_size)
+        return out
+
+
+@functools.cache
+def _digest(path: str, mtime_ns: int, size: int) -> str:
+    """A file's content digest (cached while the file is unchanged)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def _plain(value: Any) -> Any:
@@ -91,7 +105,7 @@ def _league_options(options: dict[str, Any], base: Path) -> dict[str, Any]:
     neighbour, and a league never writes Q-tables back (each game starts from the same
     tables, or the results would depend on the order the games ran in)."""
     options = dict(options)
-    if options.get("save_qtables") is True:
+    if "save_qtables" in options:
         raise ConfigError(
             "options.save_qtables: a league never saves Q-tables (its games must not "
             "depend on each other); leave it out"
@@ -99,7 +113,6 @@ def _league_options(options: dict[str, Any], base: Path) -> dict[str, Any]:
     if isinstance(options.get("qtables"), str):
         path = Path(options["qtables"]).expanduser()
         options["qtables"] = str(path if path.is_absolute() else (base / path).resolve())
-        options["save_qtables"] = False
     return options
 
 
