@@ -179,6 +179,8 @@ def _simulation(
         cows=tuple(cows),
         weights=_weights(cf, where, weights),
         line_of_sight=_int_attr(cf, "lineOfSight", where, 17),
+        # The server blurs a cell when abs(nextInt()) < fogprobability (default 10): p = f/2^31.
+        p_distort=_int_attr(cf, "fogprobability", where, 10) / 2**31,
         steps=_int_attr(cf, steps_attr, where, 700),
         step_timeout_ms=timeout,
         grace_ms=grace,

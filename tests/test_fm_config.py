@@ -203,8 +203,10 @@ def test_serverconfig_xml() -> None:
 @needs_shared
 def test_map2008_toml_is_the_xml_map() -> None:
     toml_cfg = load_config(CONFIGS / "map2008.toml")
-    xml_cfg = load_server_config(SERVERCONFIG, steps=200, name="map2008")
-    assert toml_cfg == xml_cfg
+    xml_cfg = load_server_config(SERVERCONFIG, name="map2008")
+    # The XML's fog (10 / 2^31, about 5e-9 per cell) is written as none in the TOML.
+    assert xml_cfg.p_distort == pytest.approx(10 / 2**31)
+    assert toml_cfg == xml_cfg.with_changes(p_distort=0.0)
 
 
 def test_map2008_toml_alone() -> None:

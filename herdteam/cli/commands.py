@@ -68,6 +68,7 @@ def _cmd_match(args: argparse.Namespace) -> int:
         record=_record_dir(args),
         quiet=args.json,
         world_log=getattr(args, "world_log", None),
+        pacing=args.pacing,
     )
     out = asyncio.run(play_match(req))
     if args.json:
@@ -116,6 +117,12 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     )
     match.add_argument(
         "--view", metavar="PAGE", help="write the game as an HTML page (herdteam view)"
+    )
+    match.add_argument(
+        "--pacing",
+        metavar="real|FILE",
+        help="the server spreads each team's perceptions of a step as a real server does "
+        "('real': the recorded spread of a real MASSIM server)",
     )
     _add_common(match)
     match.set_defaults(func=_cmd_match, policy=None)

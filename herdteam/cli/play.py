@@ -66,6 +66,10 @@ def _percentile(values: list[float], q: float) -> float | None:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
+def _ms(seconds: float | None) -> float | None:
+    return None if seconds is None else round(seconds * 1000, 3)
+
+
 def stats_json(stats: TeamStats) -> dict[str, Any]:
     pol = stats.policy_seconds
     ovh = stats.overhead_seconds
@@ -73,6 +77,9 @@ def stats_json(stats: TeamStats) -> dict[str, Any]:
         "steps": stats.steps,
         "decisions": stats.decisions,
         "fallbacks": stats.fallbacks,
+        # first to last perception of a step: how far apart the server sent them
+        "gather_ms_median": _ms(_percentile(stats.gather_seconds, 0.5)),
+        "gather_ms_max": _ms(max(stats.gather_seconds, default=None)),
         "late_perceptions": stats.late_perceptions,
         "missed_deadlines": stats.missed_deadlines,
         "reconnects": stats.reconnects,
@@ -189,6 +196,7 @@ class MatchRequest:
     quiet: bool = False
     timing: TimingOptions = field(default_factory=TimingOptions)
     world_log: Path | None = None  # the server's per-step world log (for `--view`)
+    pacing: str | None = None  # "real" or a pacing file: the server spreads perceptions
 
 
 @dataclass(frozen=True, slots=True)
@@ -207,12 +215,22 @@ async def play_over_tcp(
     *,
     timing: TimingOptions | None = None,
     world_log: Path | None = None,
+    pacing: str | None = None,
 ) -> tuple[MatchResult, list[TeamStats]]:
     """The bundled server on a free loopback port and one team per config team, each over
-    real TCP, in this event loop; Ctrl-C stops all of it (KeyboardInterrupt after)."""
+    real TCP, in this event loop; Ctrl-C stops all of it (KeyboardInterrupt after).
+    ``pacing``: "real" or a pacing file (fake_massim.pacing), else perceptions go at once."""
+    from fake_massim.pacing import load_pacing
     from fake_massim.server import MatchServer, ServerOptions
 
-    options_ = ServerOptions(host="127.0.0.1", port=0, start_wait=30.0, world_log=world_log)
+    options_ = ServerOptions(
+        host="127.0.0.1",
+        port=0,
+        start_wait=30.0,
+        world_log=world_log,
+        pacing=None if pacing is None else load_pacing(pacing),
+        pacing_seed=config.seed,
+    )
     server = MatchServer(config, options_)
     port = await server.start()
     runners = [
@@ -281,7 +299,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     ]
     try:
         result, stats = await play_over_tcp(
-            config, teams, timing=req.timing, world_log=req.world_log
+            config, teams, timing=req.timing, world_log=req.world_log, pacing=req.pacing
         )
     finally:
         if printer is not None:
