@@ -178,6 +178,12 @@ def test_a_checkpoint_is_not_overwritten_without_resume_nor_resumed_by_another_p
     other = load_plan(_plan(tmp_path, TINY.replace("seed = 11", "seed = 12"), "other.toml"))
     with pytest.raises(ResultsError, match="written by another plan"):
         _train(other, tmp_path / "out", resume=True)
+    made, now = "a" * 40, "b" * 40
+    train(plan.with_games(2), TrainOptions(tmp_path / "code", show_progress=False,
+                                           provenance={"git_commit": made}))
+    with pytest.raises(ResultsError, match="made by the code of commit aaaaaaa, this is bbbbb"):
+        train(plan, TrainOptions(tmp_path / "code", resume=True, show_progress=False,
+                                 provenance={"git_commit": now}))
 
 
 def test_a_tiny_plan_trained_twice_gives_identical_files(tmp_path: Path) -> None:

@@ -62,6 +62,36 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tables(args: argparse.Namespace) -> int:
+    import json
+
+    from herdteam.errors import QTableFileError
+    from herdteam.learning import knowledge as knowledge_io
+    from herdteam.learning.shipped import shipped_path
+
+    path = Path(args.file) if args.file else shipped_path()
+    if path is None:
+        raise QTableFileError("this installation has no shipped Q-tables")
+    k = knowledge_io.load(path)
+    info = {"file": str(path), **k.summary(), "provenance": k.provenance}
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    prov = k.provenance
+    print(f"{path}: {len(k.entries)} table set(s) (grid sides "
+          f"{', '.join(map(str, info['grid_sides'])) or 'none'}), {info['visited_cells']} "
+          f"visited cells, {k.trained_steps} steps learned, contest epsilon "
+          f"{k.contest_epsilon if k.contest_epsilon is not None else 'none'}")
+    if prov:
+        dirty = " (with uncommitted changes)" if prov.get("git_dirty") else ""
+        print(f"made by: {prov.get('command')} at commit {prov.get('git_commit')}{dirty}")
+        for e in prov.get("evaluation", []):
+            print(f"  after {prov.get('games')} games against {e['opponent']}: won "
+                  f"{e['win_rate']:.0%} of {e['games']}, cows {e['cows_mean']:.1f}-"
+                  f"{e['conceded_mean']:.1f}")
+    return 0
+
+
 def add_train_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "train",
@@ -90,3 +120,9 @@ def add_train_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=_cmd_train)
+    t = sub.add_parser(
+        "tables", help="what a Q-table file holds and how it was made (default: the shipped)"
+    )
+    t.add_argument("file", nargs="?", help="a Q-table file (default: the shipped tables)")
+    t.add_argument("--json", action="store_true", help="print one JSON object")
+    t.set_defaults(func=_cmd_tables)

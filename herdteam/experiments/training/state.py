@@ -78,11 +78,14 @@ def shallow(knowledge: Knowledge) -> Knowledge:
     return replace(knowledge, entries=dict(knowledge.entries))
 
 
-def save_checkpoint(path: Path, state: TrainState, plan_digest: str) -> None:
+def save_checkpoint(
+    path: Path, state: TrainState, plan_digest: str, commit: str | None = None
+) -> None:
     header: dict[str, Any] = {
         "kind": KIND,
         "version": VERSION,
         "plan_digest": plan_digest,
+        "git_commit": commit,
         "games_done": state.games_done,
         "rng": state.rng.bit_generator.state,
         "train": [asdict(r) for r in state.train_rows],
@@ -100,8 +103,9 @@ def save_checkpoint(path: Path, state: TrainState, plan_digest: str) -> None:
         raise ResultsError(f"cannot write {exc.filename or path}: {exc.strerror}") from None
 
 
-def load_checkpoint(path: Path, plan_digest: str) -> TrainState:
-    """A checkpoint of the same plan (a ResultsError says why another cannot resume)."""
+def load_checkpoint(path: Path, plan_digest: str, commit: str | None = None) -> TrainState:
+    """A checkpoint of the same plan and code (``commit``: the code's now, if known; a
+    ResultsError says why another checkpoint cannot resume)."""
     try:
         header, arrays = knowledge_io.read_npz(path)
     except QTableFileError as exc:
@@ -112,6 +116,12 @@ def load_checkpoint(path: Path, plan_digest: str) -> TrainState:
         raise ResultsError(
             f"{path}: written by another plan (or other maps or opponents); resume with the "
             "same plan, or train into another --out"
+        )
+    made = header.get("git_commit")
+    if commit is not None and made is not None and made != commit:
+        raise ResultsError(
+            f"{path}: made by the code of commit {made[:7]}, this is {commit[:7]}: the "
+            "tables would mix two versions; train into another --out (or delete it)"
         )
     try:
         rng = np.random.default_rng()

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from herdteam.errors import ResultsError
-from herdteam.experiments.jobs import JobProgress, run_jobs
+from herdteam.experiments.jobs import JobProgress, WorkerPool, run_jobs
 from herdteam.experiments.training import report
 from herdteam.experiments.training.games import HELD_OUT, draw_games, eval_games
 from herdteam.experiments.training.merge import merge_round
@@ -60,6 +59,11 @@ class TrainOptions:
     resume: bool = False
     show_progress: bool = True
     provenance: dict[str, Any] = field(default_factory=dict)  # command, code version
+
+    @property
+    def commit(self) -> str | None:
+        value = self.provenance.get("git_commit")
+        return value if isinstance(value, str) else None
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,7 +108,7 @@ class _Status:
             self.line.line(text)
 
 
-def _start_state(plan: Plan, options: TrainOptions, status_line: StatusLine) -> TrainState:
+def _start_state(plan: Plan, options: TrainOptions) -> TrainState:
     path = options.out / CHECKPOINT
     if path.exists():
         if not options.resume:
@@ -112,12 +116,12 @@ def _start_state(plan: Plan, options: TrainOptions, status_line: StatusLine) -> 
                 f"{options.out} holds a training checkpoint: --resume to continue it, or "
                 "train into another --out"
             )
-        return load_checkpoint(path, plan.digest())
+        return load_checkpoint(path, plan.digest(), options.commit)
     start = knowledge_io.load(plan.start_tables) if plan.start_tables else Knowledge()
     return TrainState.new(plan.doc.seed, start, plan.snapshots_used)
 
 
-def _round(plan: Plan, state: TrainState, options: TrainOptions, status: _Status) -> None:
+def _round(plan: Plan, state: TrainState, pool: WorkerPool) -> None:
     """Play one round of training games and merge them into the state."""
     doc = plan.doc
     games = draw_games(plan, state.rng, state.games_done, doc.learners, len(state.snapshots))
@@ -138,7 +142,7 @@ def _round(plan: Plan, state: TrainState, options: TrainOptions, status: _Status
         results[job.game.index] = result
 
     quiet = JobProgress(0, 0, len(jobs), enabled=False)
-    run_jobs(jobs, play_training_game, done, quiet, workers=min(options.jobs, len(jobs)))
+    run_jobs(jobs, play_training_game, done, quiet, pool=pool)
     ordered = [results[g.index] for g in games]
     state.knowledge = merge_round(state.knowledge, ordered)
     state.games_done += len(games)
@@ -159,7 +163,9 @@ def _opponent_name(name: str, snapshot: int, state: TrainState) -> str:
     return f"snapshot@{state.snapshots[snapshot][0]}"
 
 
-def _evaluate(plan: Plan, state: TrainState, options: TrainOptions, line: StatusLine) -> None:
+def _evaluate(
+    plan: Plan, state: TrainState, pool: WorkerPool, line: StatusLine, show: bool
+) -> None:
     games = eval_games(plan, state.games_done)
     if not games:
         return
@@ -171,9 +177,9 @@ def _evaluate(plan: Plan, state: TrainState, options: TrainOptions, line: Status
 
     progress = JobProgress(
         plan.doc.steps * len(jobs), 0, len(jobs), label=f"evaluation at {state.games_done} "
-        "games ", enabled=options.show_progress, line=line,
+        "games ", enabled=show, line=line,
     )
-    run_jobs(jobs, play_evaluation_game, done, progress, workers=min(options.jobs, len(jobs)))
+    run_jobs(jobs, play_evaluation_game, done, progress, pool=pool)
     steps = state.knowledge.trained_steps
     state.eval_rows += [
         EvalRow(g.point, steps, g.opponent.name, g.map.label, g.seed, g.side,
@@ -235,25 +241,28 @@ def train(plan: Plan, options: TrainOptions, line: StatusLine | None = None) -> 
     except OSError as exc:
         raise ResultsError(f"--out {out}: cannot create ({exc.strerror})") from None
     remove_stale_temporaries(out)
-    state = _start_state(plan, options, line)
+    state = _start_state(plan, options)
     status = _Status(plan, state, line, options.show_progress)
     first = state.games_done
     doc = plan.doc
+    show = options.show_progress
     try:
-        if doc.evaluation.seeds and not state.evaluated_at(state.games_done):
-            _evaluate(plan, state, options, line)
-            _note_evaluation(status, state)
-        while state.games_done < doc.games:
-            _round(plan, state, options, status)
-            evaluate = state.games_done % doc.evaluation.every == 0 or state.games_done == doc.games
-            if evaluate and doc.evaluation.seeds:
-                _evaluate(plan, state, options, line)
+        with WorkerPool(options.jobs) as pool:
+            if doc.evaluation.seeds and not state.evaluated_at(state.games_done):
+                _evaluate(plan, state, pool, line, show)
                 _note_evaluation(status, state)
-            if evaluate or state.games_done % doc.checkpoint_every == 0:
-                save_checkpoint(out / CHECKPOINT, state, plan.digest())
-                _write_outputs(plan, state, options)
-            status.show(force=True)
-        save_checkpoint(out / CHECKPOINT, state, plan.digest())
+            while state.games_done < doc.games:
+                _round(plan, state, pool)
+                done = state.games_done
+                evaluate = done % doc.evaluation.every == 0 or done == doc.games
+                if evaluate and doc.evaluation.seeds:
+                    _evaluate(plan, state, pool, line, show)
+                    _note_evaluation(status, state)
+                if evaluate or done % doc.checkpoint_every == 0:
+                    save_checkpoint(out / CHECKPOINT, state, plan.digest(), options.commit)
+                    _write_outputs(plan, state, options)
+                status.show(force=True)
+        save_checkpoint(out / CHECKPOINT, state, plan.digest(), options.commit)
         tables = _write_outputs(plan, state, options)
     finally:
         line.close()
@@ -267,8 +276,3 @@ def _note_evaluation(status: _Status, state: TrainState) -> None:
     points = report.latest(report.curve(state.eval_rows))
     briefs = "; ".join(p.brief() for p in points)
     status.note(f"evaluation after {state.games_done} games: {briefs}")
-
-
-def evaluation_rows(rows: Sequence[EvalRow], games: int) -> list[EvalRow]:
-    """The rows of the evaluation after ``games`` training games."""
-    return [r for r in rows if r.games == games]
