@@ -129,3 +129,10 @@ def test_garbage_and_wrong_version(tmp_path: Path) -> None:
     qtable_io.save(path, data)
     with pytest.raises(QTableFileError, match="version 99"):
         qtable_io.load(path)
+
+
+def test_without_a_file_the_epsilon_clock_is_left_alone() -> None:
+    pol = LearningTeamPolicy(LearningConfig())
+    pol.trained_steps = 2400  # the frozen control of test_learning_selfplay sets it
+    pol.start(_sim(), [f"a{i}" for i in range(6)], np.random.default_rng(0))
+    assert pol.trained_steps == 2400

@@ -162,8 +162,10 @@ class LearningTeamPolicy:
         start); False if it has none for this simulation's state space."""
         if self.knowledge is None:
             path = self.config.qtables
-            self.knowledge = knowledge_io.load(path) if path is not None else Knowledge()
-            self.trained_steps = self.knowledge.trained_steps
+            self.knowledge = Knowledge()
+            if path is not None:
+                self.knowledge = knowledge_io.load(path)
+                self.trained_steps = self.knowledge.trained_steps
         source = self.config.qtables or "in memory"
         found = self.knowledge.lookup(self._key(), source)
         if found is None:
