@@ -97,6 +97,39 @@ def test_installed_herdteam_match_runs_from_an_unrelated_folder(
     assert result["steps"] == 20 and result["config"] == "map2008"
 
 
+def test_installed_match_loads_the_shipped_tables(installed: Path, tmp_path: Path) -> None:
+    out = _run(
+        [str(installed / "herdteam"), "match", "--steps", "20", "--json", "--no-record"], tmp_path
+    )
+    assert out.returncode == 0, out.stderr
+    tables = json.loads(out.stdout)["tables"]
+    assert tables["shipped"] is True, tables
+    assert str(installed.parent) in tables["file"]  # the wheel's package data
+    assert tables["file"].endswith("herdteam/data/qtables-contest.npz")
+    assert "tables for grid side 70" in tables["note"]  # the 2008 map's state space
+    assert tables["visited_cells"] > 0 and tables["contest_epsilon"] is not None
+    assert tables["command"].startswith("herdteam train --plan")
+    fresh = _run(
+        [str(installed / "herdteam"), "match", "--steps", "5", "--json", "--no-record",
+         "--fresh"],
+        tmp_path,
+    )
+    assert fresh.returncode == 0, fresh.stderr
+    assert json.loads(fresh.stdout)["tables"]["file"] is None
+    shown = _run([str(installed / "herdteam"), "tables"], tmp_path)
+    assert shown.returncode == 0 and "made by: herdteam train --plan" in shown.stdout
+
+
+def test_installed_plan_is_bundled(installed: Path, tmp_path: Path) -> None:
+    code = (
+        "from herdteam.experiments.training.plan import load_plan; "
+        "print([m.label for m in load_plan('train-contest').maps])"
+    )
+    out = _run([str(installed / "python"), "-c", code], tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "['map2008', 'contest70', 'contest100']"
+
+
 def test_installed_fake_massim_serves_a_bundled_config(installed: Path, tmp_path: Path) -> None:
     out = _run(
         [
