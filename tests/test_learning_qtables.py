@@ -136,3 +136,15 @@ def test_without_a_file_the_epsilon_clock_is_left_alone() -> None:
     pol.trained_steps = 2400  # the frozen control of test_learning_selfplay sets it
     pol.start(_sim(), [f"a{i}" for i in range(6)], np.random.default_rng(0))
     assert pol.trained_steps == 2400
+
+
+def test_a_team_of_another_size_starts_empty(tmp_path: Path) -> None:
+    path = tmp_path / "q.npz"
+    six = _started(save=path)
+    six.players[0].q.q[0, 1, 1] = 1.5
+    six.players[0].q.m[0, 1, 1] = 1
+    six.end(0)
+    three = LearningTeamPolicy(LearningConfig(qtables=path))
+    three.start(_sim(), ["a0", "a1", "a2"], np.random.default_rng(0))
+    assert len(three.players) == 3 and not three.players[0].q.q.any()
+    assert "no tables for grid side 30" in three.tables_note and "3 agents" in three.tables_note

@@ -64,7 +64,10 @@ class TableKey:
     agents: int
 
     def describe(self) -> str:
-        return f"grid side {self.grid_side} (d={self.d}, a={self.a}, {self.n_states} states)"
+        return (
+            f"grid side {self.grid_side} (d={self.d}, a={self.a}, {self.n_states} states, "
+            f"{self.agents} agents)"
+        )
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -76,14 +79,14 @@ class TableKey:
         return cls(**values)
 
     def settings(self) -> tuple[tuple[str, Any], ...]:
-        """The fields that come from the team's settings, not from the map."""
+        """The fields that come from the team's settings, not from the map or the number
+        of accounts."""
         return (
             ("d", self.d),
             ("a", self.a),
             ("behaviours", self.behaviours),
             ("n_actions", self.n_actions),
             ("action_frame", self.action_frame),
-            ("agents", self.agents),
         )
 
 
@@ -131,15 +134,15 @@ class Knowledge:
         )
 
     def lookup(self, key: TableKey, source: object = "the tables") -> TableSet | None:
-        """The tables for ``key``, or None if this knowledge has none for that grid; a
-        knowledge made with other settings (d, a, behaviours ...) is an error naming the
-        field, as it would never fit."""
+        """The tables for ``key``, or None if this knowledge has none for that grid and
+        team size; a knowledge made with other settings (d, a, behaviours ...) is an error
+        naming the field, as it would never fit."""
         found = self.entries.get(key)
         if found is not None or not self.entries:
             return found
         want = dict(key.settings())
         if any(dict(k.settings()) == want for k in self.entries):
-            return None  # the same team settings, only not for this grid
+            return None  # the same team settings, only not for this grid or team size
         got = next(iter(self.entries))
         for name, value in got.settings():
             if value != want[name]:
