@@ -6,21 +6,27 @@ frozen clock, so it decides at once and never falls back), the decision runs inl
 the world steps with the actions the cores hand out. The cores are the ones the TCP
 driver uses, with the same seed rule, so a game in process and the same game over
 loopback TCP act and score the same (``tests/test_inprocess_equivalence.py``).
+
+:class:`InProcessGame` is the same loop one step at a time: a team without a policy
+(``None``) is driven from outside (its actions are passed to :meth:`InProcessGame.step`,
+as :mod:`herdteam.env` does), and ``think_time`` puts the cores on a manual clock on
+which each decision takes that long, so the team core's budget and fallbacks act as they
+would live (``herdteam.testing.check_policy`` uses it for its slow policy).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from fake_massim.config import WorldConfig
-from fake_massim.core import World, simulation_rng
+from fake_massim.core import StepReport, World, simulation_rng
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import Direction, RequestAction, SimEnd, SimResult
-from herdteam.teamcore.team import TeamCore
+from herdteam.teamcore.team import Send, TeamCore, TimingOptions
 
 
 @dataclass(slots=True)
@@ -42,10 +48,151 @@ class InProcessResult:
 
 
 StepHook = Callable[[int, World], None]
+#: Simulated seconds a team's decision for a step takes (the step's number in, seconds out).
+ThinkTime = Callable[[int], float]
 
 
-def _frozen() -> float:
-    return 0.0
+class ManualClock:
+    """The cores' clock: frozen unless the driver moves it."""
+
+    __slots__ = ("now",)
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@dataclass(frozen=True, slots=True)
+class TimedSend:
+    """An action a core handed out, when (clock time), and the request's deadline."""
+
+    send: Send
+    at: float
+    deadline: float
+
+
+class _Team:
+    """One team driven by its core: its members (account, world index) and last sends."""
+
+    __slots__ = ("clock", "core", "index_of", "members", "sends")
+
+    def __init__(self, core: TeamCore, clock: ManualClock, members: list[tuple[str, int]]) -> None:
+        self.core = core
+        self.clock = clock  # each team's own: one team's thinking time is not the other's
+        self.members = members
+        self.index_of = dict(members)
+        self.sends: list[TimedSend] = []
+
+
+class InProcessGame:
+    """Simulation ``simulation`` of ``config`` played step by step; ``policies[t]`` plays
+    team t through a team core, or team t is driven from outside if it is None.
+
+    ``seeds[t]`` seeds team t's policy exactly as ``TeamRunner(seed=...)`` does in the
+    match's simulation of that index.
+    """
+
+    def __init__(
+        self,
+        config: WorldConfig,
+        policies: Sequence[TeamPolicy | None],
+        *,
+        seeds: Sequence[int] | None = None,
+        simulation: int = 0,
+        think_time: ThinkTime | None = None,
+        timing: TimingOptions | None = None,
+    ) -> None:
+        if len(policies) != len(config.teams):
+            raise ValueError(f"{len(policies)} policies for {len(config.teams)} teams")
+        seeds = list(seeds) if seeds is not None else [0] * len(policies)
+        self.config = config
+        self.world = World(config, simulation_rng(config, simulation))
+        self.think_time = think_time
+        self.ended = False
+        self.teams: list[_Team | None] = []
+        for t, policy in enumerate(policies):
+            if policy is None:
+                self.teams.append(None)
+                continue
+            members = [(a.username, a.index) for a in self.world.agents if a.team == t]
+            clock = ManualClock()
+            core = TeamCore(
+                [name for name, _ in members],
+                policy,
+                timing=timing,
+                seed=seeds[t],
+                clock=clock,
+                first_simulation=simulation,
+            )
+            for name, i in members:
+                core.sim_started(name, self.world.sim_start_for(i, sim_id="0"))
+            self.teams.append(_Team(core, clock, members))
+
+    @property
+    def finished(self) -> bool:
+        return self.world.finished
+
+    def step(self, external: Mapping[int, Direction] | None = None) -> StepReport:
+        """Play one step: the cores decide for their teams; ``external`` holds the actions
+        of the agents of the teams without a policy, by world agent index (missing: skip)."""
+        world = self.world
+        actions: dict[int, Direction] = dict(external) if external else {}
+        timed = self.think_time is not None
+        now = world.step_index * self.config.step_timeout_ms / 1000.0 if timed else 0.0
+        for team in self.teams:
+            if team is None:
+                continue
+            team.clock.now = now
+            self._play(team, now, timed)
+            for ts in team.sends:
+                actions[team.index_of[ts.send.agent]] = ts.send.direction
+        return world.step(actions)
+
+    def _play(self, team: _Team, now: float, timed: bool) -> None:
+        core, world = team.core, self.world
+        stamp = int(now * 1000)
+        deadline = stamp + self.config.step_timeout_ms if timed else 0
+        for name, i in team.members:
+            request = RequestAction(world.perception(i, deadline), timestamp=stamp)
+            core.perceived(name, request, now)
+        team.sends = []
+        decision = core.take_decision()
+        if decision is not None:
+            outcome = decision.run()  # a policy's bug propagates
+            if self.think_time is not None:
+                # the result is ready only after the thinking time: the core's timers
+                # (the budget's end, the fallbacks) run first, as they would live
+                done = now + self.think_time(decision.step.number)
+                while (when := core.next_timer()) is not None and when <= done:
+                    team.clock.now = max(team.clock.now, when)
+                    core.tick()
+                    self._collect(team, deadline)
+                team.clock.now = max(team.clock.now, done)
+            core.completed(decision, outcome)
+        self._collect(team, deadline)
+
+    def _collect(self, team: _Team, deadline_ms: int) -> None:
+        at = team.clock.now
+        team.sends.extend(TimedSend(s, at, deadline_ms / 1000.0) for s in team.core.take_sends())
+
+    def sends(self, team: int) -> list[TimedSend]:
+        """What team ``team``'s core handed out in the last step (empty for an outside team)."""
+        t = self.teams[team]
+        return list(t.sends) if t is not None else []
+
+    def finish(self) -> tuple[int, ...]:
+        """Tell the cores the simulation ended (their sim-ends); the final scores."""
+        n = len(self.teams)
+        scores = tuple(int(self.world.scores[t]) for t in range(n))
+        if not self.ended:
+            self.ended = True
+            for t, team in enumerate(self.teams):
+                if team is not None:
+                    end = SimEnd(scores[t], _result(scores, t))
+                    team.core.sim_ended(team.members[0][0], end)
+        return scores
 
 
 def play_inprocess(
@@ -63,49 +210,23 @@ def play_inprocess(
     ``seeds[t]`` seeds team t's policy exactly as ``TeamRunner(seed=...)`` does in the
     match's simulation of that index.
     """
-    if len(policies) != len(config.teams):
-        raise ValueError(f"{len(policies)} policies for {len(config.teams)} teams")
-    seeds = list(seeds) if seeds is not None else [0] * len(policies)
-    world = World(config, simulation_rng(config, simulation))
+    game = InProcessGame(config, policies, seeds=seeds, simulation=simulation)
+    world = game.world
     total = config.steps if steps is None else min(steps, config.steps)
-    teams: list[tuple[TeamCore, list[tuple[str, int]]]] = []
-    for t, policy in enumerate(policies):
-        members = [(a.username, a.index) for a in world.agents if a.team == t]
-        core = TeamCore(
-            [name for name, _ in members],
-            policy,
-            seed=seeds[t],
-            clock=_frozen,
-            first_simulation=simulation,
-        )
-        for name, i in members:
-            core.sim_started(name, world.sim_start_for(i, sim_id="0"))
-        teams.append((core, members))
     herded = np.zeros((total, len(policies)), dtype=np.float32)
     result = InProcessResult(steps=total, herded=herded)
     for step in range(total):
-        actions: dict[int, Direction] = {}
-        chosen: dict[str, Direction] = {}
-        for core, members in teams:
-            index_of = dict(members)
-            for name, i in members:
-                core.perceived(name, RequestAction(world.perception(i)), 0.0)
-            decision = core.take_decision()
-            if decision is not None:
-                core.completed(decision, decision.run())  # a policy's bug propagates
-            for send in core.take_sends():
-                actions[index_of[send.agent]] = send.direction
-                chosen[send.agent] = send.direction
-        world.step(actions)
+        game.step()
         herded[step] = world.herded()[: len(policies)]
         if keep_actions:
-            result.actions.append(chosen)
+            result.actions.append(
+                {ts.send.agent: ts.send.direction for t in range(len(policies))
+                 for ts in game.sends(t)}
+            )
             result.scores.append(tuple(world.scores[: len(policies)]))
         if on_step is not None:
             on_step(step, world)
-    scores = [int(world.scores[t]) for t in range(len(policies))]
-    for t, (core, members) in enumerate(teams):
-        core.sim_ended(members[0][0], SimEnd(scores[t], _result(scores, t)))
+    game.finish()
     return result
 
 
