@@ -27,7 +27,7 @@ from herdteam.experiments.tournament.spec import (
     league_games,
     league_maps,
     league_policies,
-    load_policy_file,
+    policy_spec,
 )
 
 # A small generated world: games there are decided within a few dozen steps.
@@ -318,10 +318,10 @@ def test_policy_file_options(tmp_path: Path) -> None:
     (tmp_path / "q").mkdir()
     path = tmp_path / "q" / "shipped.toml"
     path.write_text('policy = "learning"\n[options]\nqtables = "tables.npz"\n')
-    spec = load_policy_file(path)
+    spec = policy_spec(str(path))
     assert spec.name == "shipped"  # the file's stem
     assert spec.options["qtables"] == str(tmp_path / "q" / "tables.npz")
     assert spec.options["save_qtables"] is False  # league games never write tables
     path.write_text('policy = "learning"\n[options]\nqtables = "t.npz"\nsave_qtables = true\n')
     with pytest.raises(ConfigError, match="never saves Q-tables"):
-        load_policy_file(path)
+        policy_spec(str(path))

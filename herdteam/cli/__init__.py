@@ -28,9 +28,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     path = Path(args.path)
     if args.policy:
         from herdteam.drivers.replay import diff_policy, format_diff, team_order
-        from herdteam.policies import make_policy
+        from herdteam.policies import choose_policy
 
-        policy = make_policy(args.policy)  # before reading: a typo fails fast
+        policy = choose_policy(args.policy)  # before reading: a typo fails fast
         if path.is_dir():
             sessions = load_folder(path)
         else:
@@ -78,8 +78,9 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     p.add_argument(
         "--policy",
         default=None,
-        help="re-run this policy (random, baseline, learning) on the recorded perceptions "
-        "and show where its actions differ from the recorded ones",
+        metavar="POLICY",
+        help="re-run this policy (a name, an import path module:Name or a policy file) on "
+        "the recorded perceptions and show where its actions differ from the recorded ones",
     )
     p.add_argument("--seed", type=int, default=0, help="seed for --policy (the live --seed)")
     p.set_defaults(func=_cmd_replay)

@@ -16,6 +16,12 @@ from pathlib import Path
 from herdteam.learning.config import add_cli_arguments, cli_table
 from herdteam.policies import POLICIES
 
+POLICY_HELP = (
+    f"a policy: {', '.join(POLICIES)}, a name an installed package registers "
+    "(entry points herdteam.policies), an import path module:Name, or a policy file "
+    "(TOML: policy = NAME and an [options] table)"
+)
+
 
 def _record_dir(args: argparse.Namespace) -> Path | None:
     return None if args.no_record else Path(args.record_dir)
@@ -87,7 +93,7 @@ def _cmd_match(args: argparse.Namespace) -> int:
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--policy", choices=sorted(POLICIES), help="our team's policy")
+    p.add_argument("--policy", metavar="POLICY", help=f"our team's policy: {POLICY_HELP}")
     p.add_argument("--seed", type=int, default=0, help="seed of the team's random streams")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
     p.add_argument("--record-dir", default="runs", help="where session recordings go")
@@ -110,9 +116,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     match.add_argument("--steps", type=int, help="override the number of steps")
     match.add_argument(
         "--opponent",
-        choices=sorted(POLICIES),
+        metavar="POLICY",
         default="baseline",
-        help="the opponent team's policy (default: baseline)",
+        help="the opponent team's policy (default: baseline; any POLICY as --policy)",
     )
     match.add_argument(
         "--view", metavar="PAGE", help="write the game as an HTML page (herdteam view)"

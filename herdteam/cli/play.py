@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from herdteam.errors import ConfigError
-from herdteam.policies import make_policy
+from herdteam.policies import choose_policy
 from herdteam.policy import TeamPolicy
 from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
@@ -115,8 +115,8 @@ async def run_team(req: RunRequest) -> TeamStats:
     from herdteam.runtime.teamfile import load_team_file
 
     team = load_team_file(req.team_file)
-    options = {**team.policy_options, **dict(req.policy_options)}
-    policy = make_policy(req.policy or team.policy, options)
+    # a policy file given with --policy brings its options, else the team file's [policy]
+    policy = choose_policy(req.policy or team.policy, team.policy_options, dict(req.policy_options))
     printer = None if req.quiet else StatusPrinter()
     link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
     runner = TeamRunner(
@@ -269,7 +269,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
     teams = [
         TcpTeam(
-            make_policy(name, opts),
+            choose_policy(name, {}, opts),
             seed,
             record_dir_for(record, team.name) if record else None,
             printer if team is ours_cfg else None,

@@ -1,13 +1,9 @@
 """What a league is made of: its policies, its maps, its games, and the one seed rule.
 
-A policy is a registered name (:data:`herdteam.policies.POLICIES`) or a *policy file*, a
-small TOML file naming a registered policy and its options::
-
-    # policies/learning-frozen.toml
-    name = "frozen"          # optional: the name in the league (default: the file's stem)
-    policy = "learning"      # a registered policy
-    [options]                # that policy's options (for learning: a team file's [policy])
-    learn = false
+A policy is what :func:`herdteam.policies.policy_spec` takes: a shipped or installed
+name, an import path ``module:Name``, or a *policy file* (a small TOML file naming a
+policy and its options, read by the registry's one loader); in a league a policy file
+never saves Q-tables.
 
 A map is a world config as ``herdteam match --config`` takes it (a bundled name such as
 ``map2008``, a TOML file, a real server's XML file). Every league game plays a fresh copy
@@ -19,20 +15,17 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
 from fake_massim.config import WorldConfig
 from herdteam.errors import ConfigError, HerdteamError
-from herdteam.policies import POLICIES, make_policy
-from herdteam.policy import TeamPolicy
-from herdteam.typedconfig import from_table, load_toml
+from herdteam.policies import PolicySpec, check_name
+from herdteam.policies import policy_spec as registry_spec
+from herdteam.typedconfig import load_toml
 
-#: Names that are safe as file names and unambiguous in a table.
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 DEFAULT_MAP = "map2008"
 DEFAULT_STEPS = 700  # the contest's length
 
@@ -42,54 +35,10 @@ class Driver(Enum):
     TCP = "tcp"  # the bundled server on loopback, both teams over real TCP
 
 
-@dataclass(frozen=True, slots=True)
-class PolicyFile:
-    """The document of a policy file (read by :mod:`herdteam.typedconfig`)."""
-
-    policy: str
-    name: str = ""
-    options: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True, slots=True)
-class PolicySpec:
-    name: str  # the name in the league's tables, as given on the command line
-    policy: str  # the registered policy
-    options: dict[str, Any] = field(default_factory=dict, hash=False)
-    source: str = ""  # the policy file ("" for a registered name)
-
-    def build(self) -> TeamPolicy:
-        """A fresh policy object (one per game)."""
-        return make_policy(self.policy, self.options)
-
-    def identity(self) -> dict[str, Any]:
-        """What decides how this policy plays (a cached game is reused only if it matches)."""
-        return {"policy": self.policy, "options": _plain(self.options)}
-
-
-def _plain(value: Any) -> Any:
-    """TOML values as JSON values (dates and paths as text) for the game files."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in sorted(value.items())}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, bool | int | float | str) or value is None:
-        return value
-    return str(value)
-
-
-def _check_name(name: str, where: str) -> str:
-    if not _NAME.fullmatch(name):
-        raise ConfigError(
-            f"{where}: the name {name!r} must be letters, digits and _ . + - (no spaces)"
-        )
-    return name
-
-
-def _league_options(options: dict[str, Any], base: Path) -> dict[str, Any]:
-    """A policy file's options for league play: a relative Q-table path is the file's
-    neighbour, and a league never writes Q-tables back (each game starts from the same
-    tables, or the results would depend on the order the games ran in)."""
+def _league_options(options: dict[str, Any]) -> dict[str, Any]:
+    """A policy file's options for league play: a league never writes Q-tables back (each
+    game starts from the same tables, or the results would depend on the order the games
+    ran in)."""
     options = dict(options)
     if options.get("save_qtables") is True:
         raise ConfigError(
@@ -97,38 +46,20 @@ def _league_options(options: dict[str, Any], base: Path) -> dict[str, Any]:
             "depend on each other); leave it out"
         )
     if isinstance(options.get("qtables"), str):
-        path = Path(options["qtables"]).expanduser()
-        options["qtables"] = str(path if path.is_absolute() else (base / path).resolve())
         options["save_qtables"] = False
     return options
 
 
-def load_policy_file(path: Path) -> PolicySpec:
-    data = load_toml(path)
-    try:
-        doc = from_table(PolicyFile, data, "")
-        if doc.policy not in POLICIES:
-            known = ", ".join(sorted(POLICIES))
-            raise ConfigError(f"policy: unknown policy {doc.policy!r} (known: {known})")
-        name = _check_name(doc.name or path.stem, "name")
-        spec = PolicySpec(name, doc.policy, _league_options(doc.options, path.parent), str(path))
-        spec.build()  # bad options fail now, as one line naming the file
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-    return spec
-
-
 def policy_spec(arg: str) -> PolicySpec:
-    """``--policy``'s value: a registered policy's name, else a policy file."""
-    if arg in POLICIES:
-        spec = PolicySpec(arg, arg)
-        spec.build()  # a policy whose module cannot load fails before any game
+    """``--policy``'s value (a name, an import path or a policy file) for league play."""
+    spec = registry_spec(arg)
+    if not spec.source:
         return spec
-    path = Path(arg)
-    if path.suffix.lower() == ".toml" or path.exists():
-        return load_policy_file(path)
-    known = ", ".join(sorted(POLICIES))
-    raise ConfigError(f"--policy {arg!r}: not a registered policy ({known}) nor a policy file")
+    try:
+        options = _league_options(spec.options)
+    except ConfigError as exc:
+        raise ConfigError(f"{spec.source}: {exc}") from None
+    return dataclasses.replace(spec, options=options)
 
 
 def league_policies(args: list[str]) -> list[PolicySpec]:
@@ -186,7 +117,7 @@ def map_spec(arg: str) -> MapSpec:
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    return MapSpec(_check_name(path.stem, f"--config {arg}"), arg, path, digest)
+    return MapSpec(check_name(path.stem, f"--config {arg}"), arg, path, digest)
 
 
 def league_maps(args: list[str] | None, steps: int) -> list[MapSpec]:
