@@ -183,7 +183,9 @@ class HerdingEnv(ParallelEnv):
         game = self._game
         if game is None or not self.agents:
             raise EnvError("the episode is over (or never began): call reset()")
-        moves = {self._index[a]: self._direction(a, act) for a, act in actions.items()}
+        moves: dict[int, Direction] = {}
+        for agent, action in actions.items():
+            moves[self._agent_index(agent)] = self._direction(agent, action)
         game.step(moves)
         score = int(game.world.scores[self._ours])
         reward, self._score = float(score - self._score), score
@@ -200,9 +202,12 @@ class HerdingEnv(ParallelEnv):
             self.agents = []
         return obs, rewards, terminations, truncations, infos
 
-    def _direction(self, agent: str, action: Any) -> Direction:
+    def _agent_index(self, agent: str) -> int:
         if agent not in self.agents:
             raise EnvError(f"an action for {agent!r}, which is not playing")
+        return self._index[agent]
+
+    def _direction(self, agent: str, action: Any) -> Direction:
         try:
             index = int(action)
         except (TypeError, ValueError):
