@@ -26,7 +26,7 @@ from fake_massim.config import WorldConfig
 from fake_massim.core import StepReport, World, simulation_rng
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import Direction, RequestAction, SimEnd, SimResult
-from herdteam.teamcore.team import Send, TeamCore, TimingOptions
+from herdteam.teamcore.team import Decision, Outcome, Send, TeamCore, TimingOptions
 
 
 @dataclass(slots=True)
@@ -76,7 +76,7 @@ class TimedSend:
 class _Team:
     """One team driven by its core: its members (account, world index) and last sends."""
 
-    __slots__ = ("clock", "core", "index_of", "members", "sends")
+    __slots__ = ("clock", "core", "index_of", "members", "running", "sends")
 
     def __init__(self, core: TeamCore, clock: ManualClock, members: list[tuple[str, int]]) -> None:
         self.core = core
@@ -84,6 +84,8 @@ class _Team:
         self.members = members
         self.index_of = dict(members)
         self.sends: list[TimedSend] = []
+        # a decision still thinking on the manual clock: its outcome and when it is ready
+        self.running: tuple[Decision, Outcome, float] | None = None
 
 
 class InProcessGame:
@@ -101,7 +103,7 @@ class InProcessGame:
         *,
         seeds: Sequence[int] | None = None,
         simulation: int = 0,
-        think_time: ThinkTime | None = None,
+        think_time: Mapping[int, ThinkTime] | None = None,
         timing: TimingOptions | None = None,
     ) -> None:
         if len(policies) != len(config.teams):
@@ -109,7 +111,8 @@ class InProcessGame:
         seeds = list(seeds) if seeds is not None else [0] * len(policies)
         self.config = config
         self.world = World(config, simulation_rng(config, simulation))
-        self.think_time = think_time
+        self.timed = think_time is not None
+        self.think_time = dict(think_time or {})
         self.ended = False
         self.teams: list[_Team | None] = []
         for t, policy in enumerate(policies):
@@ -139,39 +142,58 @@ class InProcessGame:
         of the agents of the teams without a policy, by world agent index (missing: skip)."""
         world = self.world
         actions: dict[int, Direction] = dict(external) if external else {}
-        timed = self.think_time is not None
+        timed = self.timed
         now = world.step_index * self.config.step_timeout_ms / 1000.0 if timed else 0.0
-        for team in self.teams:
+        for t, team in enumerate(self.teams):
             if team is None:
                 continue
             team.clock.now = now
-            self._play(team, now, timed)
+            self._play(team, now, timed, self.think_time.get(t))
             for ts in team.sends:
                 actions[team.index_of[ts.send.agent]] = ts.send.direction
         return world.step(actions)
 
-    def _play(self, team: _Team, now: float, timed: bool) -> None:
+    def _play(self, team: _Team, now: float, timed: bool, think: ThinkTime | None) -> None:
         core, world = team.core, self.world
         stamp = int(now * 1000)
         deadline = stamp + self.config.step_timeout_ms if timed else 0
+        team.sends = []
+        if timed:
+            self._advance(team, now, deadline)  # a result from an earlier step, late
         for name, i in team.members:
             request = RequestAction(world.perception(i, deadline), timestamp=stamp)
             core.perceived(name, request, now)
-        team.sends = []
         decision = core.take_decision()
         if decision is not None:
             outcome = decision.run()  # a policy's bug propagates
-            if self.think_time is not None:
+            if think is None:
+                core.completed(decision, outcome)
+            else:
                 # the result is ready only after the thinking time: the core's timers
-                # (the budget's end, the fallbacks) run first, as they would live
-                done = now + self.think_time(decision.step.number)
-                while (when := core.next_timer()) is not None and when <= done:
-                    team.clock.now = max(team.clock.now, when)
-                    core.tick()
-                    self._collect(team, deadline)
-                team.clock.now = max(team.clock.now, done)
-            core.completed(decision, outcome)
+                # (the budget's end, the fallbacks) run first, as they would live, and a
+                # decision that outlasts the step is still thinking at the next
+                team.running = (decision, outcome, now + think(decision.step.number))
         self._collect(team, deadline)
+        if timed:
+            self._advance(team, deadline / 1000.0, deadline)
+
+    def _advance(self, team: _Team, until: float, deadline_ms: int) -> None:
+        """Run the core's timers and a thinking decision's completion up to ``until``."""
+        core = team.core
+        while True:
+            timer = core.next_timer()
+            ready = team.running[2] if team.running is not None else None
+            due = min(t for t in (timer, ready, float("inf")) if t is not None)
+            if due > until:
+                return
+            team.clock.now = max(team.clock.now, due)
+            if team.running is not None and ready == due:
+                decision, outcome, _ = team.running
+                team.running = None
+                core.completed(decision, outcome)
+            else:
+                core.tick()
+            self._collect(team, deadline_ms)
 
     def _collect(self, team: _Team, deadline_ms: int) -> None:
         at = team.clock.now
