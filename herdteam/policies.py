@@ -171,8 +171,8 @@ def _external(obj: Any, label: str) -> Factory:
     if not callable(obj):
         raise ConfigError(f"policy {label}: a {type(obj).__name__}, not a policy class")
     if isinstance(obj, type):
-        missing = [m for m in ("name", *_METHODS) if not hasattr(obj, m)]
-        if missing:
+        missing = [m for m in _METHODS if not callable(getattr(obj, m, None))]
+        if missing:  # (its name may be set per object, so it is checked below)
             raise ConfigError(
                 f"policy {label}: class {obj.__name__} is not a policy (it has no "
                 f"{', '.join(missing)}; see herdteam.policy.TeamPolicy)"
@@ -187,6 +187,7 @@ def _external(obj: Any, label: str) -> Factory:
                 f"policy {label}: making it ({keys}) failed: {_one_line(exc)}"
             ) from None
         missing = [m for m in ("name", *_METHODS) if not hasattr(policy, m)]
+        missing += [] if isinstance(getattr(policy, "name", ""), str) else ["name string"]
         if missing:
             raise ConfigError(
                 f"policy {label}: made a {type(policy).__name__}, which is not a policy "

@@ -92,6 +92,16 @@ def _cmd_match(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check_policy(args: argparse.Namespace) -> int:
+    from herdteam.errors import ConfigError
+    from herdteam.testing import check_policy
+
+    if args.steps < 10:
+        raise ConfigError(f"--steps {args.steps}: the check needs at least 10 steps")
+    print(check_policy(args.policy, config=args.config, steps=args.steps, seed=args.seed))
+    return 0
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", metavar="POLICY", help=f"our team's policy: {POLICY_HELP}")
     p.add_argument("--seed", type=int, default=0, help="seed of the team's random streams")
@@ -125,6 +135,16 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     )
     _add_common(match)
     match.set_defaults(func=_cmd_match, policy=None)
+
+    check = sub.add_parser(
+        "check-policy",
+        help="play short seeded games in process and check a policy (herdteam.testing)",
+    )
+    check.add_argument("policy", metavar="POLICY", help=POLICY_HELP)
+    check.add_argument("--config", default="map2008", help="world config (default: map2008)")
+    check.add_argument("--steps", type=int, default=40, help="steps per simulation")
+    check.add_argument("--seed", type=int, default=0)
+    check.set_defaults(func=_cmd_check_policy)
 
     _add_experiment(sub)
     from herdteam.cli.tournament import add_tournament_parser

@@ -116,8 +116,9 @@ def add_tournament_parser(sub: argparse._SubParsersAction[argparse.ArgumentParse
         "--policy",
         action="append",
         required=True,
-        metavar="NAME|FILE",
-        help="a registered policy (random, baseline, learning, ...) or a policy file "
+        metavar="POLICY",
+        help="a policy: a registered name (random, baseline, learning, ..., or one an "
+        "installed package registers), an import path module:Name, or a policy file "
         "(TOML: policy = NAME, optional name = ..., an [options] table); at least two",
     )
     p.add_argument("--seeds", type=int, required=True, help="games per pairing, map and side")
