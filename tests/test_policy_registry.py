@@ -72,7 +72,7 @@ def plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def test_an_import_path_with_options(plugin: Path) -> None:
     policy = make_policy("tinypolicies:Mine", {"speed": 3})
-    assert policy.name == "mine3" and getattr(policy, "speed") == 3
+    assert policy.name == "mine3" and policy.speed == 3  # type: ignore[attr-defined]
     assert make_policy("tinypolicies:make_mine").name == "mine5"  # a function that makes one
     spec = policy_spec("tinypolicies:Mine")
     assert spec.name == "Mine" and spec.policy == "tinypolicies:Mine" and not spec.source
