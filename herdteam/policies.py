@@ -26,7 +26,9 @@ Every bad name, import path, class or entry point is a one-line :class:`ConfigEr
 from __future__ import annotations
 
 import importlib
+import os
 import re
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -142,6 +144,10 @@ def _load_entry_point(ep: metadata.EntryPoint) -> Any:
 
 def _import(path: str) -> Any:
     module_name, _, attrs = path.partition(":")
+    # as ``python -m`` and uvicorn do: a module in the current folder imports without
+    # being installed (the console script's sys.path starts with its own folder instead)
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
     try:
         obj: Any = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:

@@ -44,6 +44,11 @@ class Direction(Enum):
     def offset(self) -> tuple[int, int]:
         return _OFFSETS[self]
 
+    @classmethod
+    def towards(cls, dx: int, dy: int) -> Direction:
+        """The one-cell move in the direction of ``(dx, dy)`` (skip for ``(0, 0)``)."""
+        return _BY_OFFSET[((dx > 0) - (dx < 0), (dy > 0) - (dy < 0))]
+
 
 _OFFSETS: dict[Direction, tuple[int, int]] = {
     Direction.SKIP: (0, 0),
