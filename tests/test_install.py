@@ -125,3 +125,78 @@ def test_installed_team_file_is_bundled(installed: Path, tmp_path: Path) -> None
     out = _run([str(installed / "python"), "-c", code], tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "6"
+
+
+# --- the RL environment and the open policy registry, from the installed wheel ------------
+
+PLUGIN = '''
+from herdteam.policy import RandomPolicy
+
+
+class Tiny(RandomPolicy):
+    name = "tiny"
+
+    def __init__(self, mood: str = "calm") -> None:
+        super().__init__()
+        self.mood = mood
+'''
+
+
+def _plugin_wheel(where: Path) -> Path:
+    """A one-module distribution registering ``tiny`` in herdteam.policies, as a wheel."""
+    import zipfile
+
+    wheel = where / "tinyplug-0.1-py3-none-any.whl"
+    info = "tinyplug-0.1.dist-info"
+    files = {
+        "tinyplug.py": PLUGIN,
+        f"{info}/METADATA": "Metadata-Version: 2.1\nName: tinyplug\nVersion: 0.1\n",
+        f"{info}/WHEEL": "Wheel-Version: 1.0\nGenerator: hand\nRoot-Is-Purelib: true\n"
+        "Tag: py3-none-any\n",
+        f"{info}/entry_points.txt": "[herdteam.policies]\ntiny = tinyplug:Tiny\n",
+    }
+    record = "".join(f"{name},,\n" for name in files) + f"{info}/RECORD,,\n"
+    with zipfile.ZipFile(wheel, "w") as z:
+        for name, text in {**files, f"{info}/RECORD": record}.items():
+            z.writestr(name, text)
+    return wheel
+
+
+def test_installed_env_passes_pettingzoos_api_test(installed: Path, tmp_path: Path) -> None:
+    pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    command = next(
+        line.strip() for line in readme.splitlines() if "parallel_api_test(parallel_env(" in line
+    )
+    code = command.split(" -c ", 1)[1].strip("'")  # the README's one command
+    out = _run([str(installed / "python"), "-c", code], tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "Passed Parallel API test" in out.stdout
+
+
+def test_installed_registry_takes_a_package_an_import_path_and_a_policy_file(
+    installed: Path, tmp_path: Path
+) -> None:
+    wheel = _plugin_wheel(tmp_path)
+    pip = [sys.executable, "-m", "pip", "--python", str(installed / "python")]
+    add = subprocess.run([*pip, "install", "-q", "--no-deps", str(wheel)],
+                         capture_output=True, text=True, timeout=300)
+    assert add.returncode == 0, add.stderr
+    try:
+        (tmp_path / "here.py").write_text(PLUGIN.replace('"tiny"', '"here"'))
+        (tmp_path / "angry.toml").write_text('policy = "tiny"\n[options]\nmood = "angry"\n')
+        herdteam = str(installed / "herdteam")
+        out = _run([herdteam, "check-policy", "tiny", "--steps", "14"], tmp_path)
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.startswith("policy tiny passed")
+        out = _run([herdteam, "match", "--policy", "here:Tiny", "--opponent", "angry.toml",
+                    "--steps", "10", "--json", "--no-record"], tmp_path)
+        assert out.returncode == 0, out.stderr
+        result = json.loads(out.stdout)
+        assert result["steps"] == 10 and result["policy"] == "here:Tiny"
+        out = _run([herdteam, "check-policy", "here:Nothing"], tmp_path)
+        assert out.returncode == 1
+        assert out.stderr == "herdteam: error: policy 'here:Nothing': here has no 'Nothing'\n"
+    finally:
+        subprocess.run([*pip, "uninstall", "-q", "-y", "tinyplug"], capture_output=True,
+                       timeout=300)
