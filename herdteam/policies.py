@@ -303,8 +303,8 @@ def policy_spec(
         return spec
     known = ", ".join(policy_names())
     raise ConfigError(
-        f"policy {arg!r}: not a registered policy ({known}), an import path (module:Name) nor "
-        "a policy file"
+        f"policy: unknown policy {arg!r}: not a registered policy ({known}), an import path "
+        "(module:Name) nor a policy file"
     )
 
 
