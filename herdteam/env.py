@@ -90,8 +90,9 @@ class HerdingEnv(ParallelEnv):
 
     Keywords: ``side`` (0: the config's first team and corral, 1: the second; the two
     corrals of the 2008 map differ, docs/fidelity.md), ``opponent`` (a policy name, import
-    path or policy file, a :class:`~herdteam.policy.TeamPolicy`, or None for no other
-    side; default ``random``), ``opponent_options`` (its options), ``steps`` (the game's
+    path or policy file, made afresh for every episode; a
+    :class:`~herdteam.policy.TeamPolicy` object, the same in every episode; or None for no
+    other side; default ``random``), ``opponent_options`` (its options), ``steps`` (the game's
     length) and ``scoring`` (``massim2011`` or ``protocol2008``).
     """
 
