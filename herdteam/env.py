@@ -116,6 +116,8 @@ class HerdingEnv(ParallelEnv):
         if side not in (0, 1) or side >= len(base.teams):
             raise ConfigError(f"side: 0 or 1 for a config with two teams, got {side!r}")
         self._opponent = _opponent(opponent, opponent_options)
+        if self._opponent is not None and len(base.teams) < 2:
+            raise ConfigError("opponent: the config has one team; give opponent=None")
         self.config = _arranged(base, side, keep_other=self._opponent is not None)
         self.side = side
         self._ours = 1 if self._opponent is not None and side == 1 else 0  # our team's slot

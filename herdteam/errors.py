@@ -11,6 +11,8 @@ Everything herdteam raises on purpose derives from :class:`HerdteamError`, so a 
     ├── ConfigError              a bad config file or value (names the field)
     ├── QTableFileError          a Q-table file that is unreadable or does not fit
     ├── ResultsError             experiment results (or an output file) missing or unusable
+    ├── EnvError                 a bad action for herdteam.env (also a ValueError)
+    ├── PolicyCheckError         a policy failing herdteam.testing.check_policy
     └── TransportError           anything network-side (raised as one of its leaves)
         ├── ConnectError         could not connect (after retries)
         └── AuthenticationFailed the server said "fail" for an account

@@ -260,13 +260,17 @@ def test_the_opponent_plays_through_the_in_process_driver() -> None:
         ({"opponent": None, "opponent_options": {"x": 1}}, ConfigError, "without an opponent"),
         ({"steps": 0}, ConfigError, "steps: a positive number"),
         ({"scoring": "fifa"}, ConfigError, "scoring: 'fifa' is not one of"),
+        ({"config": "one-team"}, ConfigError, "the config has one team"),
     ],
 )
 def test_bad_options_are_one_line_errors(
     kwargs: dict[str, Any], error: type[Exception], message: str
 ) -> None:
+    config: Any = kwargs.pop("config", "map2008")
+    if config == "one-team":
+        config = small_config(teams=1)
     with pytest.raises(error, match=message) as info:
-        parallel_env("map2008", **kwargs)
+        parallel_env(config, **kwargs)
     assert "\n" not in str(info.value)
 
 
