@@ -29,7 +29,6 @@ the same machinery as ``herdteam match`` and the league), or absent::
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar
@@ -128,35 +127,38 @@ class HerdingEnv(ParallelEnv):
         self._index = {name: first + k for k, name in enumerate(self.possible_agents)}
         los, w, h = self.config.line_of_sight, self.config.width, self.config.height
         self._radius = los // 2
-        self._obs_space = spaces.Dict(
-            {
-                "view": spaces.Box(0, 1, (len(CHANNELS), los, los), np.uint8),
-                "position": spaces.Box(
-                    np.zeros(2, np.int64), np.array([w - 1, h - 1], np.int64), (2,), np.int64
-                ),
-            }
-        )
-        self._act_space = spaces.Discrete(len(ACTIONS))
+        # one space object per agent: seeding one agent's space leaves the others alone
+        self._obs_spaces: dict[str, spaces.Space[Any]] = {
+            a: spaces.Dict(
+                {
+                    "view": spaces.Box(0, 1, (len(CHANNELS), los, los), np.uint8),
+                    "position": spaces.Box(
+                        np.zeros(2, np.int64), np.array([w - 1, h - 1], np.int64), (2,), np.int64
+                    ),
+                }
+            )
+            for a in self.possible_agents
+        }
+        self._act_spaces: dict[str, spaces.Space[Any]] = {
+            a: spaces.Discrete(len(ACTIONS)) for a in self.possible_agents
+        }
         self._np_random, _ = seeding.np_random(None)
         self._seeded = False
         self._game: InProcessGame | None = None
         self._score = 0
 
-    # --- spaces: one object per agent, as PettingZoo's seeding needs --------------------
+    # --- spaces: the same object at every call, as PettingZoo's seeding needs -----------
 
-    @functools.cache  # noqa: B019 - a few agents, the env lives as long
     def observation_space(self, agent: str) -> spaces.Space[Any]:
-        self._check_agent(agent)
-        return self._obs_space
+        return self._obs_spaces[self._known(agent)]
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Space[Any]:
-        self._check_agent(agent)
-        return self._act_space
+        return self._act_spaces[self._known(agent)]
 
-    def _check_agent(self, agent: str) -> None:
+    def _known(self, agent: str) -> str:
         if agent not in self._index:
             raise EnvError(f"no agent {agent!r} (agents: {', '.join(self.possible_agents)})")
+        return agent
 
     # --- the episode ----------------------------------------------------------------------
 

@@ -73,6 +73,9 @@ def test_spaces_and_observations_fit_them() -> None:
         assert obs[a]["view"].shape == (len(CHANNELS), 17, 17)
         assert env.action_space(a).n == 9
     assert ACTIONS[0] is Direction.SKIP and len(set(ACTIONS)) == 9
+    one, two = env.possible_agents[:2]
+    assert env.action_space(one) is env.action_space(one)  # the same object: seedable
+    assert env.action_space(one) is not env.action_space(two)  # each agent's own stream
 
 
 def _expected_view(world: Any, i: int, radius: int) -> np.ndarray:
