@@ -80,3 +80,14 @@ def test_world_perceptions_encode_canonically(config: object) -> None:
             fast = codec._fast_request_action(raw)
             assert fast is not None and fast.perception == p, (world.step_index, i)
         world.step([ALL_DIRECTIONS[k] for k in rng.integers(0, 9, n)])
+
+
+def test_bench_env_prints_rates() -> None:
+    pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
+    out = _script("scripts/bench_env.py", "--steps", "30", "--repeats", "1", "--opponents",
+                  "none,random")
+    assert out.startswith("machine: ")
+    for name in ("none", "random"):
+        found = re.search(rf"opponent {name} +30 steps x 1: median \d+ env steps/s wall-clock "
+                          r".* \d+ per CPU-second .*load average", out)
+        assert found is not None, out
