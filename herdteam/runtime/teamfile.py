@@ -6,7 +6,7 @@ port = 12300
 
 [team]
 name = "participant"     # informative (default: the first account without its digits)
-policy = "learning"      # random | baseline | learning
+policy = "learning"      # any --policy: a name, module:Name, or a policy file
 accounts = [
   { username = "participant1", password = "1" },
   ...
