@@ -36,7 +36,7 @@ import numpy as np
 
 from fake_massim.config import WorldConfig
 from herdteam.drivers.inprocess import InProcessGame
-from herdteam.errors import HerdteamError
+from herdteam.errors import ConfigError, HerdteamError
 from herdteam.policies import policy_spec
 from herdteam.policy import RandomPolicy, TeamPolicy
 from herdteam.protocol.messages import Direction, Perception, SimStart
@@ -248,6 +248,11 @@ def check_policy(
     :class:`PolicyCheckError` at the first problem, return what was checked otherwise."""
     make = _maker(policy)
     world = _world(config, steps, seed)
+    if slow_every < 2 or world.steps < slow_every + 1:
+        raise ConfigError(
+            f"steps {world.steps}: the check needs slow_every >= 2 and at least slow_every + 1 "
+            f"steps (a slow decision and the step after it), here {slow_every + 1}"
+        )
     label = policy if isinstance(policy, str) else ""
     runs: list[_Observed] = []
     actions = 0

@@ -159,4 +159,6 @@ def test_the_command_prints_the_check_or_one_line(capsys: pytest.CaptureFixture[
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is not a Direction" in err
     assert main(["check-policy", "random", "--steps", "3"]) == 1
-    assert "at least 10 steps" in capsys.readouterr().err
+    assert "the check needs slow_every >= 2 and at least slow_every + 1 steps" in (
+        capsys.readouterr().err
+    )

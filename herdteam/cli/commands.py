@@ -94,11 +94,8 @@ def _cmd_match(args: argparse.Namespace) -> int:
 
 
 def _cmd_check_policy(args: argparse.Namespace) -> int:
-    from herdteam.errors import ConfigError
     from herdteam.testing import check_policy
 
-    if args.steps < 10:
-        raise ConfigError(f"--steps {args.steps}: the check needs at least 10 steps")
     print(check_policy(args.policy, config=args.config, steps=args.steps, seed=args.seed))
     return 0
 
