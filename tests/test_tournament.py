@@ -27,7 +27,7 @@ from herdteam.experiments.tournament.spec import (
     league_games,
     league_maps,
     league_policies,
-    load_policy_file,
+    policy_spec,
 )
 
 # A small generated world: games there are decided within a few dozen steps.
@@ -321,13 +321,13 @@ def test_policy_file_options(tmp_path: Path) -> None:
     knowledge.save(tmp_path / "q" / "tables.npz", knowledge.Knowledge())
     path = tmp_path / "q" / "shipped.toml"
     path.write_text('policy = "learning"\n[options]\nqtables = "tables.npz"\n')
-    spec = load_policy_file(path)
+    spec = policy_spec(str(path))
     assert spec.name == "shipped"  # the file's stem
     assert spec.options["qtables"] == str(tmp_path / "q" / "tables.npz")
     assert "tables_digest" in spec.identity()  # a retrained file is not served from cache
     path.write_text('policy = "learning"\n[options]\nsave_qtables = "t.npz"\n')
     with pytest.raises(ConfigError, match="never saves Q-tables"):  # league games never write
-        load_policy_file(path)
+        policy_spec(str(path))
     path.write_text('policy = "learning"\n[options]\nqtables = "missing.npz"\n')
     with pytest.raises(QTableFileError, match="no such Q-table file"):
-        load_policy_file(path)
+        policy_spec(str(path))
