@@ -96,7 +96,7 @@ def _same_learner(digest: str, a: Path, b: Path) -> None:
     [
         (("games = 4", "games = 0"), "games: must be >= 1, got 0"),
         (("seed = 11", "seed = 11\ngamez = 3"), "unknown key(s) 'gamez'"),
-        (('policy = "random"', 'policy = "nobody"'), "opponents[1].policy: --policy 'nobody'"),
+        (('policy = "random"', 'policy = "nobody"'), "opponents[1].policy: policy: unknown"),
         (('config = "contest70"', 'config = "nowhere.toml"'), "maps[1].config: nowhere.toml"),
         (("weight = 2", "weight = -1"), "maps[0].weight: must be > 0, got -1.0"),
         (("[snapshots]", "[learner]\ngamma = 2.0\n[snapshots]"), "learner.gamma: must be in"),
