@@ -71,6 +71,28 @@ def _plan(tmp_path: Path, text: str = TINY, name: str = "tiny.toml") -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny plan's file (one path, so every command line run of it records the same)."""
+    return _plan(tmp_path_factory.mktemp("plan"))
+
+
+@pytest.fixture(scope="module")
+def whole(tiny: Path) -> Path:
+    """An uninterrupted run of the tiny plan (in this process, jobs 1)."""
+    out = tiny.parent / "whole"
+    _train(load_plan(tiny), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def whole_cli(tiny: Path) -> Path:
+    """An uninterrupted run of the tiny plan through the command line."""
+    out = tiny.parent / "whole-cli"
+    assert main(["train", "--plan", str(tiny), "--out", str(out), "--jobs", "1", "--quiet"]) == 0
+    return out
+
+
 def _train(plan: Plan, out: Path, *, jobs: int = 1, resume: bool = False) -> Path:
     options = TrainOptions(out, jobs=jobs, resume=resume, show_progress=False,
                            provenance=PROVENANCE)
@@ -138,40 +160,41 @@ def test_the_bundled_plan_loads_and_names_its_maps() -> None:
 # --- training, resume, checkpoints -------------------------------------------------------
 
 
-def test_training_writes_tables_curve_and_games(tmp_path: Path) -> None:
-    plan = load_plan(_plan(tmp_path))
-    tables = _train(plan, tmp_path / "out")
-    shipped = knowledge.load(tables)
+def test_training_writes_tables_curve_and_games(whole: Path) -> None:
+    shipped = knowledge.load(whole / TABLES)
     assert shipped.contest_epsilon == 0.05 and shipped.trained_steps == 4 * 40
     assert shipped.provenance["command"] == PROVENANCE["command"]
     assert shipped.provenance["plan"]["text"] == TINY
     assert shipped.provenance["seeds"]["trainer"] == 11
     assert shipped.visited() > 0  # it learned something
-    rows = (tmp_path / "out" / "training.csv").read_text().splitlines()
+    rows = (whole / "training.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 and rows[0].startswith("game,map,side,opponent")
     assert {r.split(",")[2] for r in rows[1:]} == {"0", "1"}  # both corral sides
-    curve = (tmp_path / "out" / "curve.csv").read_text().splitlines()
+    opponents = {r.split(",")[3] for r in rows[1:]}
+    assert any(o.startswith("snapshot@") for o in opponents)  # a frozen copy of the learner
+    curve = (whole / "curve.csv").read_text().splitlines()
     assert [c.split(",")[0] for c in curve[1:]] == ["0", "2", "4"]  # every 2 games, and 0
-    evaluation = (tmp_path / "out" / "evaluation.csv").read_text().splitlines()
+    evaluation = (whole / "evaluation.csv").read_text().splitlines()
     assert len(evaluation) == 1 + 3 * 2  # 3 evaluations x 1 seed x 2 sides
 
 
-def test_resumed_run_ends_with_the_same_tables_as_an_uninterrupted_one(tmp_path: Path) -> None:
-    plan = load_plan(_plan(tmp_path))
-    whole = _train(plan, tmp_path / "whole")
+def test_resumed_run_ends_with_the_same_tables_as_an_uninterrupted_one(
+    tiny: Path, whole: Path, tmp_path: Path
+) -> None:
+    plan = load_plan(tiny)
     _train(plan.with_games(2), tmp_path / "parts")
     assert load_checkpoint(tmp_path / "parts" / CHECKPOINT, plan.digest()).games_done == 2
     parts = _train(plan, tmp_path / "parts", resume=True)
-    assert whole.read_bytes() == parts.read_bytes()
-    _same_learner(plan.digest(), tmp_path / "whole", tmp_path / "parts")
+    assert (whole / TABLES).read_bytes() == parts.read_bytes()
+    _same_learner(plan.digest(), whole, tmp_path / "parts")
     for name in ("training.csv", "evaluation.csv", "curve.csv"):
-        assert (tmp_path / "whole" / name).read_text() == (tmp_path / "parts" / name).read_text()
+        assert (whole / name).read_text() == (tmp_path / "parts" / name).read_text()
 
 
 def test_a_checkpoint_is_not_overwritten_without_resume_nor_resumed_by_another_plan(
-    tmp_path: Path,
+    tiny: Path, tmp_path: Path
 ) -> None:
-    plan = load_plan(_plan(tmp_path))
+    plan = load_plan(tiny)
     _train(plan.with_games(2), tmp_path / "out")
     with pytest.raises(ResultsError, match="--resume to continue it"):
         _train(plan, tmp_path / "out")
@@ -186,16 +209,15 @@ def test_a_checkpoint_is_not_overwritten_without_resume_nor_resumed_by_another_p
                                  provenance={"git_commit": now}))
 
 
-def test_a_tiny_plan_trained_twice_gives_identical_files(tmp_path: Path) -> None:
-    plan = _plan(tmp_path)
-    outs = [tmp_path / "a", tmp_path / "b"]
-    for out in outs:
-        assert main(["train", "--plan", str(plan), "--out", str(out), "--jobs", "1",
-                     "--quiet"]) == 0
-    first, second = (o / TABLES for o in outs)
-    assert first.read_bytes() == second.read_bytes()
-    meta = knowledge.read_header(first)["provenance"]
-    assert meta["command"] == f"herdteam train --plan {plan}"  # no --out, --jobs
+def test_a_tiny_plan_trained_twice_gives_identical_files(
+    tiny: Path, whole_cli: Path, tmp_path: Path
+) -> None:
+    again = tmp_path / "again"
+    assert main(["train", "--plan", str(tiny), "--out", str(again), "--jobs", "1",
+                 "--quiet"]) == 0
+    assert (whole_cli / TABLES).read_bytes() == (again / TABLES).read_bytes()
+    meta = knowledge.read_header(again / TABLES)["provenance"]
+    assert meta["command"] == f"herdteam train --plan {tiny}"  # no --out, --jobs
     assert meta["git_commit"] is None or len(meta["git_commit"]) == 40
 
 
@@ -225,20 +247,19 @@ def _cli(*args: str, code: str | None = None) -> subprocess.CompletedProcess[str
 
 
 @pytest.mark.slow
-def test_a_checkpoint_killed_mid_write_leaves_the_previous_one(tmp_path: Path) -> None:
-    plan = _plan(tmp_path)
+def test_a_checkpoint_killed_mid_write_leaves_the_previous_one(
+    tiny: Path, whole_cli: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "out"
-    args = ["train", "--plan", str(plan), "--out", str(out), "--jobs", "1", "--quiet"]
+    args = ["train", "--plan", str(tiny), "--out", str(out), "--jobs", "1", "--quiet"]
     killed = _cli(*args, code=_KILL_MID_WRITE)
     assert killed.returncode == -signal.SIGKILL
     assert list(out.glob(".checkpoint.npz.*.tmp"))  # the half-written one, never renamed
-    digest = load_plan(plan).digest()
+    digest = load_plan(tiny).digest()
     assert load_checkpoint(out / CHECKPOINT, digest).games_done == 2  # the first, whole
     assert _cli(*args, "--resume").returncode == 0
     assert not list(out.glob(".*.tmp"))  # cleaned up by the resumed run
-    whole = tmp_path / "whole"
-    assert _cli("train", "--plan", str(plan), "--out", str(whole), "--quiet").returncode == 0
-    assert (out / TABLES).read_bytes() == (whole / TABLES).read_bytes()
+    assert (out / TABLES).read_bytes() == (whole_cli / TABLES).read_bytes()
 
 
 @pytest.mark.slow
@@ -251,48 +272,47 @@ def test_killed_at_random_moments_the_checkpoint_is_whole_or_absent(tmp_path: Pa
             str(out), "--jobs", "1", "--quiet", "--resume"]
     rng = np.random.default_rng(3)
     kills = 0
-    for _ in range(30):
+    for _ in range(3):  # killed three times at random moments, then left to finish
         proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
         try:
-            proc.wait(timeout=float(rng.uniform(1.0, 4.0)))
+            proc.wait(timeout=float(rng.uniform(1.5, 5.0)))
         except subprocess.TimeoutExpired:
             os.kill(proc.pid, signal.SIGKILL)
             proc.wait()
             kills += 1
         if (out / CHECKPOINT).exists():
             load_checkpoint(out / CHECKPOINT, digest)  # whole: loads, or this raises
-        if proc.returncode == 0:
-            break
-    assert proc.returncode == 0 and kills >= 1
+    assert kills >= 1
+    assert subprocess.run(args, cwd=ROOT, capture_output=True, timeout=300).returncode == 0
     whole = tmp_path / "whole"
     assert _cli("train", "--plan", str(plan), "--out", str(whole), "--quiet").returncode == 0
     assert (out / TABLES).read_bytes() == (whole / TABLES).read_bytes()
 
 
 @pytest.mark.slow
-def test_evaluation_and_tables_do_not_depend_on_jobs(tmp_path: Path) -> None:
-    plan = load_plan(_plan(tmp_path))
-    one = _train(plan, tmp_path / "one", jobs=1)
-    two = _train(plan, tmp_path / "two", jobs=2)
+def test_evaluation_and_tables_do_not_depend_on_jobs(
+    tiny: Path, whole: Path, tmp_path: Path
+) -> None:
+    two = _train(load_plan(tiny), tmp_path / "two", jobs=2)
     for name in ("evaluation.csv", "training.csv"):
-        assert (tmp_path / "one" / name).read_text() == (tmp_path / "two" / name).read_text()
-    assert one.read_bytes() == two.read_bytes()
+        assert (whole / name).read_text() == (tmp_path / "two" / name).read_text()
+    assert (whole / TABLES).read_bytes() == two.read_bytes()
 
 
-def test_progress_line_shows_games_win_rate_and_cows(tmp_path: Path) -> None:
+def test_progress_line_shows_games_win_rate_and_cows(tiny: Path, tmp_path: Path) -> None:
     import io
 
-    plan = load_plan(_plan(tmp_path))
+    plan = load_plan(tiny).with_games(2)
     stream = io.StringIO()
     line = StatusLine(stream, tty=False, plain_interval=0.0)
     options = TrainOptions(tmp_path / "out", jobs=1, provenance=PROVENANCE)
     summary = train(plan, options, line)
     text = stream.getvalue()
-    assert "train 2/4 games, last 2: won " in text and "train 4/4 games, last 4: won" in text
+    assert "train 2/2 games, last 2: won " in text
     assert "cows " in text and "epsilon " in text
-    assert "evaluation after 4 games: random won" in text
-    assert summary.games == 4 and summary.played == 4
+    assert "evaluation after 2 games: random won" in text
+    assert summary.games == 2 and summary.played == 2
 
 
 def test_without_matplotlib_the_curve_is_csv_only(

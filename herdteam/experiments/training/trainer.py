@@ -147,11 +147,10 @@ def _round(plan: Plan, state: TrainState, pool: WorkerPool) -> None:
     state.knowledge = merge_round(state.knowledge, ordered)
     state.games_done += len(games)
     for g, r in zip(games, ordered, strict=True):
-        state.train_rows.append(
-            TrainRow(g.index, g.map.label, g.side, _opponent_name(g.opponent.name, g.snapshot,
-                                                                  state), g.world_seed,
-                     r.outcome.ours, r.outcome.theirs, state.knowledge.trained_steps)
-        )
+        opponent = _opponent_name(g.opponent.name, g.snapshot, state)
+        row = TrainRow(g.index, g.map.label, g.side, opponent, g.world_seed, r.outcome.ours,
+                       r.outcome.theirs, state.knowledge.trained_steps)
+        state.train_rows.append(row)
     if plan.snapshots_used and state.games_done % doc.snapshots.every == 0:
         state.snapshots.append((state.games_done, shallow(state.knowledge)))
         del state.snapshots[: -doc.snapshots.keep]
