@@ -128,5 +128,6 @@ def test_match_fresh_and_qtables_and_save_qtables(
     again = knowledge.load(saved)
     assert again.trained_steps == 7000 + 3  # learning went on in the match
     assert again.provenance["command"] == "herdteam train --plan p"
+    assert again.provenance[knowledge.PLAYED_TO] == 7000 + 3  # and says it played on
     assert main([*base, "--qtables", str(tmp_path / "none.npz")]) == 1
     assert "none.npz: no such Q-table file" in capsys.readouterr().err

@@ -85,6 +85,9 @@ def _cmd_tables(args: argparse.Namespace) -> int:
     if prov:
         dirty = " (with uncommitted changes)" if prov.get("git_dirty") else ""
         print(f"made by: {prov.get('command')} at commit {prov.get('git_commit')}{dirty}")
+        played = prov.get(knowledge_io.PLAYED_TO)
+        if played is not None:
+            print(f"then learned on in play (saved by the team) to step {played}")
         for e in prov.get("evaluation", []):
             print(f"  after {prov.get('games')} games against {e['opponent']}: won "
                   f"{e['win_rate']:.0%} of {e['games']}, cows {e['cows_mean']:.1f}-"

@@ -45,6 +45,8 @@ FORMAT_VERSION = 2
 HEADER = "header"
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed: the same tables give the same bytes
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
+#: provenance key: the epsilon clock when the team saved the tables after playing on
+PLAYED_TO = "learned_in_play_to_step"
 
 FloatArray = npt.NDArray[np.float64]
 CountArray = npt.NDArray[np.int64]

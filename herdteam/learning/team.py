@@ -192,9 +192,12 @@ class LearningTeamPolicy:
         self.knowledge.trained_steps = self.trained_steps
 
     def save(self, path: Path) -> None:
-        """Write the knowledge, with the current simulation's tables, to ``path``."""
+        """Write the knowledge, with the current simulation's tables, to ``path``; a
+        trained file's provenance says it learned on in play since."""
         self._keep()
         assert self.knowledge is not None
+        if self.knowledge.provenance:
+            self.knowledge.provenance[knowledge_io.PLAYED_TO] = self.trained_steps
         knowledge_io.save(Path(path), self.knowledge)
 
     # --- one step ---------------------------------------------------------------------------
