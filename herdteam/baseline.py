@@ -29,22 +29,19 @@ into their own corral (that would scare the cows out again).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
-from herdteam.tactics.corral import Corral
+from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.tactics.corral import Corral, CorralField, corral_inside
 from herdteam.tactics.explore import BLOCK, CLAIM_RADIUS, COW_MAX_AGE, KEEP_TARGET_STEPS
+from herdteam.tactics.geometry import rotate as _rot
+from herdteam.tactics.geometry import unit as _unit
 from herdteam.tactics.herd import cluster_labels
-from herdteam.tactics.navigation import (
-    UNREACHED,
-    distance_field,
-    multi_source_field,
-    step_down,
-)
+from herdteam.tactics.navigation import Walker, descend, multi_source_field
 from herdteam.teamview import TeamView
 
 BoolGrid = npt.NDArray[np.bool_]
@@ -52,41 +49,8 @@ IntGrid = npt.NDArray[np.int32]
 
 CLUSTER = 3  # cows within this Chebyshev distance belong to one herd
 STANDOFF = 2.0  # cells between a slot and the outermost cow in its direction
-LOOKAHEAD = 6  # cells of the corral field followed from the herd's centre
 ARC = {1: (0.0,), 2: (-30.0, 30.0), 3: (0.0, -50.0, 50.0)}  # slot angles, degrees
-FIELD_REFRESH = 10  # steps between recomputations of the corral field (if obstacles changed)
-STUCK_STEPS = 6  # steps an agent keeps BFS-stepping after greedy got stuck
-BFS_MARGIN = 8
-_NEIGHBOURS = np.array([(m.dx, m.dy) for m in MOVES], dtype=np.int64)
-
-
-def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, int]:
-    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells."""
-    w, h = field.shape
-    x, y = start
-    for _ in range(steps):
-        here = int(field[x, y])
-        if here == 0:
-            break
-        nx = np.clip(x + _NEIGHBOURS[:, 0], 0, w - 1)
-        ny = np.clip(y + _NEIGHBOURS[:, 1], 0, h - 1)
-        vals = field[nx, ny]
-        k = int(np.argmin(vals))
-        if int(vals[k]) >= here:
-            break
-        x, y = int(nx[k]), int(ny[k])
-    return x, y
-
-
-def _rot(v: tuple[float, float], degrees: float) -> tuple[float, float]:
-    a = math.radians(degrees)
-    c, s = math.cos(a), math.sin(a)
-    return (v[0] * c - v[1] * s, v[0] * s + v[1] * c)
-
-
-def _unit(x: float, y: float) -> tuple[float, float]:
-    n = math.hypot(x, y)
-    return (x / n, y / n) if n > 1e-9 else (0.0, 0.0)
+__all__ = ["BaselinePolicy", "descend", "detour", "formation_slots", "multi_source_field"]
 
 
 @dataclass(slots=True)
@@ -152,55 +116,15 @@ class BaselinePolicy:
         self._block_shape = (nbx, nby)
         self._block_cx = (np.arange(nbx) * BLOCK + BLOCK / 2.0).clip(0, self.width - 1)
         self._block_cy = (np.arange(nby) * BLOCK + BLOCK / 2.0).clip(0, self.height - 1)
-        self._sources = np.zeros((self.width, self.height), dtype=np.bool_)
-        self._sources[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = True
         # Agents may stand on the corral's border but not deeper inside.
-        self._no_go = np.zeros_like(self._sources)
-        self._no_go[c.x0 + 1 : c.x1, c.y0 + 1 : c.y1] = True
-        self._field: IntGrid | None = None
-        self._field_obstacles = -1
-        self._field_step = -(10**9)
-        self._stuck: dict[str, int] = {}
-
-    # --- the corral field ---------------------------------------------------------------
-
-    def _corral_field(self, view: TeamView) -> IntGrid:
-        n_obst = int(view.obstacles.sum())
-        due = view.step - self._field_step >= FIELD_REFRESH
-        if self._field is None or (n_obst != self._field_obstacles and due):
-            field = multi_source_field(~view.obstacles, self._sources)
-            # Unreachable known cells: fall back to plain Chebyshev distance.
-            if (field == UNREACHED).any():
-                c = self.corral
-                xs = np.arange(self.width)[:, None]
-                ys = np.arange(self.height)[None, :]
-                dx = np.maximum(np.maximum(c.x0 - xs, xs - c.x1), 0)
-                dy = np.maximum(np.maximum(c.y0 - ys, ys - c.y1), 0)
-                cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
-                field = np.where(field == UNREACHED, cheb, field).astype(np.int32)
-            self._field = field
-            self._field_obstacles = n_obst
-            self._field_step = view.step
-        return self._field
-
-    def _herd_goal(self, field: IntGrid, gcm: tuple[float, float]) -> tuple[float, float]:
-        gx = min(max(round(gcm[0]), 0), self.width - 1)
-        gy = min(max(round(gcm[1]), 0), self.height - 1)
-        x, y = descend(field, (gx, gy), LOOKAHEAD)
-        c = self.corral
-        if int(field[x, y]) == 0:
-            # Reaching the corral: aim deeper in, towards its centre.
-            cx, cy = c.center
-            ux, uy = _unit(cx - x, cy - y)
-            return (x + 4.0 * ux, y + 4.0 * uy)
-        if (x, y) == (gx, gy):
-            return c.center
-        return (float(x), float(y))
+        self._no_go = corral_inside(c, self.width, self.height)
+        self._corral_field = CorralField(c, self.width, self.height)
+        self._walker = Walker(self._no_go)
 
     # --- one step -----------------------------------------------------------------------
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
-        field = self._corral_field(view)
+        field = self._corral_field.field(view.obstacles, view.step)
         occupied: set[tuple[int, int]] = {p.position for p in perceptions.values()}
         seen: dict[str, tuple[int, int]] = {}
         for p in perceptions.values():
@@ -247,7 +171,11 @@ class BaselinePolicy:
                 self._explore[a] = t
             taken.append((t[0], t[1]))
             targets[a] = (t[0], t[1])
-        return {a: self._move(a, pos[a], targets[a], view, blocked) for a in names}
+        walk = self._walker.step
+        return {
+            a: walk(a, pos[a], targets[a], view.obstacles, view.step, blocked, self._rng)
+            for a in names
+        }
 
     def _explore_target(
         self,
@@ -303,7 +231,7 @@ class BaselinePolicy:
             gcm = (float(mean[0]), float(mean[1]))
             gx = min(max(round(gcm[0]), 0), self.width - 1)
             gy = min(max(round(gcm[1]), 0), self.height - 1)
-            goal = self._herd_goal(field, gcm)
+            goal = self._corral_field.herd_goal(field, gcm)
             herds.append(TeamHerd(members, gcm, goal, int(field[gx, gy])))
         # Big herds near the corral first.
         herds.sort(key=lambda hd: (-len(hd.positions) / (hd.distance + 15.0), hd.gcm))
@@ -335,61 +263,6 @@ class BaselinePolicy:
         for i, a in zip(slot_order, agents, strict=True):
             out[i] = a
         return out
-
-    def _move(
-        self,
-        name: str,
-        pos: tuple[int, int],
-        target: tuple[float, float],
-        view: TeamView,
-        blocked: Callable[[int, int], bool],
-    ) -> Direction:
-        x, y = pos
-        here = math.hypot(target[0] - x, target[1] - y)
-        if here < 0.75:
-            return Direction.SKIP
-        moves = [m for m in MOVES if not blocked(x + m.dx, y + m.dy)]
-        if not moves:
-            return Direction.SKIP
-        best, best_d = moves[0], math.inf
-        for m in moves:
-            d = math.hypot(target[0] - x - m.dx, target[1] - y - m.dy)
-            if d < best_d:
-                best, best_d = m, d
-        stuck = self._stuck.get(name, -(10**9))
-        if best_d < here - 0.2 and view.step - stuck > STUCK_STEPS:
-            return best
-        if here < 2.0:
-            return best if best_d < here else Direction.SKIP
-        bfs = self._bfs_step(pos, target, view, blocked)
-        if bfs is not None:
-            if best_d >= here - 0.2:
-                self._stuck[name] = view.step
-            return bfs
-        if best_d < here:
-            return best
-        return moves[int(self._rng.integers(len(moves)))]
-
-    def _bfs_step(
-        self,
-        pos: tuple[int, int],
-        target: tuple[float, float],
-        view: TeamView,
-        blocked: Callable[[int, int], bool],
-    ) -> Direction | None:
-        w, h = self.width, self.height
-        tx = min(max(round(target[0]), 0), w - 1)
-        ty = min(max(round(target[1]), 0), h - 1)
-        x0 = max(0, min(pos[0], tx) - BFS_MARGIN)
-        y0 = max(0, min(pos[1], ty) - BFS_MARGIN)
-        x1 = min(w, max(pos[0], tx) + BFS_MARGIN + 1)
-        y1 = min(h, max(pos[1], ty) + BFS_MARGIN + 1)
-        passable = ~(view.obstacles[x0:x1, y0:y1] | self._no_go[x0:x1, y0:y1])
-        local = (pos[0] - x0, pos[1] - y0)
-        field = distance_field(passable, (tx - x0, ty - y0), stop_at=local)
-        if int(field[local]) == UNREACHED:
-            return None
-        return step_down(field, local, lambda a, b: blocked(a + x0, b + y0))
 
     def end(self, score: int | None) -> None:
         return None

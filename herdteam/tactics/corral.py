@@ -1,4 +1,5 @@
-"""Corral geometry: entrances, their discovery lap (FullRound), the target and zones A/B.
+"""Corral geometry: entrances, their discovery lap (FullRound), the target and zones A/B,
+and the corral's distance field (:class:`CorralField`: the way in, round fences).
 
 An *entrance* is a corral border cell that is obstacle-free and whose outside neighbour
 across that border side is obstacle-free and reachable from outside (from where the scout
@@ -23,12 +24,15 @@ from enum import Enum
 import numpy as np
 
 from herdteam.protocol.messages import MOVES, Direction, SimStart
+from herdteam.tactics.geometry import clamp_cell, unit
 from herdteam.tactics.navigation import (
     UNREACHED,
     BoolGrid,
     IntGrid,
+    descend,
     distance_field,
     greedy_step,
+    multi_source_field,
     step_down,
 )
 
@@ -316,3 +320,77 @@ class EntranceScout:
         field = distance_field(passable, (sx, sy))
         reach[bx0:bx1, by0:by1] = (field != UNREACHED) & passable
         return find_entrances(c, obstacles, seen, reach)
+
+
+# --- the way into the corral ---------------------------------------------------------------
+
+FIELD_REFRESH = 10  # steps between recomputations of a corral field (if obstacles changed)
+LOOKAHEAD = 6  # cells of the corral field followed from a herd's centre for its goal
+
+
+def corral_cells(corral: Corral, width: int, height: int) -> BoolGrid:
+    """The corral's cells as a grid mask."""
+    mask = np.zeros((width, height), dtype=np.bool_)
+    mask[corral.x0 : corral.x1 + 1, corral.y0 : corral.y1 + 1] = True
+    return mask
+
+
+def corral_inside(corral: Corral, width: int, height: int) -> BoolGrid:
+    """The corral without its border ring: where herders should not walk (the cows they
+    would scare there leave the corral again)."""
+    mask = np.zeros((width, height), dtype=np.bool_)
+    mask[corral.x0 + 1 : corral.x1, corral.y0 + 1 : corral.y1] = True
+    return mask
+
+
+class CorralField:
+    """A multi-source BFS distance field from a corral's cells over the cells not known to
+    be obstacles (unknown counts as free), recomputed at most every ``FIELD_REFRESH`` steps
+    when new obstacles have been seen. Cells it cannot reach get their Chebyshev distance
+    to the corral plus 10,000, so following the field downhill never stalls on them."""
+
+    def __init__(self, corral: Corral, width: int, height: int) -> None:
+        self.corral = corral
+        self.width, self.height = width, height
+        self._sources = corral_cells(corral, width, height)
+        self._field: IntGrid | None = None
+        self._obstacles = -1
+        self._step = -(10**9)
+
+    def field(self, obstacles: BoolGrid, step: int) -> IntGrid:
+        n_obst = int(obstacles.sum())
+        due = step - self._step >= FIELD_REFRESH
+        if self._field is None or (n_obst != self._obstacles and due):
+            field = multi_source_field(~obstacles, self._sources)
+            if (field == UNREACHED).any():
+                c = self.corral
+                xs = np.arange(self.width)[:, None]
+                ys = np.arange(self.height)[None, :]
+                dx = np.maximum(np.maximum(c.x0 - xs, xs - c.x1), 0)
+                dy = np.maximum(np.maximum(c.y0 - ys, ys - c.y1), 0)
+                cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
+                field = np.where(field == UNREACHED, cheb, field).astype(np.int32)
+            self._field = field
+            self._obstacles = n_obst
+            self._step = step
+        return self._field
+
+    def distance(self, field: IntGrid, point: tuple[float, float]) -> int:
+        """The field's value at the cell nearest ``point``."""
+        return int(field[clamp_cell(point, self.width, self.height)])
+
+    def herd_goal(
+        self, field: IntGrid, gcm: tuple[float, float], lookahead: int = LOOKAHEAD
+    ) -> tuple[float, float]:
+        """Where a herd centred on ``gcm`` should head: ``lookahead`` cells down the field
+        (so round fences to the entrance); at the corral, deeper in towards its centre."""
+        gx, gy = clamp_cell(gcm, self.width, self.height)
+        x, y = descend(field, (gx, gy), lookahead)
+        c = self.corral
+        if int(field[x, y]) == 0:
+            cx, cy = c.center
+            ux, uy = unit(cx - x, cy - y)
+            return (x + 4.0 * ux, y + 4.0 * uy)
+        if (x, y) == (gx, gy):
+            return c.center
+        return (float(x), float(y))

@@ -1,4 +1,5 @@
-"""Small movement helpers: feasible moves, greedy steps, a vectorised BFS distance field.
+"""Small movement helpers: feasible moves, greedy steps, a vectorised BFS distance field,
+following a field downhill, and :class:`Walker` (greedy with a BFS fallback) for agents.
 
 Agents move one cell a step; a move into an obstacle, off the grid or into an occupied
 cell fails (it becomes a skip), so every helper here filters those out first.
@@ -19,6 +20,9 @@ IntGrid = npt.NDArray[np.int32]
 
 #: Unreached cells of a distance field.
 UNREACHED = np.iinfo(np.int32).max
+STUCK_STEPS = 6  # steps a walker keeps BFS-stepping after greedy got stuck
+BFS_MARGIN = 8  # cells round the agent and its target in a walker's BFS box
+_NEIGHBOURS = np.array([(m.dx, m.dy) for m in MOVES], dtype=np.int64)
 
 
 def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool]) -> list[Direction]:
@@ -122,3 +126,92 @@ def step_down(
 def random_direction(rng: np.random.Generator) -> Direction:
     """RandomAction() of Algorithm 2: one of the nine actions, uniformly."""
     return ALL_DIRECTIONS[int(rng.integers(len(ALL_DIRECTIONS)))]
+
+
+def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, int]:
+    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells."""
+    w, h = field.shape
+    x, y = start
+    for _ in range(steps):
+        here = int(field[x, y])
+        if here == 0:
+            break
+        nx = np.clip(x + _NEIGHBOURS[:, 0], 0, w - 1)
+        ny = np.clip(y + _NEIGHBOURS[:, 1], 0, h - 1)
+        vals = field[nx, ny]
+        k = int(np.argmin(vals))
+        if int(vals[k]) >= here:
+            break
+        x, y = int(nx[k]), int(ny[k])
+    return x, y
+
+
+class Walker:
+    """Moves agents towards targets: greedy while that makes progress, else a BFS step on
+    the known map (a box round the agent and its target), for a few steps once greedy got
+    stuck against an obstacle. ``no_go`` cells (e.g. the own corral's inside) are never
+    entered by the BFS. One walker per team; it remembers per agent when it got stuck.
+    """
+
+    def __init__(self, no_go: BoolGrid) -> None:
+        self.no_go = no_go
+        self._stuck: dict[str, int] = {}
+
+    def step(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        obstacles: BoolGrid,
+        now: int,
+        blocked: Callable[[int, int], bool],
+        rng: np.random.Generator,
+    ) -> Direction:
+        """The move of agent ``name`` at step ``now`` (SKIP when on the target)."""
+        x, y = pos
+        here = math.hypot(target[0] - x, target[1] - y)
+        if here < 0.75:
+            return Direction.SKIP
+        moves = [m for m in MOVES if not blocked(x + m.dx, y + m.dy)]
+        if not moves:
+            return Direction.SKIP
+        best, best_d = moves[0], math.inf
+        for m in moves:
+            d = math.hypot(target[0] - x - m.dx, target[1] - y - m.dy)
+            if d < best_d:
+                best, best_d = m, d
+        stuck = self._stuck.get(name, -(10**9))
+        if best_d < here - 0.2 and now - stuck > STUCK_STEPS:
+            return best
+        if here < 2.0:
+            return best if best_d < here else Direction.SKIP
+        bfs = self.bfs_step(pos, target, obstacles, blocked)
+        if bfs is not None:
+            if best_d >= here - 0.2:
+                self._stuck[name] = now
+            return bfs
+        if best_d < here:
+            return best
+        return moves[int(rng.integers(len(moves)))]
+
+    def bfs_step(
+        self,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        obstacles: BoolGrid,
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        """One step along a shortest known path to ``target`` (None: none in the box)."""
+        w, h = obstacles.shape
+        tx = min(max(round(target[0]), 0), w - 1)
+        ty = min(max(round(target[1]), 0), h - 1)
+        x0 = max(0, min(pos[0], tx) - BFS_MARGIN)
+        y0 = max(0, min(pos[1], ty) - BFS_MARGIN)
+        x1 = min(w, max(pos[0], tx) + BFS_MARGIN + 1)
+        y1 = min(h, max(pos[1], ty) + BFS_MARGIN + 1)
+        passable = ~(obstacles[x0:x1, y0:y1] | self.no_go[x0:x1, y0:y1])
+        local = (pos[0] - x0, pos[1] - y0)
+        field = distance_field(passable, (tx - x0, ty - y0), stop_at=local)
+        if int(field[local]) == UNREACHED:
+            return None
+        return step_down(field, local, lambda a, b: blocked(a + x0, b + y0))
