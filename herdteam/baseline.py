@@ -37,11 +37,13 @@ import numpy.typing as npt
 
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral, CorralField, corral_inside
-from herdteam.tactics.explore import BLOCK, CLAIM_RADIUS, COW_MAX_AGE, KEEP_TARGET_STEPS
+from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
+from herdteam.tactics.formation import detour
 from herdteam.tactics.geometry import rotate as _rot
 from herdteam.tactics.geometry import unit as _unit
 from herdteam.tactics.herd import cluster_labels
 from herdteam.tactics.navigation import Walker, descend, multi_source_field
+from herdteam.tactics.occupancy import TeamStep
 from herdteam.teamview import TeamView
 
 BoolGrid = npt.NDArray[np.bool_]
@@ -78,25 +80,6 @@ def formation_slots(
     return out
 
 
-def detour(
-    pos: tuple[int, int], gcm: tuple[float, float], radius: float, slot: tuple[float, float]
-) -> tuple[float, float]:
-    """Where to head for ``slot`` without crossing the herd: the slot itself if the way is
-    clear, else a point circling round the herd's centre at ``radius + 3``, towards it."""
-    vx, vy = pos[0] - gcm[0], pos[1] - gcm[1]
-    sx, sy = slot[0] - gcm[0], slot[1] - gcm[1]
-    d = math.hypot(vx, vy)
-    ang = math.degrees(math.atan2(vx * sy - vy * sx, vx * sx + vy * sy))  # pos -> slot
-    safe = radius + 3.0
-    if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
-        return slot
-    u = _unit(vx, vy) if d > 1e-9 else _unit(sx, sy)
-    step = math.copysign(min(abs(ang), 50.0), ang)
-    rx, ry = _rot(u, step)
-    r = max(safe, min(d, safe + 2.0))
-    return (gcm[0] + r * rx, gcm[1] + r * ry)
-
-
 class BaselinePolicy:
     """Rule-based herding team (corral field, arc formation, exploring); a TeamPolicy."""
 
@@ -112,10 +95,7 @@ class BaselinePolicy:
         self.corral = c = Corral.of(sim)
         self.width, self.height = sim.gsizex, sim.gsizey
         self._explore: dict[str, tuple[float, float, int]] = {}
-        nbx, nby = math.ceil(self.width / BLOCK), math.ceil(self.height / BLOCK)
-        self._block_shape = (nbx, nby)
-        self._block_cx = (np.arange(nbx) * BLOCK + BLOCK / 2.0).clip(0, self.width - 1)
-        self._block_cy = (np.arange(nby) * BLOCK + BLOCK / 2.0).clip(0, self.height - 1)
+        self._blocks = BlockMap(self.width, self.height, c)
         # Agents may stand on the corral's border but not deeper inside.
         self._no_go = corral_inside(c, self.width, self.height)
         self._corral_field = CorralField(c, self.width, self.height)
@@ -125,24 +105,10 @@ class BaselinePolicy:
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
         field = self._corral_field.field(view.obstacles, view.step)
-        occupied: set[tuple[int, int]] = {p.position for p in perceptions.values()}
-        seen: dict[str, tuple[int, int]] = {}
-        for p in perceptions.values():
-            for cid, x, y in p.cows:
-                seen[cid] = (x, y)
-        occupied.update(seen.values())
-        occupied.update(view.enemies)
-        obstacles, no_go = view.obstacles, self._no_go
-        w, h = self.width, self.height
-
-        def blocked(x: int, y: int) -> bool:
-            if not (0 <= x < w and 0 <= y < h):
-                return True
-            return bool(obstacles[x, y] or no_go[x, y]) or (x, y) in occupied
-
+        now = TeamStep(view, perceptions, self._no_go)
+        seen, blocked = now.cows, now.blocked
         herds = self._herds(field, seen)
-        names = sorted(perceptions)
-        pos = {n: perceptions[n].position for n in names}
+        names, pos = now.names, now.positions
         targets: dict[str, tuple[float, float]] = {}
         free = list(names)
         for herd in herds:
@@ -187,35 +153,10 @@ class BaselinePolicy:
         """The nearest remembered cow outside the corral that no herd or explorer claims;
         else the centre of the block seen least recently that no explorer is heading for
         (the corral's inside counts as just seen: agents don't walk in there)."""
-        c = self.corral
-        cows = view.cow_positions(max_age=COW_MAX_AGE)
-        if len(cows):
-            inside = (cows[:, 0] >= c.x0) & (cows[:, 0] <= c.x1)
-            inside &= (cows[:, 1] >= c.y0) & (cows[:, 1] <= c.y1)
-            cows = cows[~inside]
-            others = [*claimed, *taken]
-            if len(cows) and others:
-                cl = np.asarray(others, dtype=np.float64).reshape(-1, 2)
-                cheb = np.abs(cows[:, None, :] - cl[None, :, :]).max(axis=2)
-                cows = cows[(cheb > CLAIM_RADIUS).all(axis=1)]
-            if len(cows):
-                d = np.hypot(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
-                k = int(np.argmin(d))
-                return (float(cows[k, 0]), float(cows[k, 1]))
-        w, h = self.width, self.height
-        nbx, nby = self._block_shape
-        pad = np.full((nbx * BLOCK, nby * BLOCK), np.iinfo(np.int32).max, dtype=np.int64)
-        pad[:w, :h] = view.last_seen
-        pad[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = view.step
-        pad[:w, :h][view.obstacles] = view.step
-        ages = pad.reshape(nbx, BLOCK, nby, BLOCK).min(axis=(1, 3)).astype(np.float64)
-        cx, cy = self._block_cx, self._block_cy
-        for tx, ty in taken:
-            ages[np.abs(cx - tx).argmin(), np.abs(cy - ty).argmin()] = np.inf
-        dist = np.hypot(cx[:, None] - pos[0], cy[None, :] - pos[1])
-        score = ages + dist / (2.0 * (w + h))
-        i, j = np.unravel_index(int(np.argmin(score)), score.shape)
-        return (float(cx[i]), float(cy[j]))
+        cow = nearest_unclaimed_cow(view, pos, self.corral, [*claimed, *taken])
+        if cow is not None:
+            return cow
+        return self._blocks.oldest(view, pos, taken)
 
     def _herds(self, field: IntGrid, seen: Mapping[str, tuple[int, int]]) -> list[TeamHerd]:
         c = self.corral

@@ -105,3 +105,89 @@ class Explorer:
             self.target = t
         assert t is not None
         return greedy_step(pos, (t.x, t.y), is_blocked, rng)
+
+
+# --- team exploration: several agents, claimed cows, map partitions ----------------------
+
+
+def nearest_unclaimed_cow(
+    view: TeamView,
+    pos: tuple[int, int],
+    corral: Corral,
+    others: Sequence[tuple[float, float]],
+    max_age: int = COW_MAX_AGE,
+    radius: int = CLAIM_RADIUS,
+) -> tuple[float, float] | None:
+    """The remembered cow (seen within ``max_age`` steps, outside ``corral``) nearest to
+    ``pos`` that is farther than ``radius`` (Chebyshev) from every point of ``others``
+    (herds being worked, other agents' targets); None if there is none."""
+    cows = view.cow_positions(max_age=max_age)
+    if not len(cows):
+        return None
+    c = corral
+    inside = (cows[:, 0] >= c.x0) & (cows[:, 0] <= c.x1)
+    inside &= (cows[:, 1] >= c.y0) & (cows[:, 1] <= c.y1)
+    cows = cows[~inside]
+    if len(cows) and others:
+        cl = np.asarray(others, dtype=np.float64).reshape(-1, 2)
+        cheb = np.abs(cows[:, None, :] - cl[None, :, :]).max(axis=2)
+        cows = cows[(cheb > radius).all(axis=1)]
+    if not len(cows):
+        return None
+    d = np.hypot(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
+    k = int(np.argmin(d))
+    return (float(cows[k, 0]), float(cows[k, 1]))
+
+
+class BlockMap:
+    """The map cut into ``block``-sized squares for exploring: which square was seen
+    least recently. The corral's cells and known obstacles count as just seen (nobody
+    needs to look there)."""
+
+    def __init__(self, width: int, height: int, corral: Corral, block: int = BLOCK) -> None:
+        self.width, self.height, self.corral, self.block = width, height, corral, block
+        self.shape = (math.ceil(width / block), math.ceil(height / block))
+        self.cx = (np.arange(self.shape[0]) * block + block / 2.0).clip(0, width - 1)
+        self.cy = (np.arange(self.shape[1]) * block + block / 2.0).clip(0, height - 1)
+
+    def oldest(
+        self,
+        view: TeamView,
+        pos: tuple[int, int],
+        taken: Sequence[tuple[float, float]] = (),
+        region: tuple[float, float, float, float] | None = None,
+    ) -> tuple[float, float]:
+        """Centre of the square seen least recently (ties: nearest ``pos``), skipping the
+        squares of ``taken`` points and, with ``region`` (x0, y0, x1, y1), the squares
+        whose centre lies outside it (unless that leaves none)."""
+        w, h, c, b = self.width, self.height, self.corral, self.block
+        nbx, nby = self.shape
+        pad = np.full((nbx * b, nby * b), np.iinfo(np.int32).max, dtype=np.int64)
+        pad[:w, :h] = view.last_seen
+        pad[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = view.step
+        pad[:w, :h][view.obstacles] = view.step
+        ages = pad.reshape(nbx, b, nby, b).min(axis=(1, 3)).astype(np.float64)
+        cx, cy = self.cx, self.cy
+        for tx, ty in taken:
+            ages[np.abs(cx - tx).argmin(), np.abs(cy - ty).argmin()] = np.inf
+        if region is not None:
+            x0, y0, x1, y1 = region
+            outside = ~(((cx >= x0) & (cx <= x1))[:, None] & ((cy >= y0) & (cy <= y1))[None, :])
+            if (~outside & np.isfinite(ages)).any():
+                ages[outside] = np.inf
+        dist = np.hypot(cx[:, None] - pos[0], cy[None, :] - pos[1])
+        score = ages + dist / (2.0 * (w + h))
+        i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+        return (float(cx[i]), float(cy[j]))
+
+
+def strips(width: int, height: int, n: int) -> list[tuple[float, float, float, float]]:
+    """The map cut into ``n`` equal strips across its longer side, as (x0, y0, x1, y1)."""
+    n = max(1, n)
+    out = []
+    for k in range(n):
+        if width >= height:
+            out.append((width * k / n, 0.0, width * (k + 1) / n - 1.0, height - 1.0))
+        else:
+            out.append((0.0, height * k / n, width - 1.0, height * (k + 1) / n - 1.0))
+    return out

@@ -211,3 +211,39 @@ def herds_overlap(a: Herd, b: Herd, threshold: int) -> bool:
         return True
     d = np.abs(a.positions[:, None, :] - b.positions[None, :, :]).max(axis=2)
     return bool((d <= threshold).any())
+
+
+def seeded_clusters(
+    positions: npt.ArrayLike, link: float = 3.0, cap: int = 15, limit: int | None = None
+) -> list[IntArray]:
+    """Clusters grown from seeds (the Jason 2008 team's rule, peer-teams.md): the seed is
+    the cow nearest the mean of the cows not yet clustered; a cow joins when it is within
+    Euclidean distance < ``link`` of a member, transitively, until the cluster holds
+    ``cap`` cows (nearest candidates first). Repeats on the rest; at most ``limit``
+    clusters. Returns index arrays into ``positions``, in the order they were grown."""
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    n = len(pos)
+    if n == 0:
+        return []
+    d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+    near = d < link
+    free = np.ones(n, dtype=np.bool_)
+    out: list[IntArray] = []
+    while free.any() and (limit is None or len(out) < limit):
+        idx = np.flatnonzero(free)
+        mean = pos[idx].mean(axis=0)
+        seed = int(idx[int(np.argmin(np.hypot(*(pos[idx] - mean).T)))])
+        members = [seed]
+        free[seed] = False
+        frontier = [seed]
+        while frontier and len(members) < cap:
+            cand = np.flatnonzero(near[frontier].any(axis=0) & free)
+            if not len(cand):
+                break
+            # Nearest to the seed first, so a capped cluster stays compact.
+            cand = cand[np.argsort(d[seed, cand], kind="stable")][: cap - len(members)]
+            free[cand] = False
+            members.extend(cand.tolist())
+            frontier = cand.tolist()
+        out.append(np.asarray(members, dtype=np.int64))
+    return out

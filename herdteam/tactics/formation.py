@@ -1,0 +1,97 @@
+"""Where herders stand round a herd: slots behind it, and how to reach them.
+
+A herd is pushed by agents behind it (cows flee agents within four cells), so every
+formation here is a set of points on the far side of the herd from where it should go,
+plus the way there: :func:`detour` circles round the herd instead of through it (an agent
+crossing a herd scatters it). :func:`assign_greedy` hands slots to agents, shortest
+distance first.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.tactics.geometry import Vec, perpendicular, rotate, unit
+
+Point = tuple[float, float]
+
+
+def detour(pos: tuple[int, int], gcm: Point, radius: float, slot: Point) -> Point:
+    """Where to head for ``slot`` without crossing the herd: the slot itself if the way is
+    clear, else a point circling round the herd's centre at ``radius + 3``, towards it."""
+    vx, vy = pos[0] - gcm[0], pos[1] - gcm[1]
+    sx, sy = slot[0] - gcm[0], slot[1] - gcm[1]
+    d = math.hypot(vx, vy)
+    ang = math.degrees(math.atan2(vx * sy - vy * sx, vx * sx + vy * sy))  # pos -> slot
+    safe = radius + 3.0
+    if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
+        return slot
+    u = unit(vx, vy) if d > 1e-9 else unit(sx, sy)
+    step = math.copysign(min(abs(ang), 50.0), ang)
+    rx, ry = rotate(u, step)
+    r = max(safe, min(d, safe + 2.0))
+    return (gcm[0] + r * rx, gcm[1] + r * ry)
+
+
+def herd_radius(cows: npt.NDArray[np.int64], gcm: Point) -> float:
+    """Largest Euclidean distance of a cow from ``gcm`` (0 for one cow)."""
+    rel = cows.astype(np.float64) - np.asarray(gcm)
+    return float(np.hypot(rel[:, 0], rel[:, 1]).max()) if len(rel) else 0.0
+
+
+def reach_along(cows: npt.NDArray[np.int64], gcm: Point, direction: Vec) -> float:
+    """How far the herd extends from ``gcm`` along ``direction`` (a unit vector), >= 0."""
+    rel = cows.astype(np.float64) - np.asarray(gcm)
+    return float(max(0.0, (rel @ np.asarray(direction)).max())) if len(rel) else 0.0
+
+
+def wedge_slots(
+    base: Point, back: Vec, n: int, spacing: float = 3.0, side_offset: float = 1.0
+) -> list[Point]:
+    """``n`` slots round ``base``: one on it, then pairs to the flanks ``spacing`` apart
+    across ``back`` (the unit vector pointing away from the goal), each pair
+    ``side_offset`` further back: the Jason 2008 team's formation (peer-teams.md)."""
+    across = perpendicular(back)
+    out: list[Point] = []
+    for i in range(n):
+        rank = (i + 1) // 2
+        sign = 1.0 if i % 2 else -1.0
+        lat = sign * spacing * rank if i else 0.0
+        bk = side_offset * rank
+        out.append(
+            (base[0] + lat * across[0] + bk * back[0], base[1] + lat * across[1] + bk * back[1])
+        )
+    return out
+
+
+def line_slots(centre: Point, along: Vec, n: int, spacing: float = 3.0) -> list[Point]:
+    """``n`` evenly spaced points on a line through ``centre`` along the unit ``along``,
+    ``spacing`` apart (the line is ``spacing * (n - 1) + 1`` cells long: Brainbug's 3k-2)."""
+    half = spacing * (n - 1) / 2.0
+    return [
+        (centre[0] + (spacing * i - half) * along[0], centre[1] + (spacing * i - half) * along[1])
+        for i in range(n)
+    ]
+
+
+def assign_greedy(agents: Mapping[str, tuple[int, int]], slots: Sequence[Point]) -> dict[str, int]:
+    """Slot index per agent: repeatedly the (agent, slot) pair with the shortest
+    Chebyshev distance (the 8-connected path length on an open grid), ties by name and
+    slot order. With fewer agents than slots the farthest slots stay empty."""
+    names = sorted(agents)
+    if not names or not slots:
+        return {}
+    pos = np.array([agents[a] for a in names], dtype=np.float64).reshape(-1, 2)
+    sl = np.asarray(slots, dtype=np.float64).reshape(-1, 2)
+    cost = np.abs(pos[:, None, :] - sl[None, :, :]).max(axis=2)
+    out: dict[str, int] = {}
+    for _ in range(min(len(names), len(sl))):
+        i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        out[names[int(i)]] = int(j)
+        cost[int(i), :] = np.inf
+        cost[:, int(j)] = np.inf
+    return out
