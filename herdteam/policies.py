@@ -34,10 +34,23 @@ def _learning(options: dict[str, Any]) -> TeamPolicy:
     return LearningTeamPolicy(LearningConfig.from_mapping(options))
 
 
+def _opponent(name: str) -> Callable[[dict[str, Any]], TeamPolicy]:
+    """A factory for one of the rule-based opponents (herdteam/opponents, no options)."""
+
+    def make(options: dict[str, Any]) -> TeamPolicy:
+        from herdteam.opponents.registry import OPPONENTS
+
+        _no_options(name, options)
+        return OPPONENTS[name]()
+
+    return make
+
+
 POLICIES: dict[str, Callable[[dict[str, Any]], TeamPolicy]] = {
     "random": _random,
     "baseline": _baseline,
     "learning": _learning,
+    **{name: _opponent(name) for name in ("formation", "strombom", "brainbug", "raider")},
 }
 
 

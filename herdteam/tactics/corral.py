@@ -394,3 +394,51 @@ class CorralField:
         if (x, y) == (gx, gy):
             return c.center
         return (float(x), float(y))
+
+
+class CorralDepth:
+    """How deep inside the corral each of its cells lies: BFS steps from the passable cells
+    just outside it (through known non-obstacles; a fenced side is no way in), so on the
+    2008 map the depth grows from the open side. Cows shallower than a few cells walk out
+    again by themselves (cows drift towards open space and each other, and under the real
+    server's rules a cow blocked against a fence may escape out of a south-west corral);
+    herders should push them deeper, but not walk deeper in themselves than the cows they
+    push. Cells outside the corral have depth 0; corral cells with no way in count as
+    deep (:data:`UNREACHED`)."""
+
+    def __init__(self, corral: Corral, width: int, height: int) -> None:
+        self.corral = corral
+        self.width, self.height = width, height
+        c = corral
+        self._box = (
+            max(0, c.x0 - 1),
+            max(0, c.y0 - 1),
+            min(width, c.x1 + 2),
+            min(height, c.y1 + 2),
+        )
+        self._obstacles = -1
+        self.depth = np.zeros((width, height), dtype=np.int32)
+
+    def update(self, obstacles: BoolGrid) -> bool:
+        """Recompute when the obstacles inside the corral's box changed; True if it did."""
+        bx0, by0, bx1, by1 = self._box
+        box = obstacles[bx0:bx1, by0:by1]
+        n = int(box.sum())
+        if n == self._obstacles:
+            return False
+        self._obstacles = n
+        c = self.corral
+        inside = np.zeros(box.shape, dtype=np.bool_)
+        inside[c.x0 - bx0 : c.x1 - bx0 + 1, c.y0 - by0 : c.y1 - by0 + 1] = True
+        field = multi_source_field(~box, ~inside & ~box)
+        depth = np.zeros((self.width, self.height), dtype=np.int32)
+        depth[bx0:bx1, by0:by1] = np.where(inside, field, 0)
+        self.depth = depth
+        return True
+
+    def of(self, x: int, y: int) -> int:
+        return int(self.depth[x, y]) if 0 <= x < self.width and 0 <= y < self.height else 0
+
+    def deeper_than(self, depth: int) -> BoolGrid:
+        """Corral cells deeper than ``depth`` (where herders should not walk)."""
+        return self.depth > depth

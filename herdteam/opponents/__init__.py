@@ -1,0 +1,8 @@
+"""Rule-based opponent teams to train and test against (docs/opponents.md).
+
+Each is a :class:`~herdteam.policy.TeamPolicy` registered by name in
+:mod:`herdteam.policies`: ``formation`` (after the 2008 Jason team), ``strombom`` (the
+Strömbom collect/drive heuristic per shepherd), ``brainbug`` (after the 2010 winner) and
+``raider`` (herds some, steals and blocks the rest of the time). They share the herding
+tactics of :mod:`herdteam.tactics` and the plumbing of :class:`~.base.RuleTeam`.
+"""

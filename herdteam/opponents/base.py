@@ -1,0 +1,173 @@
+"""What every rule-based opponent shares: the per-simulation setup, the herds the team
+knows, free agents exploring, and turning each agent's target into a move.
+
+A subclass implements :meth:`RuleTeam.plan`: a target point (or a fixed action) per agent
+that perceived this step. Agents absent from the perceptions (disconnected) get nothing
+and are left out of every plan. Randomness only from the generator given to ``start``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.tactics.corral import Corral, CorralDepth, CorralField
+from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
+from herdteam.tactics.formation import herd_radius
+from herdteam.tactics.geometry import Vec, unit
+from herdteam.tactics.navigation import IntGrid, Walker
+from herdteam.tactics.occupancy import TeamStep
+from herdteam.teamview import TeamView
+
+Point = tuple[float, float]
+Target = Point | Direction
+
+#: Remembered cows older than this (steps) are left out of the herds.
+HERD_MAX_AGE = 20
+#: Cows this deep in the corral are home (shallower ones are still herded in) ...
+SAFE_DEPTH = 5
+#: ... and herders walk no deeper into the corral than this.
+AGENT_DEPTH = 2
+DEFAULT_SIGHT = 8
+
+
+@dataclass(frozen=True, slots=True)
+class KnownHerd:
+    """A cluster of remembered cows outside the own corral, with the way it should go."""
+
+    ids: tuple[str, ...]
+    positions: npt.NDArray[np.int64]
+    gcm: Point
+    radius: float
+    distance: int  # corral-field distance of its centre
+    goal: Point  # a few cells down the corral field from its centre
+
+    @property
+    def size(self) -> int:
+        return len(self.ids)
+
+    @property
+    def heading(self) -> Vec:
+        """Unit vector from the centre towards the goal ((1, 0) if they coincide)."""
+        u = unit(self.goal[0] - self.gcm[0], self.goal[1] - self.gcm[1])
+        return u if u != (0.0, 0.0) else (1.0, 0.0)
+
+
+class RuleTeam:
+    """Base of the opponents (see the module docstring)."""
+
+    name = "rule"
+
+    def __init__(self) -> None:
+        self.rng = np.random.default_rng(0)
+        self.agents: list[str] = []
+
+    # --- TeamPolicy ---------------------------------------------------------------------
+
+    def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.agents = list(agents)
+        self.sim = sim
+        self.corral = Corral.of(sim)
+        self.width, self.height = sim.gsizex, sim.gsizey
+        self.sight = (sim.line_of_sight // 2) if sim.line_of_sight else DEFAULT_SIGHT
+        self.depth = CorralDepth(self.corral, self.width, self.height)
+        self.depth.update(np.zeros((self.width, self.height), dtype=np.bool_))
+        self.no_go = self.depth.deeper_than(AGENT_DEPTH)
+        self.walker = Walker(self.no_go)
+        self.corral_field = CorralField(self.corral, self.width, self.height)
+        self.blocks = BlockMap(self.width, self.height, self.corral)
+        self._explore: dict[str, tuple[Point, int]] = {}
+        self.reset()
+
+    def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
+        if not perceptions:
+            return {}
+        if self.depth.update(view.obstacles):
+            self.no_go = self.walker.no_go = self.depth.deeper_than(AGENT_DEPTH)
+        now = TeamStep(view, perceptions, self.no_go)
+        field = self.corral_field.field(view.obstacles, view.step)
+        targets = self.plan(view, now, field)
+        out: dict[str, Direction] = {}
+        for a in now.names:
+            t = targets.get(a, Direction.SKIP)
+            if isinstance(t, Direction):
+                out[a] = t
+            else:
+                pos = now.positions[a]
+                out[a] = self.walker.step(
+                    a, pos, t, view.obstacles, view.step, now.blocked, self.rng
+                )
+        return out
+
+    def end(self, score: int | None) -> None:
+        return None
+
+    # --- for subclasses -------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Per-simulation state of the subclass (called at the end of ``start``)."""
+
+    def plan(self, view: TeamView, now: TeamStep, field: IntGrid) -> dict[str, Target]:
+        raise NotImplementedError
+
+    def known_cows(
+        self, view: TeamView, max_age: int = HERD_MAX_AGE, skip: Corral | None = None
+    ) -> tuple[list[str], npt.NDArray[np.int64]]:
+        """Ids and (n, 2) cells of the cows remembered within ``max_age`` steps, without
+        those safely home (``SAFE_DEPTH`` deep in the own corral) and those in ``skip``,
+        in id order."""
+        sightings = sorted(view.cows(max_age=max_age), key=lambda c: c.cow_id)
+        depth = self.depth
+        keep = [
+            s
+            for s in sightings
+            if depth.of(s.x, s.y) < SAFE_DEPTH and (skip is None or not skip.contains(s.x, s.y))
+        ]
+        pos = np.array([(s.x, s.y) for s in keep], dtype=np.int64).reshape(-1, 2)
+        return [s.cow_id for s in keep], pos
+
+    def make_herd(
+        self,
+        ids: Sequence[str],
+        positions: npt.NDArray[np.int64],
+        field: IntGrid,
+        lookahead: int | None = None,
+    ) -> KnownHerd:
+        """A herd of the given cows; its goal is ``lookahead`` cells down the corral field
+        (default: max(4, radius + 1), the Jason team's path length)."""
+        mean = positions.mean(axis=0)
+        gcm = (float(mean[0]), float(mean[1]))
+        radius = herd_radius(positions, gcm)
+        steps = lookahead if lookahead is not None else max(4, math.ceil(radius) + 1)
+        goal = self.corral_field.herd_goal(field, gcm, lookahead=steps)
+        dist = self.corral_field.distance(field, gcm)
+        return KnownHerd(tuple(ids), positions, gcm, radius, dist, goal)
+
+    def explore_target(
+        self,
+        view: TeamView,
+        name: str,
+        pos: tuple[int, int],
+        claimed: Sequence[Point],
+        taken: list[Point],
+        region: tuple[float, float, float, float] | None = None,
+    ) -> Point:
+        """Where a free agent goes: the nearest remembered cow nobody claims, else the
+        least recently seen block (of ``region``); kept for a few steps, added to
+        ``taken``."""
+        kept = self._explore.get(name)
+        fresh = kept is not None and view.step - kept[1] < KEEP_TARGET_STEPS
+        if kept is not None and fresh and math.dist(kept[0], pos) > 2.0:
+            target = kept[0]
+        else:
+            cow = nearest_unclaimed_cow(view, pos, self.corral, [*claimed, *taken])
+            target = cow if cow is not None else self.blocks.oldest(view, pos, taken, region)
+            self._explore[name] = (target, view.step)
+        taken.append(target)
+        return target

@@ -1,0 +1,214 @@
+"""``formation``: a team in the style of the 2008 Jason team (peer-teams.md).
+
+- **Herds.** The remembered cows outside the corral are clustered from seeds: the cow
+  nearest the mean of the cows not yet clustered, grown transitively by distance < 3,
+  capped at 15 cows (:func:`~herdteam.tactics.herd.seeded_clusters`). Herds are worked
+  biggest-and-nearest first (size over corral-path length).
+- **Groups.** A herd gets a group of herders sized by the herd (``GROUP_SIZE``); a group
+  follows its herd from step to step by the cows they share, recruits the nearest free
+  agents when its herd grows and lets the farthest go when it shrinks, and dissolves when
+  its cows are all in the corral or lost.
+- **Formation.** From the herd's mean a path is followed down the corral field for
+  max(4, radius + 1) cells; the formation's base point lies behind the herd, opposite that
+  direction, just beyond its last cow; slots are spaced by 3 across, each pair one cell
+  further back (one in the middle, pairs to the flanks); slots go to agents greedily by
+  path length, and an agent on the wrong side circles round the herd to its slot. When
+  the herd has not moved for a while the formation turns by an angle (alternating sides,
+  wider each time) until it moves again.
+- **Explorers.** Agents without a group explore in pairs, one map strip per pair: the
+  explorer heads for the least recently seen block of its strip (or a remembered cow
+  nobody works), its partner keeps about twice the perception distance off to the side.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
+from herdteam.tactics.explore import strips
+from herdteam.tactics.formation import assign_greedy, detour, reach_along, wedge_slots
+from herdteam.tactics.geometry import clamp_point, perpendicular, rotate, unit
+from herdteam.tactics.herd import seeded_clusters
+from herdteam.tactics.navigation import IntGrid
+from herdteam.tactics.occupancy import TeamStep
+from herdteam.teamview import TeamView
+
+LINK = 3.0  # cows closer than this (Euclidean) are one herd
+CAP = 15  # cows per cluster at most
+MAX_HERDS = 6
+#: herders per herd by its size: (at least this many cows, herders)
+GROUP_SIZE = ((10, 4), (5, 3), (2, 2), (1, 1))
+STANDOFF = 1.0  # cells between the base point and the last cow
+SPACING = 3.0
+SIDE_OFFSET = 1.0
+STALL_STEPS = 12  # a herd whose mean moved less than STALL_MOVE cells in this many steps
+STALL_MOVE = 1.5
+TURN = 30.0  # degrees per formation turn
+MAX_TURN = 90.0
+
+
+@dataclass(slots=True)
+class Group:
+    """Herders working one herd, and the herd's recent track (for the stall rule)."""
+
+    members: list[str]
+    cows: set[str]
+    track: deque[tuple[int, Point]] = field(default_factory=lambda: deque(maxlen=64))
+    turn: float = 0.0
+    turns: int = 0
+
+
+def group_size(cows: int) -> int:
+    for at_least, herders in GROUP_SIZE:
+        if cows >= at_least:
+            return herders
+    return 0
+
+
+class FormationPolicy(RuleTeam):
+    """Jason-2008-style herding team (see the module docstring)."""
+
+    name = "formation"
+
+    def reset(self) -> None:
+        self.groups: list[Group] = []
+        n_pairs = max(1, len(self.agents) // 2)
+        self.pair_of = {a: i // 2 for i, a in enumerate(self.agents)}
+        self.regions = strips(self.width, self.height, n_pairs)
+
+    # --- herds and groups -----------------------------------------------------------------
+
+    def herds(self, view: TeamView, field: IntGrid) -> list[KnownHerd]:
+        ids, pos = self.known_cows(view)
+        herds = [
+            self.make_herd([ids[i] for i in idx.tolist()], pos[idx], field)
+            for idx in seeded_clusters(pos, LINK, CAP, MAX_HERDS)
+        ]
+        herds.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
+        return herds
+
+    def assign(self, herds: list[KnownHerd], now: TeamStep) -> list[tuple[Group, KnownHerd]]:
+        """Carry the groups over to this step's herds, then staff new herds."""
+        pos = now.positions
+        present = set(now.names)
+        taken: set[int] = set()
+        kept: list[tuple[Group, KnownHerd]] = []
+        for g in self.groups:
+            g.members = [a for a in g.members if a in present]
+            best, best_shared = -1, 0
+            for k, h in enumerate(herds):
+                shared = len(g.cows.intersection(h.ids))
+                if k not in taken and shared > best_shared:
+                    best, best_shared = k, shared
+            if best >= 0 and g.members:
+                taken.add(best)
+                kept.append((g, herds[best]))
+        busy = {a for g, _ in kept for a in g.members}
+        free = [a for a in now.names if a not in busy]
+        # Shrink groups whose herd shrank (the farthest herders go first).
+        for g, h in kept:
+            want = group_size(h.size)
+            g.members.sort(key=lambda a: (math.dist(pos[a], h.gcm), a))
+            free.extend(g.members[want:])
+            del g.members[want:]
+        pairs: list[tuple[Group, KnownHerd]] = sorted(kept, key=lambda gh: herds.index(gh[1]))
+        for k, h in enumerate(herds):
+            if k not in taken:
+                pairs.append((Group([], set()), h))
+        pairs.sort(key=lambda gh: herds.index(gh[1]))
+        staffed: list[tuple[Group, KnownHerd]] = []
+        for g, h in pairs:
+            need = group_size(h.size) - len(g.members)
+            if need > 0 and free:
+                free.sort(key=lambda a: (math.dist(pos[a], h.gcm), a))
+                g.members.extend(free[:need])
+                del free[:need]
+            if g.members:
+                g.cows = set(h.ids)
+                g.track.append((now.step, h.gcm))
+                staffed.append((g, h))
+        self.groups = [g for g, _ in staffed]
+        return staffed
+
+    # --- the formation ----------------------------------------------------------------------
+
+    def turn_for(self, g: Group, step: int) -> float:
+        """The stall rule: turn the formation while the herd's mean stays put."""
+        old = [p for s, p in g.track if s <= step - STALL_STEPS]
+        if old and math.dist(old[-1], g.track[-1][1]) < STALL_MOVE:
+            if not g.track or step - g.track[0][0] >= STALL_STEPS:
+                g.turns += 1
+                k = (g.turns + 1) // 2
+                g.turn = math.copysign(min(MAX_TURN, TURN * k), 1 if g.turns % 2 else -1)
+                g.track.clear()
+                g.track.append((step, old[-1]))
+        elif old and math.dist(old[-1], g.track[-1][1]) >= 2 * STALL_MOVE:
+            g.turn, g.turns = 0.0, 0
+        return g.turn
+
+    def slots(self, h: KnownHerd, n: int, turn: float) -> list[Point]:
+        hx, hy = h.heading
+        back = rotate((-hx, -hy), turn)
+        reach = reach_along(h.positions, h.gcm, back)
+        d = reach + STANDOFF
+        base = (h.gcm[0] + d * back[0], h.gcm[1] + d * back[1])
+        return [
+            clamp_point(p, self.width, self.height)
+            for p in wedge_slots(base, back, n, SPACING, SIDE_OFFSET)
+        ]
+
+    # --- one step ---------------------------------------------------------------------------
+
+    def plan(self, view: TeamView, now: TeamStep, field: IntGrid) -> dict[str, Target]:
+        herds = self.herds(view, field)
+        staffed = self.assign(herds, now)
+        pos = now.positions
+        targets: dict[str, Target] = {}
+        for g, h in staffed:
+            slots = self.slots(h, len(g.members), self.turn_for(g, now.step))
+            chosen = assign_greedy({a: pos[a] for a in g.members}, slots)
+            for a, k in chosen.items():
+                targets[a] = detour(pos[a], h.gcm, h.radius, slots[k])
+        free = [a for a in now.names if a not in targets]
+        claimed = [h.gcm for _, h in staffed]
+        taken: list[Point] = []
+        self.explore_pairs(view, free, pos, claimed, taken, targets)
+        return targets
+
+    def explore_pairs(
+        self,
+        view: TeamView,
+        free: list[str],
+        pos: dict[str, tuple[int, int]],
+        claimed: list[Point],
+        taken: list[Point],
+        targets: dict[str, Target],
+    ) -> None:
+        """Free agents explore; a free agent whose pair partner is free too scouts beside
+        it, twice the perception distance across its way."""
+        leaders: dict[int, tuple[str, Point]] = {}
+        for a in free:
+            pair = self.pair_of.get(a, 0)
+            region = self.regions[pair % len(self.regions)]
+            if pair not in leaders:
+                goal = self.explore_target(view, a, pos[a], claimed, taken, region)
+                leaders[pair] = (a, goal)
+                targets[a] = goal
+                continue
+            lead, goal = leaders[pair]
+            lx, ly = pos[lead]
+            way = unit(goal[0] - lx, goal[1] - ly)
+            if way == (0.0, 0.0):
+                way = (1.0, 0.0)
+            side = perpendicular(way)
+            off = 2.0 * self.sight
+            spot = clamp_point((lx + off * side[0], ly + off * side[1]), self.width, self.height)
+            if math.dist(spot, (lx, ly)) < self.sight:  # against the map's edge: other side
+                spot = clamp_point(
+                    (lx - off * side[0], ly - off * side[1]), self.width, self.height
+                )
+            targets[a] = clamp_point(
+                (spot[0] + 3.0 * way[0], spot[1] + 3.0 * way[1]), self.width, self.height
+            )

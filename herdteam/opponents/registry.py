@@ -1,0 +1,12 @@
+"""The opponents by the names ``--policy`` / ``--opponent`` take (herdteam.policies)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from herdteam.opponents.formation import FormationPolicy
+from herdteam.policy import TeamPolicy
+
+OPPONENTS: dict[str, Callable[[], TeamPolicy]] = {
+    "formation": FormationPolicy,
+}
