@@ -339,9 +339,7 @@ def _document_sectors(v: FloatArray) -> IntArray:
     return np.where(t.any(axis=1), sector, 0)
 
 
-def direction_indices(
-    vectors: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER
-) -> IntArray:
+def direction_indices(vectors: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER) -> IntArray:
     """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
     raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
     sector = _server_sectors(raw) if rule is SectorRule.SERVER else _document_sectors(raw)

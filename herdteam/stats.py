@@ -80,8 +80,10 @@ def _beta_fraction(a: float, b: float, x: float) -> float:
     h = d
     for m in range(1, _MAX_ITER):
         m2 = 2 * m
-        for aa in (m * (b - m) * x / ((qam + m2) * (a + m2)),
-                   -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))):
+        for aa in (
+            m * (b - m) * x / ((qam + m2) * (a + m2)),
+            -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)),
+        ):
             d = 1.0 + aa * d
             d = 1.0 / (_TINY if abs(d) < _TINY else d)
             c = 1.0 + aa / c
@@ -99,8 +101,7 @@ def beta_inc(a: float, b: float, x: float) -> float:
     if x in (0.0, 1.0):
         return x
     log_front = (
-        math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
-        + a * math.log(x) + b * math.log1p(-x)
+        math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
     )
     front = math.exp(log_front)
     if x < (a + 1.0) / (a + b + 2.0):
@@ -172,8 +173,9 @@ def welch_t(a: Sequence[float], b: Sequence[float]) -> WelchResult:
     effect = (ma - mb) / pooled if pooled > 0 else 0.0
     if se2 == 0:
         same = ma == mb
-        return WelchResult(0.0 if same else math.inf, float(na + nb - 2), 1.0 if same else 0.0,
-                           effect)
+        return WelchResult(
+            0.0 if same else math.inf, float(na + nb - 2), 1.0 if same else 0.0, effect
+        )
     t = (ma - mb) / math.sqrt(se2)
     df = se2**2 / ((va / na) ** 2 / (na - 1) + (vb / nb) ** 2 / (nb - 1))
     return WelchResult(t, df, min(1.0, 2.0 * t_sf(abs(t), df)), effect)

@@ -23,15 +23,20 @@
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
 
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
+from herdteam.tactics.assignment import HerdGroups
 from herdteam.tactics.explore import strips
-from herdteam.tactics.formation import assign_greedy, detour, reach_along, wedge_slots
+from herdteam.tactics.formation import (
+    assign_greedy,
+    detour,
+    free_slot,
+    reach_along,
+    wedge_slots,
+)
 from herdteam.tactics.geometry import clamp_point, perpendicular, rotate, unit
 from herdteam.tactics.herd import seeded_clusters
-from herdteam.tactics.navigation import IntGrid
+from herdteam.tactics.navigation import BoolGrid, IntGrid
 from herdteam.tactics.occupancy import TeamStep
 from herdteam.teamview import TeamView
 
@@ -49,17 +54,6 @@ TURN = 30.0  # degrees per formation turn
 MAX_TURN = 90.0
 
 
-@dataclass(slots=True)
-class Group:
-    """Herders working one herd, and the herd's recent track (for the stall rule)."""
-
-    members: list[str]
-    cows: set[str]
-    track: deque[tuple[int, Point]] = field(default_factory=lambda: deque(maxlen=64))
-    turn: float = 0.0
-    turns: int = 0
-
-
 def group_size(cows: int) -> int:
     for at_least, herders in GROUP_SIZE:
         if cows >= at_least:
@@ -73,7 +67,7 @@ class FormationPolicy(RuleTeam):
     name = "formation"
 
     def reset(self) -> None:
-        self.groups: list[Group] = []
+        self.groups: HerdGroups[KnownHerd] = HerdGroups()
         n_pairs = max(1, len(self.agents) // 2)
         self.pair_of = {a: i // 2 for i, a in enumerate(self.agents)}
         self.regions = strips(self.width, self.height, n_pairs)
@@ -89,73 +83,16 @@ class FormationPolicy(RuleTeam):
         herds.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
         return herds
 
-    def assign(self, herds: list[KnownHerd], now: TeamStep) -> list[tuple[Group, KnownHerd]]:
-        """Carry the groups over to this step's herds, then staff new herds."""
-        pos = now.positions
-        present = set(now.names)
-        taken: set[int] = set()
-        kept: list[tuple[Group, KnownHerd]] = []
-        for g in self.groups:
-            g.members = [a for a in g.members if a in present]
-            best, best_shared = -1, 0
-            for k, h in enumerate(herds):
-                shared = len(g.cows.intersection(h.ids))
-                if k not in taken and shared > best_shared:
-                    best, best_shared = k, shared
-            if best >= 0 and g.members:
-                taken.add(best)
-                kept.append((g, herds[best]))
-        busy = {a for g, _ in kept for a in g.members}
-        free = [a for a in now.names if a not in busy]
-        # Shrink groups whose herd shrank (the farthest herders go first).
-        for g, h in kept:
-            want = group_size(h.size)
-            g.members.sort(key=lambda a: (math.dist(pos[a], h.gcm), a))
-            free.extend(g.members[want:])
-            del g.members[want:]
-        pairs: list[tuple[Group, KnownHerd]] = sorted(kept, key=lambda gh: herds.index(gh[1]))
-        for k, h in enumerate(herds):
-            if k not in taken:
-                pairs.append((Group([], set()), h))
-        pairs.sort(key=lambda gh: herds.index(gh[1]))
-        staffed: list[tuple[Group, KnownHerd]] = []
-        for g, h in pairs:
-            need = group_size(h.size) - len(g.members)
-            if need > 0 and free:
-                free.sort(key=lambda a: (math.dist(pos[a], h.gcm), a))
-                g.members.extend(free[:need])
-                del free[:need]
-            if g.members:
-                g.cows = set(h.ids)
-                g.track.append((now.step, h.gcm))
-                staffed.append((g, h))
-        self.groups = [g for g, _ in staffed]
-        return staffed
-
     # --- the formation ----------------------------------------------------------------------
 
-    def turn_for(self, g: Group, step: int) -> float:
-        """The stall rule: turn the formation while the herd's mean stays put."""
-        old = [p for s, p in g.track if s <= step - STALL_STEPS]
-        if old and math.dist(old[-1], g.track[-1][1]) < STALL_MOVE:
-            if not g.track or step - g.track[0][0] >= STALL_STEPS:
-                g.turns += 1
-                k = (g.turns + 1) // 2
-                g.turn = math.copysign(min(MAX_TURN, TURN * k), 1 if g.turns % 2 else -1)
-                g.track.clear()
-                g.track.append((step, old[-1]))
-        elif old and math.dist(old[-1], g.track[-1][1]) >= 2 * STALL_MOVE:
-            g.turn, g.turns = 0.0, 0
-        return g.turn
-
-    def slots(self, h: KnownHerd, n: int, turn: float) -> list[Point]:
+    def slots(self, h: KnownHerd, n: int, turn: float, obstacles: BoolGrid) -> list[Point]:
         hx, hy = h.heading
         back = rotate((-hx, -hy), turn)
         reach = reach_along(h.positions, h.gcm, back)
         d = reach + STANDOFF
         base = (h.gcm[0] + d * back[0], h.gcm[1] + d * back[1])
         return [
-            clamp_point(p, self.width, self.height)
+            free_slot(clamp_point(p, self.width, self.height), h.gcm, obstacles)
             for p in wedge_slots(base, back, n, SPACING, SIDE_OFFSET)
         ]
 
@@ -163,11 +100,12 @@ class FormationPolicy(RuleTeam):
 
     def plan(self, view: TeamView, now: TeamStep, field: IntGrid) -> dict[str, Target]:
         herds = self.herds(view, field)
-        staffed = self.assign(herds, now)
+        staffed = self.groups.assign(herds, now.positions, lambda h: group_size(h.size), now.step)
         pos = now.positions
         targets: dict[str, Target] = {}
         for g, h in staffed:
-            slots = self.slots(h, len(g.members), self.turn_for(g, now.step))
+            turn = g.turn_when_stuck(now.step, STALL_STEPS, STALL_MOVE, TURN, MAX_TURN)
+            slots = self.slots(h, len(g.members), turn, view.obstacles)
             chosen = assign_greedy({a: pos[a] for a in g.members}, slots)
             for a, k in chosen.items():
                 targets[a] = detour(pos[a], h.gcm, h.radius, slots[k])

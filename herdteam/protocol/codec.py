@@ -80,7 +80,6 @@ _ACTION_NAMES.update(
 )
 
 
-
 def action_direction(name: str) -> Direction | None:
     """The move an action name means to a real server (case-insensitive, synonyms), or None."""
     return _ACTION_NAMES.get(name.strip().lower())

@@ -95,3 +95,29 @@ def assign_greedy(agents: Mapping[str, tuple[int, int]], slots: Sequence[Point])
         cost[int(i), :] = np.inf
         cost[:, int(j)] = np.inf
     return out
+
+
+def free_slot(slot: Point, gcm: Point, obstacles: npt.NDArray[np.bool_], search: int = 3) -> Point:
+    """``slot``, or, when it falls on a known obstacle or off the grid, the nearest free cell
+    within ``search`` (Chebyshev) that lies farthest from the herd's centre ``gcm``: behind
+    a wall rather than in the herd (a cow fears an agent through a wall as well)."""
+    w, h = obstacles.shape
+    x, y = round(slot[0]), round(slot[1])
+    if 0 <= x < w and 0 <= y < h and not obstacles[x, y]:
+        return slot
+    for r in range(1, search + 1):
+        best: Point | None = None
+        best_d = -1.0
+        for dx in range(-r, r + 1):
+            for dy in range(-r, r + 1):
+                if max(abs(dx), abs(dy)) != r:
+                    continue
+                cx, cy = x + dx, y + dy
+                if not (0 <= cx < w and 0 <= cy < h) or obstacles[cx, cy]:
+                    continue
+                d = math.dist((cx, cy), gcm)
+                if d > best_d:
+                    best, best_d = (float(cx), float(cy)), d
+        if best is not None:
+            return best
+    return slot
