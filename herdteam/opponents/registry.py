@@ -4,9 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from herdteam.opponents.brainbug import BrainbugPolicy
 from herdteam.opponents.formation import FormationPolicy
+from herdteam.opponents.strombom import StrombomPolicy
 from herdteam.policy import TeamPolicy
 
 OPPONENTS: dict[str, Callable[[], TeamPolicy]] = {
     "formation": FormationPolicy,
+    "strombom": StrombomPolicy,
+    "brainbug": BrainbugPolicy,
 }
