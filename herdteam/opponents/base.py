@@ -79,9 +79,10 @@ class RuleTeam:
         self.depth = CorralDepth(self.corral, self.width, self.height)
         self.depth.update(np.zeros((self.width, self.height), dtype=np.bool_))
         self.no_go = self.depth.deeper_than(AGENT_DEPTH)
-        self.walker = Walker(self.no_go)
+        self.walker = Walker(self.no_go, whole_map=True)
         self.corral_field = CorralField(self.corral, self.width, self.height)
         self.blocks = BlockMap(self.width, self.height, self.corral)
+        self.skip_corral: Corral | None = None  # cows in there are not herded home
         self._explore: dict[str, tuple[Point, int]] = {}
         self.reset()
 
@@ -120,8 +121,9 @@ class RuleTeam:
         self, view: TeamView, max_age: int = HERD_MAX_AGE, skip: Corral | None = None
     ) -> tuple[list[str], npt.NDArray[np.int64]]:
         """Ids and (n, 2) cells of the cows remembered within ``max_age`` steps, without
-        those safely home (``SAFE_DEPTH`` deep in the own corral) and those in ``skip``,
-        in id order."""
+        those safely home (``SAFE_DEPTH`` deep in the own corral) and those in ``skip``
+        (default: ``skip_corral``), in id order."""
+        skip = skip if skip is not None else self.skip_corral
         sightings = sorted(view.cows(max_age=max_age), key=lambda c: c.cow_id)
         depth = self.depth
         keep = [

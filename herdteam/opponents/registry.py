@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 from herdteam.opponents.brainbug import BrainbugPolicy
 from herdteam.opponents.formation import FormationPolicy
+from herdteam.opponents.raider import RaiderPolicy
 from herdteam.opponents.strombom import StrombomPolicy
 from herdteam.policy import TeamPolicy
 
@@ -13,4 +14,5 @@ OPPONENTS: dict[str, Callable[[], TeamPolicy]] = {
     "formation": FormationPolicy,
     "strombom": StrombomPolicy,
     "brainbug": BrainbugPolicy,
+    "raider": RaiderPolicy,
 }

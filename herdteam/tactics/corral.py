@@ -17,13 +17,14 @@ zone B everything behind it, from where a herd must be transferred round the cor
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+import numpy.typing as npt
 
-from herdteam.protocol.messages import MOVES, Direction, SimStart
+from herdteam.protocol.messages import MOVES, Content, Direction, Perception, SimStart
 from herdteam.tactics.geometry import clamp_cell, unit
 from herdteam.tactics.navigation import (
     UNREACHED,
@@ -442,3 +443,44 @@ class CorralDepth:
     def deeper_than(self, depth: int) -> BoolGrid:
         """Corral cells deeper than ``depth`` (where herders should not walk)."""
         return self.depth > depth
+
+
+class EnemyCorral:
+    """Where the opponent's corral probably is. The sim-start gives only the own corral;
+    contest maps put the other in the opposite corner, so the first guess is the own
+    corral mirrored through the map's centre. Perceived enemy-corral cells
+    (``Content.CORRAL_ENEMY``) then correct it: once some lie outside the guess, the
+    estimate is the bounding box of all such cells seen so far."""
+
+    def __init__(self, own: Corral, width: int, height: int) -> None:
+        self.width, self.height = width, height
+        self.guess = Corral(
+            width - 1 - own.x1, height - 1 - own.y1, width - 1 - own.x0, height - 1 - own.y0
+        )
+        self.rect = self.guess
+        self._seen: tuple[int, int, int, int] | None = None
+
+    def update(self, perceptions: Mapping[str, Perception]) -> bool:
+        """Fold in the step's perceptions; True when the estimate changed."""
+        xs: list[npt.NDArray[np.int16]] = []
+        ys: list[npt.NDArray[np.int16]] = []
+        for p in perceptions.values():
+            m = (p.contents & np.uint8(Content.CORRAL_ENEMY)) != 0
+            if m.any():
+                xs.append(p.xs[m])
+                ys.append(p.ys[m])
+        if not xs:
+            return False
+        ax, ay = np.concatenate(xs), np.concatenate(ys)
+        box = (int(ax.min()), int(ay.min()), int(ax.max()), int(ay.max()))
+        if self._seen is not None:
+            s = self._seen
+            box = (min(s[0], box[0]), min(s[1], box[1]), max(s[2], box[2]), max(s[3], box[3]))
+        self._seen = box
+        g = self.guess
+        if g.x0 <= box[0] and g.y0 <= box[1] and box[2] <= g.x1 and box[3] <= g.y1:
+            return False
+        new = Corral(*box)
+        changed = new != self.rect
+        self.rect = new
+        return changed

@@ -151,11 +151,17 @@ class Walker:
     the known map (a box round the agent and its target), for a few steps once greedy got
     stuck against an obstacle. ``no_go`` cells (e.g. the own corral's inside) are never
     entered by the BFS. One walker per team; it remembers per agent when it got stuck.
+
+    With ``whole_map``, when the box holds no way to the target (a long detour round a
+    wall), the BFS runs over the whole known map once per agent and target cell and is
+    reused while the target stays on that cell.
     """
 
-    def __init__(self, no_go: BoolGrid) -> None:
+    def __init__(self, no_go: BoolGrid, whole_map: bool = False) -> None:
         self.no_go = no_go
+        self.whole_map = whole_map
         self._stuck: dict[str, int] = {}
+        self._far: dict[str, tuple[tuple[int, int], int, IntGrid]] = {}
 
     def step(
         self,
@@ -180,12 +186,18 @@ class Walker:
             d = math.hypot(target[0] - x - m.dx, target[1] - y - m.dy)
             if d < best_d:
                 best, best_d = m, d
+        if self.whole_map and here >= 2.0:
+            detour = self.follow_far(name, pos, target, blocked)
+            if detour is not None:
+                return detour
         stuck = self._stuck.get(name, -(10**9))
         if best_d < here - 0.2 and now - stuck > STUCK_STEPS:
             return best
         if here < 2.0:
             return best if best_d < here else Direction.SKIP
         bfs = self.bfs_step(pos, target, obstacles, blocked)
+        if bfs is None and self.whole_map:
+            bfs = self.far_step(name, pos, target, obstacles, blocked)
         if bfs is not None:
             if best_d >= here - 0.2:
                 self._stuck[name] = now
@@ -215,3 +227,44 @@ class Walker:
         if int(field[local]) == UNREACHED:
             return None
         return step_down(field, local, lambda a, b: blocked(a + x0, b + y0))
+
+    def follow_far(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        """Keep to the whole-map path found earlier while the target stays within two
+        cells of where it was (greedy would walk back into the dead end)."""
+        kept = self._far.get(name)
+        if kept is None:
+            return None
+        (gx, gy), _, field = kept
+        if max(abs(gx - target[0]), abs(gy - target[1])) > 2.5:
+            del self._far[name]
+            return None
+        return step_down(field, pos, blocked)
+
+    def far_step(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        obstacles: BoolGrid,
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        """One step along a shortest path over the whole known map (field cached per agent
+        and target cell; recomputed when new obstacles were seen)."""
+        w, h = obstacles.shape
+        goal = (min(max(round(target[0]), 0), w - 1), min(max(round(target[1]), 0), h - 1))
+        n_obst = int(obstacles.sum())
+        kept = self._far.get(name)
+        if kept is None or kept[0] != goal or kept[1] != n_obst:
+            passable = ~(obstacles | self.no_go)
+            kept = (goal, n_obst, distance_field(passable, goal))
+            self._far[name] = kept
+        field = kept[2]
+        if int(field[pos]) == UNREACHED:
+            return None
+        return step_down(field, pos, blocked)

@@ -37,6 +37,7 @@ class TeamStep:
         self, view: TeamView, perceptions: Mapping[str, Perception], no_go: BoolGrid
     ) -> None:
         self.step = view.step
+        self.perceptions = perceptions
         self.names = sorted(perceptions)
         self.positions: dict[str, Cell] = {n: perceptions[n].position for n in self.names}
         self.cows = seen_cows(perceptions)
