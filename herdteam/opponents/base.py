@@ -9,7 +9,7 @@ and are left out of every plan. Randomness only from the generator given to ``st
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,20 +36,29 @@ AGENT_DEPTH = 2
 DEFAULT_SIGHT = 8
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, eq=False)
 class KnownHerd:
-    """A cluster of remembered cows outside the own corral, with the way it should go."""
+    """A cluster of remembered cows outside the own corral, with the way it should go
+    (``goal``: a few cells down the corral field from its centre, found when first asked
+    for: most clusters of a step are never worked)."""
 
     ids: tuple[str, ...]
     positions: npt.NDArray[np.int64]
     gcm: Point
     radius: float
     distance: int  # corral-field distance of its centre
-    goal: Point  # a few cells down the corral field from its centre
+    route: Callable[[Point], Point]  # the goal of a centre
+    _goal: Point | None = None
 
     @property
     def size(self) -> int:
         return len(self.ids)
+
+    @property
+    def goal(self) -> Point:
+        if self._goal is None:
+            self._goal = self.route(self.gcm)
+        return self._goal
 
     @property
     def heading(self) -> Vec:
@@ -147,9 +156,11 @@ class RuleTeam:
         gcm = (float(mean[0]), float(mean[1]))
         radius = herd_radius(positions, gcm)
         steps = lookahead if lookahead is not None else max(4, math.ceil(radius) + 1)
-        goal = self.corral_field.herd_goal(field, gcm, lookahead=steps)
         dist = self.corral_field.distance(field, gcm)
-        return KnownHerd(tuple(ids), positions, gcm, radius, dist, goal)
+        herd_goal = self.corral_field.herd_goal
+        return KnownHerd(
+            tuple(ids), positions, gcm, radius, dist, lambda p: herd_goal(field, p, steps)
+        )
 
     def explore_target(
         self,

@@ -22,7 +22,7 @@ IntGrid = npt.NDArray[np.int32]
 UNREACHED = np.iinfo(np.int32).max
 STUCK_STEPS = 6  # steps a walker keeps BFS-stepping after greedy got stuck
 BFS_MARGIN = 8  # cells round the agent and its target in a walker's BFS box
-_NEIGHBOURS = np.array([(m.dx, m.dy) for m in MOVES], dtype=np.int64)
+_OFFSETS = tuple((m.dx, m.dy) for m in MOVES)
 
 
 def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool]) -> list[Direction]:
@@ -129,20 +129,24 @@ def random_direction(rng: np.random.Generator) -> Direction:
 
 
 def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, int]:
-    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells."""
+    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells (off-grid
+    neighbours count as the edge cell they clip to; ties: the first in ``MOVES`` order)."""
     w, h = field.shape
     x, y = start
     for _ in range(steps):
         here = int(field[x, y])
         if here == 0:
             break
-        nx = np.clip(x + _NEIGHBOURS[:, 0], 0, w - 1)
-        ny = np.clip(y + _NEIGHBOURS[:, 1], 0, h - 1)
-        vals = field[nx, ny]
-        k = int(np.argmin(vals))
-        if int(vals[k]) >= here:
+        best, bx, by = here, x, y
+        for dx, dy in _OFFSETS:
+            nx = min(max(x + dx, 0), w - 1)
+            ny = min(max(y + dy, 0), h - 1)
+            v = int(field[nx, ny])
+            if v < best:
+                best, bx, by = v, nx, ny
+        if best >= here:
             break
-        x, y = int(nx[k]), int(ny[k])
+        x, y = bx, by
     return x, y
 
 
