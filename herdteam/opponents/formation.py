@@ -42,14 +42,17 @@ from herdteam.teamview import TeamView
 
 LINK = 3.0  # cows closer than this (Euclidean) are one herd
 CAP = 15  # cows per cluster at most
-MAX_HERDS = 6
+MAX_HERDS = 30
+RANK_BY_PATH = False
+PAIRS = True
 #: herders per herd by its size: (at least this many cows, herders)
 GROUP_SIZE = ((10, 4), (5, 3), (2, 2), (1, 1))
 STANDOFF = 1.0  # cells between the base point and the last cow
 SPACING = 3.0
 SIDE_OFFSET = 1.0
-STALL_STEPS = 12  # a herd whose mean moved less than STALL_MOVE cells in this many steps
+STALL_STEPS = 24  # a herd whose mean moved less than STALL_MOVE cells in this many steps
 STALL_MOVE = 1.5
+READY = 2.5  # a group is in position when every herder is this close to its slot
 TURN = 30.0  # degrees per formation turn
 MAX_TURN = 90.0
 
@@ -80,7 +83,10 @@ class FormationPolicy(RuleTeam):
             self.make_herd([ids[i] for i in idx.tolist()], pos[idx], field)
             for idx in seeded_clusters(pos, LINK, CAP, MAX_HERDS)
         ]
-        herds.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
+        if RANK_BY_PATH:
+            herds.sort(key=lambda h: (h.distance, -h.size, h.gcm))
+        else:
+            herds.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
         return herds
 
     # --- the formation ----------------------------------------------------------------------
@@ -104,11 +110,12 @@ class FormationPolicy(RuleTeam):
         pos = now.positions
         targets: dict[str, Target] = {}
         for g, h in staffed:
-            turn = g.turn_when_stuck(now.step, STALL_STEPS, STALL_MOVE, TURN, MAX_TURN)
-            slots = self.slots(h, len(g.members), turn, view.obstacles)
+            slots = self.slots(h, len(g.members), g.turn, view.obstacles)
             chosen = assign_greedy({a: pos[a] for a in g.members}, slots)
             for a, k in chosen.items():
                 targets[a] = detour(pos[a], h.gcm, h.radius, slots[k])
+            off = max(math.dist(pos[a], slots[k]) for a, k in chosen.items())
+            g.turn_when_stuck(now.step, off <= READY, STALL_STEPS, STALL_MOVE, TURN, MAX_TURN)
         free = [a for a in now.names if a not in targets]
         claimed = [h.gcm for _, h in staffed]
         taken: list[Point] = []
@@ -130,7 +137,7 @@ class FormationPolicy(RuleTeam):
         for a in free:
             pair = self.pair_of.get(a, 0)
             region = self.regions[pair % len(self.regions)]
-            if pair not in leaders:
+            if pair not in leaders or not PAIRS:
                 goal = self.explore_target(view, a, pos[a], claimed, taken, region)
                 leaders[pair] = (a, goal)
                 targets[a] = goal

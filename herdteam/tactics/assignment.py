@@ -43,13 +43,19 @@ class Group:
     turns: int = 0
 
     def turn_when_stuck(
-        self, step: int, window: int, move: float, angle: float, limit: float
+        self, step: int, ready: bool, window: int, move: float, angle: float, limit: float
     ) -> float:
         """The Jason team's stall rule: when the herd's centre moved less than ``move``
-        cells over the last ``window`` steps, turn the formation by ``angle`` more,
+        cells over the last ``window`` steps with the group in position (``ready``; time
+        spent getting there does not count), turn the formation by ``angle`` more,
         alternating sides (+a, -a, +2a, -2a ... up to ``limit``); when it moves twice
         that, straighten it again. Returns the current turn."""
         if not self.track:
+            return self.turn
+        if not ready:
+            last = self.track[-1]
+            self.track.clear()
+            self.track.append(last)
             return self.turn
         now = self.track[-1][1]
         old = [p for s, p in self.track if s <= step - window]
