@@ -219,3 +219,18 @@ def test_herds_clearly_more_than_random_movers(
     got = _mean_cows(name, side)
     assert got >= MIN_COWS, (name, side, got)
     assert got >= random_cows[side] + MARGIN, (name, side, got, random_cows[side])
+
+
+def test_match_takes_opponents_by_name(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--policy`` / ``--opponent`` reach the registry (a short match over loopback)."""
+    import json
+
+    from herdteam.cli import main
+
+    argv = ["match", "--steps", "15", "--json", "--no-record"]
+    assert main([*argv, "--policy", "formation", "--opponent", "raider"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["steps"] == 15 and len(out["score"]) == 2
+    with pytest.raises(SystemExit):  # argparse's choices: the registry's names
+        main([*argv, "--policy", "formation", "--opponent", "nobody"])
+    assert "'strombom'" in capsys.readouterr().err
