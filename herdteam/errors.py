@@ -85,4 +85,3 @@ class AuthenticationFailed(TransportError):
     def __init__(self, username: str) -> None:
         self.username = username
         super().__init__(f"the server rejected the credentials of account {username!r}")
-

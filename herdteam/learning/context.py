@@ -92,4 +92,3 @@ class StepContext:
             thr = self.settings.config.cluster_threshold
             self._sightings = TeamSightings(self.cows, thr, self.cow_keys)
         return self._sightings
-

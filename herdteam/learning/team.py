@@ -293,4 +293,3 @@ class LearningTeamPolicy:
         for name in sorted(roots):
             self._by_name[name].publish_group()
         self.bus.deliver(self._handlers)
-

@@ -43,8 +43,6 @@ from herdteam.teamview import TeamView
 LINK = 3.0  # cows closer than this (Euclidean) are one herd
 CAP = 15  # cows per cluster at most
 MAX_HERDS = 30
-RANK_BY_PATH = False
-PAIRS = True
 #: herders per herd by its size: (at least this many cows, herders)
 GROUP_SIZE = ((10, 4), (5, 3), (2, 2), (1, 1))
 STANDOFF = 1.0  # cells between the base point and the last cow
@@ -83,10 +81,7 @@ class FormationPolicy(RuleTeam):
             self.make_herd([ids[i] for i in idx.tolist()], pos[idx], field)
             for idx in seeded_clusters(pos, LINK, CAP, MAX_HERDS)
         ]
-        if RANK_BY_PATH:
-            herds.sort(key=lambda h: (h.distance, -h.size, h.gcm))
-        else:
-            herds.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
+        herds.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
         return herds
 
     # --- the formation ----------------------------------------------------------------------
@@ -137,7 +132,7 @@ class FormationPolicy(RuleTeam):
         for a in free:
             pair = self.pair_of.get(a, 0)
             region = self.regions[pair % len(self.regions)]
-            if pair not in leaders or not PAIRS:
+            if pair not in leaders:
                 goal = self.explore_target(view, a, pos[a], claimed, taken, region)
                 leaders[pair] = (a, goal)
                 targets[a] = goal
