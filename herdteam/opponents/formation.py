@@ -44,7 +44,7 @@ LINK = 3.0  # cows closer than this (Euclidean) are one herd
 CAP = 15  # cows per cluster at most
 MAX_HERDS = 30
 #: herders per herd by its size: (at least this many cows, herders)
-GROUP_SIZE = ((10, 4), (5, 3), (2, 2), (1, 1))
+GROUP_SIZE = ((8, 2), (1, 1))
 STANDOFF = 1.0  # cells between the base point and the last cow
 SPACING = 3.0
 SIDE_OFFSET = 1.0

@@ -35,7 +35,7 @@ LINK = 3
 R_A = 2.0  # sheep-sheep repulsion range of the paper (cells here)
 #: How far a cow notices an agent (the 9x9 square round it): the paper's r_s is 65 sheep
 #: lengths, so there the dog is always noticed; here P_d must come within this range.
-R_S = 4.0
+R_S = 3.0
 FLANK = 40.0  # degrees off the drive direction for the second and third shepherd
 SLOW_PERIOD = 3  # near cows a shepherd skips one step in this many
 
