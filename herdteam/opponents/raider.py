@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.opponents.base import KnownHerd, Point, Target
-from herdteam.opponents.brainbug import BrainbugPolicy, shepherds_for
+from herdteam.opponents.brainbug import BrainbugPolicy
 from herdteam.tactics.corral import CorralField, EnemyCorral
 from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots, reach_along
 from herdteam.tactics.geometry import clamp_point, perpendicular, unit
@@ -34,8 +34,14 @@ STEAL_MAX_AGE = 30  # steps a sighting of a cow in the opponent's corral stays u
 EXPEL_MIN = 2  # cows in the opponent's corral worth going in for
 ESCORT = 6  # an opponent agent this close (Chebyshev) to a herd is herding it
 STANDOFF = 1.5
+PAIR_FROM = 8
 #: (herders, blockers, thieves) by team size
 ROLES = {1: (1, 0, 0), 2: (1, 0, 1), 3: (1, 1, 1), 4: (2, 1, 1), 5: (3, 1, 1)}
+
+
+def herders_for(cows: int) -> int:
+    """Few herders, many herds: one per herd, two from ``PAIR_FROM`` cows."""
+    return 0 if cows <= 0 else 1 + (cows >= PAIR_FROM)
 
 
 def roles(n: int) -> tuple[int, int, int]:
@@ -72,7 +78,7 @@ class RaiderPolicy(BrainbugPolicy):
             for a, k in assign_greedy({a: pos[a] for a in thieves}, slots).items():
                 targets[a] = detour(pos[a], gcm, radius, slots[k])
         pool = {a: pos[a] for a in [*self.herders, *thieves] if a in pos and a not in targets}
-        staffed = self.groups.assign(herds, pool, lambda h: shepherds_for(h.size), now.step)
+        staffed = self.groups.assign(herds, pool, lambda h: herders_for(h.size), now.step)
         targets.update(self.drive([(g.members, h) for g, h in staffed], now, view.obstacles))
         park = self.park_spot(herds, efield)
         for a in self.blockers:
