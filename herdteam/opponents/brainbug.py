@@ -29,7 +29,7 @@ from herdteam.teamview import TeamView
 
 LINK = 3  # Chebyshev distance linking two cows of one cluster
 LOOKAHEAD = 5  # cells of path followed for the drive direction
-BEHIND = 2.0  # cells between the drive line and the last cow
+BEHIND = 1.0  # cells between the drive line and the last cow
 SPACING = 3.0  # between the line's points (a line of 3k-2 cells)
 
 

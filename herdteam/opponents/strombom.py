@@ -10,7 +10,7 @@ P_d = GCM + r_a sqrt(N) unit(GCM - goal), at least one cell behind the last cow 
 close enough for it to notice (cows notice agents within four cells, the paper's sheep
 within r_s = 65, so the formula alone would stand the dog out of reach); else
 *collect*: go to P_c = A_f + r_a unit(A_f - GCM), A_f the cow farthest from the GCM, which
-pushes it back to the flock. The goal is a few cells down the corral field from the GCM
+pushes it back to the flock (cows already in the corral are never collected). The goal is a few cells down the corral field from the GCM
 (the way into the corral round fences). Within 3 r_a of a cow a shepherd slows down (it
 moves on two steps of three). Flankers drive from points turned 40 degrees to either side.
 """
@@ -24,6 +24,7 @@ import numpy as np
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.protocol.messages import Direction
 from herdteam.tactics.assignment import HerdGroups
+from herdteam.tactics.corral import Corral
 from herdteam.tactics.formation import detour, free_slot, reach_along
 from herdteam.tactics.geometry import clamp_point, rotate, unit
 from herdteam.tactics.herd import cluster_labels
@@ -35,7 +36,7 @@ LINK = 3
 R_A = 2.0  # sheep-sheep repulsion range of the paper (cells here)
 #: How far a cow notices an agent (the 9x9 square round it): the paper's r_s is 65 sheep
 #: lengths, so there the dog is always noticed; here P_d must come within this range.
-R_S = 3.0
+R_S = 2.5
 FLANK = 40.0  # degrees off the drive direction for the second and third shepherd
 SLOW_PERIOD = 3  # near cows a shepherd skips one step in this many
 
@@ -45,11 +46,18 @@ def shepherds_for(cows: int) -> int:
     return 0 if cows <= 0 else 1 + (cows >= 8) + (cows >= 16)
 
 
-def strombom_point(h: KnownHerd, r_a: float = R_A) -> tuple[Point, bool]:
-    """The lead shepherd's target and whether it is driving (else collecting)."""
+def strombom_point(
+    h: KnownHerd, home: Corral | None = None, r_a: float = R_A
+) -> tuple[Point, bool]:
+    """The lead shepherd's target and whether it is driving (else collecting). Cows
+    already in ``home`` (the corral) are never collected: they are where they should be."""
     n = h.size
     rel = h.positions.astype(np.float64) - np.asarray(h.gcm)
     dist = np.hypot(rel[:, 0], rel[:, 1])
+    if home is not None:
+        xs, ys = h.positions[:, 0], h.positions[:, 1]
+        inside = (xs >= home.x0) & (xs <= home.x1) & (ys >= home.y0) & (ys <= home.y1)
+        dist = np.where(inside, -1.0, dist)
     far = int(np.argmax(dist))
     if float(dist[far]) <= r_a * n ** (2.0 / 3.0):
         return drive_point(h, 0.0, r_a), True
@@ -98,7 +106,7 @@ class StrombomPolicy(RuleTeam):
         for g, h in staffed:
             for rank, a in enumerate(g.members):
                 if rank == 0:
-                    point, _ = strombom_point(h)
+                    point, _ = strombom_point(h, self.corral)
                 else:
                     point = drive_point(h, FLANK if rank % 2 else -FLANK)
                 point = free_slot(
