@@ -2,8 +2,9 @@
 
 Plays each opponent on the 2008 contest map (configs/map2008.toml, massim2011 rules,
 fog as configured) for ``--steps`` steps against ``--against`` from both corrals, times
-every ``act`` call (perf_counter, the policy alone: the team view update is not in it)
-and prints median / p99 / max per opponent, with the machine and its load.
+every ``act`` call (wall clock and the thread's CPU time, the policy alone: the team view
+update is not in it) and prints median / p99 / max per opponent, with the machine and its
+load (on a loaded machine the wall-clock tail includes waiting for a core).
 Target: p99 <= 5 ms.
 
     .venv/bin/python scripts/bench_opponents.py [--steps 700] [--seed 1] [--against baseline]
@@ -43,14 +44,16 @@ class Timed:
         self.inner = inner
         self.name = inner.name
         self.seconds: list[float] = []
+        self.cpu_seconds: list[float] = []
 
     def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
         self.inner.start(sim, agents, rng)
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         out = self.inner.act(view, perceptions)
         self.seconds.append(time.perf_counter() - t)
+        self.cpu_seconds.append(time.thread_time() - c)
         return out
 
     def end(self, score: int | None) -> None:
@@ -74,9 +77,11 @@ def main() -> None:
         play_inprocess(cfg, [timed, make_policy(args.against)], seeds=[args.seed, 1000])
         play_inprocess(cfg, [make_policy(args.against), timed], seeds=[1000, args.seed])
         ms = np.array(timed.seconds) * 1e3
+        cpu = np.array(timed.cpu_seconds) * 1e3
         print(
             f"{name:10s} act() n={len(ms):5d}  median {np.median(ms):6.3f} ms  "
-            f"p99 {np.percentile(ms, 99):6.3f} ms  max {ms.max():6.2f} ms"
+            f"p99 {np.percentile(ms, 99):6.3f} ms  max {ms.max():6.2f} ms  "
+            f"(CPU time: median {np.median(cpu):6.3f} ms, p99 {np.percentile(cpu, 99):6.3f} ms)"
         )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

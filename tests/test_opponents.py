@@ -91,20 +91,8 @@ def _two_teams(
 def _generated(seed: int, placement: CorralPlacement) -> WorldConfig:
     spec = RandomMapSpec(40, 40, 25, 60, (6, 6), 8, 8, placement)
     gen = generate_map(spec, np.random.default_rng(seed))
-    teams = tuple(
-        TeamConfig(n, default_accounts(n, 6), s)
-        for n, s in zip(("a", "b"), gen.starts, strict=True)
-    )
-    return WorldConfig(
-        width=40,
-        height=40,
-        obstacles=gen.obstacles,
-        corrals=gen.corrals,
-        teams=teams,
-        cows=gen.cows,
-        steps=120,
-        seed=seed,
-    )
+    starts = (gen.starts[0], gen.starts[1])
+    return _two_teams(40, 40, gen.corrals, starts, gen.cows, gen.obstacles, 120, seed=seed)
 
 
 DEGENERATE: dict[str, Callable[[], WorldConfig]] = {

@@ -22,6 +22,7 @@ from herdteam.tactics.formation import (
 )
 from herdteam.tactics.herd import seeded_clusters
 from herdteam.tactics.navigation import Walker
+from tests.test_teamview import percept
 
 
 def test_seeded_clusters_grow_from_the_cow_nearest_the_mean_and_stop_at_the_cap() -> None:
@@ -96,17 +97,7 @@ def test_corral_depth_grows_from_the_open_side_of_a_fenced_corral() -> None:
 
 
 def _perception(pos: tuple[int, int], cells: list[tuple[int, int, int]]) -> Perception:
-    return Perception.build(
-        step=0,
-        request_id="1",
-        deadline=0,
-        posx=pos[0],
-        posy=pos[1],
-        score=0,
-        xs=[c[0] for c in cells],
-        ys=[c[1] for c in cells],
-        contents=[c[2] for c in cells],
-    )
+    return percept(0, pos, cells)
 
 
 def test_enemy_corral_is_the_mirror_until_seen_elsewhere() -> None:

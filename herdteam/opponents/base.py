@@ -20,6 +20,7 @@ from herdteam.tactics.corral import Corral, CorralDepth, CorralField
 from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
 from herdteam.tactics.formation import herd_radius
 from herdteam.tactics.geometry import Vec, unit
+from herdteam.tactics.herd import cluster_labels
 from herdteam.tactics.navigation import IntGrid, Walker
 from herdteam.tactics.occupancy import TeamStep
 from herdteam.teamview import TeamView
@@ -161,6 +162,31 @@ class RuleTeam:
         return KnownHerd(
             tuple(ids), positions, gcm, radius, dist, lambda p: herd_goal(field, p, steps)
         )
+
+    def component_herds(
+        self, view: TeamView, field: IntGrid, link: int, lookahead: int
+    ) -> list[KnownHerd]:
+        """The known cows' connected components (Chebyshev distance <= ``link``) as herds
+        whose goal is ``lookahead`` cells down the corral field, in label order."""
+        ids, pos = self.known_cows(view)
+        if not len(pos):
+            return []
+        labels = cluster_labels(pos, link)
+        herds = []
+        for lab in np.unique(labels).tolist():
+            idx = np.flatnonzero(labels == lab)
+            herds.append(self.make_herd([ids[i] for i in idx.tolist()], pos[idx], field, lookahead))
+        return herds
+
+    def explore_rest(
+        self, view: TeamView, now: TeamStep, targets: dict[str, Target], claimed: Sequence[Point]
+    ) -> dict[str, Target]:
+        """Every agent without a target explores (:meth:`explore_target`)."""
+        taken: list[Point] = []
+        for a in now.names:
+            if a not in targets:
+                targets[a] = self.explore_target(view, a, now.positions[a], claimed, taken)
+        return targets
 
     def explore_target(
         self,

@@ -22,7 +22,6 @@ from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.tactics.assignment import HerdGroups
 from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots
 from herdteam.tactics.geometry import clamp_point, perpendicular
-from herdteam.tactics.herd import cluster_labels
 from herdteam.tactics.navigation import IntGrid
 from herdteam.tactics.occupancy import TeamStep
 from herdteam.teamview import TeamView
@@ -64,14 +63,8 @@ class BrainbugPolicy(RuleTeam):
         self.groups: HerdGroups[KnownHerd] = HerdGroups()
 
     def clusters(self, view: TeamView, field: IntGrid) -> list[KnownHerd]:
-        ids, pos = self.known_cows(view)
-        if not len(pos):
-            return []
-        labels = cluster_labels(pos, LINK)
-        herds = []
-        for lab in np.unique(labels).tolist():
-            idx = np.flatnonzero(labels == lab)
-            herds.append(self.make_herd([ids[i] for i in idx.tolist()], pos[idx], field, LOOKAHEAD))
+        """The clusters, nearest the corral (by path) first."""
+        herds = self.component_herds(view, field, LINK, LOOKAHEAD)
         herds.sort(key=lambda h: (h.distance, -h.size, h.gcm))
         return herds
 
@@ -96,9 +89,4 @@ class BrainbugPolicy(RuleTeam):
             herds, now.positions, lambda h: shepherds_for(h.size), now.step
         )
         targets = self.drive([(g.members, h) for g, h in staffed], now, view.obstacles)
-        claimed: list[Point] = [h.gcm for _, h in staffed]
-        taken: list[Point] = []
-        for a in now.names:
-            if a not in targets:
-                targets[a] = self.explore_target(view, a, now.positions[a], claimed, taken)
-        return targets
+        return self.explore_rest(view, now, targets, [h.gcm for _, h in staffed])

@@ -84,12 +84,7 @@ class RaiderPolicy(BrainbugPolicy):
         for a in self.blockers:
             if a in pos:
                 targets[a] = park
-        claimed: list[Point] = [h.gcm for _, h in staffed]
-        taken: list[Point] = []
-        for a in now.names:
-            if a not in targets:
-                targets[a] = self.explore_target(view, a, pos[a], claimed, taken)
-        return targets
+        return self.explore_rest(view, now, targets, [h.gcm for _, h in staffed])
 
     # --- the opponent's corral ---------------------------------------------------------
 

@@ -2,17 +2,19 @@
 
 Flocks are the connected components (Chebyshev distance <= 3) of the remembered cows,
 ranked by size over path length to the corral. Every flock gets a shepherd (the nearest
-free agent), big flocks a second and third (``FLANKERS``); agents left over explore.
+free agent), flocks of 8 and 16 cows a second and a third; agents left over explore.
 
 The flock's lead shepherd follows the heuristic with r_a = 2 (peer-teams.md): if every
 cow lies within f_N = r_a N^(2/3) of the flock's centre (GCM), *drive*: go to
-P_d = GCM + r_a sqrt(N) unit(GCM - goal), at least one cell behind the last cow and
-close enough for it to notice (cows notice agents within four cells, the paper's sheep
-within r_s = 65, so the formula alone would stand the dog out of reach); else
-*collect*: go to P_c = A_f + r_a unit(A_f - GCM), A_f the cow farthest from the GCM, which
-pushes it back to the flock (cows already in the corral are never collected). The goal is a few cells down the corral field from the GCM
-(the way into the corral round fences). Within 3 r_a of a cow a shepherd slows down (it
-moves on two steps of three). Flankers drive from points turned 40 degrees to either side.
+P_d = GCM + r_a sqrt(N) unit(GCM - goal), at least one cell behind the last cow and at
+most ``R_S`` - 1 (the paper's sheep notice the dog within r_s = 65; cows here notice an
+agent within four cells, and a herd pushed from farther than a cell or two off only packs
+tighter, so the formula alone would stand the dog out of reach); else *collect*: go to
+P_c = A_f + r_a unit(A_f - GCM), A_f the cow farthest from the GCM, which pushes it back to
+the flock (cows already in the corral are never collected). The goal is a few cells down
+the corral field from the GCM (the way into the corral round fences). Within 3 r_a of a
+cow a shepherd slows down (it moves on two steps of three). The second and third
+shepherd drive from points turned 40 degrees to either side.
 """
 
 from __future__ import annotations
@@ -27,15 +29,16 @@ from herdteam.tactics.assignment import HerdGroups
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.formation import detour, free_slot, reach_along
 from herdteam.tactics.geometry import clamp_point, rotate, unit
-from herdteam.tactics.herd import cluster_labels
 from herdteam.tactics.navigation import IntGrid
 from herdteam.tactics.occupancy import TeamStep
 from herdteam.teamview import TeamView
 
 LINK = 3
+LOOKAHEAD = 6  # cells of the corral field followed for the goal
 R_A = 2.0  # sheep-sheep repulsion range of the paper (cells here)
-#: How far a cow notices an agent (the 9x9 square round it): the paper's r_s is 65 sheep
-#: lengths, so there the dog is always noticed; here P_d must come within this range.
+#: The drive point is at most R_S - 1 cells behind the last cow. A cow notices an agent
+#: within four cells (the paper's sheep within r_s = 65), but measured on the 2008 map and
+#: generated maps a shepherd 1.5 cells off herds best (3 cells off: half the cows).
 R_S = 2.5
 FLANK = 40.0  # degrees off the drive direction for the second and third shepherd
 SLOW_PERIOD = 3  # near cows a shepherd skips one step in this many
@@ -85,14 +88,8 @@ class StrombomPolicy(RuleTeam):
         self.groups: HerdGroups[KnownHerd] = HerdGroups()
 
     def flocks(self, view: TeamView, field: IntGrid) -> list[KnownHerd]:
-        ids, pos = self.known_cows(view)
-        if not len(pos):
-            return []
-        labels = cluster_labels(pos, LINK)
-        out = []
-        for lab in np.unique(labels).tolist():
-            idx = np.flatnonzero(labels == lab)
-            out.append(self.make_herd([ids[i] for i in idx.tolist()], pos[idx], field, 6))
+        """The flocks, biggest for their way to the corral first."""
+        out = self.component_herds(view, field, LINK, LOOKAHEAD)
         out.sort(key=lambda h: (-h.size / (h.distance + 20.0), h.gcm))
         return out
 
@@ -115,12 +112,7 @@ class StrombomPolicy(RuleTeam):
                 targets[a] = self.slow_near_cows(
                     view, pos[a], h, detour(pos[a], h.gcm, h.radius, point)
                 )
-        claimed: list[Point] = [h.gcm for _, h in staffed]
-        taken: list[Point] = []
-        for a in now.names:
-            if a not in targets:
-                targets[a] = self.explore_target(view, a, pos[a], claimed, taken)
-        return targets
+        return self.explore_rest(view, now, targets, [h.gcm for _, h in staffed])
 
     def slow_near_cows(
         self, view: TeamView, pos: tuple[int, int], h: KnownHerd, target: Point

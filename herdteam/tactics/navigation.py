@@ -31,6 +31,20 @@ def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool])
     return [m for m in MOVES if not is_blocked(x + m.dx, y + m.dy)]
 
 
+def closest_move(
+    moves: list[Direction], pos: tuple[int, int], goal: tuple[float, float]
+) -> tuple[Direction, float]:
+    """The move (of a non-empty list) ending nearest ``goal`` (ties: the first), and that
+    distance."""
+    x, y = pos
+    best, best_d = moves[0], math.inf
+    for m in moves:
+        d = math.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
+        if d < best_d:
+            best, best_d = m, d
+    return best, best_d
+
+
 def greedy_step(
     pos: tuple[int, int],
     goal: tuple[float, float],
@@ -49,11 +63,7 @@ def greedy_step(
     moves = feasible_moves(pos, is_blocked)
     if not moves:
         return Direction.SKIP
-    best, best_d = moves[0], math.inf
-    for m in moves:
-        dist = math.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
-        if dist < best_d:
-            best, best_d = m, dist
+    best, best_d = closest_move(moves, pos, goal)
     if best_d >= here:
         return moves[int(rng.integers(len(moves)))]
     return best
@@ -182,14 +192,10 @@ class Walker:
         here = math.hypot(target[0] - x, target[1] - y)
         if here < 0.75:
             return Direction.SKIP
-        moves = [m for m in MOVES if not blocked(x + m.dx, y + m.dy)]
+        moves = feasible_moves(pos, blocked)
         if not moves:
             return Direction.SKIP
-        best, best_d = moves[0], math.inf
-        for m in moves:
-            d = math.hypot(target[0] - x - m.dx, target[1] - y - m.dy)
-            if d < best_d:
-                best, best_d = m, d
+        best, best_d = closest_move(moves, pos, target)
         if self.whole_map and here >= 2.0:
             detour = self.follow_far(name, pos, target, blocked)
             if detour is not None:
