@@ -8,7 +8,7 @@ load (on a loaded machine the wall-clock tail includes waiting for a core).
 Target: p99 <= 5 ms.
 
     .venv/bin/python scripts/bench_opponents.py [--steps 700] [--seed 1] [--against baseline]
-        [--policy formation --policy raider ...]
+        [--policy formation --policy raider ...] [--doc]
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
 
+from _docs import replace_block  # noqa: E402
 from _machine import machine  # noqa: E402
 
 from fake_massim.tomlconfig import load_config  # noqa: E402
@@ -66,12 +67,19 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--against", default="baseline")
     ap.add_argument("--policy", action="append", help="opponent name (default: all)")
+    ap.add_argument("--doc", action="store_true", help="write the figures to docs/opponents.md")
     args = ap.parse_args()
     cfg = load_config(ROOT / "configs" / "map2008.toml").with_changes(
         steps=args.steps, seed=args.seed
     )
-    print(f"machine: {machine()}; load average before: {os.getloadavg()[0]:.2f}")
-    print(f"{cfg.name}, {args.steps} steps, against {args.against}, both corrals, seed {args.seed}")
+    lines = [
+        f"{cfg.name}, {args.steps} steps, against {args.against}, both corrals, "
+        f"seed {args.seed}; {machine()}; load average before: {os.getloadavg()[0]:.2f}",
+        "",
+        "| team | act() calls | median | p99 | max | CPU median | CPU p99 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    print(lines[0])
     for name in args.policy or list(OPPONENTS):
         timed = Timed(make_policy(name))
         play_inprocess(cfg, [timed, make_policy(args.against)], seeds=[args.seed, 1000])
@@ -83,7 +91,17 @@ def main() -> None:
             f"p99 {np.percentile(ms, 99):6.3f} ms  max {ms.max():6.2f} ms  "
             f"(CPU time: median {np.median(cpu):6.3f} ms, p99 {np.percentile(cpu, 99):6.3f} ms)"
         )
-    print(f"load average after: {os.getloadavg()[0]:.2f}")
+        lines.append(
+            f"| {name} | {len(ms)} | {np.median(ms):.2f} ms | {np.percentile(ms, 99):.2f} ms | "
+            f"{ms.max():.2f} ms | {np.median(cpu):.2f} ms | {np.percentile(cpu, 99):.2f} ms |"
+        )
+    after = f"load average after: {os.getloadavg()[0]:.2f}"
+    print(after)
+    lines += ["", after + ". Wall clock unless marked CPU (the thread's CPU time).", ""]
+    if args.doc:
+        doc = ROOT / "docs" / "opponents.md"
+        text = replace_block(doc.read_text(encoding="utf-8"), "bench", "\n".join(lines), str(doc))
+        doc.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

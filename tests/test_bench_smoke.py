@@ -80,3 +80,16 @@ def test_world_perceptions_encode_canonically(config: object) -> None:
             fast = codec._fast_request_action(raw)
             assert fast is not None and fast.perception == p, (world.step_index, i)
         world.step([ALL_DIRECTIONS[k] for k in rng.integers(0, 9, n)])
+
+
+def test_bench_opponents_prints_act_times() -> None:
+    out = _script("scripts/bench_opponents.py", "--steps", "10", "--policy", "formation")
+    assert re.search(r"formation +act\(\) n= +20 +median +[\d.]+ ms +p99 +[\d.]+ ms", out), out
+    assert "CPU time" in out and "load average" in out
+
+
+def test_opponents_league_prints_a_table(tmp_path: Path) -> None:
+    argv = ["scripts/opponents_league.py", "--seeds", "1", "--steps", "10", "--no-doc"]
+    out = _script(*argv, "--policy", "raider", "--against", "random", "--out", str(tmp_path))
+    assert re.search(r"\| raider \| random \| \*\*both\*\* \| 2 \| \d-\d-\d \|", out), out
+    assert (tmp_path / "league.json").exists()
