@@ -191,9 +191,10 @@ def _mean_cows(name: str, side: str) -> float:
     return sum(got) / len(got)
 
 
-#: Measured (docs/opponents.md, seeds 1-2 of the league): each opponent herds 18-32 cows
-#: a game against random movers from either corral, random movers 0-8. The bar is set
-#: well below that: at least 12 cows, and 8 more than random movers.
+#: Measured (the league's games of seeds 1-2, docs/opponents.md), mean cows per corral:
+#: south-west formation 27, strombom 24.5, brainbug 22.5, raider 19; north-east 35, 38,
+#: 26, 26.5; random movers 0 and 9. The bar is well below: at least 12 cows, and 8 more
+#: than random movers from the same corral.
 MIN_COWS = 12.0
 MARGIN = 8.0
 

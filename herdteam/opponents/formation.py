@@ -4,17 +4,18 @@
   nearest the mean of the cows not yet clustered, grown transitively by distance < 3,
   capped at 15 cows (:func:`~herdteam.tactics.herd.seeded_clusters`). Herds are worked
   biggest-and-nearest first (size over corral-path length).
-- **Groups.** A herd gets a group of herders sized by the herd (``GROUP_SIZE``); a group
-  follows its herd from step to step by the cows they share, recruits the nearest free
-  agents when its herd grows and lets the farthest go when it shrinks, and dissolves when
-  its cows are all in the corral or lost.
+- **Groups.** A herd gets a group of herders sized by the herd (``GROUP_SIZE``: one, two
+  from 8 cows; Jason's bigger formations herded fewer cows here, docs/opponents.md); a
+  group follows its herd from step to step by the cows they share, recruits the nearest
+  free agents when its herd grows and lets the farthest go when it shrinks, and dissolves
+  when its cows are all home or lost.
 - **Formation.** From the herd's mean a path is followed down the corral field for
   max(4, radius + 1) cells; the formation's base point lies behind the herd, opposite that
   direction, just beyond its last cow; slots are spaced by 3 across, each pair one cell
   further back (one in the middle, pairs to the flanks); slots go to agents greedily by
   path length, and an agent on the wrong side circles round the herd to its slot. When
-  the herd has not moved for a while the formation turns by an angle (alternating sides,
-  wider each time) until it moves again.
+  the herd has not moved for a while with its herders in position, the formation turns
+  by an angle (alternating sides, wider each time) until it moves again.
 - **Explorers.** Agents without a group explore in pairs, one map strip per pair: the
   explorer heads for the least recently seen block of its strip (or a remembered cow
   nobody works), its partner keeps about twice the perception distance off to the side.
