@@ -192,8 +192,8 @@ def _mean_cows(name: str, side: str) -> float:
 
 
 #: Measured (the league's games of seeds 1-2, docs/opponents.md), mean cows per corral:
-#: south-west formation 27, strombom 24.5, brainbug 22.5, raider 19; north-east 35, 38,
-#: 26, 26.5; random movers 0 and 9. The bar is well below: at least 12 cows, and 8 more
+#: south-west formation 25, strombom 25.5, brainbug 28.5, raider 22.5; north-east 32.5,
+#: 25, 28, 25; random movers 0 and 9. The bar is well below: at least 12 cows, and 8 more
 #: than random movers from the same corral.
 MIN_COWS = 12.0
 MARGIN = 8.0
