@@ -67,7 +67,9 @@ class RaiderPolicy(BrainbugPolicy):
         if self.enemy.update(now.perceptions):
             self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
             self.skip_corral = self.enemy.rect
-        efield = self.enemy_field.field(view.obstacles, view.step)
+        # One full-map field a step: not the opponent's when ours was just recomputed.
+        own_fresh = self.corral_field.refreshed_at == view.step
+        efield = self.enemy_field.field(view.obstacles, view.step, refresh=not own_fresh)
         pos = now.positions
         herds = self.clusters(view, field)
         targets: dict[str, Target] = {}

@@ -358,9 +358,16 @@ class CorralField:
         self._obstacles = -1
         self._step = -(10**9)
 
-    def field(self, obstacles: BoolGrid, step: int) -> IntGrid:
+    @property
+    def refreshed_at(self) -> int:
+        """The step of the last recomputation."""
+        return self._step
+
+    def field(self, obstacles: BoolGrid, step: int, refresh: bool = True) -> IntGrid:
+        """The field; with ``refresh`` False it is only computed if there is none yet (a
+        caller keeping two fields recomputes one a step, to bound a step's time)."""
         n_obst = int(obstacles.sum())
-        due = step - self._step >= FIELD_REFRESH
+        due = refresh and step - self._step >= FIELD_REFRESH
         if self._field is None or (n_obst != self._obstacles and due):
             field = multi_source_field(~obstacles, self._sources)
             if (field == UNREACHED).any():
