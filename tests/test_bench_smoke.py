@@ -93,3 +93,14 @@ def test_opponents_league_prints_a_table(tmp_path: Path) -> None:
     out = _script(*argv, "--policy", "raider", "--against", "random", "--out", str(tmp_path))
     assert re.search(r"\| raider \| random \| \*\*both\*\* \| 2 \| \d-\d-\d \|", out), out
     assert (tmp_path / "league.json").exists()
+
+
+def test_bench_env_prints_rates() -> None:
+    pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
+    out = _script("scripts/bench_env.py", "--steps", "30", "--repeats", "1", "--opponents",
+                  "none,random")
+    assert out.startswith("machine: ")
+    for name in ("none", "random"):
+        found = re.search(rf"opponent {name} +30 steps x 1: median \d+ env steps/s wall-clock "
+                          r".* \d+ per CPU-second .*load average", out)
+        assert found is not None, out
