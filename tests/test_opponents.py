@@ -220,6 +220,17 @@ def test_match_takes_opponents_by_name(capsys: pytest.CaptureFixture[str]) -> No
     assert main([*argv, "--policy", "formation", "--opponent", "raider"]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["steps"] == 15 and len(out["score"]) == 2
-    with pytest.raises(SystemExit):  # argparse's choices: the registry's names
-        main([*argv, "--policy", "formation", "--opponent", "nobody"])
-    assert "'strombom'" in capsys.readouterr().err
+    assert main([*argv, "--policy", "formation", "--opponent", "nobody"]) == 1
+    err = capsys.readouterr().err
+    assert "unknown policy 'nobody'" in err and "strombom" in err  # the registry's names
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_policy_check_passes_over_longer_games(name: str) -> None:
+    """``check_policy`` (legal actions, determinism, several simulations with one policy
+    object, slow decisions answered by the core) over 120 steps, long enough for herds to
+    be worked and the corral field to be refreshed."""
+    from herdteam.testing import check_policy
+
+    done = check_policy(name, steps=120, simulations=2)
+    assert done.policy == name and done.actions >= 2 * 2 * 120 * 6
