@@ -1,14 +1,17 @@
 """The opponents' league: each rule-based opponent against random movers and the baseline.
 
 Every pairing is played on the 2008 contest map (configs/map2008.toml: massim2011 rules,
-fog as configured), ``--steps`` steps, seeds 1..``--seeds``, from both corrals (the
-south-west one, team 0, and the north-east one), in process (``play_inprocess``). The
-world's seed and both teams' policy seeds are the game's seed. Prints the table, writes
-``--out``/league.json and, unless ``--no-doc``, the ``league`` and ``league-run`` blocks of
-docs/opponents.md.
+fog as configured) or ``--config`` (a world TOML; a generated map is drawn anew from each
+seed), ``--steps`` steps, seeds 1..``--seeds``, from both corrals (team 0's, the
+south-west one on these maps, and team 1's, the north-east one), in process
+(``play_inprocess``). The world's seed and both teams' policy seeds are the game's seed.
+Prints the table, writes ``--out``/league.json and, unless ``--no-doc``, the ``league`` and
+``league-run`` blocks of docs/opponents.md (``league-NAME`` and ``league-NAME-run`` for a
+``--config`` other than the 2008 map, NAME its file's stem).
 
     .venv/bin/python scripts/opponents_league.py [--seeds 6] [--steps 700] [--jobs 2]
-        [--policy formation ...] [--against random --against baseline] [--out DIR]
+        [--config configs/contest70.toml] [--policy formation ...]
+        [--against random --against baseline] [--out DIR]
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ class Game:
     side: str
     seed: int
     steps: int
+    config: str = str(MAP)
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,11 +60,15 @@ class Outcome:
 
 def play(game: Game, sink: Sink) -> Outcome:
     """One game; the policy plays from ``game.side``'s corral."""
-    from fake_massim.tomlconfig import load_config
+    from fake_massim.tomlconfig import parse_config
     from herdteam.drivers.inprocess import play_inprocess
     from herdteam.policies import make_policy
+    from herdteam.typedconfig import load_toml
 
-    cfg = load_config(MAP).with_changes(steps=game.steps, seed=game.seed)
+    path = Path(game.config)
+    data = load_toml(path)
+    data.update(seed=game.seed, steps=game.steps, simulations=1)
+    cfg = parse_config(data, path.parent, include_optional=True)
     ours, theirs = make_policy(game.policy), make_policy(game.against)
     teams = [ours, theirs] if game.side == "SW" else [theirs, ours]
     result = play_inprocess(cfg, teams, seeds=[game.seed, game.seed], keep_actions=True)
@@ -109,13 +117,17 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--policy", action="append")
     ap.add_argument("--against", action="append")
-    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "opponents-league")
+    ap.add_argument("--config", type=Path, default=MAP)
+    ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--no-doc", action="store_true")
     args = ap.parse_args()
     policies = args.policy or list(POLICIES)
     against = args.against or list(AGAINST)
+    config = args.config.resolve()
+    stem = "" if config == MAP.resolve() else f"-{config.stem}"
+    out = args.out or ROOT / "runs" / f"opponents-league{stem}"
     games = [
-        Game(p, a, side, seed, args.steps)
+        Game(p, a, side, seed, args.steps, str(config))
         for p in policies
         for a in against
         for side in SIDES
@@ -129,20 +141,22 @@ def main() -> None:
     wall = time.monotonic() - started
     body = table(results, policies, against)
     print(body)
+    where = "the 2008 map" if not stem else f"{config.stem} maps (a new map per seed)"
     run = (
-        f"{len(games)} games of {args.steps} steps on the 2008 map (fake_massim, massim2011 "
-        f"rules, configs/map2008.toml), seeds 1-{args.seeds} per pairing and corral, in "
+        f"{len(games)} games of {args.steps} steps on {where} (fake_massim, "
+        f"{config.relative_to(ROOT) if config.is_relative_to(ROOT) else config}), "
+        f"seeds 1-{args.seeds} per pairing and corral, in "
         f"process, {args.jobs} worker(s): {wall:.0f} s wall; load average "
         f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after; {machine()}.\n"
     )
     print(run)
-    args.out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     rows = [{**asdict(g), **asdict(o)} for g, o in results.items()]
-    (args.out / "league.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
+    (out / "league.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     if not args.no_doc:
         text = DOC.read_text(encoding="utf-8")
-        text = replace_block(text, "league", body, str(DOC))
-        text = replace_block(text, "league-run", run, str(DOC))
+        text = replace_block(text, f"league{stem}", body, str(DOC))
+        text = replace_block(text, f"league{stem}-run", run, str(DOC))
         DOC.write_text(text, encoding="utf-8")
 
 
