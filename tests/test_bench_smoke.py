@@ -82,6 +82,19 @@ def test_world_perceptions_encode_canonically(config: object) -> None:
         world.step([ALL_DIRECTIONS[k] for k in rng.integers(0, 9, n)])
 
 
+def test_bench_opponents_prints_act_times() -> None:
+    out = _script("scripts/bench_opponents.py", "--steps", "10", "--policy", "formation")
+    assert re.search(r"formation +act\(\) n= +20 +median +[\d.]+ ms +p99 +[\d.]+ ms", out), out
+    assert "CPU time" in out and "load average" in out
+
+
+def test_opponents_league_prints_a_table(tmp_path: Path) -> None:
+    argv = ["scripts/opponents_league.py", "--seeds", "1", "--steps", "10", "--no-doc"]
+    out = _script(*argv, "--policy", "raider", "--against", "random", "--out", str(tmp_path))
+    assert re.search(r"\| raider \| random \| \*\*both\*\* \| 2 \| \d-\d-\d \|", out), out
+    assert (tmp_path / "league.json").exists()
+
+
 def test_bench_env_prints_rates() -> None:
     pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
     out = _script("scripts/bench_env.py", "--steps", "30", "--repeats", "1", "--opponents",
