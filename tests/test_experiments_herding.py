@@ -13,6 +13,7 @@ import pytest
 
 from herdteam.experiments import herding
 from herdteam.experiments.compare import compare
+from herdteam.experiments.executor import LocalExecutor
 from herdteam.experiments.herding import Condition, Job, aggregate, run_all, write_results
 from herdteam.experiments.metrics import (
     convergence_step,
@@ -70,7 +71,7 @@ def test_condition_keys_round_trip() -> None:
 def _run(out: Path, jobs: int, steps: int = 300) -> list[Job]:
     conds = [Condition(1, 2, True), Condition(1, 2, False)]
     job_list = [Job(c, s, steps) for c in conds for s in (0, 1)]
-    run_all(job_list, out, jobs)
+    run_all(job_list, out, LocalExecutor(jobs))
     write_results(out, aggregate(out, conds, [0, 1], steps))
     return job_list
 

@@ -11,6 +11,7 @@ import pytest
 from herdteam.cli import main
 from herdteam.cli.tournament import play_tcp_game
 from herdteam.errors import ConfigError
+from herdteam.experiments.executor import LocalExecutor
 from herdteam.experiments.jobs import Sink
 from herdteam.experiments.tournament.league import (
     game_file,
@@ -74,7 +75,8 @@ def _games(files: Path, steps: int = STEPS, seeds: int = SEEDS) -> list[Game]:
 
 def _league(files: Path, out: Path, workers: int = 1) -> dict[str, Any]:
     policies, maps, games = _setup(files)
-    run = run_league(games, out, play_inprocess_game, workers=workers, show_progress=False)
+    run = run_league(games, out, play_inprocess_game, executor=LocalExecutor(workers),
+                     show_progress=False)
     return tally_league(policies, maps, games, run.records)
 
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
 from pathlib import Path
 
+from herdteam.cli.executor import add_executor_arguments
 from herdteam.learning.config import add_cli_arguments, cli_table
 from herdteam.policies import POLICIES
 
@@ -137,6 +137,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 
 
 def _cmd_herding(args: argparse.Namespace) -> int:
+    from herdteam.cli.executor import executor_spec
+    from herdteam.experiments.executor import open_executor
     from herdteam.experiments.herding import (
         FIG14,
         TABLE3,
@@ -164,16 +166,17 @@ def _cmd_herding(args: argparse.Namespace) -> int:
     jobs = [
         Job(c, seed, args.steps, args.scoring, args.variant) for seed in seeds for c in conditions
     ]
+    spec = executor_spec(args)  # before any file is written: a bad option fails fast
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    n = args.jobs or os.cpu_count() or 1
 
     def refresh(_job: Job | None = None) -> None:
         write_results(
             out, aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant)
         )
 
-    run_all(jobs, out, min(n, len(jobs)), on_done=refresh)
+    with open_executor(spec, len(jobs)) as executor:
+        run_all(jobs, out, executor, on_done=refresh)
     refresh()
     path = out / "results.json"
     print(f"{len(jobs)} games in {out}; results in {path}")
@@ -266,7 +269,7 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "gamma 0.9); tuned: the package defaults (own-herd credit, shaping, "
         "gamma 0.95; docs/learning.md)",
     )
-    h.add_argument("--jobs", type=int, default=None, help="processes (default: the cores)")
+    add_executor_arguments(h, jobs_help="processes (default: the cores)")
     h.add_argument("--out", required=True, help="results folder (resumable)")
     h.set_defaults(func=_cmd_herding)
     c = kinds.add_parser("compare", help="Table 3, jumpstart and transfer rate (Eq. 6)")

@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from herdteam.cli.executor import add_executor_arguments, executor_spec
+from herdteam.experiments.executor import open_executor
 from herdteam.experiments.goalsearch.configfile import load_config
 from herdteam.experiments.goalsearch.methods import Method
 from herdteam.experiments.goalsearch.runner import RunSpec, run_experiment
@@ -33,7 +35,7 @@ def add_goal_search_parser(experiment_subparsers: Any) -> argparse.ArgumentParse
     )
     p.add_argument("--episodes", type=int, default=500)
     p.add_argument("--trials", type=int, default=40)
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    add_executor_arguments(p, jobs_help="worker processes (default 1)")
     p.add_argument("--seed", type=int, default=2024, help="base seed (trial k uses [seed, k])")
     p.add_argument(
         "--config",
@@ -58,12 +60,14 @@ def _methods(names: list[str] | None) -> list[Method]:
 
 
 def _run_goal_search(args: argparse.Namespace) -> int:
-    if args.episodes < 1 or args.trials < 1 or args.jobs < 1:
+    if args.episodes < 1 or args.trials < 1 or (args.jobs is not None and args.jobs < 1):
         print("error: --episodes, --trials and --jobs must be >= 1", file=sys.stderr)
         return 2
+    where = executor_spec(args, local_jobs=1)
     cfg = load_config(*args.config)
-    for m in _methods(args.method):
-        spec = RunSpec(m, args.episodes, args.trials, args.seed, cfg)
-        path = run_experiment(spec, args.out, jobs=args.jobs, progress=not args.no_progress)
-        print(path)
+    with open_executor(where, args.trials) as executor:
+        for m in _methods(args.method):
+            spec = RunSpec(m, args.episodes, args.trials, args.seed, cfg)
+            path = run_experiment(spec, args.out, executor, progress=not args.no_progress)
+            print(path)
     return 0

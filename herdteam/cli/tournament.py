@@ -12,12 +12,13 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
 import tempfile
 import time
 from pathlib import Path
 
+from herdteam.cli.executor import add_executor_arguments, executor_spec
 from herdteam.errors import ConfigError, HerdteamError
+from herdteam.experiments.executor import open_executor
 from herdteam.experiments.jobs import Sink
 from herdteam.experiments.tournament.play import GameRecord, Witness, game_record, write_page
 from herdteam.experiments.tournament.spec import DEFAULT_STEPS, Driver, Game
@@ -74,13 +75,13 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         raise ConfigError(f"--first-seed {args.first_seed}: seeds are >= 0")
     if args.steps < 1:
         raise ConfigError(f"--steps {args.steps}: a game needs at least one step")
-    if args.jobs is not None and args.jobs < 1:
-        raise ConfigError(f"--jobs {args.jobs}: at least one")
+    where = executor_spec(args)
     policies = league_policies(args.policy)
     maps = league_maps(args.config, args.steps)
     driver = Driver.TCP if args.tcp else Driver.INPROCESS
     out = Path(args.out)
-    view = Path(args.view) if args.view else None
+    # absolute: the games write their pages themselves, in a worker's folder
+    view = Path(args.view).resolve() if args.view else None
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     games = league_games(policies, maps, seeds, args.steps, driver, view)
     play = play_tcp_game if args.tcp else play_inprocess_game
@@ -88,8 +89,8 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise HerdteamError(f"--out {out}: cannot create ({exc.strerror})") from None
-    workers = args.jobs or os.cpu_count() or 1
-    run = run_league(games, out, play, workers=min(workers, len(games)))
+    with open_executor(where, len(games)) as executor:
+        run = run_league(games, out, play, executor=executor)
     league = tally_league(policies, maps, games, run.records)
     markdown = league_markdown(league)
     json_path, md_path = write_league(out, league, markdown)
@@ -132,7 +133,7 @@ def add_tournament_parser(sub: argparse._SubParsersAction[argparse.ArgumentParse
         help="a map (world config: a bundled name such as map2008, a TOML or a MASSIM XML "
         "file; a random-map TOML draws a new map per seed); repeatable; default map2008",
     )
-    p.add_argument("--jobs", type=int, default=None, help="processes (default: the cores)")
+    add_executor_arguments(p, jobs_help="processes (default: the cores)")
     p.add_argument(
         "--tcp", action="store_true", help="play every game over loopback TCP (bundled server)"
     )

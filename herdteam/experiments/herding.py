@@ -6,7 +6,7 @@ learning team as live play (``herdteam.learning``) through
 :func:`~herdteam.drivers.inprocess.play_inprocess`. Each finished job writes
 ``DIR/<condition>/seed<k>.csv`` (step, success in percent) and ``seed<k>.json`` (its
 metrics and settings) atomically, so an interrupted run resumes where it stopped and the
-results do not depend on ``--jobs``.
+results do not depend on ``--jobs`` or ``--executor``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.errors import ConfigError, ResultsError
-from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
+from herdteam.experiments.executor import SERIAL, Executor
+from herdteam.experiments.jobs import JobProgress, Sink
 from herdteam.experiments.metrics import curve_metrics, estimate
 from herdteam.files import atomic_write
 
@@ -230,10 +231,10 @@ def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.flo
 def run_all(
     jobs: Sequence[Job],
     out: Path,
-    n_workers: int,
+    executor: Executor = SERIAL,
     on_done: Callable[[Job], None] | None = None,
 ) -> None:
-    """Run the jobs not done yet, ``n_workers`` processes at a time.
+    """Run the jobs not done yet on ``executor`` (local processes or a Ray cluster).
 
     ``on_done(job)`` is called after each job's files are written (the CLI refreshes
     results.json there, so an interrupted run still has up-to-date results).
@@ -248,7 +249,7 @@ def run_all(
         if on_done is not None:
             on_done(job)
 
-    run_jobs(todo, run_job, done, progress, workers=n_workers)
+    executor.run(todo, run_job, done, progress)
 
 
 # --- aggregation ---------------------------------------------------------------------

@@ -1,11 +1,13 @@
-"""One job runner and one progress bar for the experiments (herding, goal search).
+"""Local job running and the one progress bar of every sweep (herding, goal search, league).
 
 :func:`run_jobs` runs jobs in this process or in ``workers`` spawned processes (spawn: no
 fork of a threaded parent) and hands each result to ``on_done`` in the parent, in the
 order they finish, so the caller writes each job's files as soon as it is done and an
 interrupted run resumes from what was written. A job reports progress in units (steps,
 trials) through the sink it gets; :class:`JobProgress` shows units done of units planned,
-jobs done, the rate and the ETA on one status line (:mod:`herdteam.progress`).
+jobs done, the rate and the ETA on one status line (:mod:`herdteam.progress`). The
+runners do not call :func:`run_jobs` themselves: they get an executor
+(:mod:`herdteam.experiments.executor`), local processes or a Ray cluster.
 """
 
 from __future__ import annotations
@@ -114,19 +116,35 @@ def _run_in_processes(
     ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
     manager = ctx.Manager()
     sink: Any = manager.Queue()
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx)
     try:
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-            pending: dict[Future[R], J] = {pool.submit(work, job, sink): job for job in jobs}
-            while pending:
-                finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                _drain(sink, progress)
-                for fut in finished:
-                    job = pending.pop(fut)
-                    on_done(job, fut.result())
-                    progress.job_done()
+        pending: dict[Future[R], J] = {pool.submit(work, job, sink): job for job in jobs}
+        while pending:
+            finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             _drain(sink, progress)
+            for fut in finished:
+                job = pending.pop(fut)
+                on_done(job, fut.result())
+                progress.job_done()
+        _drain(sink, progress)
+        pool.shutdown()
+    except BaseException:
+        _stop_pool(pool)  # Ctrl-C or a failed job: the jobs still running are abandoned
+        raise
     finally:
         manager.shutdown()
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now: a SIGINT sent to this process alone (not to its process
+    group, as a terminal's Ctrl-C is) would otherwise wait for every running job."""
+    # ProcessPoolExecutor has no public way to end its workers before Python 3.14
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
 
 
 def _drain(sink: Any, progress: JobProgress) -> None:

@@ -9,8 +9,8 @@ Layout of an output directory::
 A trial file is reused when present and written with the same method, episodes, base
 seed and digest of the config sections the method reads (``Method.config_sections``);
 anything else is recomputed. So an interrupted run continues where it stopped, and
-``--jobs`` changes nothing in the numbers (a trial's seed depends on the base seed and
-its index only).
+``--jobs`` and ``--executor`` change nothing in the numbers (a trial's seed depends on
+the base seed and its index only).
 """
 
 from __future__ import annotations
@@ -25,9 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from herdteam.experiments.executor import SERIAL, Executor
 from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.methods import Method, run_method_trial
-from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
+from herdteam.experiments.jobs import JobProgress, Sink
 from herdteam.files import atomic_write
 
 MARKER = "goalsearch.json"
@@ -90,7 +91,9 @@ def _compute(job: tuple[RunSpec, int], progress: Sink) -> list[list[int]]:
     return steps
 
 
-def run_experiment(spec: RunSpec, out: Path, jobs: int = 1, progress: bool = True) -> Path:
+def run_experiment(
+    spec: RunSpec, out: Path, executor: Executor = SERIAL, progress: bool = True
+) -> Path:
     """Run (or resume) every trial of ``spec`` into ``out``; returns the CSV path."""
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / MARKER, {"kind": KIND, "format": 1})
@@ -116,7 +119,7 @@ def run_experiment(spec: RunSpec, out: Path, jobs: int = 1, progress: bool = Tru
         label=f"goal-search {spec.method.value} ",
         enabled=progress,
     )
-    run_jobs([(spec, t) for t in missing], _compute, done, bar, workers=jobs)
+    executor.run([(spec, t) for t in missing], _compute, done, bar)
     return write_summary(out, spec, [runs[t] for t in range(spec.trials)])
 
 

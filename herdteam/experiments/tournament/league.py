@@ -4,8 +4,8 @@ Each finished game is written at once to ``OUT/games/<map>/<a>-vs-<b>/seed<k>-<f
 (atomically); a rerun reuses every game whose file holds the same settings (policies and
 their options, the map file's digest, seeds, steps, driver) and plays only the rest. The
 league is tallied from the game files alone, in the games' fixed order, so it does not
-depend on ``--jobs``, on the order the games finished in, or on how often the run was
-interrupted.
+depend on ``--jobs`` or ``--executor``, on the order the games finished in, or on how
+often the run was interrupted.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from herdteam.errors import HerdteamError
-from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
+from herdteam.experiments.executor import SERIAL, Executor
+from herdteam.experiments.jobs import JobProgress, Sink
 from herdteam.experiments.tournament.play import GameRecord
 from herdteam.experiments.tournament.spec import Game, MapSpec, PolicySpec
 from herdteam.files import atomic_write
@@ -72,10 +73,10 @@ def run_league(
     out: Path,
     play: Play,
     *,
-    workers: int = 1,
+    executor: Executor = SERIAL,
     show_progress: bool = True,
 ) -> LeagueRun:
-    """Play the games not finished yet (``workers`` processes), then read them all."""
+    """Play the games not finished yet on ``executor``, then read them all."""
     todo = [g for g in games if load_record(out, g) is None]
     if todo:
         progress = JobProgress(
@@ -85,7 +86,7 @@ def run_league(
             label="league ",
             enabled=show_progress,
         )
-        run_jobs(todo, play, lambda g, r: save_record(out, g, r), progress, workers=workers)
+        executor.run(todo, play, lambda g, r: save_record(out, g, r), progress)
     records = []
     for game in games:
         record = load_record(out, game)

@@ -156,7 +156,7 @@ def write_page(game: Game, world_log: Path) -> None:
 
 def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord:
     """Play one league game through the team cores' in-process driver (a job of
-    :func:`herdteam.experiments.jobs.run_jobs`)."""
+    :class:`herdteam.experiments.executor.Executor`)."""
     from herdteam.drivers.inprocess import play_inprocess
 
     config = game.world()

@@ -1,0 +1,153 @@
+"""The experiment executor: its options, Ctrl-C on local processes, Ray without Ray.
+
+The Ray runs themselves (same JSON from ``--jobs 1``, ``--jobs 2`` and a local Ray
+instance) are in tests/test_executor_ray.py.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from herdteam.cli import main
+from herdteam.errors import ConfigError
+from herdteam.experiments.executor import (
+    INSTALL_RAY,
+    ExecutorKind,
+    ExecutorSpec,
+    LocalExecutor,
+    open_executor,
+)
+
+TIMING = {"seconds", "steps_per_second", "steps_per_second_median", "game_seconds"}
+
+
+def strip_timing(value: Any) -> Any:
+    """A result without the fields that measure time (they differ run to run)."""
+    if isinstance(value, dict):
+        return {k: strip_timing(v) for k, v in value.items() if k not in TIMING}
+    if isinstance(value, list):
+        return [strip_timing(v) for v in value]
+    return value
+
+
+def results_tree(out: Path) -> dict[str, Any]:
+    """Every file a sweep wrote under ``out``: JSON parsed (timing left out), the rest as
+    text."""
+    tree: dict[str, Any] = {}
+    for path in sorted(p for p in out.rglob("*") if p.is_file()):
+        key = path.relative_to(out).as_posix()
+        text = path.read_text(encoding="utf-8")
+        tree[key] = strip_timing(json.loads(text)) if path.suffix == ".json" else text
+    return tree
+
+
+def herding_argv(out: Path, *extra: str, steps: int = 200, seeds: int = 2) -> list[str]:
+    return [
+        "experiment", "herding", "--scenario", "1", "--state-space", "2",
+        "--steps", str(steps), "--seeds", str(seeds), "--out", str(out), *extra,
+    ]
+
+
+def test_spec_rejects_bad_combinations() -> None:
+    with pytest.raises(ConfigError, match="only with --executor ray"):
+        ExecutorSpec(ExecutorKind.LOCAL, 2, "127.0.0.1:6379")
+    with pytest.raises(ConfigError, match="at least one"):
+        ExecutorSpec(ExecutorKind.RAY, 0)
+    with pytest.raises(ConfigError, match="empty"):
+        ExecutorSpec(ExecutorKind.RAY, None, " ")
+    assert ExecutorSpec(ExecutorKind.LOCAL, None).local_workers(3) == min(3, os.cpu_count() or 1)
+    assert ExecutorSpec(ExecutorKind.LOCAL, 8).local_workers(3) == 3
+    with open_executor(ExecutorSpec(ExecutorKind.LOCAL, 4), 2) as executor:
+        assert executor == LocalExecutor(2)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--address", "127.0.0.1:6379"],
+        ["--jobs", "0"],
+    ],
+)
+def test_cli_option_errors_are_one_line(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    assert main(herding_argv(out, *argv)) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("herdteam: error: --")
+    assert not out.exists()  # nothing was written for a bad command
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["experiment", "herding", "--steps", "10", "--seeds", "1"],
+        ["experiment", "goal-search", "--episodes", "1", "--trials", "1", "--no-progress"],
+        ["tournament", "--policy", "random", "--policy", "baseline", "--seeds", "1"],
+    ],
+)
+def test_ray_missing_says_how_to_install(
+    command: list[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` fails as when not installed
+    monkeypatch.delitem(sys.modules, "herdteam.experiments.rayexec", raising=False)
+    assert main([*command, "--out", str(tmp_path / "out"), "--executor", "ray"]) == 1
+    err = capsys.readouterr().err
+    assert err == f"herdteam: error: {INSTALL_RAY}\n"
+    assert "pip install 'herdteam[cluster]'" in err
+
+
+def wait_for(predicate: Any, timeout: float, proc: subprocess.Popen[str]) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if proc.poll() is not None:
+            raise AssertionError(f"the sweep ended early: {proc.communicate()}")
+        if time.monotonic() > deadline:
+            proc.kill()
+            raise AssertionError("the sweep finished no job in time")
+        time.sleep(0.05)
+
+
+def interrupt_and_resume(tmp_path: Path, *executor: str) -> None:
+    """Ctrl-C (SIGINT to the command alone) after the first finished job: exit 130 with
+    one line, the finished jobs kept as they were, and a rerun plays only the rest and
+    gives what an uninterrupted run gives."""
+    out = tmp_path / "out"
+    argv = herding_argv(out, *executor, steps=400, seeds=3)
+    cmd = [sys.executable, "-m", "herdteam.cli", *argv]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    wait_for(lambda: any(out.rglob("seed*.json")), 240, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1] == "herdteam: interrupted"
+    kept = {p: p.read_bytes() for p in out.rglob("seed*.json")}
+    assert 1 <= len(kept) < 6, "the interrupt came too late to test anything"
+    stamps = {p: p.stat().st_mtime_ns for p in kept}
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert rerun.returncode == 0, rerun.stderr
+    assert {p: p.stat().st_mtime_ns for p in kept} == stamps  # not played again
+    assert len(list(out.rglob("seed*.json"))) == 6
+    whole = tmp_path / "whole"
+    assert main(herding_argv(whole, "--jobs", "1", steps=400, seeds=3)) == 0
+    assert results_tree(out) == results_tree(whole)
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_local_processes_keeps_finished_jobs(tmp_path: Path) -> None:
+    interrupt_and_resume(tmp_path, "--jobs", "2")
