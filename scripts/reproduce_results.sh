@@ -7,6 +7,8 @@
 # the two extra ones of Fig. 14), and the goal-search comparison (scripts/run_goalsearch.sh).
 # Both runs are resumable: run the script again after an interruption and it goes on.
 # On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
+# HERDTEAM_SWEEP holds executor options for every sweep, e.g. to run them on a Ray
+# cluster: HERDTEAM_SWEEP="--executor ray --address HEAD:6379" (README, "Sweeps on a cluster").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SEEDS="${1:-10}"
@@ -14,18 +16,19 @@ STEPS="${2:-50000}"
 OUT="runs/table3"
 BIN=.venv/bin
 export HERDTEAM_PROGRESS=1
+read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 
 # Table 3's eight conditions and Fig. 14's two without heuristics, seed by seed
 "$BIN/herdteam" experiment herding --preset table3 --steps "$STEPS" --seeds "$SEEDS" \
-    --out "$OUT"
+    --out "$OUT" "${SWEEP[@]}"
 "$BIN/herdteam" experiment compare "$OUT"
 "$BIN/herdteam" plot "$OUT"
 # The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
 "$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
-    --steps "$STEPS" --seeds 3 --out runs/tuned
+    --steps "$STEPS" --seeds 3 --out runs/tuned "${SWEEP[@]}"
 # Table 3 under the protocol documents' scoring (a cow entering the corral scores, leaves)
 "$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 \
-    --steps "$STEPS" --seeds 2 --out runs/protocol2008
+    --steps "$STEPS" --seeds 2 --out runs/protocol2008 "${SWEEP[@]}"
 
 # The cooperative goal search (Tables 4-6, Figs 16-18)
 if [ -x scripts/run_goalsearch.sh ]; then

@@ -4,16 +4,19 @@
 # and the finished trials are kept. The tables are written to OUT/goalsearch-tables.md
 # (copied by hand into docs/goalsearch.md).
 # Usage: scripts/run_goalsearch.sh [OUT_DIR] [TRIALS] [JOBS]
+# JOBS: worker processes (default 1); HERDTEAM_SWEEP: executor options, as in
+# scripts/reproduce_results.sh (with --executor ray, leave JOBS out: the cluster's CPUs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-runs/goalsearch}
 TRIALS=${2:-40}
-JOBS=${3:-1}
+JOBS=${3:-}
 PY=${PYTHON:-.venv/bin/python}
+read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 for method in proposed proposed-faithful independent ref2; do
   "$PY" -m herdteam.cli experiment goal-search --method "$method" \
-    --episodes 500 --trials "$TRIALS" --jobs "$JOBS" --out "$OUT" \
-    --config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml
+    --episodes 500 --trials "$TRIALS" ${JOBS:+--jobs "$JOBS"} --out "$OUT" \
+    --config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml "${SWEEP[@]}"
 done
 "$PY" -m herdteam.cli plot "$OUT"
 mkdir -p docs/figures

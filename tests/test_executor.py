@@ -67,7 +67,7 @@ def test_spec_rejects_bad_combinations() -> None:
     assert ExecutorSpec(ExecutorKind.LOCAL, None).local_workers(3) == min(3, os.cpu_count() or 1)
     assert ExecutorSpec(ExecutorKind.LOCAL, 8).local_workers(3) == 3
     with open_executor(ExecutorSpec(ExecutorKind.LOCAL, 4), 2) as executor:
-        assert executor == LocalExecutor(2)
+        assert isinstance(executor, LocalExecutor) and executor.workers == 2
 
 
 @pytest.mark.parametrize(

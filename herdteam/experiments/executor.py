@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
 from herdteam.errors import ConfigError
-from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
+from herdteam.experiments.jobs import JobProgress, Sink, WorkerPool, run_jobs
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -49,11 +49,13 @@ class Executor(Protocol):
         ...
 
 
-@dataclass(frozen=True, slots=True)
 class LocalExecutor:
-    """This process (``workers`` 1) or ``workers`` spawned processes."""
+    """This process (``workers`` 1) or ``workers`` spawned processes; with a ``pool``
+    (:func:`open_executor` opens one) the same processes serve every sweep of a command."""
 
-    workers: int = 1
+    def __init__(self, workers: int = 1, pool: WorkerPool | None = None) -> None:
+        self.workers = pool.workers if pool is not None else workers
+        self.pool = pool
 
     def run(
         self,
@@ -62,7 +64,7 @@ class LocalExecutor:
         on_done: Callable[[J, R], None],
         progress: JobProgress,
     ) -> None:
-        run_jobs(jobs, work, on_done, progress, workers=self.workers)
+        run_jobs(jobs, work, on_done, progress, workers=self.workers, pool=self.pool)
 
 
 #: One job at a time in this process: the runners' default when called as a library.
@@ -109,7 +111,8 @@ def is_loopback(address: str) -> bool:
 def open_executor(spec: ExecutorSpec, n_jobs: int) -> Iterator[Executor]:
     """The executor ``spec`` asks for, for a command of at most ``n_jobs`` jobs."""
     if spec.kind is ExecutorKind.LOCAL:
-        yield LocalExecutor(spec.local_workers(n_jobs))
+        with WorkerPool(spec.local_workers(n_jobs)) as pool:
+            yield LocalExecutor(pool=pool)
         return
     if spec.address is None or is_loopback(spec.address):
         # A local instance, or a cluster on this machine's loopback, stays on loopback:

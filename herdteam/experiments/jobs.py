@@ -80,6 +80,37 @@ class JobProgress:
             self.line.close()
 
 
+class WorkerPool:
+    """Worker processes and their progress queue, kept across several :func:`run_jobs`
+    calls (a goal search's methods, a trainer's rounds: starting processes costs about a
+    second each time). ``workers`` 1: no processes, the jobs run in this process."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.executor: ProcessPoolExecutor | None = None
+        self.sink: Any = None
+        self._manager: Any = None
+
+    def __enter__(self) -> WorkerPool:
+        if self.workers > 1:
+            import multiprocessing
+
+            ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+            self._manager = ctx.Manager()
+            self.sink = self._manager.Queue()
+            self.executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.executor is not None:
+            if exc[0] is None:
+                self.executor.shutdown(cancel_futures=True)
+            else:  # Ctrl-C or a failed job: the jobs still running are abandoned
+                _stop_pool(self.executor)
+        if self._manager is not None:
+            self._manager.shutdown()
+
+
 def run_jobs(
     jobs: Sequence[J],
     work: Callable[[J, Sink], R],
@@ -87,38 +118,40 @@ def run_jobs(
     progress: JobProgress,
     *,
     workers: int = 1,
+    pool: WorkerPool | None = None,
 ) -> None:
     """Run ``work(job, sink)`` for every job; ``on_done(job, result)`` in this process.
 
     ``work`` must be a module-level function (it is pickled for the worker processes).
+    ``pool``: processes to use (its size counts, not ``workers``); else new ones.
     """
     try:
-        if workers <= 1 or len(jobs) <= 1:
+        if pool is not None and pool.executor is not None and len(jobs) > 1:
+            _run_in(pool.executor, pool.sink, jobs, work, on_done, progress)
+            return
+        if pool is not None or workers <= 1 or len(jobs) <= 1:
             for job in jobs:
                 result = work(job, progress)
                 on_done(job, result)
                 progress.job_done()
             return
-        _run_in_processes(jobs, work, on_done, progress, workers)
+        with WorkerPool(min(workers, len(jobs))) as fresh:
+            assert fresh.executor is not None
+            _run_in(fresh.executor, fresh.sink, jobs, work, on_done, progress)
     finally:
         progress.close()
 
 
-def _run_in_processes(
+def _run_in(
+    pool: ProcessPoolExecutor,
+    sink: Any,
     jobs: Sequence[J],
     work: Callable[[J, Sink], R],
     on_done: Callable[[J, R], None],
     progress: JobProgress,
-    workers: int,
 ) -> None:
-    import multiprocessing
-
-    ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-    manager = ctx.Manager()
-    sink: Any = manager.Queue()
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx)
+    pending: dict[Future[R], J] = {pool.submit(work, job, sink): job for job in jobs}
     try:
-        pending: dict[Future[R], J] = {pool.submit(work, job, sink): job for job in jobs}
         while pending:
             finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             _drain(sink, progress)
@@ -127,12 +160,9 @@ def _run_in_processes(
                 on_done(job, fut.result())
                 progress.job_done()
         _drain(sink, progress)
-        pool.shutdown()
     except BaseException:
-        _stop_pool(pool)  # Ctrl-C or a failed job: the jobs still running are abandoned
+        _stop_pool(pool)  # now, not when the pool is closed: a shared pool stays open
         raise
-    finally:
-        manager.shutdown()
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
