@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 
 from herdteam.cli import main
+from herdteam.errors import ConfigError
 from herdteam.experiments.executor import (
     Executor,
     ExecutorKind,
@@ -75,6 +76,21 @@ def test_jobs_run_on_ray_workers(ray_address: str) -> None:
     assert sorted(done) == list(range(6))
     assert os.getpid() not in done.values()  # not run in this process
     assert progress.done == sum(range(6)) and progress.jobs_done == 6  # through the actor
+
+
+def fails(job: int, sink: Sink) -> None:
+    if job == 3:
+        raise ConfigError(f"job {job}: bad input")
+    raise ValueError(f"job {job}: a bug")
+
+
+def test_a_jobs_error_comes_back_as_raised_locally(ray_address: str) -> None:
+    spec = ExecutorSpec(ExecutorKind.RAY, None, ray_address)
+    with open_executor(spec, 1) as executor:
+        with pytest.raises(ConfigError, match=r"^job 3: bad input$"):  # one line, as locally
+            executor.run([3], fails, lambda j, r: None, JobProgress(1, 0, 1, enabled=False))
+        with pytest.raises(ValueError, match="job 4: a bug"):  # a bug keeps its traceback
+            executor.run([4], fails, lambda j, r: None, JobProgress(1, 0, 1, enabled=False))
 
 
 def test_herding_same_files_everywhere(ray_address: str, tmp_path: Path) -> None:

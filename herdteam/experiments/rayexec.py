@@ -114,20 +114,20 @@ class RayExecutor:
         try:
             if jobs:
                 self._check_nodes()
-                self._run(jobs, work, on_done, progress)
+                tally = _Tally.remote()  # type: ignore[attr-defined]
+                try:
+                    task = ray.remote(num_cpus=1)(work)
+                    self._drive(task, _TallySink(tally), jobs, on_done, progress)
+                finally:
+                    ray.kill(tally)
         finally:
             progress.close()
 
-    def _run(
-        self,
-        jobs: Sequence[J],
-        work: Callable[[J, Sink], R],
-        on_done: Callable[[J, R], None],
+    def _drive(
+        self, task: Any, sink: _TallySink, jobs: Sequence[J], on_done: Callable[[J, R], None],
         progress: JobProgress,
     ) -> None:
-        task = ray.remote(num_cpus=1)(work)
-        tally = _Tally.remote()  # type: ignore[attr-defined]
-        sink = _TallySink(tally)
+        """Submit the jobs (at most ``self.jobs`` in flight), hand back each result."""
         waiting = iter(jobs)  # submitted in the sweep's order (seed-major for herding)
         pending: dict[Any, J] = {}
 
@@ -140,17 +140,16 @@ class RayExecutor:
             submit()
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=POLL_SECONDS)
-                progress.put(ray.get(tally.take.remote()))
+                progress.put(ray.get(sink.tally.take.remote()))
                 for ref in ready:
                     job = pending.pop(ref)
                     on_done(job, _result(ref))
                     progress.job_done()
                 submit()
-            progress.put(ray.get(tally.take.remote()))
+            progress.put(ray.get(sink.tally.take.remote()))
         finally:
             for ref in pending:  # Ctrl-C or a failed job: stop the jobs still running
                 ray.cancel(ref, force=True)
-            ray.kill(tally)
 
     def _check_nodes(self) -> None:
         """Every node that takes jobs runs this process's code and numpy (once)."""
