@@ -161,7 +161,7 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     space = state_space_for(d, a, config.width, config.height)
     return {
         "settings": job.settings(),
-        "commit": _commit(),
+        "commit": None,  # filled in where the files are written (a node may have no git)
         "metrics": asdict(metrics),
         "state_space_size": int(space.size),
         "cows": len(config.cows),
@@ -172,7 +172,8 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
 
 
 def _commit() -> str | None:
-    """The code version a job ran with (recorded, not part of its settings)."""
+    """The code version of this checkout (recorded with each job, not part of its
+    settings; the executor checks that every node runs the same code)."""
     import subprocess
 
     try:
@@ -243,9 +244,10 @@ def run_all(
     if not todo:
         return
     progress = JobProgress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
+    commit = _commit()
 
     def done(job: Job, summary: dict[str, Any]) -> None:
-        save_job(out, job, summary)
+        save_job(out, job, {**summary, "commit": commit})
         if on_done is not None:
             on_done(job)
 
