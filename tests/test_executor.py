@@ -27,6 +27,7 @@ from herdteam.experiments.executor import (
     open_executor,
 )
 
+LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
 TIMING = {"seconds", "steps_per_second", "steps_per_second_median", "game_seconds"}
 
 
@@ -103,10 +104,14 @@ def test_ray_missing_says_how_to_install(
 ) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` fails as when not installed
     monkeypatch.delitem(sys.modules, "herdteam.experiments.rayexec", raising=False)
+    for key in LOOPBACK_ENV:
+        monkeypatch.delenv(key, raising=False)
     assert main([*command, "--out", str(tmp_path / "out"), "--executor", "ray"]) == 1
     err = capsys.readouterr().err
     assert err == f"herdteam: error: {INSTALL_RAY}\n"
     assert "pip install 'herdteam[cluster]'" in err
+    # set before Ray would be imported: a private instance stays on loopback, reports nothing
+    assert {k: os.environ.get(k) for k in LOOPBACK_ENV} == LOOPBACK_ENV
 
 
 def wait_for(predicate: Any, timeout: float, proc: subprocess.Popen[str]) -> None:

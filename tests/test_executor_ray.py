@@ -29,11 +29,15 @@ from herdteam.experiments.executor import (
     open_executor,
 )
 from herdteam.experiments.jobs import JobProgress, Sink
-from tests.test_executor import herding_argv, interrupt_and_resume, results_tree, strip_timing
+from tests.test_executor import (
+    LOOPBACK_ENV,
+    herding_argv,
+    interrupt_and_resume,
+    results_tree,
+    strip_timing,
+)
 
 pytestmark = pytest.mark.slow
-
-LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
 
 
 @pytest.fixture(scope="module")
