@@ -6,7 +6,7 @@ learning team as live play (``herdteam.learning``) through
 :func:`~herdteam.drivers.inprocess.play_inprocess`. Each finished job writes
 ``DIR/<condition>/seed<k>.csv`` (step, success in percent) and ``seed<k>.json`` (its
 metrics and settings) atomically, so an interrupted run resumes where it stopped and the
-results do not depend on ``--jobs``.
+results do not depend on ``--jobs`` or ``--executor``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.errors import ConfigError, ResultsError
-from herdteam.experiments.jobs import JobProgress, Sink, run_jobs
+from herdteam.experiments.executor import SERIAL, Executor
+from herdteam.experiments.jobs import JobProgress, Sink
 from herdteam.experiments.metrics import curve_metrics, estimate
 from herdteam.files import atomic_write
 
@@ -160,7 +161,7 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     space = state_space_for(d, a, config.width, config.height)
     return {
         "settings": job.settings(),
-        "commit": _commit(),
+        "commit": None,  # filled in where the files are written (a node may have no git)
         "metrics": asdict(metrics),
         "state_space_size": int(space.size),
         "cows": len(config.cows),
@@ -171,7 +172,8 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
 
 
 def _commit() -> str | None:
-    """The code version a job ran with (recorded, not part of its settings)."""
+    """The code version of this checkout (recorded with each job, not part of its
+    settings; the executor checks that every node runs the same code)."""
     import subprocess
 
     try:
@@ -230,10 +232,10 @@ def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.flo
 def run_all(
     jobs: Sequence[Job],
     out: Path,
-    n_workers: int,
+    executor: Executor = SERIAL,
     on_done: Callable[[Job], None] | None = None,
 ) -> None:
-    """Run the jobs not done yet, ``n_workers`` processes at a time.
+    """Run the jobs not done yet on ``executor`` (local processes or a Ray cluster).
 
     ``on_done(job)`` is called after each job's files are written (the CLI refreshes
     results.json there, so an interrupted run still has up-to-date results).
@@ -242,13 +244,14 @@ def run_all(
     if not todo:
         return
     progress = JobProgress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
+    commit = _commit()
 
     def done(job: Job, summary: dict[str, Any]) -> None:
-        save_job(out, job, summary)
+        save_job(out, job, {**summary, "commit": commit})
         if on_done is not None:
             on_done(job)
 
-    run_jobs(todo, run_job, done, progress, workers=n_workers)
+    executor.run(todo, run_job, done, progress)
 
 
 # --- aggregation ---------------------------------------------------------------------
