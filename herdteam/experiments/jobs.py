@@ -1,11 +1,13 @@
-"""One job runner and one progress bar for the experiments (herding, goal search).
+"""Local job running and the one progress bar of every sweep (herding, goal search, league).
 
 :func:`run_jobs` runs jobs in this process or in ``workers`` spawned processes (spawn: no
 fork of a threaded parent) and hands each result to ``on_done`` in the parent, in the
 order they finish, so the caller writes each job's files as soon as it is done and an
 interrupted run resumes from what was written. A job reports progress in units (steps,
 trials) through the sink it gets; :class:`JobProgress` shows units done of units planned,
-jobs done, the rate and the ETA on one status line (:mod:`herdteam.progress`).
+jobs done, the rate and the ETA on one status line (:mod:`herdteam.progress`). The
+runners do not call :func:`run_jobs` themselves: they get an executor
+(:mod:`herdteam.experiments.executor`), local processes or a Ray cluster.
 """
 
 from __future__ import annotations
@@ -80,7 +82,8 @@ class JobProgress:
 
 class WorkerPool:
     """Worker processes and their progress queue, kept across several :func:`run_jobs`
-    calls (a trainer's rounds: starting processes costs about a second each time)."""
+    calls (a goal search's methods, a trainer's rounds: starting processes costs about a
+    second each time). ``workers`` 1: no processes, the jobs run in this process."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -100,7 +103,10 @@ class WorkerPool:
 
     def __exit__(self, *exc: object) -> None:
         if self.executor is not None:
-            self.executor.shutdown(cancel_futures=True)
+            if exc[0] is None:
+                self.executor.shutdown(cancel_futures=True)
+            else:  # Ctrl-C or a failed job: the jobs still running are abandoned
+                _stop_pool(self.executor)
         if self._manager is not None:
             self._manager.shutdown()
 
@@ -145,14 +151,30 @@ def _run_in(
     progress: JobProgress,
 ) -> None:
     pending: dict[Future[R], J] = {pool.submit(work, job, sink): job for job in jobs}
-    while pending:
-        finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+    try:
+        while pending:
+            finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            _drain(sink, progress)
+            for fut in finished:
+                job = pending.pop(fut)
+                on_done(job, fut.result())
+                progress.job_done()
         _drain(sink, progress)
-        for fut in finished:
-            job = pending.pop(fut)
-            on_done(job, fut.result())
-            progress.job_done()
-    _drain(sink, progress)
+    except BaseException:
+        _stop_pool(pool)  # now, not when the pool is closed: a shared pool stays open
+        raise
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now: a SIGINT sent to this process alone (not to its process
+    group, as a terminal's Ctrl-C is) would otherwise wait for every running job."""
+    # ProcessPoolExecutor has no public way to end its workers before Python 3.14
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
 
 
 def _drain(sink: Any, progress: JobProgress) -> None:

@@ -1,4 +1,5 @@
-"""Small movement helpers: feasible moves, greedy steps, a vectorised BFS distance field.
+"""Small movement helpers: feasible moves, greedy steps, a vectorised BFS distance field,
+following a field downhill, and :class:`Walker` (greedy with a BFS fallback) for agents.
 
 Agents move one cell a step; a move into an obstacle, off the grid or into an occupied
 cell fails (it becomes a skip), so every helper here filters those out first.
@@ -19,12 +20,29 @@ IntGrid = npt.NDArray[np.int32]
 
 #: Unreached cells of a distance field.
 UNREACHED = np.iinfo(np.int32).max
+STUCK_STEPS = 6  # steps a walker keeps BFS-stepping after greedy got stuck
+BFS_MARGIN = 8  # cells round the agent and its target in a walker's BFS box
+_OFFSETS = tuple((m.dx, m.dy) for m in MOVES)
 
 
 def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool]) -> list[Direction]:
     """The eight moves whose destination ``is_blocked`` says is enterable."""
     x, y = pos
     return [m for m in MOVES if not is_blocked(x + m.dx, y + m.dy)]
+
+
+def closest_move(
+    moves: list[Direction], pos: tuple[int, int], goal: tuple[float, float]
+) -> tuple[Direction, float]:
+    """The move (of a non-empty list) ending nearest ``goal`` (ties: the first), and that
+    distance."""
+    x, y = pos
+    best, best_d = moves[0], math.inf
+    for m in moves:
+        d = math.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
+        if d < best_d:
+            best, best_d = m, d
+    return best, best_d
 
 
 def greedy_step(
@@ -45,11 +63,7 @@ def greedy_step(
     moves = feasible_moves(pos, is_blocked)
     if not moves:
         return Direction.SKIP
-    best, best_d = moves[0], math.inf
-    for m in moves:
-        dist = math.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
-        if dist < best_d:
-            best, best_d = m, dist
+    best, best_d = closest_move(moves, pos, goal)
     if best_d >= here:
         return moves[int(rng.integers(len(moves)))]
     return best
@@ -122,3 +136,145 @@ def step_down(
 def random_direction(rng: np.random.Generator) -> Direction:
     """RandomAction() of Algorithm 2: one of the nine actions, uniformly."""
     return ALL_DIRECTIONS[int(rng.integers(len(ALL_DIRECTIONS)))]
+
+
+def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, int]:
+    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells (off-grid
+    neighbours count as the edge cell they clip to; ties: the first in ``MOVES`` order)."""
+    w, h = field.shape
+    x, y = start
+    for _ in range(steps):
+        here = int(field[x, y])
+        if here == 0:
+            break
+        best, bx, by = here, x, y
+        for dx, dy in _OFFSETS:
+            nx = min(max(x + dx, 0), w - 1)
+            ny = min(max(y + dy, 0), h - 1)
+            v = int(field[nx, ny])
+            if v < best:
+                best, bx, by = v, nx, ny
+        if best >= here:
+            break
+        x, y = bx, by
+    return x, y
+
+
+class Walker:
+    """Moves agents towards targets: greedy while that makes progress, else a BFS step on
+    the known map (a box round the agent and its target), for a few steps once greedy got
+    stuck against an obstacle. ``no_go`` cells (e.g. the own corral's inside) are never
+    entered by the BFS. One walker per team; it remembers per agent when it got stuck.
+
+    With ``whole_map``, when the box holds no way to the target (a long detour round a
+    wall), the BFS runs over the whole known map once per agent and target cell and is
+    reused while the target stays on that cell.
+    """
+
+    def __init__(self, no_go: BoolGrid, whole_map: bool = False) -> None:
+        self.no_go = no_go
+        self.whole_map = whole_map
+        self._stuck: dict[str, int] = {}
+        self._far: dict[str, tuple[tuple[int, int], int, IntGrid]] = {}
+
+    def step(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        obstacles: BoolGrid,
+        now: int,
+        blocked: Callable[[int, int], bool],
+        rng: np.random.Generator,
+    ) -> Direction:
+        """The move of agent ``name`` at step ``now`` (SKIP when on the target)."""
+        x, y = pos
+        here = math.hypot(target[0] - x, target[1] - y)
+        if here < 0.75:
+            return Direction.SKIP
+        moves = feasible_moves(pos, blocked)
+        if not moves:
+            return Direction.SKIP
+        best, best_d = closest_move(moves, pos, target)
+        if self.whole_map and here >= 2.0:
+            detour = self.follow_far(name, pos, target, blocked)
+            if detour is not None:
+                return detour
+        stuck = self._stuck.get(name, -(10**9))
+        if best_d < here - 0.2 and now - stuck > STUCK_STEPS:
+            return best
+        if here < 2.0:
+            return best if best_d < here else Direction.SKIP
+        bfs = self.bfs_step(pos, target, obstacles, blocked)
+        if bfs is None and self.whole_map:
+            bfs = self.far_step(name, pos, target, obstacles, blocked)
+        if bfs is not None:
+            if best_d >= here - 0.2:
+                self._stuck[name] = now
+            return bfs
+        if best_d < here:
+            return best
+        return moves[int(rng.integers(len(moves)))]
+
+    def bfs_step(
+        self,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        obstacles: BoolGrid,
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        """One step along a shortest known path to ``target`` (None: none in the box)."""
+        w, h = obstacles.shape
+        tx = min(max(round(target[0]), 0), w - 1)
+        ty = min(max(round(target[1]), 0), h - 1)
+        x0 = max(0, min(pos[0], tx) - BFS_MARGIN)
+        y0 = max(0, min(pos[1], ty) - BFS_MARGIN)
+        x1 = min(w, max(pos[0], tx) + BFS_MARGIN + 1)
+        y1 = min(h, max(pos[1], ty) + BFS_MARGIN + 1)
+        passable = ~(obstacles[x0:x1, y0:y1] | self.no_go[x0:x1, y0:y1])
+        local = (pos[0] - x0, pos[1] - y0)
+        field = distance_field(passable, (tx - x0, ty - y0), stop_at=local)
+        if int(field[local]) == UNREACHED:
+            return None
+        return step_down(field, local, lambda a, b: blocked(a + x0, b + y0))
+
+    def follow_far(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        """Keep to the whole-map path found earlier while the target stays within two
+        cells of where it was (greedy would walk back into the dead end)."""
+        kept = self._far.get(name)
+        if kept is None:
+            return None
+        (gx, gy), _, field = kept
+        if max(abs(gx - target[0]), abs(gy - target[1])) > 2.5:
+            del self._far[name]
+            return None
+        return step_down(field, pos, blocked)
+
+    def far_step(
+        self,
+        name: str,
+        pos: tuple[int, int],
+        target: tuple[float, float],
+        obstacles: BoolGrid,
+        blocked: Callable[[int, int], bool],
+    ) -> Direction | None:
+        """One step along a shortest path over the whole known map (field cached per agent
+        and target cell; recomputed when new obstacles were seen)."""
+        w, h = obstacles.shape
+        goal = (min(max(round(target[0]), 0), w - 1), min(max(round(target[1]), 0), h - 1))
+        n_obst = int(obstacles.sum())
+        kept = self._far.get(name)
+        if kept is None or kept[0] != goal or kept[1] != n_obst:
+            passable = ~(obstacles | self.no_go)
+            kept = (goal, n_obst, distance_field(passable, goal))
+            self._far[name] = kept
+        field = kept[2]
+        if int(field[pos]) == UNREACHED:
+            return None
+        return step_down(field, pos, blocked)
