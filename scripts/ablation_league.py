@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import subprocess
 import sys
@@ -80,6 +79,7 @@ def _table(names: list[str], scores: dict[str, dict[tuple[str, int, int], tuple[
     for name in names:
         games = scores[name]
         ours = [float(o) for o, _ in games.values()]
+        margins = [float(o - t) for o, t in games.values()]
         theirs = [float(t) for _, t in games.values()]
         wins = sum(o > t for o, t in games.values())
         draws = sum(o == t for o, t in games.values())
@@ -91,7 +91,7 @@ def _table(names: list[str], scores: dict[str, dict[tuple[str, int, int], tuple[
         rows.append(
             f"| `{name}` | {VARIANTS.get(name, '')} | {len(games)} | "
             f"{wins}-{draws}-{len(games) - wins - draws} | {_ci(mean_ci(ours))} | "
-            f"{_ci(mean_ci(theirs))} | {_ci(mean_ci([o - t for o, t in zip(ours, theirs)]))} "
+            f"{_ci(mean_ci(theirs))} | {_ci(mean_ci(margins))} "
             f"| {paired} |"
         )
     return "\n".join(rows) + "\n"
