@@ -1,0 +1,144 @@
+"""Golden traces of the learning team: every action and hashes of every Q-table bit.
+
+A trace plays one fixed-seed game in process and records each step's actions (one digit,
+the index into ``ALL_DIRECTIONS``, per agent in account order), the scores every
+``CHECKPOINT`` steps, and a SHA-256 of every agent's Q-values and visit counts (and the
+coordinator's merged table) at the same checkpoints. ``tests/data/policy_golden.json``
+holds the traces of the code before the speed work (issue 13, item 2);
+``tests/test_policy_golden.py`` replays them, so a faster policy must make exactly the
+same decisions and learn exactly the same values. Re-record (only when a change of what
+the team *decides* is intended) with::
+
+    .venv/bin/python -m tests.policy_trace --write
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fake_massim.configs import bundled_path
+from fake_massim.tomlconfig import load_config
+from herdteam.baseline import BaselinePolicy
+from herdteam.drivers.inprocess import play_inprocess
+from herdteam.experiments.herding import VARIANTS, scenario_config
+from herdteam.learning.config import LearningConfig
+from herdteam.learning.team import LearningTeamPolicy
+from herdteam.policy import TeamPolicy
+from herdteam.protocol.messages import ALL_DIRECTIONS
+
+GOLDEN = Path(__file__).parent / "data" / "policy_golden.json"
+CHECKPOINT = 250
+LINE = 50  # steps per line of the stored action string
+_DIGIT = {d: str(i) for i, d in enumerate(ALL_DIRECTIONS)}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One game: a scenario (1-3) or a bundled config name, and the learning options."""
+
+    name: str
+    world: int | str
+    seed: int
+    steps: int
+    options: dict[str, Any] = field(default_factory=dict)
+    opponent: bool = False  # a rule-based baseline team on the other corral
+
+
+CASES = (
+    # The experiments' paper variant (team credit, no shaping, gamma 0.9), Table 3 style.
+    Case("paper-s2", 2, 0, 1500, {**VARIANTS["paper"], "total_cows": 400}),
+    # The package defaults, as bench_policy.py and `herdteam match` build them.
+    Case("default-s2", 2, 0, 1500),
+    # Independent learners, uniform exploration, state space 1 (Fig. 14's "no heuristics").
+    Case(
+        "paper-s1-ss1-notransfer-noheur",
+        1,
+        1,
+        1000,
+        {**VARIANTS["paper"], "d": 10, "a": 5, "transfer": False, "heuristics": False},
+    ),
+    # HAQL's greedy_with on the obstacle-rich scenario 3.
+    Case("default-s3-haql", 3, 2, 1000, {"haql": 0.5}),
+    # Two teams on the 2008 map: enemies in view.
+    Case("default-map2008-vs-baseline", "map2008", 3, 700, opponent=True),
+)
+
+
+def _digest(arrays: list[Any]) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def table_hash(policy: LearningTeamPolicy) -> str:
+    """SHA-256 of every agent's Q and M (and the coordinator's merged Q), in order."""
+    arrays = [t for p in policy.players for t in (p.q.q, p.q.m)]
+    if policy.transfer_unit is not None:
+        cm = policy.transfer_unit.conflict_manager
+        arrays += [cm.merged, cm.q, cm.m]
+    return _digest(arrays)
+
+
+def trace(case: Case) -> dict[str, Any]:
+    """Play ``case`` and return its trace (JSON-ready)."""
+    if isinstance(case.world, int):
+        config = scenario_config(case.world, case.seed, case.steps)
+    else:
+        from dataclasses import replace
+
+        config = replace(load_config(bundled_path(case.world)), steps=case.steps, seed=case.seed)
+    learning = LearningConfig.from_mapping(case.options)
+    policy = LearningTeamPolicy(learning, config.weights)
+    policies: list[TeamPolicy] = [policy]
+    if case.opponent:
+        policies.append(BaselinePolicy())
+    checkpoints: list[dict[str, Any]] = []
+
+    def on_step(step: int, world: Any) -> None:
+        if (step + 1) % CHECKPOINT == 0 or step + 1 == case.steps:
+            checkpoints.append(
+                {"step": step + 1, "scores": list(world.scores), "tables": table_hash(policy)}
+            )
+
+    seeds = [case.seed] * len(policies)
+    result = play_inprocess(config, policies, seeds=seeds, keep_actions=True, on_step=on_step)
+    names = list(policy.agent_names)
+    actions = [
+        "".join(_DIGIT[step[n]] if n in step else "-" for n in names) for step in result.actions
+    ]
+    return {
+        "name": case.name,
+        "agents": names,
+        "actions": [" ".join(actions[i : i + LINE]) for i in range(0, len(actions), LINE)],
+        "checkpoints": checkpoints,
+        "herded": _digest([result.herded]),
+    }
+
+
+def steps_of(trace: dict[str, Any]) -> list[str]:
+    """A trace's actions, one string per step (a digit per agent)."""
+    return [s for line in trace["actions"] for s in line.split()]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help=f"write {GOLDEN}")
+    args = ap.parse_args()
+    traces = [trace(c) for c in CASES]
+    for t in traces:
+        last = t["checkpoints"][-1]
+        print(f"{t['name']}: {len(steps_of(t))} steps, scores {last['scores']}")
+    if args.write:
+        GOLDEN.parent.mkdir(exist_ok=True)
+        GOLDEN.write_text(json.dumps({"traces": traces}, indent=0) + "\n")
+        print(f"wrote {GOLDEN}")
+
+
+if __name__ == "__main__":
+    main()
