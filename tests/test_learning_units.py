@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 from herdteam.errors import ConfigError
+from herdteam.learning.actionmap import MapRequest
 from herdteam.learning.behaviours import Behaviour, decompose
 from herdteam.learning.config import CreditKind, EpsilonSchedule, LearningConfig, RewardKind
+from herdteam.learning.context import StepContext
 from herdteam.learning.player import PUSH_GAP, herd_progress, push_potential
 from herdteam.learning.qlearning import QTables
 from herdteam.learning.state import Features, StateSpace, angle_at, features, state_space_for
@@ -281,24 +284,26 @@ def test_push_potential_peaks_behind_the_herd() -> None:
 def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -> None:
     from fake_massim.maps import small_world
     from herdteam.drivers.inprocess import play_inprocess
-    from herdteam.learning import context
     from herdteam.learning.team import LearningTeamPolicy
     from herdteam.protocol.messages import ALL_DIRECTIONS
 
     calls = []
-    fast = context.StepContext.feasible_moves
+    mapper = LearningTeamPolicy._map
 
-    def checked(self: context.StepContext, x: int, y: int) -> tuple[bool, ...]:
-        got = fast(self, x, y)
-        want = tuple(
-            d.offset == (0, 0) or not self.is_blocked(x + d.offset[0], y + d.offset[1])
-            for d in ALL_DIRECTIONS
-        )
-        assert got == want
-        calls.append(got)
-        return got
+    def checked(self: LearningTeamPolicy, decisions: Any, ctx: StepContext) -> Any:
+        for d in decisions.values():
+            if isinstance(d, MapRequest):
+                x, y = d.agent
+                got = tuple(ctx.cow_board().free_moves(np.array([[x, y]]))[0].tolist())
+                want = tuple(
+                    o.offset == (0, 0) or not ctx.is_blocked(x + o.offset[0], y + o.offset[1])
+                    for o in ALL_DIRECTIONS
+                )
+                assert got == want
+                calls.append(got)
+        return mapper(self, decisions, ctx)
 
-    monkeypatch.setattr(context.StepContext, "feasible_moves", checked)
+    monkeypatch.setattr(LearningTeamPolicy, "_map", checked)
     play_inprocess(small_world(3, steps=200), [LearningTeamPolicy()], seeds=[3])
     assert len(calls) > 100 and not all(all(c) for c in calls)
 

@@ -59,6 +59,8 @@ REL_NAMES = (
     "outward",
     "forward-outward",
 )
+_BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
+_SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 # Cows move on one step in three: a predicted cow move shifts the herd by a third of it.
 _COW_MOVE_SHARE = 1.0 / 3.0
 
@@ -158,6 +160,17 @@ class CowBoard:
                 arr = arr[ok]
                 inner[arr[:, 0], arr[:, 1]] |= np.uint8(code)
 
+    def free_moves(self, cells: npt.NDArray[np.intp]) -> npt.NDArray[np.bool_]:
+        """(n, 9): may an agent at each of ``cells`` ((n, 2) x, y) take each move of
+        ``ALL_DIRECTIONS``? Skip always; a move only into a cell with no obstacle, cow,
+        agent or off-grid padding on this board."""
+        pad = self.pad
+        xs = cells[:, 0:1] + (pad + DIRECTION_OFFSETS[:, 0])
+        ys = cells[:, 1:2] + (pad + DIRECTION_OFFSETS[:, 1])
+        free: npt.NDArray[np.bool_] = (self.codes[xs, ys] & _BLOCKING) == 0
+        free[:, _SKIP] = True
+        return free
+
     def vectors(self, positions: npt.NDArray[np.int64]) -> FloatArray:
         """Cow-algorithm vectors (n, 2) of cows at ``positions`` on this board."""
         xs = positions[:, 0].astype(np.intp)
@@ -169,7 +182,9 @@ class CowBoard:
 class MapRequest:
     """One agent's Q-table action waiting to be mapped (batched over the team per step).
 
-    ``feasible[j]``: may the agent take ``ALL_DIRECTIONS[j]`` (skip is always feasible).
+    ``feasible[j]``: may the agent take ``ALL_DIRECTIONS[j]`` (skip is always feasible);
+    None: read it off the board :func:`map_actions` gets (a move into a cell the board
+    shows an obstacle, cow, agent or off-grid padding in fails).
     """
 
     rel: int
@@ -178,7 +193,7 @@ class MapRequest:
     gcm: tuple[float, float]
     herd_positions: npt.NDArray[np.int64]
     target: tuple[float, float]
-    feasible: tuple[bool, ...]
+    feasible: tuple[bool, ...] | None = None
 
 
 def map_actions(
@@ -231,7 +246,10 @@ def map_actions(
         + (d_ac[:, 1:] - d_ac[:, :1]) ** 2
         + ((ang[:, 1:] - ang[:, :1]) * arc) ** 2
     )
-    feasible = np.array([r.feasible for r in reqs], dtype=np.bool_)
+    feasible = board.free_moves(rows[:, 0:2].astype(np.intp))
+    for k, r in enumerate(reqs):
+        if r.feasible is not None:
+            feasible[k] = r.feasible
     cost = np.where(feasible, cost, np.inf)
     best = np.argmin(cost, axis=1).tolist()
     for k, i in enumerate(todo):

@@ -7,19 +7,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from herdteam.cowmodel import CODE_AGENT, CODE_COW, CODE_OBSTACLE, CODE_OFFGRID, CowWeights
+from herdteam.cowmodel import CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.state import StateSpace
-from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.herd import TeamSightings
 from herdteam.teamview import TeamView
-
-_DX = np.array([d.offset[0] for d in ALL_DIRECTIONS], dtype=np.intp)
-_DY = np.array([d.offset[1] for d in ALL_DIRECTIONS], dtype=np.intp)
-_BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
-_SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,17 +61,6 @@ class StepContext:
         if not (0 <= x < s.width and 0 <= y < s.height):
             return True
         return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
-
-    def feasible_moves(self, x: int, y: int) -> tuple[bool, ...]:
-        """``not is_blocked`` for the nine moves of ``ALL_DIRECTIONS`` from (x, y) (skip is
-        always feasible), read off this step's cow board: it holds the same obstacles,
-        cows, agents and off-grid padding that ``is_blocked`` looks at."""
-        board = self.cow_board()
-        pad = board.pad
-        codes = board.codes[x + pad + _DX, y + pad + _DY]
-        free = ((codes & _BLOCKING) == 0).tolist()
-        free[_SKIP] = True
-        return tuple(free)
 
     def cow_board(self) -> CowBoard:
         """The cow-algorithm board of this step (refreshed on first use)."""

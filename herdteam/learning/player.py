@@ -28,7 +28,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from herdteam.learning.actionmap import MapRequest, frame_for
 from herdteam.learning.behaviours import Behaviour, decompose
@@ -215,14 +214,14 @@ class PlayerAgent:
     def _herd_step(self, ctx: StepContext, herd: Herd) -> MapRequest:
         s = ctx.settings
         cfg = s.config
-        d2 = ((self._entrance_xy - herd.gcm) ** 2).sum(axis=1)
-        target = self.entrances[int(np.argmin(d2))]  # the nearest entrance
+        gcm = herd.gcm
+        target = self.entrances[_nearest(self._entrance_xy, gcm)]
         tpos = (float(target.x), float(target.y))
-        zone = zone_of(s.corral, target, herd.gcm)
+        zone = zone_of(s.corral, target, gcm)
         group = len(self.members) >= 2
-        mine = features(self.pos, herd.gcm, tpos)
+        mine = features(self.pos, gcm, tpos)
         if group:
-            feats = [features((x, y), herd.gcm, tpos) for _, x, y in self.members]
+            feats = [features((x, y), gcm, tpos) for _, x, y in self.members]
             angle = sum(f.angle for f in feats) / len(feats)
         else:
             feats, angle = [mine], mine.angle
@@ -231,24 +230,24 @@ class PlayerAgent:
         )  # line 21
         state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
         radius = herd.radius
-        potential = push_potential(self.pos, herd.gcm, radius, tpos) if cfg.shaping else 0.0
+        potential = push_potential(self.pos, gcm, radius, tpos) if cfg.shaping else 0.0
         self._learn(ctx, behaviour, state, potential)  # line 23
         self.behaviour, self.state = behaviour, state
-        frame = frame_for(self.pos, herd.gcm, tpos)
+        frame = frame_for(self.pos, gcm, tpos)
         if self.exploration:  # lines 24-25
             rel = exploration_action(
-                behaviour, frame, self.pos, herd.gcm, radius, cfg.heuristics, ctx.rng
+                behaviour, frame, self.pos, gcm, radius, cfg.heuristics, ctx.rng
             )
         elif cfg.haql > 0.0 and not behaviour.is_transferring:  # HAQL (option, not paper)
-            hint = heuristic_action(behaviour, frame, self.pos, herd.gcm, radius)
+            hint = heuristic_action(behaviour, frame, self.pos, gcm, radius)
             rel = self.q.greedy_with(behaviour.index, state, hint, cfg.haql, ctx.rng)
         else:  # lines 27-28
             rel = self.q.greedy(behaviour.index, state, ctx.rng)
-        feasible = ctx.feasible_moves(*self.pos)
         self.pending = Pending(behaviour, state, rel, herd, tpos, potential)
         self.last_action_rel = rel
-        # Line 28's MapAction() runs batched over the team (actionmap.map_actions).
-        return MapRequest(rel, frame, self.pos, herd.gcm, herd.positions, tpos, feasible)
+        # Line 28's MapAction() runs batched over the team (actionmap.map_actions), which
+        # also reads the feasible moves off the step's board for all agents at once.
+        return MapRequest(rel, frame, self.pos, gcm, herd.positions, tpos)
 
     def _learn(
         self, ctx: StepContext, behaviour: Behaviour | None, state: int | None, potential: float
@@ -395,5 +394,17 @@ def herd_progress_batch(players: Sequence[PlayerAgent], ctx: StepContext) -> Non
         p.progress = (int(n), g)
 
 
-def _positions(entrances: tuple[Entrance, ...]) -> npt.NDArray[np.float64]:
-    return np.array([e.position for e in entrances], dtype=np.float64).reshape(-1, 2)
+def _positions(entrances: tuple[Entrance, ...]) -> list[tuple[float, float]]:
+    return [(float(e.x), float(e.y)) for e in entrances]
+
+
+def _nearest(points: Sequence[tuple[float, float]], p: tuple[float, float]) -> int:
+    """Index of the point nearest ``p`` (squared distances; the first of equals)."""
+    px, py = p
+    best, best_d = 0, math.inf
+    for i, (x, y) in enumerate(points):
+        dx, dy = x - px, y - py
+        d = dx * dx + dy * dy
+        if d < best_d:
+            best, best_d = i, d
+    return best

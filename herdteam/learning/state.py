@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from herdteam.errors import ConfigError
 
@@ -64,6 +64,9 @@ class StateSpace:
     d: int
     a: int
     grid_side: int
+    # bin counts, fixed by the three above (worked out once: the agents ask every step)
+    n_dist: int = field(init=False, repr=False, compare=False)
+    n_angle: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.grid_side < 1:
@@ -72,14 +75,8 @@ class StateSpace:
             raise ConfigError(
                 f"policy.d: {self.d} exceeds the grid diagonal {self.grid_side * math.sqrt(2):.1f}"
             )
-
-    @property
-    def n_dist(self) -> int:
-        return math.floor(self.grid_side * math.sqrt(2.0) / self.d)
-
-    @property
-    def n_angle(self) -> int:
-        return math.ceil(180 / self.a)
+        object.__setattr__(self, "n_dist", math.floor(self.grid_side * math.sqrt(2.0) / self.d))
+        object.__setattr__(self, "n_angle", math.ceil(180 / self.a))
 
     @property
     def size(self) -> int:

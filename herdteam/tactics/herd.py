@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -32,14 +32,18 @@ class Herd:
     positions: IntArray
     gcm: tuple[float, float]
     keys: IntArray | None = None
+    # radius, worked out on first use (the agents of a group share one herd)
+    _radius: float | None = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def of(cls, ids: Sequence[str], positions: npt.ArrayLike, keys: IntArray | None = None) -> Herd:
         pos = np.asarray(positions, dtype=np.int64).reshape(-1, 2)
-        if len(pos) == 0:
+        n = len(pos)
+        if n == 0:
             raise ValueError("a herd has at least one cow")
-        mean = pos.mean(axis=0)
-        return cls(tuple(ids), pos, (float(mean[0]), float(mean[1])), keys)
+        # The integer sums are exact, so sum / n is the float64 mean numpy gives.
+        sx, sy = pos.sum(axis=0).tolist()
+        return cls(tuple(ids), pos, (sx / n, sy / n), keys)
 
     @property
     def size(self) -> int:
@@ -48,10 +52,14 @@ class Herd:
     @property
     def radius(self) -> float:
         """Largest cow distance from the GCM (0 for one cow)."""
-        p = self.positions
-        x = p[:, 0] - self.gcm[0]
-        y = p[:, 1] - self.gcm[1]
-        return math.sqrt(float((x * x + y * y).max()))
+        r = self._radius
+        if r is None:
+            gx, gy = self.gcm
+            r = math.sqrt(
+                max((x - gx) * (x - gx) + (y - gy) * (y - gy) for x, y in self.positions.tolist())
+            )
+            object.__setattr__(self, "_radius", r)
+        return r
 
 
 def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
@@ -153,30 +161,55 @@ class TeamSightings:
         self.ids = list(cows)
         self.keys = keys
         self.index = {cow: i for i, cow in enumerate(self.ids)}
-        self.positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
+        self.cells = list(cows.values())
+        self.positions = np.array(self.cells, dtype=np.int64).reshape(-1, 2)
         self.labels = cluster_labels(self.positions, threshold)
+        self._labels = self.labels.tolist()
 
     def herd_of(self, visible: Sequence[str], agent: tuple[int, int]) -> Herd | None:
-        """The most populous cluster among the agent's own visible cows (ties: nearest)."""
-        idx = [self.index[c] for c in visible if c in self.index]
-        if not idx:
+        """The most populous cluster among the agent's own visible cows (ties: nearest).
+
+        Plain Python over the few visible cows (numpy's per-call cost dominates at this
+        size); the arithmetic is the vectorised version's, so the result is the same.
+        """
+        index = self.index
+        rows = [index[c] for c in visible if c in index]
+        if not rows:
             return None
-        rows = np.array(idx, dtype=np.intp)
-        labels = self.labels[rows]
-        n = len(self.ids)
-        counts = np.bincount(labels, minlength=n)
-        candidates = np.flatnonzero(counts == counts.max())
-        chosen = int(candidates[0])
+        labels = self._labels
+        counts: dict[int, int] = {}
+        for r in rows:
+            label = labels[r]
+            counts[label] = counts.get(label, 0) + 1
+        most = max(counts.values())
+        candidates = sorted(label for label, c in counts.items() if c == most)
+        chosen = candidates[0]
         if len(candidates) > 1:
-            pos = self.positions[rows]
-            c = counts[candidates].astype(np.float64)
-            cx = np.bincount(labels, weights=pos[:, 0], minlength=n)[candidates] / c
-            cy = np.bincount(labels, weights=pos[:, 1], minlength=n)[candidates] / c
-            d2 = (cx - agent[0]) ** 2 + (cy - agent[1]) ** 2
-            chosen = int(candidates[int(np.argmin(d2))])
-        members = rows[labels == chosen]
+            # Tie: the cluster whose visible cows' centre is nearest the agent (first
+            # candidate, in label order, of the nearest).
+            cells = self.cells
+            sums = {label: [0, 0] for label in candidates}
+            for r in rows:
+                acc = sums.get(labels[r])
+                if acc is not None:
+                    acc[0] += cells[r][0]
+                    acc[1] += cells[r][1]
+            best = math.inf
+            for label in candidates:
+                sx, sy = sums[label]
+                dx = sx / most - agent[0]
+                dy = sy / most - agent[1]
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best, chosen = d2, label
+        members = [r for r in rows if labels[r] == chosen]
+        cells = self.cells
+        n = len(members)
+        gx = sum(cells[r][0] for r in members) / n
+        gy = sum(cells[r][1] for r in members) / n
         keys = None if self.keys is None else self.keys[members]
-        return Herd.of([self.ids[i] for i in members.tolist()], self.positions[members], keys)
+        ids = tuple(self.ids[r] for r in members)
+        return Herd(ids, self.positions[members], (gx, gy), keys)
 
 
 def aggregate_herds(herds: Sequence[Herd]) -> Herd:
