@@ -313,19 +313,27 @@ _SIN_HIGH = 0.923879
 _E, _NE, _N, _NW, _W, _SW, _S, _SE = range(1, 9)
 
 
-def _server_sectors(v: FloatArray) -> IntArray:
-    """The server's ``makeStep`` sector choice for non-zero vectors (n, 2)."""
+# The server's sector per (east, north, kind) code: east + 2 * north + 4 * kind, kind 0
+# along x (sin <= sin 22.5), 1 along y (sin >= sin 67.5), 2 diagonal (also sin NaN).
+_SERVER_TABLE = np.array([_W, _E, _W, _E, _S, _S, _N, _N, _SW, _SE, _NW, _NE], dtype=np.intp)
+
+
+def _server_sectors(v: FloatArray, hyp: FloatArray | None = None) -> IntArray:
+    """The server's ``makeStep`` sector choice for non-zero vectors (n, 2).
+
+    ``hyp``: their lengths, if known. One table look-up instead of a chain of
+    ``np.where`` (the simulator and the action mapper call it every step).
+    """
     vx, vy = v[:, 0], v[:, 1]
-    hyp = np.hypot(vx, vy)
+    if hyp is None:
+        hyp = np.hypot(vx, vy)
     with np.errstate(invalid="ignore", divide="ignore"):
         sin = np.abs(vy) / hyp
-    east = vx > 0
-    north = vy < 0
-    along_x = np.where(east, _E, _W)
-    along_y = np.where(north, _N, _S)
-    diagonal = np.where(north, np.where(east, _NE, _NW), np.where(east, _SE, _SW))
-    out = np.where(sin <= _SIN_LOW, along_x, np.where(sin >= _SIN_HIGH, along_y, diagonal))
-    return out.astype(np.intp)
+    code = (vx > 0).view(np.uint8) + ((vy < 0).view(np.uint8) << 1)
+    code += np.uint8(8)
+    code -= (sin <= _SIN_LOW).view(np.uint8) << 3
+    code -= (sin >= _SIN_HIGH).view(np.uint8) << 2
+    return _SERVER_TABLE.take(code)
 
 
 def _document_sectors(v: FloatArray) -> IntArray:
@@ -344,9 +352,11 @@ def direction_indices(
 ) -> IntArray:
     """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
     raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
-    sector = _server_sectors(raw) if rule is SectorRule.SERVER else _document_sectors(raw)
-    still = np.hypot(raw[:, 0], raw[:, 1]) < MIN_LENGTH
-    return np.where(still | (sector == 0), 0, sector)
+    hyp = np.hypot(raw[:, 0], raw[:, 1])
+    sector = _server_sectors(raw, hyp) if rule is SectorRule.SERVER else _document_sectors(raw)
+    # sector 0 (the documents' rule for a vector cut to zero) is a skip too
+    sector[hyp < MIN_LENGTH] = 0
+    return sector
 
 
 def direction_of(vector: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER) -> Direction:

@@ -270,9 +270,9 @@ def _herd_shift(
     r = weights.radius
     pos = np.concatenate([q.herd_positions for q in reqs])
     owner = np.repeat(np.arange(n), [len(q.herd_positions) for q in reqs])
-    cheb = np.abs(pos - agent[owner]).max(axis=1)
-    near = cheb <= r + 1
-    if not near.any():
+    gap = np.abs(pos - agent[owner])
+    near = np.flatnonzero((gap[:, 0] <= r + 1) & (gap[:, 1] <= r + 1))
+    if not len(near):
         return shift
     pos, owner = pos[near], owner[near]
     base = board.vectors(pos)
@@ -280,17 +280,26 @@ def _herd_shift(
     cows = pos.astype(np.float64)
     d_old = agent[owner] - cows  # never zero: the agent does not stand on a cow
     n_old = np.hypot(d_old[:, 0], d_old[:, 1])
-    in_old = np.abs(d_old).max(axis=1) <= r
-    old_term = np.where(in_old[:, None], -dw * d_old / np.maximum(n_old, 1e-9)[:, None], 0.0)
+    a_old = np.abs(d_old)
+    in_old = (a_old[:, 0] <= r) & (a_old[:, 1] <= r)
+    old_term = -dw * d_old / np.maximum(n_old, 1e-9)[:, None]
+    old_term[~in_old] = 0.0
     d_new = cand[owner] - cows[:, None, :]
     n_new = np.hypot(d_new[..., 0], d_new[..., 1])
-    in_new = (np.abs(d_new).max(axis=2) <= r) & (n_new > 1e-9)
-    new_term = np.where(in_new[..., None], dw * d_new / np.maximum(n_new, 1e-9)[..., None], 0.0)
-    v = base[:, None, :] + old_term[:, None, :] + new_term
+    a_new = np.abs(d_new)
+    out_new = (a_new[..., 0] > r) | (a_new[..., 1] > r) | ~(n_new > 1e-9)
+    new_term = dw * d_new / np.maximum(n_new, 1e-9)[..., None]
+    new_term[out_new] = 0.0
+    v = new_term
+    v += (base + old_term)[:, None, :]  # (base + old) + new, as before (+ commutes)
     v[:, 1] = base  # candidate 1 is skip: the board as it is
     idx = direction_indices(v.reshape(-1, 2)).reshape(len(pos), 10)
-    moved = DIRECTION_OFFSETS[idx] - DIRECTION_OFFSETS[idx[:, 1]][:, None, :]
-    np.add.at(shift, owner, moved.astype(np.float64))
+    moved = DIRECTION_OFFSETS[idx]
+    moved -= moved[:, 1:2]
+    # Sum per owner. The displacements are small integers, so any order of summation
+    # gives the same floats; owners come in runs (the herds were concatenated in order).
+    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    shift[owner[starts]] = np.add.reduceat(moved, starts, axis=0)
     return shift
 
 
