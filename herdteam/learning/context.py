@@ -54,6 +54,7 @@ class StepContext:
     herd_holders: list[tuple[int, int]] = field(default_factory=list)
     _board_fresh: bool = False
     _sightings: TeamSightings | None = None
+    _nearest: dict[tuple[int, tuple[float, float]], int] = field(default_factory=dict)
 
     def is_blocked(self, x: int, y: int) -> bool:
         """Would a move into (x, y) fail? Off-grid, a known obstacle, or occupied now."""
@@ -61,6 +62,18 @@ class StepContext:
         if not (0 <= x < s.width and 0 <= y < s.height):
             return True
         return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
+
+    def nearest(self, points: npt.NDArray[np.float64], p: tuple[float, float]) -> int:
+        """Index of the row of ``points`` ((k, 2), e.g. entrances) nearest ``p`` (squared
+        distance, the first of equals), asked once per step and point: the members of a
+        group share their herd's centre."""
+        key = (id(points), p)
+        best = self._nearest.get(key)
+        if best is None:
+            d = points - p
+            d *= d
+            best = self._nearest[key] = int(np.argmin(d[:, 0] + d[:, 1]))
+        return best
 
     def cow_board(self) -> CowBoard:
         """The cow-algorithm board of this step (refreshed on first use)."""

@@ -23,11 +23,13 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from herdteam.learning.actionmap import MapRequest, frame_for
 from herdteam.learning.behaviours import Behaviour, decompose
@@ -215,7 +217,7 @@ class PlayerAgent:
         s = ctx.settings
         cfg = s.config
         gcm = herd.gcm
-        target = self.entrances[_nearest(self._entrance_xy, gcm)]
+        target = self.entrances[ctx.nearest(self._entrance_xy, gcm)]
         tpos = (float(target.x), float(target.y))
         zone = zone_of(s.corral, target, gcm)
         group = len(self.members) >= 2
@@ -394,17 +396,11 @@ def herd_progress_batch(players: Sequence[PlayerAgent], ctx: StepContext) -> Non
         p.progress = (int(n), g)
 
 
-def _positions(entrances: tuple[Entrance, ...]) -> list[tuple[float, float]]:
-    return [(float(e.x), float(e.y)) for e in entrances]
-
-
-def _nearest(points: Sequence[tuple[float, float]], p: tuple[float, float]) -> int:
-    """Index of the point nearest ``p`` (squared distances; the first of equals)."""
-    px, py = p
-    best, best_d = 0, math.inf
-    for i, (x, y) in enumerate(points):
-        dx, dy = x - px, y - py
-        d = dx * dx + dy * dy
-        if d < best_d:
-            best, best_d = i, d
-    return best
+@functools.lru_cache(maxsize=16)
+def _positions(entrances: tuple[Entrance, ...]) -> npt.NDArray[np.float64]:
+    """The entrances as a (k, 2) array, one read-only array per entrance set (all agents
+    get the coordinator's same set, so the step context's nearest-entrance cache is
+    shared by them)."""
+    xy = np.array([e.position for e in entrances], dtype=np.float64).reshape(-1, 2)
+    xy.flags.writeable = False
+    return xy
