@@ -53,7 +53,11 @@ class ConflictManager:
         self.q: FloatArray = np.zeros((n_agents, *shape), dtype=np.float64)
         self.m: CountArray = np.zeros((n_agents, *shape), dtype=np.int64)
         self.merged: FloatArray = np.zeros(shape, dtype=np.float64)
-        self._touched: list[tuple[int, int, int]] = []
+        # flat views of the same memory: a cell is one index, b * S * A + s * A + a
+        self._qf = self.q.reshape(n_agents, -1)
+        self._mf = self.m.reshape(n_agents, -1)
+        self._merged_f = self.merged.reshape(-1)
+        self._touched: list[int] = []
 
     def load(self, q: FloatArray, m: CountArray) -> MergedQTable:
         """Start from given per-agent tables: one full Eq. 5 over everything."""
@@ -70,9 +74,10 @@ class ConflictManager:
 
     def record(self, agent: int, report: QTableReport) -> None:
         """Algorithm 1 line 17: fold one agent's changed cells into the tables."""
-        q, m = self.q[agent], self.m[agent]
+        q, m = self._qf[agent], self._mf[agent]
+        _, s, a = self.shape
         for c in report.cells:
-            key = (c.behaviour, c.state, c.action)
+            key = (c.behaviour * s + c.state) * a + c.action
             q[key] = c.q
             m[key] = c.m
             self._touched.append(key)
@@ -81,19 +86,18 @@ class ConflictManager:
         """Eq. 5 on every cell touched since the last merge; all mirrors adopt the result."""
         if not self._touched:
             e = np.zeros(0, dtype=np.intp)
-            return MergedQTable(e, e, e, np.zeros(0))
-        cells = np.array(self._touched, dtype=np.intp).T
+            return MergedQTable(e, e, e, np.zeros(0), e)
+        flat = np.array(sorted(set(self._touched)), dtype=np.intp)
         self._touched.clear()
-        flat = np.unique(np.ravel_multi_index((cells[0], cells[1], cells[2]), self.shape))
-        b, s, a = np.unravel_index(flat, self.shape)
-        q = self.q[:, b, s, a]
-        m = self.m[:, b, s, a]
+        q = self._qf[:, flat]
+        m = self._mf[:, flat]
         total = m.sum(axis=0)
-        keep = self.merged[b, s, a]
+        keep = self._merged_f[flat]
         vals = np.where(total > 0, (q * m).sum(axis=0) / np.where(total > 0, total, 1), keep)
-        self.merged[b, s, a] = vals
-        self.q[:, b, s, a] = vals[None, :]
-        return MergedQTable(b, s, a, vals)
+        self._merged_f[flat] = vals
+        self._qf[:, flat] = vals[None, :]
+        b, s, a = np.unravel_index(flat, self.shape)
+        return MergedQTable(b, s, a, vals, flat)
 
     def full_merge(self) -> FloatArray:
         """Eq. 5 over the whole stacks via ``merge_count_weighted`` (reference, benchmark)."""

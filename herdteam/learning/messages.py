@@ -78,12 +78,16 @@ class QTableReport:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class MergedQTable:
-    """Eq. 5 results for the cells touched this round, per behaviour index."""
+    """Eq. 5 results for the cells touched this round, per behaviour index.
+
+    ``flat``: the same cells as flat indices into a (behaviours, states, actions) table,
+    when the sender has them (a receiver then writes all values with one ``put``)."""
 
     behaviours: IdxArray
     states: IdxArray
     actions: IdxArray
     values: FloatArray
+    flat: IdxArray | None = None
 
 
 class CooperationKind(Enum):

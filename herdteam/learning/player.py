@@ -123,9 +123,8 @@ class PlayerAgent:
                 self.entrances = message.entrances  # line 38
                 self._entrance_xy = _positions(message.entrances)
         elif isinstance(message, MergedQTable):  # line 40
-            self.q.assign(
-                message.behaviours, message.states, message.actions, message.values
-            )  # line 41
+            m = message
+            self.q.assign(m.behaviours, m.states, m.actions, m.values, m.flat)  # line 41
         elif isinstance(message, Cooperation):  # line 43
             self._on_cooperation(message)  # line 44
 

@@ -94,9 +94,16 @@ class QTables:
         states: npt.NDArray[np.intp],
         actions: npt.NDArray[np.intp],
         values: FloatArray,
+        flat: npt.NDArray[np.intp] | None = None,
     ) -> None:
-        """Algorithm 2 line 41: take the coordinator's merged values (counts stay own)."""
-        self.q[behaviours, states, actions] = values
+        """Algorithm 2 line 41: take the coordinator's merged values (counts stay own).
+
+        ``flat``: the same cells as flat indices, if known (one ``put``, no index
+        arithmetic)."""
+        if flat is not None:
+            self.q.put(flat, values)
+        else:
+            self.q[behaviours, states, actions] = values
 
 
 def is_exploring(epsilon: float, rng: np.random.Generator) -> bool:
