@@ -12,7 +12,7 @@ from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.state import StateSpace
 from herdteam.tactics.corral import Corral
-from herdteam.tactics.herd import TeamSightings
+from herdteam.tactics.herd import Herd, TeamSightings
 from herdteam.teamview import TeamView
 
 
@@ -52,8 +52,12 @@ class StepContext:
     cow_keys: npt.NDArray[np.int64] | None = None
     cow_now: npt.NDArray[np.float64] | None = None
     herd_holders: list[tuple[int, int]] = field(default_factory=list)
+    # Per agent, the rows of ``cows`` (in its order) the agent itself sees.
+    visible: dict[str, list[int]] = field(default_factory=dict)
+    positions: dict[str, tuple[int, int]] = field(default_factory=dict)  # per agent
     _board_fresh: bool = False
     _sightings: TeamSightings | None = None
+    _herds: dict[str, Herd | None] | None = None
     _nearest: dict[tuple[int, tuple[float, float]], int] = field(default_factory=dict)
 
     def is_blocked(self, x: int, y: int) -> bool:
@@ -81,6 +85,18 @@ class StepContext:
             self.board.update(self.view.obstacles, self.cow_cells, self.agent_cells)
             self._board_fresh = True
         return self.board
+
+    def herd_of(self, agent: str) -> Herd | None:
+        """The herd ``agent``'s detector finds in its own view this step (the team's
+        detectors run as one batch on first use: :meth:`TeamSightings.herds_of`)."""
+        herds = self._herds
+        if herds is None:
+            names = list(self.visible)
+            found = self.sightings().herds_of(
+                [self.visible[n] for n in names], [self.positions[n] for n in names]
+            )
+            herds = self._herds = dict(zip(names, found, strict=True))
+        return herds.get(agent)
 
     def sightings(self) -> TeamSightings:
         """This step's cows clustered once for every herd detector."""

@@ -155,7 +155,7 @@ class PlayerAgent:
         """Line 21, first half: herd <- detecting herd (own view, corral cows excluded)."""
         if self.detector or self.perception is None:
             return
-        self.herd = ctx.sightings().herd_of([c[0] for c in self.perception.cows], self.pos)
+        self.herd = ctx.herd_of(self.name)  # the team's detectors run as one batch
 
     def join(self, leader: str) -> None:
         """Ask ``leader`` to cooperate on our herd (once per step: the flag)."""

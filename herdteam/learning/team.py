@@ -211,19 +211,38 @@ class LearningTeamPolicy:
         cfg = self.config
         score = max((p.score for p in perceptions.values()), default=self._score)
         c = self.settings.corral
-        cows: dict[str, tuple[int, int]] = {}
+        x0, y0, x1, y1 = c.x0, c.y0, c.x1, c.y1
+        cows: dict[str, tuple[int, int]] = {}  # outside the corral, first sighting's order
+        row_of: dict[str, int] = {}  # cow id -> its index in ``cows``
         cow_cells: list[tuple[int, int]] = []
         keymap = self._cow_key
         out_keys: list[int] = []
-        for p in perceptions.values():
+        # Per agent, the rows of ``cows`` it sees (its herd detector's input, in its
+        # perception's order); ``inside``: agents that saw a cow inside the corral.
+        visible: dict[str, list[int]] = {}
+        inside: list[str] = []
+        for name, p in perceptions.items():
+            rows = visible[name] = []
             for cow_id, x, y in p.cows:
                 cow_cells.append((x, y))
                 k = keymap.get(cow_id)
                 if k is None:
                     k = keymap[cow_id] = len(keymap)
-                if not (c.x0 <= x <= c.x1 and c.y0 <= y <= c.y1) and cow_id not in cows:
+                if x0 <= x <= x1 and y0 <= y <= y1:
+                    inside.append(name)
+                    continue
+                row = row_of.get(cow_id)
+                if row is None:
+                    row = row_of[cow_id] = len(cows)
                     cows[cow_id] = (x, y)
                     out_keys.append(k)
+                rows.append(row)
+        for name in dict.fromkeys(inside):
+            # A cow one agent sees in the corral may be outside in another's view (not on
+            # a consistent server): the detector takes every id outside, as herd_of does.
+            ids = [cow[0] for cow in perceptions[name].cows]
+            if any(i in row_of for i in ids):
+                visible[name] = [row_of[i] for i in ids if i in row_of]
         keys = np.array(out_keys, dtype=np.int64)
         now = np.full((len(keymap), 2), np.nan)
         if len(keys):
@@ -254,6 +273,8 @@ class LearningTeamPolicy:
             reward_unit=100.0 / total,
             cow_keys=keys,
             cow_now=now,
+            visible=visible,
+            positions={name: p.position for name, p in perceptions.items()},
         )
 
     def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:

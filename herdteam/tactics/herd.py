@@ -9,6 +9,7 @@ into one (union by cow id), whose centre of mass (the paper's GCM) is the mean p
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -210,6 +211,49 @@ class TeamSightings:
         keys = None if self.keys is None else self.keys[members]
         ids = tuple(self.ids[r] for r in members)
         return Herd(ids, self.positions[members], (gx, gy), keys)
+
+
+    def herds_of(
+        self, visible: Sequence[Sequence[int]], agents: Sequence[tuple[int, int]]
+    ) -> list[Herd | None]:
+        """:meth:`herd_of` for several agents at once. ``visible[i]``: agent i's visible
+        cows as rows of this step's sightings (indices into ``ids``, in its perception's
+        order). One set of array operations for the team; ties go to :meth:`herd_of`."""
+        out: list[Herd | None] = [None] * len(visible)
+        todo = [i for i, rows in enumerate(visible) if rows]
+        if not todo:
+            return out
+        n, k = len(self.ids), len(todo)
+        sizes = [len(visible[i]) for i in todo]
+        rows = np.fromiter(
+            itertools.chain.from_iterable(visible[i] for i in todo), np.intp, sum(sizes)
+        )
+        owner = np.repeat(np.arange(k), sizes)
+        labels = self.labels[rows]
+        counts = np.bincount(owner * n + labels, minlength=k * n).reshape(k, n)
+        chosen = counts.argmax(axis=1)  # the first (smallest) label of the most cows
+        most = counts[np.arange(k), chosen]
+        tied = ((counts == most[:, None]).sum(axis=1) > 1).tolist()
+        members = rows[labels == chosen[owner]]  # grouped by agent, in visible order
+        ends = np.cumsum(most)
+        starts = ends - most
+        positions = self.positions[members]
+        # Integer sums are exact, so sum / n is the float64 mean of the herd's cells.
+        gcm = (np.add.reduceat(positions, starts, axis=0) / most[:, None]).tolist()
+        keys = None if self.keys is None else self.keys[members]
+        ids = self.ids
+        member_list = members.tolist()
+        for j, (i, a, b) in enumerate(zip(todo, starts.tolist(), ends.tolist(), strict=True)):
+            if tied[j]:
+                out[i] = self.herd_of([ids[r] for r in visible[i]], agents[i])
+                continue
+            out[i] = Herd(
+                tuple(ids[r] for r in member_list[a:b]),
+                positions[a:b],
+                (gcm[j][0], gcm[j][1]),
+                None if keys is None else keys[a:b],
+            )
+        return out
 
 
 def aggregate_herds(herds: Sequence[Herd]) -> Herd:
