@@ -315,20 +315,26 @@ _E, _NE, _N, _NW, _W, _SW, _S, _SE = range(1, 9)
 
 # The server's sector per (east, north, kind) code: east + 2 * north + 4 * kind, kind 0
 # along x (sin <= sin 22.5), 1 along y (sin >= sin 67.5), 2 diagonal (also sin NaN).
+_TINY = float(np.finfo(np.float64).smallest_subnormal)
 _SERVER_TABLE = np.array([_W, _E, _W, _E, _S, _S, _N, _N, _SW, _SE, _NW, _NE], dtype=np.intp)
 
 
 def _server_sectors(v: FloatArray, hyp: FloatArray | None = None) -> IntArray:
     """The server's ``makeStep`` sector choice for non-zero vectors (n, 2).
 
-    ``hyp``: their lengths, if known. One table look-up instead of a chain of
+    ``hyp``: their lengths, if known (then zero vectors get an arbitrary sector: the
+    caller makes them skips). One table look-up instead of a chain of
     ``np.where`` (the simulator and the action mapper call it every step).
     """
     vx, vy = v[:, 0], v[:, 1]
     if hyp is None:
-        hyp = np.hypot(vx, vy)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        sin = np.abs(vy) / hyp
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sin = np.abs(vy) / np.hypot(vx, vy)
+    else:
+        # Only the zero vector has hyp 0, and the caller makes it a skip whatever its
+        # sector: divide by the smallest positive float there instead (no warning, and
+        # every other quotient unchanged).
+        sin = np.abs(vy) / np.maximum(hyp, _TINY)
     code = (vx > 0).view(np.uint8) + ((vy < 0).view(np.uint8) << 1)
     code += np.uint8(8)
     code -= (sin <= _SIN_LOW).view(np.uint8) << 3

@@ -264,43 +264,86 @@ def _herd_shift(
     board: CowBoard,
     weights: CowWeights,
 ) -> FloatArray:
-    """(n, 10, 2) summed predicted cow displacement (cells) of each agent's herd."""
+    """(n, 10, 2) summed predicted cow displacement (cells) of each agent's herd.
+
+    A cow's vector for a candidate is its board vector, minus the agent's pull from the
+    agent's cell, plus the pull from the candidate cell. For the nine compass candidates
+    and the agent's own cell both pulls depend only on the integer offset cow -> cell, so
+    they come from :func:`_pull_tables`, worked out once with the very expression used
+    for the continuous candidate 0 (same floats); only candidate 0 is computed per cow.
+    """
     n = len(reqs)
-    shift = np.zeros((n, 10, 2), dtype=np.float64)
     r = weights.radius
     pos = np.concatenate([q.herd_positions for q in reqs])
     owner = np.repeat(np.arange(n), [len(q.herd_positions) for q in reqs])
-    gap = np.abs(pos - agent[owner])
-    near = np.flatnonzero((gap[:, 0] <= r + 1) & (gap[:, 1] <= r + 1))
+    cells = np.array([q.agent for q in reqs], dtype=np.int64)
+    gap = cells[owner] - pos  # agent - cow, integers
+    near = np.flatnonzero((np.abs(gap) <= r + 1).all(axis=1))
+    shift = np.zeros((n, 10, 2), dtype=np.float64)
     if not len(near):
         return shift
-    pos, owner = pos[near], owner[near]
+    pos, owner, gap = pos[near], owner[near], gap[near]
+    m = len(pos)
     base = board.vectors(pos)
+    old_pull, new_pull, side, steps = _pull_tables(weights)
+    at = (gap[:, 0] + (r + 2)) * side + (gap[:, 1] + (r + 2))  # offset of the agent's cell
+    bo = base + old_pull[at]
+    v = np.empty((m, 10, 2), dtype=np.float64)
+    pulls = new_pull.take(at[:, None] + steps, axis=0)
+    pulls += bo[:, None, :]  # (base + old) + new (+ commutes)
+    v[:, 1:] = pulls
+    # candidate 0, the continuous move: the same formula on its real offsets
     dw = weights.agent - weights.empty
-    cows = pos.astype(np.float64)
-    d_old = agent[owner] - cows  # never zero: the agent does not stand on a cow
-    n_old = np.hypot(d_old[:, 0], d_old[:, 1])
-    a_old = np.abs(d_old)
-    in_old = (a_old[:, 0] <= r) & (a_old[:, 1] <= r)
-    old_term = -dw * d_old / np.maximum(n_old, 1e-9)[:, None]
-    old_term[~in_old] = 0.0
-    d_new = cand[owner] - cows[:, None, :]
-    n_new = np.hypot(d_new[..., 0], d_new[..., 1])
+    d_new = cand[owner, 0] - pos
+    n_new = np.hypot(d_new[:, 0], d_new[:, 1])
     a_new = np.abs(d_new)
-    out_new = (a_new[..., 0] > r) | (a_new[..., 1] > r) | ~(n_new > 1e-9)
-    new_term = dw * d_new / np.maximum(n_new, 1e-9)[..., None]
-    new_term[out_new] = 0.0
-    v = new_term
-    v += (base + old_term)[:, None, :]  # (base + old) + new, as before (+ commutes)
+    out = (a_new[:, 0] > r) | (a_new[:, 1] > r) | ~(n_new > 1e-9)
+    new0 = dw * d_new / np.maximum(n_new, 1e-9)[:, None]
+    new0[out] = 0.0
+    v[:, 0] = new0
+    v[:, 0] += bo
     v[:, 1] = base  # candidate 1 is skip: the board as it is
-    idx = direction_indices(v.reshape(-1, 2)).reshape(len(pos), 10)
-    moved = DIRECTION_OFFSETS[idx]
-    moved -= moved[:, 1:2]
-    # Sum per owner. The displacements are small integers, so any order of summation
-    # gives the same floats; owners come in runs (the herds were concatenated in order).
-    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-    shift[owner[starts]] = np.add.reduceat(moved, starts, axis=0)
+    idx = direction_indices(v.reshape(-1, 2))
+    # Per (agent, candidate), how many of its cows go each way; then the summed
+    # displacement (integers) relative to skip.
+    slot = (owner[:, None] * 10 + _CANDIDATES) * N_ACTIONS
+    counts = np.bincount((slot.reshape(-1) + idx), minlength=n * 10 * N_ACTIONS)
+    moved = counts.reshape(n * 10, N_ACTIONS) @ DIRECTION_OFFSETS
+    moved = moved.reshape(n, 10, 2)
+    shift[...] = moved - moved[:, 1:2]
     return shift
+
+
+_CANDIDATES = np.arange(10, dtype=np.intp)
+_PullTables = tuple[FloatArray, FloatArray, int, npt.NDArray[np.intp]]
+_TABLES: dict[tuple[int, float], _PullTables] = {}
+
+
+def _pull_tables(weights: CowWeights) -> _PullTables:
+    """The agent's pull on a cow by integer offset cow -> agent, flattened over a square
+    of side ``2 * (radius + 2) + 1`` (offsets up to radius + 2: a near cow plus a move):
+    ``old`` the term removed for the agent's current cell (``-dw * d / |d|``), ``new``
+    the term added at a candidate cell (``dw * d / |d|``), each 0 where the cow does not
+    see the cell (Chebyshev > radius) and ``new`` 0 on the cow's own cell; ``steps``:
+    the flat index step of each move of ``ALL_DIRECTIONS`` in that square."""
+    r = weights.radius
+    dw = weights.agent - weights.empty
+    key = (r, dw)
+    got = _TABLES.get(key)
+    if got is None:
+        k = r + 2
+        side = 2 * k + 1
+        g = np.arange(-k, k + 1, dtype=np.float64)
+        d = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+        norm = np.hypot(d[:, 0], d[:, 1])
+        seen = (np.abs(d) <= r).all(axis=1)
+        old = -dw * d / np.maximum(norm, 1e-9)[:, None]
+        old[~seen] = 0.0
+        new = dw * d / np.maximum(norm, 1e-9)[:, None]
+        new[~seen | ~(norm > 1e-9)] = 0.0
+        steps = (DIRECTION_OFFSETS[:, 0] * side + DIRECTION_OFFSETS[:, 1]).astype(np.intp)
+        got = _TABLES[key] = (old, new, side, steps)
+    return got
 
 
 def map_action(
