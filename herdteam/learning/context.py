@@ -39,7 +39,6 @@ class StepContext:
     step: int
     view: TeamView
     rng: np.random.Generator
-    occupied: set[tuple[int, int]]
     cow_cells: list[tuple[int, int]]
     agent_cells: list[tuple[int, int]]
     reward: float  # the team's reward this step (RewardKind of the config)
@@ -56,6 +55,7 @@ class StepContext:
     visible: dict[str, list[int]] = field(default_factory=dict)
     positions: dict[str, tuple[int, int]] = field(default_factory=dict)  # per agent
     _board_fresh: bool = False
+    _occupied: set[tuple[int, int]] | None = None
     _sightings: TeamSightings | None = None
     _herds: dict[str, Herd | None] | None = None
     _nearest: dict[tuple[int, tuple[float, float]], int] = field(default_factory=dict)
@@ -66,6 +66,14 @@ class StepContext:
         if not (0 <= x < s.width and 0 <= y < s.height):
             return True
         return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
+
+    @property
+    def occupied(self) -> set[tuple[int, int]]:
+        """Cells with a cow or an agent this step (made on first use: few steps need it)."""
+        if self._occupied is None:
+            self._occupied = set(self.cow_cells)
+            self._occupied.update(self.agent_cells)
+        return self._occupied
 
     def nearest(self, points: npt.NDArray[np.float64], p: tuple[float, float]) -> int:
         """Index of the row of ``points`` ((k, 2), e.g. entrances) nearest ``p`` (squared

@@ -218,31 +218,33 @@ class LearningTeamPolicy:
         keymap = self._cow_key
         out_keys: list[int] = []
         # Per agent, the rows of ``cows`` it sees (its herd detector's input, in its
-        # perception's order); ``inside``: agents that saw a cow inside the corral.
+        # perception's order); ``inside``: the cows each agent saw inside the corral.
         visible: dict[str, list[int]] = {}
-        inside: list[str] = []
+        inside: dict[str, list[str]] = {}
         for name, p in perceptions.items():
             rows = visible[name] = []
-            for cow_id, x, y in p.cows:
-                cow_cells.append((x, y))
-                k = keymap.get(cow_id)
-                if k is None:
-                    k = keymap[cow_id] = len(keymap)
-                if x0 <= x <= x1 and y0 <= y <= y1:
-                    inside.append(name)
-                    continue
+            seen = p.cows
+            if not seen:
+                continue
+            cow_cells.extend([(x, y) for _, x, y in seen])
+            for cow_id, x, y in seen:
                 row = row_of.get(cow_id)
-                if row is None:
+                if row is None:  # the cow's first sighting outside this step, or inside
+                    k = keymap.get(cow_id)
+                    if k is None:
+                        k = keymap[cow_id] = len(keymap)
+                    if x0 <= x <= x1 and y0 <= y <= y1:
+                        inside.setdefault(name, []).append(cow_id)
+                        continue
                     row = row_of[cow_id] = len(cows)
                     cows[cow_id] = (x, y)
                     out_keys.append(k)
                 rows.append(row)
-        for name in dict.fromkeys(inside):
-            # A cow one agent sees in the corral may be outside in another's view (not on
-            # a consistent server): the detector takes every id outside, as herd_of does.
-            ids = [cow[0] for cow in perceptions[name].cows]
+        for name, ids in inside.items():
+            # A cow one agent sees in the corral may be outside in another's later view
+            # (not on a consistent server): the detector takes every id seen outside.
             if any(i in row_of for i in ids):
-                visible[name] = [row_of[i] for i in ids if i in row_of]
+                visible[name] = [row_of[c[0]] for c in perceptions[name].cows if c[0] in row_of]
         keys = np.array(out_keys, dtype=np.int64)
         now = np.full((len(keymap), 2), np.nan)
         if len(keys):
@@ -255,15 +257,12 @@ class LearningTeamPolicy:
             reward = 100.0 * score / total
         self._score = score
         agent_cells = [p.position for p in perceptions.values()] + list(view.enemies)
-        occupied = set(cow_cells)
-        occupied.update(agent_cells)
         epsilon = cfg.epsilon.at(self.trained_steps)
         return StepContext(
             settings=self.settings,
             step=self.step,
             view=view,
             rng=self.rng,
-            occupied=occupied,
             cow_cells=cow_cells,
             agent_cells=agent_cells,
             reward=reward,
