@@ -147,9 +147,11 @@ class CowBoard:
     def update(
         self,
         obstacles: npt.NDArray[np.bool_],
-        cow_cells: Sequence[tuple[int, int]],
-        agent_cells: Sequence[tuple[int, int]],
+        cow_cells: Sequence[tuple[int, int]] | npt.NDArray[np.int64],
+        agent_cells: Sequence[tuple[int, int]] | npt.NDArray[np.int64],
     ) -> None:
+        """Refresh the board: obstacles, then the cows' and agents' cells ((n, 2) arrays
+        or sequences of pairs; off-grid cells are ignored)."""
         inner = self._inner
         np.multiply(obstacles, np.uint8(CODE_OBSTACLE), out=inner, casting="unsafe")
         w, h = inner.shape

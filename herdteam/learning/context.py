@@ -39,8 +39,8 @@ class StepContext:
     step: int
     view: TeamView
     rng: np.random.Generator
-    cow_cells: list[tuple[int, int]]
-    agent_cells: list[tuple[int, int]]
+    cow_cells: npt.NDArray[np.int64]  # (n, 2): every cow sighting's cell this step
+    agent_cells: npt.NDArray[np.int64]  # (m, 2): our agents' and the enemies' cells
     reward: float  # the team's reward this step (RewardKind of the config)
     epsilon: float
     cows: dict[str, tuple[int, int]]  # this step's sightings outside the own corral
@@ -54,6 +54,7 @@ class StepContext:
     # Per agent, the rows of ``cows`` (in its order) the agent itself sees.
     visible: dict[str, list[int]] = field(default_factory=dict)
     positions: dict[str, tuple[int, int]] = field(default_factory=dict)  # per agent
+    cow_positions: npt.NDArray[np.int64] | None = None  # the cells of ``cows``, (k, 2)
     _board_fresh: bool = False
     _occupied: set[tuple[int, int]] | None = None
     _sightings: TeamSightings | None = None
@@ -71,8 +72,8 @@ class StepContext:
     def occupied(self) -> set[tuple[int, int]]:
         """Cells with a cow or an agent this step (made on first use: few steps need it)."""
         if self._occupied is None:
-            self._occupied = set(self.cow_cells)
-            self._occupied.update(self.agent_cells)
+            cells = self.cow_cells.tolist() + self.agent_cells.tolist()
+            self._occupied = {(x, y) for x, y in cells}
         return self._occupied
 
     def nearest(self, points: npt.NDArray[np.float64], p: tuple[float, float]) -> int:
@@ -110,6 +111,6 @@ class StepContext:
         """This step's cows clustered once for every herd detector."""
         if self._sightings is None:
             thr = self.settings.config.cluster_threshold
-            self._sightings = TeamSightings(self.cows, thr, self.cow_keys)
+            self._sightings = TeamSightings(self.cows, thr, self.cow_keys, self.cow_positions)
         return self._sightings
 

@@ -26,6 +26,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import QTableFileError
@@ -214,7 +215,12 @@ class LearningTeamPolicy:
         x0, y0, x1, y1 = c.x0, c.y0, c.x1, c.y1
         cows: dict[str, tuple[int, int]] = {}  # outside the corral, first sighting's order
         row_of: dict[str, int] = {}  # cow id -> its index in ``cows``
-        cow_cells: list[tuple[int, int]] = []
+        # every sighting's cell, and the cells of ``cows``, as flat coordinate lists
+        # (numpy makes arrays from flat lists fast, from lists of pairs slowly)
+        seen_x: list[int] = []
+        seen_y: list[int] = []
+        out_x: list[int] = []
+        out_y: list[int] = []
         keymap = self._cow_key
         out_keys: list[int] = []
         # Per agent, the rows of ``cows`` it sees (its herd detector's input, in its
@@ -226,7 +232,8 @@ class LearningTeamPolicy:
             seen = p.cows
             if not seen:
                 continue
-            cow_cells.extend([(x, y) for _, x, y in seen])
+            seen_x.extend([c[1] for c in seen])
+            seen_y.extend([c[2] for c in seen])
             for cow_id, x, y in seen:
                 row = row_of.get(cow_id)
                 if row is None:  # the cow's first sighting outside this step, or inside
@@ -239,6 +246,8 @@ class LearningTeamPolicy:
                     row = row_of[cow_id] = len(cows)
                     cows[cow_id] = (x, y)
                     out_keys.append(k)
+                    out_x.append(x)
+                    out_y.append(y)
                 rows.append(row)
         for name, ids in inside.items():
             # A cow one agent sees in the corral may be outside in another's later view
@@ -246,9 +255,10 @@ class LearningTeamPolicy:
             if any(i in row_of for i in ids):
                 visible[name] = [row_of[c[0]] for c in perceptions[name].cows if c[0] in row_of]
         keys = np.array(out_keys, dtype=np.int64)
+        out_cells = _cells(out_x, out_y)
         now = np.full((len(keymap), 2), np.nan)
         if len(keys):
-            now[keys] = np.array(list(cows.values()), dtype=np.float64)
+            now[keys] = out_cells
         # Estimate of the team's cows: every distinct id ever seen (corral ones included).
         total = cfg.total_cows or max(1, len(keymap), score)
         if cfg.reward is RewardKind.GAIN:
@@ -256,15 +266,18 @@ class LearningTeamPolicy:
         else:
             reward = 100.0 * score / total
         self._score = score
-        agent_cells = [p.position for p in perceptions.values()] + list(view.enemies)
+        agent_x = [p.position[0] for p in perceptions.values()]
+        agent_y = [p.position[1] for p in perceptions.values()]
+        agent_x.extend([e[0] for e in view.enemies])
+        agent_y.extend([e[1] for e in view.enemies])
         epsilon = cfg.epsilon.at(self.trained_steps)
         return StepContext(
             settings=self.settings,
             step=self.step,
             view=view,
             rng=self.rng,
-            cow_cells=cow_cells,
-            agent_cells=agent_cells,
+            cow_cells=_cells(seen_x, seen_y),
+            agent_cells=_cells(agent_x, agent_y),
             reward=reward,
             epsilon=epsilon,
             cows=cows,
@@ -273,6 +286,7 @@ class LearningTeamPolicy:
             cow_keys=keys,
             cow_now=now,
             visible=visible,
+            cow_positions=out_cells,
             positions={name: p.position for name, p in perceptions.items()},
         )
 
@@ -314,3 +328,11 @@ class LearningTeamPolicy:
             self._by_name[name].publish_group()
         self.bus.deliver(self._handlers)
 
+
+
+def _cells(xs: list[int], ys: list[int]) -> npt.NDArray[np.int64]:
+    """(n, 2) int64 cells from two coordinate lists."""
+    out = np.empty((len(xs), 2), dtype=np.int64)
+    out[:, 0] = xs
+    out[:, 1] = ys
+    return out

@@ -157,13 +157,21 @@ class TeamSightings:
     """
 
     def __init__(
-        self, cows: dict[str, tuple[int, int]], threshold: int, keys: IntArray | None = None
+        self,
+        cows: dict[str, tuple[int, int]],
+        threshold: int,
+        keys: IntArray | None = None,
+        positions: IntArray | None = None,
     ) -> None:
+        """``positions``: the cows' cells as an (n, 2) array, if the caller has it
+        (numpy makes an array from a list of pairs slowly)."""
         self.ids = list(cows)
         self.keys = keys
         self.index = {cow: i for i, cow in enumerate(self.ids)}
-        self.cells = list(cows.values())
-        self.positions = np.array(self.cells, dtype=np.int64).reshape(-1, 2)
+        if positions is None:
+            positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
+        self.positions = positions
+        self.cells = positions.tolist()
         self.labels = cluster_labels(self.positions, threshold)
         self._labels = self.labels.tolist()
 
