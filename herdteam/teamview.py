@@ -90,11 +90,22 @@ class TeamView:
         self._forget_moved_cows(step, seen_now, cow_now)
 
     def _remember_cows(self, perceptions: Mapping[str, Perception]) -> None:
-        sightings = [(c, p.step) for p in perceptions.values() for c in p.cows]
-        if not sightings:
+        # Flat lists, not a list of (x, y) pairs: numpy reads those far faster.
+        ids: list[str] = []
+        xs: list[int] = []
+        ys: list[int] = []
+        steps: list[int] = []
+        for p in perceptions.values():
+            cows = p.cows
+            if cows:
+                ids.extend([c[0] for c in cows])
+                xs.extend([c[1] for c in cows])
+                ys.extend([c[2] for c in cows])
+                steps.extend([p.step] * len(cows))
+        if not ids:
             return
         index = self._cow_index
-        new = [c[0] for c, _ in sightings if c[0] not in index]
+        new = [c for c in ids if c not in index]
         if new:
             for cid in dict.fromkeys(new):  # first-seen order, no repeats
                 index[cid] = len(self._cow_ids)
@@ -102,9 +113,11 @@ class TeamView:
             grow = len(self._cow_ids) - len(self._cow_seen)
             self._cow_xy = np.vstack([self._cow_xy, np.zeros((grow, 2), dtype=np.int32)])
             self._cow_seen = np.concatenate([self._cow_seen, np.full(grow, -1, np.int32)])
-        idx = np.fromiter((index[c[0]] for c, _ in sightings), dtype=np.intp, count=len(sightings))
-        self._cow_xy[idx] = [(c[1], c[2]) for c, _ in sightings]
-        self._cow_seen[idx] = [s for _, s in sightings]
+        idx = np.array([index[c] for c in ids], dtype=np.intp)
+        # a cow several agents see: the last sighting wins, as one row-wise assignment
+        self._cow_xy[idx, 0] = xs
+        self._cow_xy[idx, 1] = ys
+        self._cow_seen[idx] = steps
 
     def _forget_moved_cows(self, step: int, seen_now: BoolGrid, cow_now: BoolGrid) -> None:
         if not len(self._cow_seen):

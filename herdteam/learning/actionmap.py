@@ -217,10 +217,11 @@ def map_actions(
         return out
     reqs = [requests[i] for i in todo]
     n = len(reqs)
-    rows = np.array(
-        [(*r.agent, *r.gcm, *r.target, len(r.herd_positions), *r.frame.world(r.rel)) for r in reqs],
-        dtype=np.float64,
-    )
+    # one flat list (numpy reads it far faster than a list of tuples)
+    flat = []
+    for r in reqs:
+        flat.extend((*r.agent, *r.gcm, *r.target, len(r.herd_positions), *r.frame.world(r.rel)))
+    rows = np.array(flat, dtype=np.float64).reshape(n, 9)
     agent, gcm, target, size, ideal = (
         rows[:, 0:2],
         rows[:, 2:4],
@@ -278,7 +279,7 @@ def _herd_shift(
     r = weights.radius
     pos = np.concatenate([q.herd_positions for q in reqs])
     owner = np.repeat(np.arange(n), [len(q.herd_positions) for q in reqs])
-    cells = np.array([q.agent for q in reqs], dtype=np.int64)
+    cells = agent.astype(np.int64)  # the agents' cells (integers held as floats)
     gap = cells[owner] - pos  # agent - cow, integers
     near = np.flatnonzero((np.abs(gap) <= r + 1).all(axis=1))
     shift = np.zeros((n, 10, 2), dtype=np.float64)
