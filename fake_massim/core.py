@@ -51,6 +51,9 @@ class AgentOutcome(IntEnum):
     BLOCKED = 3  # target off-grid, occupied at the start, or lost to another agent
 
 
+_OUTCOMES = tuple(AgentOutcome)  # by value (0, 1, 2, 3)
+
+
 @dataclass(frozen=True, slots=True)
 class AgentInfo:
     index: int  # global agent index: team 0's agents first, in account order
@@ -108,6 +111,8 @@ class World:
         self._viewer = PerceptionBuilder(config, self._pad)
         self._fog_step = -1
         self._fog: npt.NDArray[np.bool_] | None = None
+        # cows_in_corrals() as counted after step k (the driver asks again for herded())
+        self._in_corrals: tuple[int, tuple[int, int]] | None = None
 
     # --- construction -----------------------------------------------------------------
 
@@ -183,6 +188,7 @@ class World:
         if cow_phase is not None:
             self.cow_phase[:] = np.asarray(cow_phase, dtype=np.intp)
         self._step = step
+        self._in_corrals = None
         if self.config.scoring is ScoringProfile.MASSIM2011:
             self._scores = list(self.cows_in_corrals())
 
@@ -255,6 +261,8 @@ class World:
         n = max(1, self.n_cows)
         if self.config.scoring is ScoringProfile.PROTOCOL2008:
             got = self.removed_total
+        elif self._in_corrals is not None and self._in_corrals[0] == self._step:
+            got = self._in_corrals[1]
         else:
             got = self.cows_in_corrals()
         return (got[0] / n, got[1] / n)
@@ -326,7 +334,7 @@ class World:
         removed = self._count_score()
         report = StepReport(
             self._step,
-            tuple(AgentOutcome(int(o)) for o in outcomes.tolist()),
+            tuple([_OUTCOMES[o] for o in outcomes.tolist()]),
             moved,
             removed,
             self.scores,
@@ -376,7 +384,7 @@ class World:
         if len(cand) == 0:
             return outcomes
         keys = targets[cand]
-        if len(np.unique(keys)) < len(keys):  # a contested cell: a random agent gets it
+        if len(set(keys.tolist())) < len(keys):  # a contested cell: a random agent gets it
             cand = cand[rules.first_claims(keys, self._ranks(len(keys)))]
         p = self._pad
         wold = self.agent_pos[cand]
@@ -463,7 +471,9 @@ class World:
 
     def _count_score(self) -> tuple[int, int]:
         if self.config.scoring is ScoringProfile.MASSIM2011:
-            self._scores = list(self.cows_in_corrals())
+            counts = self.cows_in_corrals()
+            self._in_corrals = (self._step + 1, counts)  # valid once the step is played
+            self._scores = list(counts)
             return (0, 0)
         live = np.flatnonzero(self.cow_alive)
         cid = self.corral_id[self.cow_pos[live, 0], self.cow_pos[live, 1]]

@@ -120,17 +120,21 @@ class TeamView:
         self._cow_seen[idx] = steps
 
     def _forget_moved_cows(self, step: int, seen_now: BoolGrid, cow_now: BoolGrid) -> None:
-        if not len(self._cow_seen):
+        seen = self._cow_seen
+        if not len(seen):
             return
-        alive = self._cow_seen >= 0
-        cx, cy = self._cow_xy[:, 0], self._cow_xy[:, 1]
-        inside = (cx >= 0) & (cx < self.width) & (cy >= 0) & (cy < self.height)
-        cxc = np.clip(cx, 0, self.width - 1)
-        cyc = np.clip(cy, 0, self.height - 1)
-        # A cow not re-seen this step whose old cell was seen empty of cows has moved on.
-        stale = alive & inside & (self._cow_seen < step) & seen_now[cxc, cyc]
-        stale &= ~cow_now[cxc, cyc]
-        self._cow_seen[stale] = -1
+        # Remembered cows not re-seen this step ...
+        old = np.flatnonzero((seen >= 0) & (seen < step))
+        if not len(old):
+            return
+        x, y = self._cow_xy[old, 0], self._cow_xy[old, 1]
+        inside = (x >= 0) & (x < self.width) & (y >= 0) & (y < self.height)
+        if not inside.all():
+            old, x, y = old[inside], x[inside], y[inside]
+        # ... whose old cell was seen empty of cows have moved on.
+        cell = x.astype(np.intp) * self.height + y
+        stale = seen_now.reshape(-1)[cell] & ~cow_now.reshape(-1)[cell]
+        seen[old[stale]] = -1
 
     # --- queries ----------------------------------------------------------------------
 
