@@ -471,9 +471,9 @@ class World:
 
     def _count_score(self) -> tuple[int, int]:
         if self.config.scoring is ScoringProfile.MASSIM2011:
-            counts = self.cows_in_corrals()
-            self._in_corrals = (self._step + 1, counts)  # valid once the step is played
-            self._scores = list(counts)
+            in_corrals = self.cows_in_corrals()
+            self._in_corrals = (self._step + 1, in_corrals)  # valid once the step is played
+            self._scores = list(in_corrals)
             return (0, 0)
         live = np.flatnonzero(self.cow_alive)
         cid = self.corral_id[self.cow_pos[live, 0], self.cow_pos[live, 1]]

@@ -218,7 +218,7 @@ def map_actions(
     reqs = [requests[i] for i in todo]
     n = len(reqs)
     # one flat list (numpy reads it far faster than a list of tuples)
-    flat = []
+    flat: list[float] = []
     for r in reqs:
         flat.extend((*r.agent, *r.gcm, *r.target, len(r.herd_positions), *r.frame.world(r.rel)))
     rows = np.array(flat, dtype=np.float64).reshape(n, 9)
