@@ -75,13 +75,13 @@ class PerceptionBuilder:
         x0, x1 = max(0, x - r), min(self.width, x + r + 1)
         y0, y1 = max(0, y - r), min(self.height, y + r + 1)
         window = board[x0 + p : x1 + p, y0 + p : y1 + p]
-        contents = self.tables[team][window].ravel()
+        contents = self.tables[team].take(window).ravel()  # take: a fresh C-order array
         xs = self._axis_x(x0, x1, y1 - y0)
         ys = self._axis_y(y0, y1, x1 - x0)
         if fog is not None:
             hidden = fog[x0 - x + r : x1 - x + r, y0 - y + r : y1 - y + r].ravel()
             contents[hidden] = _UNKNOWN
-        seen = np.flatnonzero(contents & _COW)
+        seen = (contents & _COW).nonzero()[0]
         cows: tuple[tuple[str, int, int], ...] = ()
         if len(seen):
             ids = cow_at[x0:x1, y0:y1].ravel()[seen].tolist()
