@@ -87,8 +87,13 @@ class StateSpace:
         return self._clip(f.d_target / self.d, f.d_herd / self.d, f.angle / self.a)
 
     def index(self, f: Features) -> int:
-        """The flat state index of Eq. 3 (row-major over the three bins)."""
-        return self.flat(*self.bins(f))
+        """The flat state index of Eq. 3 (row-major over the three bins); ``bins`` and
+        ``flat`` written out (every agent asks every step)."""
+        nd, na, d = self.n_dist, self.n_angle, self.d
+        bt = min(nd - 1, max(0, math.floor(f.d_target / d)))
+        bc = min(nd - 1, max(0, math.floor(f.d_herd / d)))
+        ba = min(na - 1, max(0, math.floor(f.angle / self.a)))
+        return (bt * nd + bc) * na + ba
 
     def group_index(self, members: Sequence[Features]) -> int:
         """Eq. 4: the sums over the M members divided by M*d and M*a, then floored."""

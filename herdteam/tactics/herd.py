@@ -292,7 +292,7 @@ def aggregate_herds(herds: Sequence[Herd]) -> Herd:
 
 def herds_overlap(a: Herd, b: Herd, threshold: int) -> bool:
     """Same herd? They share a cow, or some of their cows are within the threshold."""
-    if set(a.ids) & set(b.ids):
+    if not set(a.ids).isdisjoint(b.ids):
         return True
     d = np.abs(a.positions[:, None, :] - b.positions[None, :, :]).max(axis=2)
     return bool((d <= threshold).any())
