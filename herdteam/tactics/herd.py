@@ -79,7 +79,7 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     lo = pos.min(axis=0) - t
     rel = pos - lo
     w, h = int(rel[:, 0].max()) + t + 1, int(rel[:, 1].max()) + t + 1
-    grid = np.full((w, h), -1, dtype=np.int64)
+    grid = np.full((w, h), -1, dtype=np.int32)
     grid[rel[:, 0], rel[:, 1]] = labels
     if (grid[rel[:, 0], rel[:, 1]] != labels).any():
         # Several cows on one cell (start cells may be shared): cluster the cells.
@@ -91,12 +91,16 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
         np.minimum.at(smallest, comp, labels)
         return smallest[comp]
     off = _window_offsets(t, h)
-    flat = grid.reshape(-1)
-    nb = flat[(rel[:, 0] * h + rel[:, 1])[:, None] + off[None, :]]
-    nb = np.where(nb >= 0, nb, labels[:, None])
+    nb = grid.reshape(-1).take((rel[:, 0] * h + rel[:, 1])[:, None] + off[None, :])
+    # Each cow's neighbours (itself included: offset 0), row by row, as one flat list:
+    # the passes then touch only real neighbours, not the whole (2t+1)^2 window.
+    valid = nb >= 0
+    cols = nb[valid]
+    starts = np.zeros(n, dtype=np.intp)
+    np.cumsum(valid.sum(axis=1)[:-1], out=starts[1:])
     while True:
-        new = labels[nb].min(axis=1)
-        new = new[new]  # pointer jumping: adopt the label's label
+        new = np.minimum.reduceat(labels.take(cols), starts)
+        new = new.take(new)  # pointer jumping: adopt the label's label
         if np.array_equal(new, labels):
             return labels
         labels = new
