@@ -1,27 +1,37 @@
 """Benchmark: whole-team decision time of LearningTeamPolicy.act and the Eq. 5 merge.
 
 Runs scenario 2 (configs/scenario2.toml: 100x100, 400 cows, 160 obstacles) in process for
-``--steps`` steps and reports median / p99 of act() for all six agents, of the incremental
-Eq. 5 merge per step, and of a full ``merge_count_weighted`` over all six behaviours for
-comparison. Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--config PATH] [--paper]
+``--steps`` steps and reports median / p99 of act() for all six agents (wall clock, and
+the thread's CPU time, which other load on the machine distorts far less), of the
+incremental Eq. 5 merge per step, and of a full ``merge_count_weighted`` over all six
+behaviours for comparison. ``--variant`` picks the learning settings: ``tuned`` (the
+package defaults) or ``paper`` (the experiments' paper variant: team credit, no shaping,
+gamma 0.9); ``--paper`` is kept as a short form of ``--variant paper``.
+Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--variant paper] [--config PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from fake_massim.tomlconfig import load_config
-from herdteam.drivers.inprocess import play_inprocess
-from herdteam.learning.config import CreditKind, LearningConfig
-from herdteam.learning.coordinator import ConflictManager
-from herdteam.learning.team import LearningTeamPolicy
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from _machine import machine  # noqa: E402
+
+from fake_massim.tomlconfig import load_config  # noqa: E402
+from herdteam.drivers.inprocess import play_inprocess  # noqa: E402
+from herdteam.experiments.herding import VARIANTS  # noqa: E402
+from herdteam.learning.config import LearningConfig  # noqa: E402
+from herdteam.learning.coordinator import ConflictManager  # noqa: E402
+from herdteam.learning.team import LearningTeamPolicy  # noqa: E402
 
 
 def _stats(name: str, seconds: list[float]) -> str:
@@ -38,20 +48,28 @@ def main() -> None:
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "scenario2.toml")
     ap.add_argument("--d", type=int, default=20)
     ap.add_argument("--a", type=int, default=10)
-    ap.add_argument(
-        "--paper",
-        action="store_true",
-        help="the paper's reward (team credit, no shaping, gamma 0.9) instead of the defaults",
-    )
+    ap.add_argument("--variant", choices=sorted(VARIANTS), default="tuned")
+    ap.add_argument("--paper", action="store_true", help="same as --variant paper")
     args = ap.parse_args()
+    variant = "paper" if args.paper else args.variant
     cfg = replace(load_config(args.config), steps=args.steps)
-    learning = LearningConfig(d=args.d, a=args.a)
-    if args.paper:
-        learning = replace(learning, credit=CreditKind.TEAM, shaping=False, gamma=0.9)
-    pol = LearningTeamPolicy(learning)
-    pol.record_timing = True
+    options = {**VARIANTS[variant], "d": args.d, "a": args.a}
+    if variant == "paper":
+        options["total_cows"] = len(cfg.cows)  # as the experiment runner sets it
+    pol = LearningTeamPolicy(LearningConfig.from_mapping(options), cfg.weights)
+    walls: list[float] = []
+    cpus: list[float] = []
+    act = pol.act
+
+    def timed_act(view, perceptions):  # type: ignore[no-untyped-def]
+        t, c = time.perf_counter(), time.thread_time()
+        out = act(view, perceptions)
+        cpus.append(time.thread_time() - c)
+        walls.append(time.perf_counter() - t)
+        return out
+
+    pol.act = timed_act  # type: ignore[method-assign]
     merges: list[float] = []
-    t0 = time.perf_counter()
     orig_merge = ConflictManager.merge
 
     def timed_merge(self: ConflictManager):  # type: ignore[no-untyped-def]
@@ -61,8 +79,10 @@ def main() -> None:
         return out
 
     ConflictManager.merge = timed_merge  # type: ignore[method-assign]
+    load_before = os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), time.process_time()
     result = play_inprocess(cfg, [pol], seeds=[1])
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ConflictManager.merge = orig_merge  # type: ignore[method-assign]
     assert pol.transfer_unit is not None
     cm = pol.transfer_unit.conflict_manager
@@ -71,11 +91,15 @@ def main() -> None:
         t = time.perf_counter()
         cm.full_merge()
         full.append(time.perf_counter() - t)
+    print(f"machine: {machine()}")
     print(
-        f"{cfg.name}: {args.steps} steps in {wall:.1f} s wall (simulator included), "
-        f"herded {result.final_herded:.1%}, state space {pol.settings.space.size}"
+        f"{cfg.name}, variant {variant}: {args.steps} steps in {wall:.1f} s wall, "
+        f"{cpu:.1f} s CPU (simulator included), herded {result.final_herded:.1%}, "
+        f"state space {pol.settings.space.size}; load average {load_before:.2f} before, "
+        f"{os.getloadavg()[0]:.2f} after"
     )
-    print(_stats("team act() (6 agents)", pol.decision_seconds))
+    print(_stats("team act() (6 agents)", walls))
+    print(_stats("team act() CPU time", cpus))
     print(_stats("Eq. 5 incremental merge", merges))
     print(_stats("Eq. 5 full merge (reference)", full))
 

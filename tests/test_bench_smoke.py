@@ -80,3 +80,18 @@ def test_world_perceptions_encode_canonically(config: object) -> None:
             fast = codec._fast_request_action(raw)
             assert fast is not None and fast.perception == p, (world.step_index, i)
         world.step([ALL_DIRECTIONS[k] for k in rng.integers(0, 9, n)])
+
+
+def test_bench_policy_prints_wall_and_cpu_figures_for_both_variants() -> None:
+    for variant in ("tuned", "paper"):
+        out = _script("scripts/bench_policy.py", "--steps", "40", "--variant", variant)
+        assert f"variant {variant}: 40 steps" in out and "load average" in out, out
+        assert re.search(r"team act\(\) CPU time +n= +40 median +[\d.]+ ms +p99", out), out
+
+
+def test_bench_game_prints_a_game_and_a_table_estimate() -> None:
+    out = _script("scripts/bench_game.py", "--steps", "40", "--scenario", "1")
+    assert re.search(r"s1-ss2-transfer-heur, variant paper: 40 steps in [\d.]+ s wall", out)
+    out = _script("scripts/bench_game.py", "--table3", "20", "--seeds", "2")
+    assert out.count(" 20 steps: ") == 10, out
+    assert re.search(r"at 2 seeds \(20 games of 50000 steps\): \d+ core-seconds", out), out
