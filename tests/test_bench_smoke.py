@@ -95,3 +95,14 @@ def test_bench_game_prints_a_game_and_a_table_estimate() -> None:
     out = _script("scripts/bench_game.py", "--table3", "20", "--seeds", "2")
     assert out.count(" 20 steps: ") == 10, out
     assert re.search(r"at 2 seeds \(20 games of 50000 steps\): \d+ core-seconds", out), out
+
+
+def test_bench_env_prints_rates() -> None:
+    pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
+    out = _script("scripts/bench_env.py", "--steps", "30", "--repeats", "1", "--opponents",
+                  "none,random")
+    assert out.startswith("machine: ")
+    for name in ("none", "random"):
+        found = re.search(rf"opponent {name} +30 steps x 1: median \d+ env steps/s wall-clock "
+                          r".* \d+ per CPU-second .*load average", out)
+        assert found is not None, out

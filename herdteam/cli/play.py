@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from herdteam.errors import ConfigError
-from herdteam.policies import make_policy
+from herdteam.policies import choose_policy
 from herdteam.policy import TeamPolicy
 from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
@@ -66,6 +66,10 @@ def _percentile(values: list[float], q: float) -> float | None:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
+def _ms(seconds: float | None) -> float | None:
+    return None if seconds is None else round(seconds * 1000, 3)
+
+
 def stats_json(stats: TeamStats) -> dict[str, Any]:
     pol = stats.policy_seconds
     ovh = stats.overhead_seconds
@@ -73,6 +77,9 @@ def stats_json(stats: TeamStats) -> dict[str, Any]:
         "steps": stats.steps,
         "decisions": stats.decisions,
         "fallbacks": stats.fallbacks,
+        # first to last perception of a step: how far apart the server sent them
+        "gather_ms_median": _ms(_percentile(stats.gather_seconds, 0.5)),
+        "gather_ms_max": _ms(max(stats.gather_seconds, default=None)),
         "late_perceptions": stats.late_perceptions,
         "missed_deadlines": stats.missed_deadlines,
         "reconnects": stats.reconnects,
@@ -115,8 +122,8 @@ async def run_team(req: RunRequest) -> TeamStats:
     from herdteam.runtime.teamfile import load_team_file
 
     team = load_team_file(req.team_file)
-    options = {**team.policy_options, **dict(req.policy_options)}
-    policy = make_policy(req.policy or team.policy, options)
+    # a policy file given with --policy brings its options, else the team file's [policy]
+    policy = choose_policy(req.policy or team.policy, team.policy_options, dict(req.policy_options))
     printer = None if req.quiet else StatusPrinter()
     link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
     runner = TeamRunner(
@@ -189,6 +196,7 @@ class MatchRequest:
     quiet: bool = False
     timing: TimingOptions = field(default_factory=TimingOptions)
     world_log: Path | None = None  # the server's per-step world log (for `--view`)
+    pacing: str | None = None  # "real" or a pacing file: the server spreads perceptions
 
 
 @dataclass(frozen=True, slots=True)
@@ -207,12 +215,22 @@ async def play_over_tcp(
     *,
     timing: TimingOptions | None = None,
     world_log: Path | None = None,
+    pacing: str | None = None,
 ) -> tuple[MatchResult, list[TeamStats]]:
     """The bundled server on a free loopback port and one team per config team, each over
-    real TCP, in this event loop; Ctrl-C stops all of it (KeyboardInterrupt after)."""
+    real TCP, in this event loop; Ctrl-C stops all of it (KeyboardInterrupt after).
+    ``pacing``: "real" or a pacing file (fake_massim.pacing), else perceptions go at once."""
+    from fake_massim.pacing import load_pacing
     from fake_massim.server import MatchServer, ServerOptions
 
-    options_ = ServerOptions(host="127.0.0.1", port=0, start_wait=30.0, world_log=world_log)
+    options_ = ServerOptions(
+        host="127.0.0.1",
+        port=0,
+        start_wait=30.0,
+        world_log=world_log,
+        pacing=None if pacing is None else load_pacing(pacing),
+        pacing_seed=config.seed,
+    )
     server = MatchServer(config, options_)
     port = await server.start()
     runners = [
@@ -269,7 +287,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
     teams = [
         TcpTeam(
-            make_policy(name, opts),
+            choose_policy(name, {}, opts),
             seed,
             record_dir_for(record, team.name) if record else None,
             printer if team is ours_cfg else None,
@@ -281,7 +299,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     ]
     try:
         result, stats = await play_over_tcp(
-            config, teams, timing=req.timing, world_log=req.world_log
+            config, teams, timing=req.timing, world_log=req.world_log, pacing=req.pacing
         )
     finally:
         if printer is not None:
