@@ -6,10 +6,14 @@ the index into ``ALL_DIRECTIONS``, per agent in account order), the scores every
 coordinator's merged table) at the same checkpoints. ``tests/data/policy_golden.json``
 holds the traces of the code before the speed work (issue 13, item 2);
 ``tests/test_policy_golden.py`` replays them, so a faster policy must make exactly the
-same decisions and learn exactly the same values. Re-record (only when a change of what
-the team *decides* is intended) with::
+same decisions and learn exactly the same values. When what the team *decides* is meant
+to change (new tactics, a changed bundled world), re-record from the tree that makes the
+new decisions with::
 
     .venv/bin/python -m tests.policy_trace --write
+
+(the map2008 case was re-recorded that way from main's code when main made map2008 700
+steps without fog; main's decision code was the pre-speed code).
 """
 
 from __future__ import annotations
