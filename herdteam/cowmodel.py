@@ -353,9 +353,7 @@ def _document_sectors(v: FloatArray) -> IntArray:
     return np.where(t.any(axis=1), sector, 0)
 
 
-def direction_indices(
-    vectors: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER
-) -> IntArray:
+def direction_indices(vectors: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER) -> IntArray:
     """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
     raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
     hyp = np.hypot(raw[:, 0], raw[:, 1])

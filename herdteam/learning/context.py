@@ -113,4 +113,3 @@ class StepContext:
             thr = self.settings.config.cluster_threshold
             self._sightings = TeamSightings(self.cows, thr, self.cow_keys, self.cow_positions)
         return self._sightings
-

@@ -329,7 +329,6 @@ class LearningTeamPolicy:
         self.bus.deliver(self._handlers)
 
 
-
 def _cells(xs: list[int], ys: list[int]) -> npt.NDArray[np.int64]:
     """(n, 2) int64 cells from two coordinate lists."""
     out = np.empty((len(xs), 2), dtype=np.int64)
