@@ -7,19 +7,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from herdteam.cowmodel import CODE_AGENT, CODE_COW, CODE_OBSTACLE, CODE_OFFGRID, CowWeights
+from herdteam.cowmodel import CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.state import StateSpace
-from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 from herdteam.tactics.corral import Corral
-from herdteam.tactics.herd import TeamSightings
+from herdteam.tactics.herd import Herd, TeamSightings
 from herdteam.teamview import TeamView
-
-_DX = np.array([d.offset[0] for d in ALL_DIRECTIONS], dtype=np.intp)
-_DY = np.array([d.offset[1] for d in ALL_DIRECTIONS], dtype=np.intp)
-_BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
-_SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,9 +39,8 @@ class StepContext:
     step: int
     view: TeamView
     rng: np.random.Generator
-    occupied: set[tuple[int, int]]
-    cow_cells: list[tuple[int, int]]
-    agent_cells: list[tuple[int, int]]
+    cow_cells: npt.NDArray[np.int64]  # (n, 2): every cow sighting's cell this step
+    agent_cells: npt.NDArray[np.int64]  # (m, 2): our agents' and the enemies' cells
     reward: float  # the team's reward this step (RewardKind of the config)
     epsilon: float
     cows: dict[str, tuple[int, int]]  # this step's sightings outside the own corral
@@ -58,8 +51,15 @@ class StepContext:
     cow_keys: npt.NDArray[np.int64] | None = None
     cow_now: npt.NDArray[np.float64] | None = None
     herd_holders: list[tuple[int, int]] = field(default_factory=list)
+    # Per agent, the rows of ``cows`` (in its order) the agent itself sees.
+    visible: dict[str, list[int]] = field(default_factory=dict)
+    positions: dict[str, tuple[int, int]] = field(default_factory=dict)  # per agent
+    cow_positions: npt.NDArray[np.int64] | None = None  # the cells of ``cows``, (k, 2)
     _board_fresh: bool = False
+    _occupied: set[tuple[int, int]] | None = None
     _sightings: TeamSightings | None = None
+    _herds: dict[str, Herd | None] | None = None
+    _nearest: dict[tuple[int, tuple[float, float]], int] = field(default_factory=dict)
 
     def is_blocked(self, x: int, y: int) -> bool:
         """Would a move into (x, y) fail? Off-grid, a known obstacle, or occupied now."""
@@ -68,16 +68,25 @@ class StepContext:
             return True
         return bool(self.view.obstacles[x, y]) or (x, y) in self.occupied
 
-    def feasible_moves(self, x: int, y: int) -> tuple[bool, ...]:
-        """``not is_blocked`` for the nine moves of ``ALL_DIRECTIONS`` from (x, y) (skip is
-        always feasible), read off this step's cow board: it holds the same obstacles,
-        cows, agents and off-grid padding that ``is_blocked`` looks at."""
-        board = self.cow_board()
-        pad = board.pad
-        codes = board.codes[x + pad + _DX, y + pad + _DY]
-        free = ((codes & _BLOCKING) == 0).tolist()
-        free[_SKIP] = True
-        return tuple(free)
+    @property
+    def occupied(self) -> set[tuple[int, int]]:
+        """Cells with a cow or an agent this step (made on first use: few steps need it)."""
+        if self._occupied is None:
+            cells = self.cow_cells.tolist() + self.agent_cells.tolist()
+            self._occupied = {(x, y) for x, y in cells}
+        return self._occupied
+
+    def nearest(self, points: npt.NDArray[np.float64], p: tuple[float, float]) -> int:
+        """Index of the row of ``points`` ((k, 2), e.g. entrances) nearest ``p`` (squared
+        distance, the first of equals), asked once per step and point: the members of a
+        group share their herd's centre."""
+        key = (id(points), p)
+        best = self._nearest.get(key)
+        if best is None:
+            d = points - p
+            d *= d
+            best = self._nearest[key] = int(np.argmin(d[:, 0] + d[:, 1]))
+        return best
 
     def cow_board(self) -> CowBoard:
         """The cow-algorithm board of this step (refreshed on first use)."""
@@ -86,9 +95,21 @@ class StepContext:
             self._board_fresh = True
         return self.board
 
+    def herd_of(self, agent: str) -> Herd | None:
+        """The herd ``agent``'s detector finds in its own view this step (the team's
+        detectors run as one batch on first use: :meth:`TeamSightings.herds_of`)."""
+        herds = self._herds
+        if herds is None:
+            names = list(self.visible)
+            found = self.sightings().herds_of(
+                [self.visible[n] for n in names], [self.positions[n] for n in names]
+            )
+            herds = self._herds = dict(zip(names, found, strict=True))
+        return herds.get(agent)
+
     def sightings(self) -> TeamSightings:
         """This step's cows clustered once for every herd detector."""
         if self._sightings is None:
             thr = self.settings.config.cluster_threshold
-            self._sightings = TeamSightings(self.cows, thr, self.cow_keys)
+            self._sightings = TeamSightings(self.cows, thr, self.cow_keys, self.cow_positions)
         return self._sightings

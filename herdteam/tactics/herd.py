@@ -9,9 +9,10 @@ into one (union by cow id), whose centre of mass (the paper's GCM) is the mean p
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -32,14 +33,18 @@ class Herd:
     positions: IntArray
     gcm: tuple[float, float]
     keys: IntArray | None = None
+    # radius, worked out on first use (the agents of a group share one herd)
+    _radius: float | None = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def of(cls, ids: Sequence[str], positions: npt.ArrayLike, keys: IntArray | None = None) -> Herd:
         pos = np.asarray(positions, dtype=np.int64).reshape(-1, 2)
-        if len(pos) == 0:
+        n = len(pos)
+        if n == 0:
             raise ValueError("a herd has at least one cow")
-        mean = pos.mean(axis=0)
-        return cls(tuple(ids), pos, (float(mean[0]), float(mean[1])), keys)
+        # The integer sums are exact, so sum / n is the float64 mean numpy gives.
+        sx, sy = pos.sum(axis=0).tolist()
+        return cls(tuple(ids), pos, (sx / n, sy / n), keys)
 
     @property
     def size(self) -> int:
@@ -48,10 +53,14 @@ class Herd:
     @property
     def radius(self) -> float:
         """Largest cow distance from the GCM (0 for one cow)."""
-        p = self.positions
-        x = p[:, 0] - self.gcm[0]
-        y = p[:, 1] - self.gcm[1]
-        return math.sqrt(float((x * x + y * y).max()))
+        r = self._radius
+        if r is None:
+            gx, gy = self.gcm
+            r = math.sqrt(
+                max((x - gx) * (x - gx) + (y - gy) * (y - gy) for x, y in self.positions.tolist())
+            )
+            object.__setattr__(self, "_radius", r)
+        return r
 
 
 def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
@@ -70,7 +79,7 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     lo = pos.min(axis=0) - t
     rel = pos - lo
     w, h = int(rel[:, 0].max()) + t + 1, int(rel[:, 1].max()) + t + 1
-    grid = np.full((w, h), -1, dtype=np.int64)
+    grid = np.full((w, h), -1, dtype=np.int32)
     grid[rel[:, 0], rel[:, 1]] = labels
     if (grid[rel[:, 0], rel[:, 1]] != labels).any():
         # Several cows on one cell (start cells may be shared): cluster the cells.
@@ -82,12 +91,16 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
         np.minimum.at(smallest, comp, labels)
         return smallest[comp]
     off = _window_offsets(t, h)
-    flat = grid.reshape(-1)
-    nb = flat[(rel[:, 0] * h + rel[:, 1])[:, None] + off[None, :]]
-    nb = np.where(nb >= 0, nb, labels[:, None])
+    nb = grid.reshape(-1).take((rel[:, 0] * h + rel[:, 1])[:, None] + off[None, :])
+    # Each cow's neighbours (itself included: offset 0), row by row, as one flat list:
+    # the passes then touch only real neighbours, not the whole (2t+1)^2 window.
+    valid = nb >= 0
+    cols = nb[valid]
+    starts = np.zeros(n, dtype=np.intp)
+    np.cumsum(valid.sum(axis=1)[:-1], out=starts[1:])
     while True:
-        new = labels[nb].min(axis=1)
-        new = new[new]  # pointer jumping: adopt the label's label
+        new = np.minimum.reduceat(labels.take(cols), starts)
+        new = new.take(new)  # pointer jumping: adopt the label's label
         if np.array_equal(new, labels):
             return labels
         labels = new
@@ -148,35 +161,111 @@ class TeamSightings:
     """
 
     def __init__(
-        self, cows: dict[str, tuple[int, int]], threshold: int, keys: IntArray | None = None
+        self,
+        cows: dict[str, tuple[int, int]],
+        threshold: int,
+        keys: IntArray | None = None,
+        positions: IntArray | None = None,
     ) -> None:
+        """``positions``: the cows' cells as an (n, 2) array, if the caller has it
+        (numpy makes an array from a list of pairs slowly)."""
         self.ids = list(cows)
         self.keys = keys
         self.index = {cow: i for i, cow in enumerate(self.ids)}
-        self.positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
+        if positions is None:
+            positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
+        self.positions = positions
+        self.cells = positions.tolist()
         self.labels = cluster_labels(self.positions, threshold)
+        self._labels = self.labels.tolist()
 
     def herd_of(self, visible: Sequence[str], agent: tuple[int, int]) -> Herd | None:
-        """The most populous cluster among the agent's own visible cows (ties: nearest)."""
-        idx = [self.index[c] for c in visible if c in self.index]
-        if not idx:
+        """The most populous cluster among the agent's own visible cows (ties: nearest).
+
+        Plain Python over the few visible cows (numpy's per-call cost dominates at this
+        size); the arithmetic is the vectorised version's, so the result is the same.
+        """
+        index = self.index
+        rows = [index[c] for c in visible if c in index]
+        if not rows:
             return None
-        rows = np.array(idx, dtype=np.intp)
-        labels = self.labels[rows]
-        n = len(self.ids)
-        counts = np.bincount(labels, minlength=n)
-        candidates = np.flatnonzero(counts == counts.max())
-        chosen = int(candidates[0])
+        labels = self._labels
+        counts: dict[int, int] = {}
+        for r in rows:
+            label = labels[r]
+            counts[label] = counts.get(label, 0) + 1
+        most = max(counts.values())
+        candidates = sorted(label for label, c in counts.items() if c == most)
+        chosen = candidates[0]
         if len(candidates) > 1:
-            pos = self.positions[rows]
-            c = counts[candidates].astype(np.float64)
-            cx = np.bincount(labels, weights=pos[:, 0], minlength=n)[candidates] / c
-            cy = np.bincount(labels, weights=pos[:, 1], minlength=n)[candidates] / c
-            d2 = (cx - agent[0]) ** 2 + (cy - agent[1]) ** 2
-            chosen = int(candidates[int(np.argmin(d2))])
-        members = rows[labels == chosen]
+            # Tie: the cluster whose visible cows' centre is nearest the agent (first
+            # candidate, in label order, of the nearest).
+            cells = self.cells
+            sums = {label: [0, 0] for label in candidates}
+            for r in rows:
+                acc = sums.get(labels[r])
+                if acc is not None:
+                    acc[0] += cells[r][0]
+                    acc[1] += cells[r][1]
+            best = math.inf
+            for label in candidates:
+                sx, sy = sums[label]
+                dx = sx / most - agent[0]
+                dy = sy / most - agent[1]
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best, chosen = d2, label
+        members = [r for r in rows if labels[r] == chosen]
+        cells = self.cells
+        n = len(members)
+        gx = sum(cells[r][0] for r in members) / n
+        gy = sum(cells[r][1] for r in members) / n
         keys = None if self.keys is None else self.keys[members]
-        return Herd.of([self.ids[i] for i in members.tolist()], self.positions[members], keys)
+        ids = tuple(self.ids[r] for r in members)
+        return Herd(ids, self.positions[members], (gx, gy), keys)
+
+
+    def herds_of(
+        self, visible: Sequence[Sequence[int]], agents: Sequence[tuple[int, int]]
+    ) -> list[Herd | None]:
+        """:meth:`herd_of` for several agents at once. ``visible[i]``: agent i's visible
+        cows as rows of this step's sightings (indices into ``ids``, in its perception's
+        order). One set of array operations for the team; ties go to :meth:`herd_of`."""
+        out: list[Herd | None] = [None] * len(visible)
+        todo = [i for i, rows in enumerate(visible) if rows]
+        if not todo:
+            return out
+        n, k = len(self.ids), len(todo)
+        sizes = [len(visible[i]) for i in todo]
+        rows = np.fromiter(
+            itertools.chain.from_iterable(visible[i] for i in todo), np.intp, sum(sizes)
+        )
+        owner = np.repeat(np.arange(k), sizes)
+        labels = self.labels[rows]
+        counts = np.bincount(owner * n + labels, minlength=k * n).reshape(k, n)
+        chosen = counts.argmax(axis=1)  # the first (smallest) label of the most cows
+        most = counts[np.arange(k), chosen]
+        tied = ((counts == most[:, None]).sum(axis=1) > 1).tolist()
+        members = rows[labels == chosen[owner]]  # grouped by agent, in visible order
+        ends = np.cumsum(most)
+        starts = ends - most
+        positions = self.positions[members]
+        # Integer sums are exact, so sum / n is the float64 mean of the herd's cells.
+        gcm = (np.add.reduceat(positions, starts, axis=0) / most[:, None]).tolist()
+        keys = None if self.keys is None else self.keys[members]
+        ids = self.ids
+        member_list = members.tolist()
+        for j, (i, a, b) in enumerate(zip(todo, starts.tolist(), ends.tolist(), strict=True)):
+            if tied[j]:
+                out[i] = self.herd_of([ids[r] for r in visible[i]], agents[i])
+                continue
+            out[i] = Herd(
+                tuple(ids[r] for r in member_list[a:b]),
+                positions[a:b],
+                (gcm[j][0], gcm[j][1]),
+                None if keys is None else keys[a:b],
+            )
+        return out
 
 
 def aggregate_herds(herds: Sequence[Herd]) -> Herd:
@@ -207,7 +296,7 @@ def aggregate_herds(herds: Sequence[Herd]) -> Herd:
 
 def herds_overlap(a: Herd, b: Herd, threshold: int) -> bool:
     """Same herd? They share a cow, or some of their cows are within the threshold."""
-    if set(a.ids) & set(b.ids):
+    if not set(a.ids).isdisjoint(b.ids):
         return True
     d = np.abs(a.positions[:, None, :] - b.positions[None, :, :]).max(axis=2)
     return bool((d <= threshold).any())
