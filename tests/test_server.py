@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import asyncio
-import itertools
 import json
 import logging
+import statistics
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -565,12 +565,18 @@ def test_pacing_spreads_a_teams_perceptions_like_the_recording(tmp_path: Any) ->
 
     seen = run(main())
     assert all(len(s) == 12 for s in seen)
+    # The server stamps each perception when it sends it; the first of a step goes at once.
+    # Held-back perceptions never go early (lower bounds per step), but a loaded machine can
+    # send one late, so the drawn spacing is checked on the median over the steps.
+    offsets = []
     for step in range(12):
-        arrivals = sorted(s[step][0] for s in seen)
-        gaps = [b - a for a, b in itertools.pairwise(arrivals)]
-        assert all(0.03 < g < 0.11 for g in gaps), (step, gaps)  # 60 ms apart, as drawn
+        stamps = sorted(s[step][1] for s in seen)
+        offsets.append([t - stamps[0] for t in stamps])
+        assert offsets[-1][1] >= 58 and offsets[-1][2] >= 118, (step, offsets[-1])
         for _, stamp, deadline in (s[step] for s in seen):
             assert deadline == stamp + 1000  # each its own timestamp plus the timeout
+    middle, last = (statistics.median(o[k] for o in offsets) for k in (1, 2))
+    assert 58 <= middle < 100 and 118 <= last < 160, (middle, last)  # 60 and 120 ms, as drawn
 
 
 def test_the_bundled_real_pacing_is_what_the_recording_says() -> None:
