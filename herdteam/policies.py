@@ -28,16 +28,30 @@ def _baseline(options: dict[str, Any]) -> TeamPolicy:
 
 
 def _learning(options: dict[str, Any]) -> TeamPolicy:
-    from herdteam.learning.config import LearningConfig
+    """The learning team as a contest team (the mode ``contest`` unless the options say
+    ``mode = "paper"``)."""
+    from herdteam.learning.config import LearningConfig, PlayMode
     from herdteam.learning.team import LearningTeamPolicy
 
-    return LearningTeamPolicy(LearningConfig.from_mapping(options))
+    return LearningTeamPolicy(
+        LearningConfig.from_mapping({"mode": PlayMode.CONTEST.value, **options})
+    )
+
+
+def _learning_paper(options: dict[str, Any]) -> TeamPolicy:
+    """The paper's system as printed (Section 3; the experiments' team)."""
+    from herdteam.learning.config import LearningConfig, PlayMode
+
+    if options.get("mode", PlayMode.PAPER.value) != PlayMode.PAPER.value:
+        raise ConfigError("policy: 'learning-paper' plays the paper's mode; use 'learning'")
+    return _learning({**options, "mode": PlayMode.PAPER.value})
 
 
 POLICIES: dict[str, Callable[[dict[str, Any]], TeamPolicy]] = {
     "random": _random,
     "baseline": _baseline,
     "learning": _learning,
+    "learning-paper": _learning_paper,
 }
 
 

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from herdteam.errors import ConfigError
 from herdteam.typedconfig import check_ranges, from_table, in_range
@@ -71,6 +71,47 @@ class EpsilonSchedule:
 
 
 _EPSILON_PREFIX = "epsilon_"
+_CONTEST_PREFIX = "contest_"
+
+
+class PlayMode(Enum):
+    """What the learning team plays around the paper's core.
+
+    ``PAPER`` (the class default, and the paper's experiments): Section 3 as printed: the
+    herd an agent sees, the nearest entrance as the target, the entrance-scouting lap, the
+    distance-matching action mapper of Section 3.3. ``CONTEST`` (the registered policy
+    ``learning``): the same behaviours, Q-tables, Eq. 3/4 states, Eq. 5 merge and
+    heuristics inside a contest team: herds assigned across the team, the corral field's
+    local goal as the target, and a model-predictive action mapper (docs/contest.md).
+    """
+
+    PAPER = "paper"
+    CONTEST = "contest"
+
+
+@dataclass(frozen=True, slots=True)
+class ContestConfig:
+    """The contest mode's knobs (``contest_<field>`` in a ``[policy]`` table).
+
+    intent: weight of the Q-table's relative action in the model-predictive mapper, per
+    cell of distance between a move's cell and the intended one (the cows' predicted
+    progress counts one per cell a due cow walks down the corral potential). not_due:
+    weight of a cow that does not move in the coming step (a cow whose phase is unknown
+    counts 1/3, a due one 1). depth_cap: corral depth beyond which a cow counts as safe.
+    inner_depth: how deep into the own corral agents may walk. west_bug: predict the real
+    server's blocked cows (a drawn westward move stays). lookahead: cells of the corral
+    field followed from a herd's centre for its target.
+    """
+
+    intent: float = field(default=0.3, metadata=in_range(0.0))
+    not_due: float = field(default=0.3, metadata=in_range(0.0, 1.0))
+    depth_cap: int = field(default=6, metadata=in_range(1))
+    inner_depth: int = field(default=2, metadata=in_range(0))
+    west_bug: bool = True
+    lookahead: int = field(default=6, metadata=in_range(1))
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "policy.contest")
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,6 +133,8 @@ class LearningConfig:
     belong to one herd. reward: see :class:`RewardKind`. total_cows: the true number of
     cows if the runner knows it (None: estimate from the distinct cow ids seen).
     qtables: a file to load at start (if it exists) and save at the end.
+    mode: :class:`PlayMode` (the class default is the paper's system; the registered
+    policy ``learning`` plays the contest mode). contest: its knobs, :class:`ContestConfig`.
     """
 
     d: int = field(default=20, metadata=in_range(1))
@@ -115,6 +158,8 @@ class LearningConfig:
     total_cows: int | None = field(default=None, metadata=in_range(1))
     qtables: Path | None = None
     save_qtables: bool = True
+    mode: PlayMode = PlayMode.PAPER
+    contest: ContestConfig = field(default_factory=ContestConfig)
 
     def __post_init__(self) -> None:
         for name in ("d", "a", "cluster_threshold"):
@@ -132,16 +177,22 @@ class LearningConfig:
         ``epsilon_end``, ``epsilon_decay_steps`` for the schedule); unknown keys are an
         error (typo guard)."""
         table = dict(table)
-        eps = {
-            k.removeprefix(_EPSILON_PREFIX): table.pop(k)
-            for k in list(table)
-            if k.startswith(_EPSILON_PREFIX)
-        }
-        try:
-            schedule = from_table(EpsilonSchedule, eps, "policy.epsilon")
-        except ConfigError as exc:  # name the flat key the user wrote
-            raise ConfigError(str(exc).replace("policy.epsilon.", "policy.epsilon_")) from None
-        return from_table(cls, table, "policy", epsilon=schedule)
+        schedule = _prefixed(table, _EPSILON_PREFIX, EpsilonSchedule, "epsilon")
+        contest = _prefixed(table, _CONTEST_PREFIX, ContestConfig, "contest")
+        return from_table(cls, table, "policy", epsilon=schedule, contest=contest)
+
+
+_T = TypeVar("_T")
+
+
+def _prefixed(table: dict[str, Any], prefix: str, cls: type[_T], name: str) -> _T:
+    """Pop the ``<prefix><field>`` keys of ``table`` into a ``cls`` (errors name the flat
+    key the user wrote)."""
+    sub = {k.removeprefix(prefix): table.pop(k) for k in list(table) if k.startswith(prefix)}
+    try:
+        return from_table(cls, sub, f"policy.{name}")
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace(f"policy.{name}.", f"policy.{prefix}")) from None
 
 
 def cli_table(args: argparse.Namespace) -> dict[str, Any]:
@@ -225,3 +276,11 @@ def add_cli_arguments(parser: argparse.ArgumentParser) -> None:
         help="HAQL heuristic weight xi for greedy steps (0 = off)",
     )
     g.add_argument("--total-cows", dest="policy_total_cows", type=int, default=None)
+    g.add_argument(
+        "--mode",
+        dest="policy_mode",
+        choices=[k.value for k in PlayMode],
+        default=None,
+        help="contest (the team around the paper's core, the default of `learning`) or "
+        "paper (Section 3 as printed)",
+    )

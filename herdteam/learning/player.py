@@ -107,6 +107,12 @@ class PlayerAgent:
         self.members: tuple[tuple[str, int, int], ...] = ()
         self._joins: list[Cooperation] = []
         self.last_action_rel: int | None = None
+        # The contest mode (docs/contest.md): the team layer sets the herd and its local
+        # goal (the target) every step, no scouting lap; None from decide() means "the
+        # team layer walks this agent".
+        self.contest = False
+        self.goal: tuple[float, float] | None = None
+        self.slot: tuple[float, float] | None = None  # where the team layer wants it
 
     # --- communication unit ---------------------------------------------------------
 
@@ -144,6 +150,8 @@ class PlayerAgent:
         self.pos = perception.position
         self.exploration = is_exploring(ctx.epsilon, ctx.rng)  # line 7
         self.herd = None
+        self.goal = None
+        self.slot = None
         self.progress = None
         self.members = ()
         self.cooperating = False
@@ -180,18 +188,21 @@ class PlayerAgent:
             )
         self._joins.clear()
 
-    def decide(self, ctx: StepContext) -> Direction | MapRequest:
+    def decide(self, ctx: StepContext) -> Direction | MapRequest | None:
         """Algorithm 2 lines 8-31 for this step: the action to submit, or a request to
-        map a Q-table action (the team maps all requests in one batch)."""
+        map a Q-table action (the team maps all requests in one batch); in the contest
+        mode None for an agent without a herd (the team layer walks it)."""
         if ctx.step <= 1:  # lines 8-10: step 1 only reports coordinates
             return random_direction(ctx.rng)  # line 5: Action <- RandomAction()
         if ctx.step >= ctx.settings.total_steps:  # line 11
             return Direction.SKIP
-        if self.detector == 1:  # line 12
+        if self.detector == 1 and not self.contest:  # line 12
             return self._scouting(ctx)
         if self.herd is None:
             self._learn(ctx, None, None, 0.0)
             self.behaviour = None
+            if self.contest:
+                return None
             return self.explorer.action(
                 ctx.view, self.pos, ctx.settings.corral, ctx.herd_holders, ctx.is_blocked, ctx.rng
             )
@@ -217,7 +228,8 @@ class PlayerAgent:
         cfg = s.config
         d2 = ((self._entrance_xy - herd.gcm) ** 2).sum(axis=1)
         target = self.entrances[int(np.argmin(d2))]  # the nearest entrance
-        tpos = (float(target.x), float(target.y))
+        # contest mode: the herd's local goal down the corral field is the target
+        tpos = self.goal if self.goal is not None else (float(target.x), float(target.y))
         zone = zone_of(s.corral, target, herd.gcm)
         group = len(self.members) >= 2
         mine = features(self.pos, herd.gcm, tpos)
@@ -231,7 +243,12 @@ class PlayerAgent:
         )  # line 21
         state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
         radius = herd.radius
-        potential = push_potential(self.pos, herd.gcm, radius, tpos) if cfg.shaping else 0.0
+        if not cfg.shaping:
+            potential = 0.0
+        elif self.slot is not None:  # contest mode: the agent's slot in its herd's formation
+            potential = -math.hypot(self.pos[0] - self.slot[0], self.pos[1] - self.slot[1])
+        else:
+            potential = push_potential(self.pos, herd.gcm, radius, tpos)
         self._learn(ctx, behaviour, state, potential)  # line 23
         self.behaviour, self.state = behaviour, state
         frame = frame_for(self.pos, herd.gcm, tpos)

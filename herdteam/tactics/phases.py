@@ -56,9 +56,7 @@ class PhaseTracker:
             return None
         return r == (step + 1) % self.period
 
-    def due_weights(
-        self, cows: Sequence[str], step: int, not_due: float = 0.0
-    ) -> FloatArray:
+    def due_weights(self, cows: Sequence[str], step: int, not_due: float = 0.0) -> FloatArray:
         """Per cow: 1 if it moves in the coming step, ``not_due`` if it does not, and the
         prior ``1 / period`` if its phase is unknown."""
         prior = 1.0 / self.period

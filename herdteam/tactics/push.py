@@ -164,8 +164,9 @@ def push_gains(
     g_move = np.clip(p_cow[:, None] - potential[tx, ty], -MAX_GAIN, MAX_GAIN)
     gain = np.where(idx == 0, 0.0, g_move)
     if blocked.any():
-        gain = np.where(blocked, _blocked_gain(codes, pad, potential, cows, p_cow, here, cand,
-                                               west_bug), gain)
+        gain = np.where(
+            blocked, _blocked_gain(codes, pad, potential, cows, p_cow, here, cand, west_bug), gain
+        )
     return np.asarray(due, dtype=np.float64) @ gain
 
 

@@ -1,0 +1,352 @@
+"""The contest mode's team layer: what surrounds the paper's player agents in a real game.
+
+The paper's agents each push the herd they see towards the nearest corral entrance. In a
+contest the team must spread over the map's herds, follow walls and fences, keep the cows
+it has, and score the way the real server counts (cows standing in the corral). Per step:
+
+1. **The team's picture.** Cow phases (:class:`~herdteam.tactics.phases.PhaseTracker`),
+   the corral potential (:class:`~herdteam.tactics.push.CorralPotential`: BFS distance
+   outside, capped depth inside), every cow the team sees.
+2. **Herds and who works them.** The cows outside the corral clustered once (the
+   detectors' clusters, :class:`~herdteam.tactics.herd.TeamSightings`); herds ranked by
+   size over their distance into the corral; each gets its nearest free agents (one for a
+   lone cow or two, two for a small herd, three for a big one). An agent with a herd in
+   sight plays the paper's part on it: its behaviour, state and Q-table action, with the
+   herd's *local goal* (a few cells down the corral field: round fences to the opening)
+   as the target. An agent whose herd is out of sight walks to the herd's back; an agent
+   without a herd explores (:class:`~herdteam.tactics.explore.Explorer`).
+3. **Entrances** for the zones of Fig. 4 come from the team's map (no scouting lap).
+
+Every agent's move then goes through the model-predictive mapper
+(:mod:`herdteam.learning.contestmap`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.learning.actionmap import CowBoard
+from herdteam.learning.contestmap import Intent, PushScene
+from herdteam.learning.context import Settings, StepContext
+from herdteam.protocol.messages import MOVES, Perception
+from herdteam.tactics.corral import Entrance, find_entrances
+from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
+from herdteam.tactics.herd import Herd
+from herdteam.tactics.navigation import UNREACHED, distance_field, step_down
+from herdteam.tactics.phases import PhaseTracker
+from herdteam.tactics.push import CorralPotential
+from herdteam.teamview import TeamView
+
+IntArray = npt.NDArray[np.int64]
+Point = tuple[float, float]
+
+RANK_OFFSET = 15.0  # herds rank by size / (field distance + this)
+PUSH_GAP = 2.0  # cells between the herd's back edge and an agent's slot behind it
+ARC = {1: (0.0,), 2: (-30.0, 30.0), 3: (0.0, -50.0, 50.0)}  # slot angles, degrees
+ENTRANCE_REFRESH = 10  # steps between re-reading the entrances off the map
+WALK_WEIGHT = 1.0  # intent weight of a walking agent (it means to get somewhere)
+STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
+BFS_STEPS = 8  # how long it keeps doing so
+BFS_MARGIN = 8
+
+
+@dataclass(frozen=True, slots=True)
+class HerdPlan:
+    """A herd of this step, its local goal and field distance, and its agents."""
+
+    herd: Herd
+    goal: Point
+    distance: int
+    agents: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Assignment:
+    """What one agent does this step: work ``herd`` (an index into the plan's herds) with
+    its herd in sight (``engaged``), or walk to ``target``."""
+
+    herd: int | None
+    engaged: bool
+    target: Point
+
+
+class ContestLayer:
+    """The team layer of one simulation (see the module text)."""
+
+    def __init__(self, settings: Settings, names: Sequence[str]) -> None:
+        self.settings = s = settings
+        self.cfg = s.config.contest
+        self.names = tuple(names)
+        self.phases = PhaseTracker()
+        self.potential = CorralPotential(s.corral, s.width, s.height, self.cfg.depth_cap)
+        self.no_go = np.zeros((s.width, s.height), dtype=np.bool_)
+        self.explorers = {n: Explorer() for n in names}
+        self._walks: dict[str, _WalkState] = {}
+        self._entrances: tuple[Entrance, ...] = ()
+        self._entrance_step = -(10**9)
+        self.cow_ids: list[str] = []
+        self.cow_cells = np.zeros((0, 2), dtype=np.int64)
+        self._step = 0
+        self.herds: list[HerdPlan] = []
+        self.assignments: dict[str, Assignment] = {}
+
+    # --- the team's picture ---------------------------------------------------------------
+
+    def begin(self, view: TeamView, perceptions: Mapping[str, Perception]) -> None:
+        """Phases, potential and the cows in sight, for this step."""
+        self._step = view.step
+        self.phases.update(view.step, perceptions)
+        pot = self.potential
+        pot.update(view.obstacles, view.step)
+        self.no_go = pot.inside & (pot.depth > self.cfg.inner_depth)
+        seen: dict[str, tuple[int, int]] = {}
+        for p in perceptions.values():
+            for cid, x, y in p.cows:
+                seen[cid] = (x, y)
+        self.cow_ids = list(seen)
+        self.cow_cells = np.array(list(seen.values()), dtype=np.int64).reshape(-1, 2)
+
+    def entrances(self, view: TeamView) -> tuple[Entrance, ...] | None:
+        """New entrances read off the team's map (every ``ENTRANCE_REFRESH`` steps), or
+        None when they did not change."""
+        if view.step - self._entrance_step < ENTRANCE_REFRESH:
+            return None
+        self._entrance_step = view.step
+        reachable = self.potential.distance < 10_000
+        found = find_entrances(self.settings.corral, view.obstacles, view.last_seen >= 0, reachable)
+        if not found or found == self._entrances:
+            return None
+        self._entrances = found
+        return found
+
+    def scene(self, board: CowBoard) -> PushScene:
+        due = self.phases.due_weights(self.cow_ids, self._step, self.cfg.not_due)
+        return PushScene(
+            board,
+            self.potential.values,
+            self.cow_cells,
+            due,
+            self.no_go,
+            self.settings.weights,
+            self.cfg.west_bug,
+        )
+
+    # --- herds and who works them ---------------------------------------------------------
+
+    def assign(
+        self, ctx: StepContext, positions: Mapping[str, tuple[int, int]]
+    ) -> dict[str, Assignment]:
+        """This step's herds and every present agent's assignment."""
+        herds = self._herds(ctx)
+        free = sorted(positions)
+        plans: list[HerdPlan] = []
+        out: dict[str, Assignment] = {}
+        sight = self.settings.sight_radius
+        for herd, goal, dist in herds:
+            if not free:
+                break
+            n = herd.size
+            want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(free))
+            gx, gy = herd.gcm
+            free.sort(key=lambda a: (math.hypot(positions[a][0] - gx, positions[a][1] - gy), a))
+            team, free = free[:want], free[want:]
+            k = len(plans)
+            plans.append(HerdPlan(herd, goal, dist, tuple(sorted(team))))
+            slots = formation_slots(herd, goal, len(team))
+            for a, slot in zip(match_slots(team, slots, positions, herd.gcm), slots, strict=True):
+                gap = np.abs(herd.positions - positions[a]).max(axis=1).min()
+                engaged = int(gap) <= sight
+                out[a] = Assignment(k, engaged, _detour(positions[a], herd, slot))
+        claimed: list[Point] = [p.herd.gcm for p in plans]
+        for a in free:
+            t = self._explore_target(ctx, a, positions[a], claimed)
+            claimed.append(t)
+            out[a] = Assignment(None, False, t)
+        self.herds = plans
+        self.assignments = out
+        return out
+
+    def _herds(self, ctx: StepContext) -> list[tuple[Herd, Point, int]]:
+        """The clusters of the cows in sight outside the corral, best first."""
+        if not ctx.cows:
+            return []
+        sight = ctx.sightings()
+        labels = sight.labels
+        dist_grid = self.potential.distance
+        out: list[tuple[Herd, Point, int]] = []
+        for lab in np.unique(labels).tolist():
+            rows = np.flatnonzero(labels == lab)
+            keys = None if sight.keys is None else sight.keys[rows]
+            herd = Herd.of([sight.ids[i] for i in rows.tolist()], sight.positions[rows], keys)
+            cell = _cell(herd.gcm, self.settings.width, self.settings.height)
+            dist = int(dist_grid[cell])
+            out.append((herd, self._goal(cell), dist))
+        out.sort(key=lambda h: (-h[0].size / (h[2] + RANK_OFFSET), h[0].gcm))
+        return out
+
+    def _goal(self, cell: tuple[int, int]) -> Point:
+        """``lookahead`` cells down the corral field from ``cell``; at the corral, deeper
+        in towards its centre."""
+        field = self.potential.distance
+        x, y = _descend(field, cell, self.cfg.lookahead)
+        c = self.settings.corral
+        if int(field[x, y]) == 0:
+            cx, cy = c.center
+            n = math.hypot(cx - x, cy - y)
+            return (x + 4.0 * (cx - x) / n, y + 4.0 * (cy - y) / n) if n > 1e-9 else (cx, cy)
+        if (x, y) == cell:
+            return c.center
+        return (float(x), float(y))
+
+    def _explore_target(
+        self, ctx: StepContext, name: str, pos: tuple[int, int], claimed: Sequence[Point]
+    ) -> Point:
+        ex = self.explorers[name]
+        t = ex.target
+        stale = t is None or ctx.view.step - t.chosen_step >= KEEP_TARGET_STEPS
+        if t is not None and not stale:
+            near_claim = any(max(abs(t.x - c[0]), abs(t.y - c[1])) <= CLAIM_RADIUS for c in claimed)
+            stale = math.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0 or (t.is_cow and near_claim)
+        if stale:
+            cells = [(round(c[0]), round(c[1])) for c in claimed]
+            t = ex.choose_target(ctx.view, pos, self.settings.corral, cells)
+            ex.target = t
+        assert t is not None
+        return (t.x, t.y)
+
+    # --- walking ------------------------------------------------------------------------------
+
+    def walk_intent(self, name: str, pos: tuple[int, int], target: Point, view: TeamView) -> Intent:
+        """Greedy towards ``target`` while that makes progress, BFS steps round walls
+        for a while when it does not."""
+        w = self._walks.get(name)
+        cell = _cell(target, self.settings.width, self.settings.height)
+        d = math.hypot(target[0] - pos[0], target[1] - pos[1])
+        step = view.step
+        if w is None or w.goal != cell:
+            w = self._walks[name] = _WalkState(cell, d, step, -1)
+        elif d < w.best - 0.5:
+            w.best, w.best_step = d, step
+        elif step - w.best_step > STUCK_AFTER and d > 2.0:
+            w.bfs_until, w.best, w.best_step = step + BFS_STEPS, d, step
+        if step <= w.bfs_until:
+            nxt = self._bfs_cell(pos, cell, view)
+            if nxt is not None:
+                return Intent((float(nxt[0]), float(nxt[1])), WALK_WEIGHT)
+        return Intent(target, WALK_WEIGHT)
+
+    def _bfs_cell(
+        self, pos: tuple[int, int], goal: tuple[int, int], view: TeamView
+    ) -> tuple[int, int] | None:
+        w, h = self.settings.width, self.settings.height
+        x0 = max(0, min(pos[0], goal[0]) - BFS_MARGIN)
+        y0 = max(0, min(pos[1], goal[1]) - BFS_MARGIN)
+        x1 = min(w, max(pos[0], goal[0]) + BFS_MARGIN + 1)
+        y1 = min(h, max(pos[1], goal[1]) + BFS_MARGIN + 1)
+        passable = ~(view.obstacles[x0:x1, y0:y1] | self.no_go[x0:x1, y0:y1])
+        local = (pos[0] - x0, pos[1] - y0)
+        field = distance_field(passable, (goal[0] - x0, goal[1] - y0), stop_at=local)
+        if int(field[local]) == UNREACHED:
+            return None
+        move = step_down(field, local, lambda a, b: not passable[a, b])
+        if move is None:
+            return None
+        return (pos[0] + move.dx, pos[1] + move.dy)
+
+
+@dataclass(slots=True)
+class _WalkState:
+    goal: tuple[int, int]
+    best: float
+    best_step: int
+    bfs_until: int
+
+
+def _cell(p: Point, width: int, height: int) -> tuple[int, int]:
+    return (min(max(round(p[0]), 0), width - 1), min(max(round(p[1]), 0), height - 1))
+
+
+def _descend(field: npt.NDArray[np.int32], start: tuple[int, int], steps: int) -> tuple[int, int]:
+    w, h = field.shape
+    x, y = start
+    for _ in range(steps):
+        here = int(field[x, y])
+        if here == 0:
+            break
+        best, bx, by = here, x, y
+        for m in MOVES:
+            nx, ny = min(max(x + m.dx, 0), w - 1), min(max(y + m.dy, 0), h - 1)
+            v = int(field[nx, ny])
+            if v < best:
+                best, bx, by = v, nx, ny
+        if best >= here:
+            break
+        x, y = bx, by
+    return x, y
+
+
+def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
+    """``n`` points on an arc behind the herd (opposite ``goal``), ``PUSH_GAP`` cells
+    beyond its outermost cow in each direction (the baseline's formation)."""
+    gx, gy = herd.gcm
+    bx, by = gx - goal[0], gy - goal[1]
+    nb = math.hypot(bx, by)
+    bx, by = (bx / nb, by / nb) if nb > 1e-9 else (1.0, 0.0)
+    rel = herd.positions.astype(np.float64) - np.asarray(herd.gcm)
+    out = []
+    for deg in ARC[min(max(n, 1), 3)]:
+        a = math.radians(deg)
+        dx, dy = bx * math.cos(a) - by * math.sin(a), bx * math.sin(a) + by * math.cos(a)
+        reach = float(max(0.0, (rel @ np.array([dx, dy])).max()))
+        r = reach + PUSH_GAP
+        out.append((gx + r * dx, gy + r * dy))
+    return out
+
+
+def match_slots(
+    team: Sequence[str],
+    slots: Sequence[Point],
+    positions: Mapping[str, tuple[int, int]],
+    gcm: Point,
+) -> list[str]:
+    """The agents in slot order, both sorted by angle round the herd (paths don't cross)."""
+    if len(team) == 1:
+        return list(team)
+
+    def angle(p: Point) -> float:
+        return math.atan2(p[1] - gcm[1], p[0] - gcm[0])
+
+    ref = angle(slots[0])
+
+    def rel(p: Point) -> float:
+        return (angle(p) - ref + math.pi) % (2 * math.pi)
+
+    slot_order = sorted(range(len(slots)), key=lambda i: rel(slots[i]))
+    agents = sorted(team, key=lambda a: (rel((float(positions[a][0]), float(positions[a][1]))), a))
+    out = [""] * len(slots)
+    for i, a in zip(slot_order, agents, strict=True):
+        out[i] = a
+    return out
+
+
+def _detour(pos: tuple[int, int], herd: Herd, slot: Point) -> Point:
+    """``slot``, or a point circling round the herd towards it when the straight way
+    would cross the herd (an agent crossing a herd scatters it)."""
+    gx, gy = herd.gcm
+    vx, vy = pos[0] - gx, pos[1] - gy
+    sx, sy = slot[0] - gx, slot[1] - gy
+    d = math.hypot(vx, vy)
+    ang = math.degrees(math.atan2(vx * sy - vy * sx, vx * sx + vy * sy))
+    safe = herd.radius + 3.0
+    if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
+        return slot
+    ux, uy = (vx / d, vy / d) if d > 1e-9 else (1.0, 0.0)
+    a = math.radians(math.copysign(min(abs(ang), 50.0), ang))
+    rx, ry = ux * math.cos(a) - uy * math.sin(a), ux * math.sin(a) + uy * math.cos(a)
+    r = max(safe, min(d, safe + 2.0))
+    return (gx + r * rx, gy + r * ry)

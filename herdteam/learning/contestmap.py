@@ -1,0 +1,120 @@
+"""The contest mode's action mapper (Fig. 3's unit, model-predictive).
+
+The paper maps a Q-table action (a relative heading in the herd's frame) to the compass
+move whose predicted effect on the herd's state is closest to the intended one's (Section
+3.3, :mod:`herdteam.learning.actionmap`). In a contest the cows' reaction is what wins, so
+the contest mapper turns the prediction round: among an agent's feasible moves it takes
+the one that maximises
+
+    push gain (:func:`herdteam.tactics.push.push_gains`) - weight * |move's cell - intent|
+
+where the push gain is the predicted progress, down the corral potential, of every cow
+the team sees near the agent (cows in the corral included, so a move that would scare
+them out costs), each weighted by whether it moves in the coming step; and the intent is
+the cell the Q-table's relative action points to (or, for an agent walking to a herd or
+exploring, the next cell of its way). Where no cow reacts to the agent, the intent alone
+decides: the Q-table positions the agent, the cow model pushes.
+
+Agents decide one after the other; each sees the earlier ones on their new cells (the
+cows decide after all agents moved) and never takes a cell an earlier one takes. A move
+is feasible when its cell is free at the start of the step (obstacle, cow, agent and
+off-grid block: the server checks moves against the board before anyone moves) and not
+``no_go`` (the corral's inside beyond the depth agents may walk).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.cowmodel import CODE_AGENT, DIRECTION_OFFSETS, CowWeights
+from herdteam.learning.actionmap import CowBoard
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
+from herdteam.tactics.push import BLOCKING, push_gains
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolGrid = npt.NDArray[np.bool_]
+
+_AGENT = np.uint8(CODE_AGENT)
+_NOT_AGENT = np.uint8(~CODE_AGENT & 0xFF)
+
+
+@dataclass(frozen=True, slots=True)
+class Intent:
+    """Where an agent means to be after the step (a point, not necessarily a cell), and
+    how much that counts against the cows' progress, per cell of distance."""
+
+    point: tuple[float, float]
+    weight: float
+
+
+@dataclass(slots=True)
+class PushScene:
+    """What every agent's decision reads in one step."""
+
+    board: CowBoard  # cows, agents (ours and enemies), obstacles; updated as agents decide
+    potential: FloatArray  # the corral potential (grid)
+    cows: IntArray  # (n, 2) every cow the team sees, corral ones included
+    due: FloatArray  # (n,) how likely each moves in the coming step
+    no_go: BoolGrid  # cells agents must not walk into
+    weights: CowWeights
+    west_bug: bool
+
+
+def contest_moves(
+    order: Sequence[str],
+    positions: Mapping[str, tuple[int, int]],
+    intents: Mapping[str, Intent],
+    scene: PushScene,
+) -> dict[str, Direction]:
+    """One move per agent of ``order`` (decided in that order; see the module text)."""
+    board = scene.board
+    pad = board.pad
+    start = board.codes.copy()  # the board at the start of the step: what blocks moves
+    taken: set[tuple[int, int]] = set()
+    reach = scene.weights.radius + 1
+    out: dict[str, Direction] = {}
+    for name in order:
+        x, y = positions[name]
+        cand = DIRECTION_OFFSETS + np.array([x, y], dtype=np.intp)
+        free = (start[cand[:, 0] + pad, cand[:, 1] + pad] & BLOCKING) == 0
+        inside = (cand[:, 0] >= 0) & (cand[:, 0] < scene.no_go.shape[0])
+        inside &= (cand[:, 1] >= 0) & (cand[:, 1] < scene.no_go.shape[1])
+        ok = free & inside
+        ok[ok] &= ~scene.no_go[cand[ok, 0], cand[ok, 1]]
+        for i in np.flatnonzero(ok).tolist():
+            if (int(cand[i, 0]), int(cand[i, 1])) in taken:
+                ok[i] = False
+        ok[0] = True  # skip
+        rows = np.flatnonzero(ok)
+        cells = cand[rows].astype(np.int64)
+        intent = intents[name]
+        score = -intent.weight * np.hypot(
+            cells[:, 0] - intent.point[0], cells[:, 1] - intent.point[1]
+        )
+        if len(scene.cows):
+            near = (np.abs(scene.cows - (x, y)) <= reach).all(axis=1)
+            if near.any():
+                score += push_gains(
+                    board,
+                    scene.potential,
+                    scene.cows[near],
+                    scene.due[near],
+                    (x, y),
+                    cells,
+                    scene.weights,
+                    scene.west_bug,
+                )
+        best = int(rows[int(np.argmax(score))])
+        move = ALL_DIRECTIONS[best]
+        out[name] = move
+        if best:
+            nx, ny = int(cand[best, 0]), int(cand[best, 1])
+            taken.add((nx, ny))
+            board.codes[x + pad, y + pad] &= _NOT_AGENT
+            board.codes[nx + pad, ny + pad] |= _AGENT
+    return out
