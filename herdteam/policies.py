@@ -77,7 +77,7 @@ def _learning(options: dict[str, Any]) -> TeamPolicy:
 
 def _learning_paper(options: dict[str, Any]) -> TeamPolicy:
     """The paper's system as printed (Section 3; the experiments' team)."""
-    from herdteam.learning.config import LearningConfig, PlayMode
+    from herdteam.learning.config import PlayMode
 
     if options.get("mode", PlayMode.PAPER.value) != PlayMode.PAPER.value:
         raise ConfigError("policy: 'learning-paper' plays the paper's mode; use 'learning'")

@@ -94,8 +94,9 @@ def test_push_gains_are_the_simulators_expected_progress(rules: RulesProfile) ->
     )
     idx = np.array(cows)
     cands = np.array([(here[0] + dx, here[1] + dy) for dx, dy in DIRECTION_OFFSETS])
-    got = push_gains(board, pot.values, cow_pos[idx], np.ones(len(idx)), here, cands, weights,
-                     west_bug=rules is RulesProfile.MASSIM2011)  # fmt: skip
+    padded = pot.padded(board.pad)
+    west = rules is RulesProfile.MASSIM2011
+    got = push_gains(board, padded, cow_pos[idx], np.ones(len(idx)), here, cands, weights, west)
     p = pot.values
     for k, cell in enumerate(cands.tolist()):
         moved = agents.copy()

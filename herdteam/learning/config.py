@@ -100,7 +100,11 @@ class ContestConfig:
     counts 1/3, a due one 1). depth_cap: corral depth beyond which a cow counts as safe.
     inner_depth: how deep into the own corral agents may walk. west_bug: predict the real
     server's blocked cows (a drawn westward move stays). lookahead: cells of the corral
-    field followed from a herd's centre for its target.
+    field followed from a herd's centre for its target. engage: an agent plays the paper's
+    part on its herd within this many cells (Chebyshev) of the herd's nearest cow; farther
+    out the team layer walks it to its place behind the herd. slot_shaping: the weight of
+    the potential-based positioning term (minus the distance to the agent's slot in its
+    herd's formation) in place of ``shaping_weight``'s push point.
     """
 
     intent: float = field(default=0.3, metadata=in_range(0.0))
@@ -109,6 +113,8 @@ class ContestConfig:
     inner_depth: int = field(default=2, metadata=in_range(0))
     west_bug: bool = True
     lookahead: int = field(default=6, metadata=in_range(1))
+    engage: int = field(default=8, metadata=in_range(0))
+    slot_shaping: float = field(default=4.0, metadata=in_range(0.0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

@@ -33,13 +33,14 @@ import numpy.typing as npt
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.contestmap import Intent, PushScene
 from herdteam.learning.context import Settings, StepContext
+from herdteam.learning.player import PlayerAgent
 from herdteam.protocol.messages import MOVES, Perception
 from herdteam.tactics.corral import Entrance, find_entrances
 from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
-from herdteam.tactics.push import CorralPotential
+from herdteam.tactics.push import MAX_GAIN, CorralPotential
 from herdteam.teamview import TeamView
 
 IntArray = npt.NDArray[np.int64]
@@ -92,6 +93,8 @@ class ContestLayer:
         self.cow_ids: list[str] = []
         self.cow_cells = np.zeros((0, 2), dtype=np.int64)
         self._step = 0
+        self._goals: dict[tuple[int, int], Point] = {}
+        self._goals_of: npt.NDArray[np.int32] | None = None
         self.herds: list[HerdPlan] = []
         self.assignments: dict[str, Assignment] = {}
 
@@ -128,7 +131,7 @@ class ContestLayer:
         due = self.phases.due_weights(self.cow_ids, self._step, self.cfg.not_due)
         return PushScene(
             board,
-            self.potential.values,
+            self.potential.padded(board.pad),
             self.cow_cells,
             due,
             self.no_go,
@@ -146,7 +149,7 @@ class ContestLayer:
         free = sorted(positions)
         plans: list[HerdPlan] = []
         out: dict[str, Assignment] = {}
-        sight = self.settings.sight_radius
+        sight = self.cfg.engage
         for herd, goal, dist in herds:
             if not free:
                 break
@@ -191,8 +194,16 @@ class ContestLayer:
 
     def _goal(self, cell: tuple[int, int]) -> Point:
         """``lookahead`` cells down the corral field from ``cell``; at the corral, deeper
-        in towards its centre."""
+        in towards its centre (memoised per cell while the field stays the same)."""
         field = self.potential.distance
+        if field is not self._goals_of:
+            self._goals, self._goals_of = {}, field
+        got = self._goals.get(cell)
+        if got is None:
+            got = self._goals[cell] = self._find_goal(field, cell)
+        return got
+
+    def _find_goal(self, field: npt.NDArray[np.int32], cell: tuple[int, int]) -> Point:
         x, y = _descend(field, cell, self.cfg.lookahead)
         c = self.settings.corral
         if int(field[x, y]) == 0:
@@ -218,6 +229,32 @@ class ContestLayer:
             ex.target = t
         assert t is not None
         return (t.x, t.y)
+
+    def herd_progress(self, players: Sequence[PlayerAgent]) -> None:
+        """Own-herd credit and shaping on the corral potential: per player with a pending
+        herd, (cows of it now in the corral, their summed progress down the potential,
+        clipped per cow as the mapper's), for :meth:`PlayerAgent.reward`. A cow out of
+        sight counts nothing unless it stood next to the corral (taken as captured: under
+        the documents' scoring a cow in the corral vanishes)."""
+        now = dict(zip(self.cow_ids, self.cow_cells.tolist(), strict=True))
+        pot, inside = self.potential.values, self.potential.inside
+        c = self.settings.corral
+        for p in players:
+            pend = p.pending
+            if pend is None:
+                continue
+            caught, gain = 0, 0.0
+            for cid, (ox, oy) in zip(pend.herd.ids, pend.herd.positions.tolist(), strict=True):
+                cell = now.get(cid)
+                if cell is None:
+                    if c.x0 - 1 <= ox <= c.x1 + 1 and c.y0 - 1 <= oy <= c.y1 + 1:
+                        caught += 1
+                        gain += min(MAX_GAIN, float(pot[ox, oy]) + 1.0)
+                    continue
+                x, y = cell
+                caught += bool(inside[x, y])
+                gain += max(-MAX_GAIN, min(MAX_GAIN, float(pot[ox, oy] - pot[x, y])))
+            p.progress = (caught, gain)
 
     # --- walking ------------------------------------------------------------------------------
 

@@ -33,7 +33,7 @@ import numpy.typing as npt
 from herdteam.cowmodel import CODE_AGENT, DIRECTION_OFFSETS, CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
-from herdteam.tactics.push import BLOCKING, push_gains
+from herdteam.tactics.push import BLOCKING, PaddedPotential, push_gains
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -57,7 +57,7 @@ class PushScene:
     """What every agent's decision reads in one step."""
 
     board: CowBoard  # cows, agents (ours and enemies), obstacles; updated as agents decide
-    potential: FloatArray  # the corral potential (grid)
+    potential: PaddedPotential  # the corral potential, padded like the board
     cows: IntArray  # (n, 2) every cow the team sees, corral ones included
     due: FloatArray  # (n,) how likely each moves in the coming step
     no_go: BoolGrid  # cells agents must not walk into
@@ -74,28 +74,25 @@ def contest_moves(
     """One move per agent of ``order`` (decided in that order; see the module text)."""
     board = scene.board
     pad = board.pad
-    start = board.codes.copy()  # the board at the start of the step: what blocks moves
-    taken: set[tuple[int, int]] = set()
+    rows = board.codes.shape[1]
+    # What blocks a move: the board at the start of the step (the server checks moves
+    # before anyone moves), no-go cells, and cells earlier agents take.
+    blocks = ((board.codes & BLOCKING) != 0).ravel()
+    blocks |= np.pad(scene.no_go, pad).ravel()
+    steps = DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]
+    flat = board.codes.reshape(-1)  # a view: the cow model sees agents as they move
     reach = scene.weights.radius + 1
     out: dict[str, Direction] = {}
     for name in order:
         x, y = positions[name]
-        cand = DIRECTION_OFFSETS + np.array([x, y], dtype=np.intp)
-        free = (start[cand[:, 0] + pad, cand[:, 1] + pad] & BLOCKING) == 0
-        inside = (cand[:, 0] >= 0) & (cand[:, 0] < scene.no_go.shape[0])
-        inside &= (cand[:, 1] >= 0) & (cand[:, 1] < scene.no_go.shape[1])
-        ok = free & inside
-        ok[ok] &= ~scene.no_go[cand[ok, 0], cand[ok, 1]]
-        for i in np.flatnonzero(ok).tolist():
-            if (int(cand[i, 0]), int(cand[i, 1])) in taken:
-                ok[i] = False
+        here = (x + pad) * rows + y + pad
+        ok = ~blocks[here + steps]
         ok[0] = True  # skip
-        rows = np.flatnonzero(ok)
-        cells = cand[rows].astype(np.int64)
+        moves = np.flatnonzero(ok)
+        cells = DIRECTION_OFFSETS[moves] + np.array([x, y], dtype=np.intp)
         intent = intents[name]
-        score = -intent.weight * np.hypot(
-            cells[:, 0] - intent.point[0], cells[:, 1] - intent.point[1]
-        )
+        px, py = intent.point
+        score = -intent.weight * np.hypot(cells[:, 0] - px, cells[:, 1] - py)
         if len(scene.cows):
             near = (np.abs(scene.cows - (x, y)) <= reach).all(axis=1)
             if near.any():
@@ -109,12 +106,11 @@ def contest_moves(
                     scene.weights,
                     scene.west_bug,
                 )
-        best = int(rows[int(np.argmax(score))])
-        move = ALL_DIRECTIONS[best]
-        out[name] = move
+        best = int(moves[int(np.argmax(score))])
+        out[name] = ALL_DIRECTIONS[best]
         if best:
-            nx, ny = int(cand[best, 0]), int(cand[best, 1])
-            taken.add((nx, ny))
-            board.codes[x + pad, y + pad] &= _NOT_AGENT
-            board.codes[nx + pad, ny + pad] |= _AGENT
+            to = here + int(steps[best])
+            blocks[to] = True
+            flat[here] &= _NOT_AGENT
+            flat[to] |= _AGENT
     return out

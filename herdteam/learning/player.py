@@ -284,7 +284,8 @@ class PlayerAgent:
             if cfg.shaping:
                 # Potential-based (Ng et al. 1999) on the agent's distance to the push
                 # point behind its herd; only between two herd states.
-                scale = cfg.shaping_weight * ctx.reward_unit / ctx.settings.space.grid_side
+                weight = cfg.contest.slot_shaping if self.contest else cfg.shaping_weight
+                scale = weight * ctx.reward_unit / ctx.settings.space.grid_side
                 reward += scale * (cfg.gamma * potential - p.potential)
         cell = self.q.update(
             p.behaviour.index,

@@ -188,7 +188,10 @@ class LearningTeamPolicy:
         ctx.herd_holders = [p.pos for p in present if p.herd is not None]
         cfg = self.config
         if cfg.learn and (cfg.shaping or cfg.credit is CreditKind.OWN):
-            herd_progress_batch(present, ctx)
+            if self._contest is not None:
+                self._contest.herd_progress(present)
+            else:
+                herd_progress_batch(present, ctx)
         decisions = {p.name: p.decide(ctx) for p in present}
         if self._contest is not None:
             actions = self._contest_map(view, decisions, ctx)

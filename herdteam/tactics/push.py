@@ -21,6 +21,7 @@ Cells are ``[x, y]``; boards are the padded cow-algorithm code boards of
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -49,7 +50,6 @@ BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
 MAX_GAIN = 3.0
 DEPTH_CAP = 6  # deeper than this a cow in the corral stays by itself (measured)
 FIELD_REFRESH = 10  # steps between recomputations while new obstacles are being seen
-_NEIGHBOURS = DIRECTION_OFFSETS[1:]
 _WESTWARD = np.array(["WEST" in d.name for d in ALL_DIRECTIONS[1:]], dtype=np.bool_)
 
 
@@ -84,6 +84,7 @@ class CorralPotential:
         self.values: FloatGrid = np.zeros((width, height), dtype=np.float64)
         self._obstacles = -1
         self._step = -(10**9)
+        self._padded: PaddedPotential | None = None
 
     def update(self, obstacles: BoolGrid, step: int) -> FloatGrid:
         """The potential for the team's current map (recomputed only when due)."""
@@ -107,12 +108,35 @@ class CorralPotential:
         self.depth = depth
         capped = np.minimum(depth, self.depth_cap).astype(np.float64)
         self.values = np.where(self.inside, -capped, field.astype(np.float64))
+        self._padded = None
         return self.values
+
+    def padded(self, pad: int) -> PaddedPotential:
+        """The current values padded for :func:`push_gains` (kept until they change)."""
+        got = self._padded
+        if got is None or got.pad != pad:
+            got = self._padded = PaddedPotential.of(self.values, pad)
+        return got
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PaddedPotential:
+    """A potential padded like a code board (``pad`` cells of 0 round it), flattened in
+    the board's order, so a cell's potential and code share one flat index."""
+
+    values: FloatArray  # flat
+    pad: int
+    rows: int  # the padded grid's second dimension (flat index = x * rows + y)
+
+    @classmethod
+    def of(cls, potential: FloatGrid, pad: int) -> PaddedPotential:
+        padded = np.pad(potential, pad)
+        return cls(padded.ravel(), pad, padded.shape[1])
 
 
 def push_gains(
     board: CodeBoard,
-    potential: FloatGrid,
+    potential: PaddedPotential,
     cows: IntArray,
     due: FloatArray,
     agent: tuple[int, int],
@@ -123,73 +147,73 @@ def push_gains(
     """Expected potential drop (summed over ``cows``, weighted by ``due``) per candidate.
 
     ``board`` shows the agent on its cell ``agent``; ``candidates`` (k, 2) are the cells
-    it may end the step on (its own cell for skip). Returns (k,) floats: for each
-    candidate, the sum over cows of ``due * (potential now - expected potential after
-    the cow's move)``, clipped per cow to ``MAX_GAIN`` cells.
+    it may end the step on (its own cell for skip); ``cows`` lie within cow sight + 1 of
+    ``agent``. Returns (k,) floats: for each candidate, the sum over cows of ``due *
+    (potential now - expected potential after the cow's move)``, clipped per cow to
+    ``MAX_GAIN`` cells.
     """
     k = len(candidates)
     if not len(cows):
         return np.zeros(k)
-    r = weights.radius
-    dw = weights.agent - weights.empty
+    if potential.pad != board.pad:
+        raise ValueError(f"potential padded by {potential.pad}, board by {board.pad}")
+    pull, reach = _pull_table(weights)
     cows = np.asarray(cows, dtype=np.int64)
     cand = np.asarray(candidates, dtype=np.int64)
     here = np.asarray(agent, dtype=np.int64)
     base = board.vectors(cows)
-    # The agent's pull leaves its cell and appears on the candidate's.
-    d0 = (here - cows).astype(np.float64)
-    n0 = np.hypot(d0[:, 0], d0[:, 1])
-    see0 = (np.abs(d0).max(axis=1) <= r) & (n0 > 0)
-    old = np.where(see0[:, None], -dw * d0 / np.maximum(n0, 1e-9)[:, None], 0.0)
-    dk = (cand[None, :, :] - cows[:, None, :]).astype(np.float64)
-    nk = np.hypot(dk[..., 0], dk[..., 1])
-    seek = (np.abs(dk).max(axis=2) <= r) & (nk > 0)
-    new = np.where(seek[..., None], dw * dk / np.maximum(nk, 1e-9)[..., None], 0.0)
-    v = base[:, None, :] + old[:, None, :] + new
+    # The agent's pull leaves its cell and appears on the candidate's (offsets by table).
+    off0 = here - cows + reach
+    offk = cand[None, :, :] - cows[:, None, :] + reach
+    v = (base - pull[off0[:, 0], off0[:, 1]])[:, None, :] + pull[offk[..., 0], offk[..., 1]]
     stay = (cand == here).all(axis=1)
     v[:, stay] = base[:, None, :]
     n = len(cows)
     idx = direction_indices(v.reshape(-1, 2)).reshape(n, k)
-    codes, pad = board.codes, board.pad
-    w, h = potential.shape
-    target = cows[:, None, :] + DIRECTION_OFFSETS[idx]  # (n, k, 2)
-    t_code = codes[target[..., 0] + pad, target[..., 1] + pad]
-    on_here = (target == here).all(axis=2)
-    on_cand = (target == cand[None, :, :]).all(axis=2)
-    taken = ((t_code & BLOCKING) != 0) & ~on_here | on_cand
+    rows, pad = potential.rows, potential.pad
+    steps = DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]
+    f_cow = (cows[:, 0] + pad) * rows + cows[:, 1] + pad
+    f_here = int((here[0] + pad) * rows + here[1] + pad)
+    f_cand = (cand[:, 0] + pad) * rows + cand[:, 1] + pad
+    codes = board.codes.ravel()
+    pot = potential.values
+    target = f_cow[:, None] + steps[idx]  # (n, k) flat
+    taken = ((codes[target] & BLOCKING) != 0) & (target != f_here) | (target == f_cand[None, :])
     blocked = (idx != 0) & taken
-    p_cow = potential[cows[:, 0], cows[:, 1]]
-    tx = np.clip(target[..., 0], 0, w - 1)
-    ty = np.clip(target[..., 1], 0, h - 1)
-    g_move = np.clip(p_cow[:, None] - potential[tx, ty], -MAX_GAIN, MAX_GAIN)
-    gain = np.where(idx == 0, 0.0, g_move)
+    p_cow = pot[f_cow]
+    gain = np.minimum(np.maximum(p_cow[:, None] - pot[target], -MAX_GAIN), MAX_GAIN)
+    gain[idx == 0] = 0.0
     if blocked.any():
-        gain = np.where(
-            blocked, _blocked_gain(codes, pad, potential, cows, p_cow, here, cand, west_bug), gain
-        )
+        nb = f_cow[:, None] + steps[None, 1:]  # (n, 8)
+        free0 = ((codes[nb] & BLOCKING) == 0) | (nb == f_here)
+        free = free0[:, None, :] & (nb[:, None, :] != f_cand[None, :, None])  # (n, k, 8)
+        g_nb = np.minimum(np.maximum(p_cow[:, None] - pot[nb], -MAX_GAIN), MAX_GAIN)
+        if west_bug:
+            g_nb[:, _WESTWARD] = 0.0  # a drawn westward move leaves the cow where it is
+        drawn = (free * g_nb[:, None, :]).sum(axis=2) / (free.sum(axis=2) + 1.0)
+        gain = np.where(blocked, drawn, gain)
     return np.asarray(due, dtype=np.float64) @ gain
 
 
-def _blocked_gain(
-    codes: npt.NDArray[np.uint8],
-    pad: int,
-    potential: FloatGrid,
-    cows: IntArray,
-    p_cow: FloatArray,
-    here: IntArray,
-    cand: IntArray,
-    west_bug: bool,
-) -> FloatArray:
-    """(n, k) expected potential drop of each cow's blocked draw, per candidate."""
-    w, h = potential.shape
-    nb = cows[:, None, :] + _NEIGHBOURS[None, :, :]  # (n, 8, 2)
-    free0 = (codes[nb[..., 0] + pad, nb[..., 1] + pad] & BLOCKING) == 0
-    free0 |= (nb == here).all(axis=2)
-    on_cand = (nb[:, None, :, :] == cand[None, :, None, :]).all(axis=3)  # (n, k, 8)
-    free = free0[:, None, :] & ~on_cand
-    share = 1.0 / (free.sum(axis=2) + 1.0)
-    nx, ny = np.clip(nb[..., 0], 0, w - 1), np.clip(nb[..., 1], 0, h - 1)
-    g_nb = np.clip(p_cow[:, None] - potential[nx, ny], -MAX_GAIN, MAX_GAIN)
-    if west_bug:
-        g_nb = np.where(_WESTWARD[None, :], 0.0, g_nb)
-    return np.asarray((free * g_nb[:, None, :]).sum(axis=2) * share)
+_PULLS: dict[CowWeights, tuple[FloatArray, int]] = {}
+
+
+def _pull_table(weights: CowWeights) -> tuple[FloatArray, int]:
+    """The agent's pull on a cow by integer offset cow -> agent (``dw * d / |d|``, 0 where
+    the cow does not see the cell or it is the cow's own), over offsets up to cow sight +
+    2 each way (a cow near the agent and a move), indexed by offset + that reach."""
+    got = _PULLS.get(weights)
+    if got is None:
+        r = weights.radius
+        reach = r + 2
+        d = np.arange(-reach, reach + 1, dtype=np.float64)
+        dx, dy = np.meshgrid(d, d, indexing="ij")
+        norm = np.hypot(dx, dy)
+        seen = (np.maximum(np.abs(dx), np.abs(dy)) <= r) & (norm > 0)
+        dw = weights.agent - weights.empty
+        table = np.zeros((*dx.shape, 2))
+        table[seen, 0] = dw * dx[seen] / norm[seen]
+        table[seen, 1] = dw * dy[seen] / norm[seen]
+        table.flags.writeable = False
+        got = _PULLS[weights] = (table, reach)
+    return got
