@@ -1,0 +1,94 @@
+"""The learning team's contest mode: the model-predictive mapper, the team layer, the mode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from herdteam.cowmodel import CowWeights
+from herdteam.errors import ConfigError
+from herdteam.learning.actionmap import CowBoard
+from herdteam.learning.config import LearningConfig, PlayMode
+from herdteam.learning.contestmap import Intent, PushScene, contest_moves
+from herdteam.policies import make_policy
+from herdteam.protocol.messages import Direction
+from herdteam.tactics.corral import Corral
+from herdteam.tactics.push import CorralPotential
+
+W = CowWeights()
+SIZE = 40
+CORRAL = Corral(0, 30, 9, 39)  # south-west, open to the north and east
+
+
+def _scene(
+    agents: dict[str, tuple[int, int]], cows: list[tuple[int, int]], due: float = 1.0
+) -> PushScene:
+    obstacles = np.zeros((SIZE, SIZE), dtype=bool)
+    board = CowBoard.of(W, obstacles, cows, list(agents.values()))
+    pot = CorralPotential(CORRAL, SIZE, SIZE)
+    pot.update(obstacles, 0)
+    no_go = pot.inside & (pot.depth > 2)
+    cells = np.array(cows, dtype=np.int64).reshape(-1, 2)
+    return PushScene(board, pot.padded(board.pad), cells, np.full(len(cows), due), no_go, W, True)
+
+
+def test_without_cows_the_intent_decides() -> None:
+    scene = _scene({"a": (20, 10)}, [])
+    got = contest_moves(["a"], {"a": (20, 10)}, {"a": Intent((21.0, 9.0), 0.3)}, scene)
+    assert got == {"a": Direction.NORTHEAST}
+    got = contest_moves(["a"], {"a": (20, 10)}, {"a": Intent((20.0, 10.0), 0.3)}, _scene(
+        {"a": (20, 10)}, []))  # fmt: skip
+    assert got == {"a": Direction.SKIP}
+
+
+def test_a_due_cow_keeps_the_agent_from_walking_out_of_its_sight() -> None:
+    """A lone cow north-east of the corral flees an agent within four cells, towards the
+    corral here; walking on east (the intent) would leave it standing. With the cow due
+    to move the mapper stays in its sight; with the cow not due the intent wins."""
+    agent, cow = (17, 20), (13, 23)
+    scene = _scene({"a": agent}, [cow])
+    move = contest_moves(["a"], {"a": agent}, {"a": Intent((18.0, 20.0), 0.3)}, scene)["a"]
+    new = (agent[0] + move.dx, agent[1] + move.dy)
+    assert max(abs(new[0] - cow[0]), abs(new[1] - cow[1])) <= 4, move
+    idle = _scene({"a": agent}, [cow], due=0.0)
+    assert contest_moves(["a"], {"a": agent}, {"a": Intent((18.0, 20.0), 0.3)}, idle) == {
+        "a": Direction.EAST
+    }
+
+
+def test_agents_never_walk_into_a_cell_an_earlier_one_takes_or_deep_into_the_corral() -> None:
+    agents = {"a": (10, 10), "b": (12, 10)}
+    scene = _scene(agents, [])
+    to = (11.0, 10.0)
+    got = contest_moves(["a", "b"], agents, {n: Intent(to, 1.0) for n in agents}, scene)
+    cells = {n: (agents[n][0] + got[n].dx, agents[n][1] + got[n].dy) for n in agents}
+    assert cells["a"] == (11, 10) and cells["b"] != (11, 10)
+    deep = {"c": (5, 33)}  # depth 4 inside the corral, agents may go to depth 2
+    got = contest_moves(["c"], deep, {"c": Intent((5.0, 39.0), 1.0)}, _scene(deep, []))
+    assert got["c"] is Direction.SKIP
+
+
+def test_the_modes_by_name() -> None:
+    assert make_policy("learning").config.mode is PlayMode.CONTEST  # type: ignore[attr-defined]
+    paper = make_policy("learning-paper")
+    assert paper.config.mode is PlayMode.PAPER  # type: ignore[attr-defined]
+    assert LearningConfig().mode is PlayMode.PAPER  # the experiments' default
+    assert make_policy("learning", {"mode": "paper"}).config.mode is PlayMode.PAPER  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match="learning-paper"):
+        make_policy("learning-paper", {"mode": "contest"})
+    with pytest.raises(ConfigError, match="contest_intent"):
+        LearningConfig.from_mapping({"contest_intent": -1.0})
+
+
+def test_contest_team_plays_legal_deterministic_games() -> None:
+    from fake_massim.maps import small_world
+    from herdteam.drivers.inprocess import play_inprocess
+
+    cfg = small_world(4, size=30, cows=20, obstacles=8, corral=6, steps=150)
+    runs = [
+        play_inprocess(cfg, [make_policy("learning")], seeds=[9], keep_actions=True)
+        for _ in range(2)
+    ]
+    assert runs[0].actions == runs[1].actions
+    assert all(len(step) == 6 for step in runs[0].actions)
+    assert runs[0].final_herded > 0.0
