@@ -1,4 +1,5 @@
-"""Corral geometry: entrances, their discovery lap (FullRound), the target and zones A/B.
+"""Corral geometry: entrances, their discovery lap (FullRound), the target and zones A/B,
+and the corral's distance field (:class:`CorralField`: the way in, round fences).
 
 An *entrance* is a corral border cell that is obstacle-free and whose outside neighbour
 across that border side is obstacle-free and reachable from outside (from where the scout
@@ -16,19 +17,23 @@ zone B everything behind it, from where a herd must be transferred round the cor
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+import numpy.typing as npt
 
-from herdteam.protocol.messages import MOVES, Direction, SimStart
+from herdteam.protocol.messages import MOVES, Content, Direction, Perception, SimStart
+from herdteam.tactics.geometry import clamp_cell, unit
 from herdteam.tactics.navigation import (
     UNREACHED,
     BoolGrid,
     IntGrid,
+    descend,
     distance_field,
     greedy_step,
+    multi_source_field,
     step_down,
 )
 
@@ -316,3 +321,173 @@ class EntranceScout:
         field = distance_field(passable, (sx, sy))
         reach[bx0:bx1, by0:by1] = (field != UNREACHED) & passable
         return find_entrances(c, obstacles, seen, reach)
+
+
+# --- the way into the corral ---------------------------------------------------------------
+
+FIELD_REFRESH = 10  # steps between recomputations of a corral field (if obstacles changed)
+LOOKAHEAD = 6  # cells of the corral field followed from a herd's centre for its goal
+
+
+def corral_cells(corral: Corral, width: int, height: int) -> BoolGrid:
+    """The corral's cells as a grid mask."""
+    mask = np.zeros((width, height), dtype=np.bool_)
+    mask[corral.x0 : corral.x1 + 1, corral.y0 : corral.y1 + 1] = True
+    return mask
+
+
+def corral_inside(corral: Corral, width: int, height: int) -> BoolGrid:
+    """The corral without its border ring: where herders should not walk (the cows they
+    would scare there leave the corral again)."""
+    mask = np.zeros((width, height), dtype=np.bool_)
+    mask[corral.x0 + 1 : corral.x1, corral.y0 + 1 : corral.y1] = True
+    return mask
+
+
+class CorralField:
+    """A multi-source BFS distance field from a corral's cells over the cells not known to
+    be obstacles (unknown counts as free), recomputed at most every ``FIELD_REFRESH`` steps
+    when new obstacles have been seen. Cells it cannot reach get their Chebyshev distance
+    to the corral plus 10,000, so following the field downhill never stalls on them."""
+
+    def __init__(self, corral: Corral, width: int, height: int) -> None:
+        self.corral = corral
+        self.width, self.height = width, height
+        self._sources = corral_cells(corral, width, height)
+        self._field: IntGrid | None = None
+        self._obstacles = -1
+        self._step = -(10**9)
+
+    @property
+    def refreshed_at(self) -> int:
+        """The step of the last recomputation."""
+        return self._step
+
+    def field(self, obstacles: BoolGrid, step: int, refresh: bool = True) -> IntGrid:
+        """The field; with ``refresh`` False it is only computed if there is none yet (a
+        caller keeping two fields recomputes one a step, to bound a step's time)."""
+        n_obst = int(obstacles.sum())
+        due = refresh and step - self._step >= FIELD_REFRESH
+        if self._field is None or (n_obst != self._obstacles and due):
+            field = multi_source_field(~obstacles, self._sources)
+            if (field == UNREACHED).any():
+                c = self.corral
+                xs = np.arange(self.width)[:, None]
+                ys = np.arange(self.height)[None, :]
+                dx = np.maximum(np.maximum(c.x0 - xs, xs - c.x1), 0)
+                dy = np.maximum(np.maximum(c.y0 - ys, ys - c.y1), 0)
+                cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
+                field = np.where(field == UNREACHED, cheb, field).astype(np.int32)
+            self._field = field
+            self._obstacles = n_obst
+            self._step = step
+        return self._field
+
+    def distance(self, field: IntGrid, point: tuple[float, float]) -> int:
+        """The field's value at the cell nearest ``point``."""
+        return int(field[clamp_cell(point, self.width, self.height)])
+
+    def herd_goal(
+        self, field: IntGrid, gcm: tuple[float, float], lookahead: int = LOOKAHEAD
+    ) -> tuple[float, float]:
+        """Where a herd centred on ``gcm`` should head: ``lookahead`` cells down the field
+        (so round fences to the entrance); at the corral, deeper in towards its centre."""
+        gx, gy = clamp_cell(gcm, self.width, self.height)
+        x, y = descend(field, (gx, gy), lookahead)
+        c = self.corral
+        if int(field[x, y]) == 0:
+            cx, cy = c.center
+            ux, uy = unit(cx - x, cy - y)
+            return (x + 4.0 * ux, y + 4.0 * uy)
+        if (x, y) == (gx, gy):
+            return c.center
+        return (float(x), float(y))
+
+
+class CorralDepth:
+    """How deep inside the corral each of its cells lies: BFS steps from the passable cells
+    just outside it (through known non-obstacles; a fenced side is no way in), so on the
+    2008 map the depth grows from the open side. Cows shallower than a few cells walk out
+    again by themselves (cows drift towards open space and each other, and under the real
+    server's rules a cow blocked against a fence may escape out of a south-west corral);
+    herders should push them deeper, but not walk deeper in themselves than the cows they
+    push. Cells outside the corral have depth 0; corral cells with no way in count as
+    deep (:data:`UNREACHED`)."""
+
+    def __init__(self, corral: Corral, width: int, height: int) -> None:
+        self.corral = corral
+        self.width, self.height = width, height
+        c = corral
+        self._box = (
+            max(0, c.x0 - 1),
+            max(0, c.y0 - 1),
+            min(width, c.x1 + 2),
+            min(height, c.y1 + 2),
+        )
+        self._obstacles = -1
+        self.depth = np.zeros((width, height), dtype=np.int32)
+
+    def update(self, obstacles: BoolGrid) -> bool:
+        """Recompute when the obstacles inside the corral's box changed; True if it did."""
+        bx0, by0, bx1, by1 = self._box
+        box = obstacles[bx0:bx1, by0:by1]
+        n = int(box.sum())
+        if n == self._obstacles:
+            return False
+        self._obstacles = n
+        c = self.corral
+        inside = np.zeros(box.shape, dtype=np.bool_)
+        inside[c.x0 - bx0 : c.x1 - bx0 + 1, c.y0 - by0 : c.y1 - by0 + 1] = True
+        field = multi_source_field(~box, ~inside & ~box)
+        depth = np.zeros((self.width, self.height), dtype=np.int32)
+        depth[bx0:bx1, by0:by1] = np.where(inside, field, 0)
+        self.depth = depth
+        return True
+
+    def of(self, x: int, y: int) -> int:
+        return int(self.depth[x, y]) if 0 <= x < self.width and 0 <= y < self.height else 0
+
+    def deeper_than(self, depth: int) -> BoolGrid:
+        """Corral cells deeper than ``depth`` (where herders should not walk)."""
+        return self.depth > depth
+
+
+class EnemyCorral:
+    """Where the opponent's corral probably is. The sim-start gives only the own corral;
+    contest maps put the other in the opposite corner, so the first guess is the own
+    corral mirrored through the map's centre. Perceived enemy-corral cells
+    (``Content.CORRAL_ENEMY``) then correct it: once some lie outside the guess, the
+    estimate is the bounding box of all such cells seen so far."""
+
+    def __init__(self, own: Corral, width: int, height: int) -> None:
+        self.width, self.height = width, height
+        self.guess = Corral(
+            width - 1 - own.x1, height - 1 - own.y1, width - 1 - own.x0, height - 1 - own.y0
+        )
+        self.rect = self.guess
+        self._seen: tuple[int, int, int, int] | None = None
+
+    def update(self, perceptions: Mapping[str, Perception]) -> bool:
+        """Fold in the step's perceptions; True when the estimate changed."""
+        xs: list[npt.NDArray[np.int16]] = []
+        ys: list[npt.NDArray[np.int16]] = []
+        for p in perceptions.values():
+            m = (p.contents & np.uint8(Content.CORRAL_ENEMY)) != 0
+            if m.any():
+                xs.append(p.xs[m])
+                ys.append(p.ys[m])
+        if not xs:
+            return False
+        ax, ay = np.concatenate(xs), np.concatenate(ys)
+        box = (int(ax.min()), int(ay.min()), int(ax.max()), int(ay.max()))
+        if self._seen is not None:
+            s = self._seen
+            box = (min(s[0], box[0]), min(s[1], box[1]), max(s[2], box[2]), max(s[3], box[3]))
+        self._seen = box
+        g = self.guess
+        if g.x0 <= box[0] and g.y0 <= box[1] and box[2] <= g.x1 and box[3] <= g.y1:
+            return False
+        new = Corral(*box)
+        changed = new != self.rect
+        self.rect = new
+        return changed
