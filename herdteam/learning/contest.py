@@ -54,6 +54,10 @@ WALK_WEIGHT = 1.0  # intent weight of a walking agent (it means to get somewhere
 STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
 BFS_STEPS = 8  # how long it keeps doing so
 BFS_MARGIN = 8
+INTRUDER_MARGIN = 2  # an enemy agent this close (Chebyshev) to our corral is an intruder
+GUARD_MIN_COWS = 2  # cows of ours in the corral worth guarding
+MAX_GUARDS = 2
+GUARD_OFFSET = 3.0  # cells beyond the cows' centre, away from the intruder
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +78,7 @@ class Assignment:
     herd: int | None
     engaged: bool
     target: Point
+    guard: bool = False
 
 
 class ContestLayer:
@@ -146,9 +151,9 @@ class ContestLayer:
     ) -> dict[str, Assignment]:
         """This step's herds and every present agent's assignment."""
         herds = self._herds(ctx)
-        free = sorted(positions)
+        out = self._guards(ctx.view.enemies, positions)
+        free = sorted(set(positions) - set(out))
         plans: list[HerdPlan] = []
-        out: dict[str, Assignment] = {}
         sight = self.cfg.engage
         for herd, goal, dist in herds:
             if not free:
@@ -172,6 +177,37 @@ class ContestLayer:
             out[a] = Assignment(None, False, t)
         self.herds = plans
         self.assignments = out
+        return out
+
+    def _guards(
+        self, enemies: Sequence[tuple[int, int]], positions: Mapping[str, tuple[int, int]]
+    ) -> dict[str, Assignment]:
+        """Guards for the cows in our corral while enemy agents are in it or at it (an
+        opponent that drives cows out of our corral, docs/contest.md): one per intruder,
+        at most ``MAX_GUARDS``, each heading for the point beyond the cows' centre seen from
+        its intruder (where the cows flee to), free to walk anywhere in the corral."""
+        c = self.settings.corral
+        m = INTRUDER_MARGIN
+        intruders = [
+            e for e in enemies if c.x0 - m <= e[0] <= c.x1 + m and c.y0 - m <= e[1] <= c.y1 + m
+        ]
+        cells = self.cow_cells
+        inside = self.potential.inside[cells[:, 0], cells[:, 1]] if len(cells) else cells[:0, 0]
+        if not intruders or int(inside.sum()) < GUARD_MIN_COWS:
+            return {}
+        cx, cy = cells[inside].mean(axis=0).tolist()
+        intruders.sort(key=lambda e: (math.hypot(e[0] - cx, e[1] - cy), e))
+        free = sorted(positions)
+        out: dict[str, Assignment] = {}
+        for ex, ey in intruders[: min(MAX_GUARDS, len(positions) - 1)]:
+            vx, vy = cx - ex, cy - ey
+            n = math.hypot(vx, vy)
+            vx, vy = (vx / n, vy / n) if n > 1e-9 else (0.0, 0.0)
+            tx = min(max(cx + GUARD_OFFSET * vx, c.x0), c.x1)
+            ty = min(max(cy + GUARD_OFFSET * vy, c.y0), c.y1)
+            a = min(free, key=lambda q: (math.hypot(positions[q][0] - tx, positions[q][1] - ty), q))
+            free.remove(a)
+            out[a] = Assignment(None, False, (tx, ty), guard=True)
         return out
 
     def _herds(self, ctx: StepContext) -> list[tuple[Herd, Point, int]]:
@@ -272,20 +308,22 @@ class ContestLayer:
         elif step - w.best_step > STUCK_AFTER and d > 2.0:
             w.bfs_until, w.best, w.best_step = step + BFS_STEPS, d, step
         if step <= w.bfs_until:
-            nxt = self._bfs_cell(pos, cell, view)
+            guard = name in self.assignments and self.assignments[name].guard
+            nxt = self._bfs_cell(pos, cell, view, guard)
             if nxt is not None:
                 return Intent((float(nxt[0]), float(nxt[1])), WALK_WEIGHT)
         return Intent(target, WALK_WEIGHT)
 
     def _bfs_cell(
-        self, pos: tuple[int, int], goal: tuple[int, int], view: TeamView
+        self, pos: tuple[int, int], goal: tuple[int, int], view: TeamView, roam: bool
     ) -> tuple[int, int] | None:
         w, h = self.settings.width, self.settings.height
         x0 = max(0, min(pos[0], goal[0]) - BFS_MARGIN)
         y0 = max(0, min(pos[1], goal[1]) - BFS_MARGIN)
         x1 = min(w, max(pos[0], goal[0]) + BFS_MARGIN + 1)
         y1 = min(h, max(pos[1], goal[1]) + BFS_MARGIN + 1)
-        passable = ~(view.obstacles[x0:x1, y0:y1] | self.no_go[x0:x1, y0:y1])
+        blocked = view.obstacles[x0:x1, y0:y1]
+        passable = ~blocked if roam else ~(blocked | self.no_go[x0:x1, y0:y1])
         local = (pos[0] - x0, pos[1] - y0)
         field = distance_field(passable, (goal[0] - x0, goal[1] - y0), stop_at=local)
         if int(field[local]) == UNREACHED:

@@ -70,15 +70,17 @@ def contest_moves(
     positions: Mapping[str, tuple[int, int]],
     intents: Mapping[str, Intent],
     scene: PushScene,
+    roam: frozenset[str] = frozenset(),
 ) -> dict[str, Direction]:
-    """One move per agent of ``order`` (decided in that order; see the module text)."""
+    """One move per agent of ``order`` (decided in that order; see the module text); the
+    agents in ``roam`` ignore ``no_go`` (the corral's guards)."""
     board = scene.board
     pad = board.pad
     rows = board.codes.shape[1]
     # What blocks a move: the board at the start of the step (the server checks moves
     # before anyone moves), no-go cells, and cells earlier agents take.
     blocks = ((board.codes & BLOCKING) != 0).ravel()
-    blocks |= np.pad(scene.no_go, pad).ravel()
+    no_go = np.pad(scene.no_go, pad).ravel()
     steps = DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]
     flat = board.codes.reshape(-1)  # a view: the cow model sees agents as they move
     reach = scene.weights.radius + 1
@@ -87,6 +89,8 @@ def contest_moves(
         x, y = positions[name]
         here = (x + pad) * rows + y + pad
         ok = ~blocks[here + steps]
+        if name not in roam:
+            ok &= ~no_go[here + steps]
         ok[0] = True  # skip
         moves = np.flatnonzero(ok)
         cells = DIRECTION_OFFSETS[moves] + np.array([x, y], dtype=np.intp)

@@ -296,7 +296,8 @@ class LearningTeamPolicy:
         if intents:
             scene = layer.scene(ctx.cow_board())
             order = sorted(intents, key=lambda n: self._by_name[n].index)
-            actions.update(contest_moves(order, positions, intents, scene))
+            roam = frozenset(n for n in intents if layer.assignments[n].guard)
+            actions.update(contest_moves(order, positions, intents, scene, roam))
         return actions
 
     def _context(self, view: TeamView, perceptions: Mapping[str, Perception]) -> StepContext:
