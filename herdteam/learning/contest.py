@@ -35,7 +35,7 @@ from herdteam.learning.contestmap import Intent, PushScene
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.player import PlayerAgent
 from herdteam.protocol.messages import MOVES, Perception
-from herdteam.tactics.corral import Entrance, find_entrances
+from herdteam.tactics.corral import EnemyCorral, Entrance, find_entrances
 from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, distance_field, step_down
@@ -90,6 +90,8 @@ class ContestLayer:
         self.names = tuple(names)
         self.phases = PhaseTracker()
         self.potential = CorralPotential(s.corral, s.width, s.height, self.cfg.depth_cap)
+        self.enemy = EnemyCorral(s.corral, s.width, s.height)
+        self.potential.set_enemy(self.enemy.rect)
         self.no_go = np.zeros((s.width, s.height), dtype=np.bool_)
         self.explorers = {n: Explorer() for n in names}
         self._walks: dict[str, _WalkState] = {}
@@ -110,6 +112,8 @@ class ContestLayer:
         self._step = view.step
         self.phases.update(view.step, perceptions)
         pot = self.potential
+        if self.enemy.update(perceptions):
+            pot.set_enemy(self.enemy.rect)
         pot.update(view.obstacles, view.step)
         self.no_go = pot.inside & (pot.depth > self.cfg.inner_depth)
         seen: dict[str, tuple[int, int]] = {}
@@ -211,15 +215,21 @@ class ContestLayer:
         return out
 
     def _herds(self, ctx: StepContext) -> list[tuple[Herd, Point, int]]:
-        """The clusters of the cows in sight outside the corral, best first."""
+        """The clusters of the cows in sight outside both corrals, best first (cows in
+        the opponent's corral are not worth the walk: see docs/contest.md)."""
         if not ctx.cows:
             return []
         sight = ctx.sightings()
         labels = sight.labels
+        e = self.enemy.rect
+        px, py = sight.positions[:, 0], sight.positions[:, 1]
+        theirs = (e.x0 <= px) & (px <= e.x1) & (e.y0 <= py) & (py <= e.y1)
         dist_grid = self.potential.distance
         out: list[tuple[Herd, Point, int]] = []
         for lab in np.unique(labels).tolist():
-            rows = np.flatnonzero(labels == lab)
+            rows = np.flatnonzero((labels == lab) & ~theirs)
+            if not len(rows):
+                continue
             keys = None if sight.keys is None else sight.keys[rows]
             herd = Herd.of([sight.ids[i] for i in rows.tolist()], sight.positions[rows], keys)
             cell = _cell(herd.gcm, self.settings.width, self.settings.height)

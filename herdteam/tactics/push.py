@@ -50,6 +50,7 @@ BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
 MAX_GAIN = 3.0
 DEPTH_CAP = 6  # deeper than this a cow in the corral stays by itself (measured)
 FIELD_REFRESH = 10  # steps between recomputations while new obstacles are being seen
+ENEMY_PENALTY = 10.0  # added to the enemy corral's cells: a cow walking in is a loss
 _WESTWARD = np.array(["WEST" in d.name for d in ALL_DIRECTIONS[1:]], dtype=np.bool_)
 
 
@@ -70,7 +71,8 @@ class CorralPotential:
     distance plus 10,000. Inside: minus the cell's depth, the BFS steps from the free
     cells just outside the corral (so on a fenced corral the depth grows from its open
     side), capped at ``depth_cap``. Recomputed when new obstacles were seen, at most every
-    ``FIELD_REFRESH`` steps.
+    ``FIELD_REFRESH`` steps. With an ``enemy`` corral set (:meth:`set_enemy`), its cells
+    carry ``ENEMY_PENALTY`` more, so pushing a cow into the opponent's corral costs.
     """
 
     def __init__(self, corral: Corral, width: int, height: int, depth_cap: int = DEPTH_CAP):
@@ -85,6 +87,13 @@ class CorralPotential:
         self._obstacles = -1
         self._step = -(10**9)
         self._padded: PaddedPotential | None = None
+        self.enemy: Corral | None = None
+
+    def set_enemy(self, enemy: Corral | None) -> None:
+        """The opponent's corral (estimated); the next :meth:`update` recomputes."""
+        if enemy != self.enemy:
+            self.enemy = enemy
+            self._obstacles = -1
 
     def update(self, obstacles: BoolGrid, step: int) -> FloatGrid:
         """The potential for the team's current map (recomputed only when due)."""
@@ -108,6 +117,9 @@ class CorralPotential:
         self.depth = depth
         capped = np.minimum(depth, self.depth_cap).astype(np.float64)
         self.values = np.where(self.inside, -capped, field.astype(np.float64))
+        e = self.enemy
+        if e is not None:
+            self.values[e.x0 : e.x1 + 1, e.y0 : e.y1 + 1] += ENEMY_PENALTY
         self._padded = None
         return self.values
 
