@@ -9,7 +9,10 @@ from herdteam.cowmodel import CowWeights
 from herdteam.errors import ConfigError
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig, PlayMode
+from herdteam.learning.contest import ContestLayer
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
+from herdteam.learning.context import Settings
+from herdteam.learning.state import state_space_for
 from herdteam.policies import make_policy
 from herdteam.protocol.messages import Direction
 from herdteam.tactics.corral import Corral
@@ -92,3 +95,32 @@ def test_contest_team_plays_legal_deterministic_games() -> None:
     assert runs[0].actions == runs[1].actions
     assert all(len(step) == 6 for step in runs[0].actions)
     assert runs[0].final_herded > 0.0
+
+
+def _layer() -> ContestLayer:
+    cfg = LearningConfig(mode=PlayMode.CONTEST)
+    settings = Settings(cfg, state_space_for(cfg.d, cfg.a, SIZE, SIZE), CORRAL, SIZE, SIZE, 8,
+                        700, W)  # fmt: skip
+    layer = ContestLayer(settings, ["a", "b", "c"])
+    layer.potential.update(np.zeros((SIZE, SIZE), dtype=bool), 0)
+    return layer
+
+
+def test_guards_stand_between_an_intruder_and_the_opening_only_while_one_is_in() -> None:
+    layer = _layer()
+    layer.cow_cells = np.array([(4, 36), (5, 36), (4, 35)], dtype=np.int64)
+    agents = {"a": (12, 25), "b": (30, 5), "c": (3, 28)}
+    assert layer._guards([(30, 30)], agents) == {}  # the enemy is far from our corral
+    got = layer._guards([(4, 39)], agents)  # behind our cows, south of them
+    assert list(got) == ["c"] and got["c"].guard  # the nearest agent to the guard point
+    tx, ty = got["c"].target
+    assert ty < 35.7 and abs(tx - 4.3) < 0.5  # north of the cows: where they flee to
+    layer.cow_cells = layer.cow_cells[:1]  # one cow is not worth a guard
+    assert layer._guards([(4, 39)], agents) == {}
+
+
+def test_a_guard_may_walk_deep_into_the_corral_others_may_not() -> None:
+    deep = {"c": (5, 33)}
+    scene = _scene(deep, [])
+    got = contest_moves(["c"], deep, {"c": Intent((5.0, 39.0), 1.0)}, scene, frozenset({"c"}))
+    assert got["c"] is Direction.SOUTH

@@ -13,7 +13,7 @@ from herdteam.learning.actionmap import CowBoard
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.phases import PhaseTracker
-from herdteam.tactics.push import MAX_GAIN, CorralPotential, push_gains
+from herdteam.tactics.push import ENEMY_PENALTY, MAX_GAIN, CorralPotential, push_gains
 
 
 def _seen(step: int, cows: list[tuple[str, int, int]]) -> dict[str, Perception]:
@@ -125,3 +125,16 @@ def test_the_potential_leads_round_a_fence_and_deepens_inside() -> None:
     assert v[3, 13] == 1.0 and v[3, 14] == -1.0  # the open (north) side
     assert v[3, 15] == -2.0 and v[3, 19] == -3.0  # deeper, capped at 3
     assert pot.depth[3, 19] == 6
+
+
+def test_the_opponents_corral_costs_and_a_change_recomputes() -> None:
+    w = h = 20
+    pot = CorralPotential(Corral(0, 14, 5, 19), w, h)
+    obstacles = np.zeros((w, h), dtype=np.bool_)
+    plain = pot.update(obstacles, 0).copy()
+    pot.set_enemy(Corral(14, 0, 19, 5))
+    v = pot.update(obstacles, 1)  # within FIELD_REFRESH, yet the new enemy corral counts
+    assert v[16, 2] == plain[16, 2] + ENEMY_PENALTY
+    assert v[10, 10] == plain[10, 10] and v[2, 17] == plain[2, 17]
+    pot.set_enemy(None)
+    assert pot.update(obstacles, 2)[16, 2] == plain[16, 2]
