@@ -95,7 +95,8 @@ class ContestConfig:
 
     intent: weight of the Q-table's relative action in the model-predictive mapper, per
     cell of distance between a move's cell and the intended one (the cows' predicted
-    progress counts one per cell a due cow walks down the corral potential). not_due:
+    progress counts one per cell a due cow walks down the corral potential); 0.6 makes
+    the tables matter (docs/contest.md, "What the Q-tables decide"). not_due:
     weight of a cow that does not move in the coming step (a cow whose phase is unknown
     counts 1/3, a due one 1). depth_cap: corral depth beyond which a cow counts as safe.
     inner_depth: how deep into the own corral agents may walk. west_bug: predict the real
@@ -107,7 +108,7 @@ class ContestConfig:
     herd's formation) in place of ``shaping_weight``'s push point.
     """
 
-    intent: float = field(default=0.3, metadata=in_range(0.0))
+    intent: float = field(default=0.6, metadata=in_range(0.0))
     not_due: float = field(default=0.3, metadata=in_range(0.0, 1.0))
     depth_cap: int = field(default=6, metadata=in_range(1))
     inner_depth: int = field(default=2, metadata=in_range(0))
