@@ -59,6 +59,8 @@ REL_NAMES = (
     "outward",
     "forward-outward",
 )
+_BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
+_SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 # Cows move on one step in three: a predicted cow move shifts the herd by a third of it.
 _COW_MOVE_SHARE = 1.0 / 3.0
 
@@ -145,9 +147,11 @@ class CowBoard:
     def update(
         self,
         obstacles: npt.NDArray[np.bool_],
-        cow_cells: Sequence[tuple[int, int]],
-        agent_cells: Sequence[tuple[int, int]],
+        cow_cells: Sequence[tuple[int, int]] | npt.NDArray[np.int64],
+        agent_cells: Sequence[tuple[int, int]] | npt.NDArray[np.int64],
     ) -> None:
+        """Refresh the board: obstacles, then the cows' and agents' cells ((n, 2) arrays
+        or sequences of pairs; off-grid cells are ignored)."""
         inner = self._inner
         np.multiply(obstacles, np.uint8(CODE_OBSTACLE), out=inner, casting="unsafe")
         w, h = inner.shape
@@ -157,6 +161,17 @@ class CowBoard:
                 ok = (arr[:, 0] >= 0) & (arr[:, 0] < w) & (arr[:, 1] >= 0) & (arr[:, 1] < h)
                 arr = arr[ok]
                 inner[arr[:, 0], arr[:, 1]] |= np.uint8(code)
+
+    def free_moves(self, cells: npt.NDArray[np.intp]) -> npt.NDArray[np.bool_]:
+        """(n, 9): may an agent at each of ``cells`` ((n, 2) x, y) take each move of
+        ``ALL_DIRECTIONS``? Skip always; a move only into a cell with no obstacle, cow,
+        agent or off-grid padding on this board."""
+        pad = self.pad
+        xs = cells[:, 0:1] + (pad + DIRECTION_OFFSETS[:, 0])
+        ys = cells[:, 1:2] + (pad + DIRECTION_OFFSETS[:, 1])
+        free: npt.NDArray[np.bool_] = (self.codes[xs, ys] & _BLOCKING) == 0
+        free[:, _SKIP] = True
+        return free
 
     def vectors(self, positions: npt.NDArray[np.int64]) -> FloatArray:
         """Cow-algorithm vectors (n, 2) of cows at ``positions`` on this board."""
@@ -169,7 +184,9 @@ class CowBoard:
 class MapRequest:
     """One agent's Q-table action waiting to be mapped (batched over the team per step).
 
-    ``feasible[j]``: may the agent take ``ALL_DIRECTIONS[j]`` (skip is always feasible).
+    ``feasible[j]``: may the agent take ``ALL_DIRECTIONS[j]`` (skip is always feasible);
+    None: read it off the board :func:`map_actions` gets (a move into a cell the board
+    shows an obstacle, cow, agent or off-grid padding in fails).
     """
 
     rel: int
@@ -178,7 +195,7 @@ class MapRequest:
     gcm: tuple[float, float]
     herd_positions: npt.NDArray[np.int64]
     target: tuple[float, float]
-    feasible: tuple[bool, ...]
+    feasible: tuple[bool, ...] | None = None
 
 
 def map_actions(
@@ -200,10 +217,11 @@ def map_actions(
         return out
     reqs = [requests[i] for i in todo]
     n = len(reqs)
-    rows = np.array(
-        [(*r.agent, *r.gcm, *r.target, len(r.herd_positions), *r.frame.world(r.rel)) for r in reqs],
-        dtype=np.float64,
-    )
+    # one flat list (numpy reads it far faster than a list of tuples)
+    flat: list[float] = []
+    for r in reqs:
+        flat.extend((*r.agent, *r.gcm, *r.target, len(r.herd_positions), *r.frame.world(r.rel)))
+    rows = np.array(flat, dtype=np.float64).reshape(n, 9)
     agent, gcm, target, size, ideal = (
         rows[:, 0:2],
         rows[:, 2:4],
@@ -231,7 +249,10 @@ def map_actions(
         + (d_ac[:, 1:] - d_ac[:, :1]) ** 2
         + ((ang[:, 1:] - ang[:, :1]) * arc) ** 2
     )
-    feasible = np.array([r.feasible for r in reqs], dtype=np.bool_)
+    feasible = board.free_moves(rows[:, 0:2].astype(np.intp))
+    for k, r in enumerate(reqs):
+        if r.feasible is not None:
+            feasible[k] = r.feasible
     cost = np.where(feasible, cost, np.inf)
     best = np.argmin(cost, axis=1).tolist()
     for k, i in enumerate(todo):
@@ -246,34 +267,86 @@ def _herd_shift(
     board: CowBoard,
     weights: CowWeights,
 ) -> FloatArray:
-    """(n, 10, 2) summed predicted cow displacement (cells) of each agent's herd."""
+    """(n, 10, 2) summed predicted cow displacement (cells) of each agent's herd.
+
+    A cow's vector for a candidate is its board vector, minus the agent's pull from the
+    agent's cell, plus the pull from the candidate cell. For the nine compass candidates
+    and the agent's own cell both pulls depend only on the integer offset cow -> cell, so
+    they come from :func:`_pull_tables`, worked out once with the very expression used
+    for the continuous candidate 0 (same floats); only candidate 0 is computed per cow.
+    """
     n = len(reqs)
-    shift = np.zeros((n, 10, 2), dtype=np.float64)
     r = weights.radius
     pos = np.concatenate([q.herd_positions for q in reqs])
     owner = np.repeat(np.arange(n), [len(q.herd_positions) for q in reqs])
-    cheb = np.abs(pos - agent[owner]).max(axis=1)
-    near = cheb <= r + 1
-    if not near.any():
+    cells = agent.astype(np.int64)  # the agents' cells (integers held as floats)
+    gap = cells[owner] - pos  # agent - cow, integers
+    near = np.flatnonzero((np.abs(gap) <= r + 1).all(axis=1))
+    shift = np.zeros((n, 10, 2), dtype=np.float64)
+    if not len(near):
         return shift
-    pos, owner = pos[near], owner[near]
+    pos, owner, gap = pos[near], owner[near], gap[near]
+    m = len(pos)
     base = board.vectors(pos)
+    old_pull, new_pull, side, steps = _pull_tables(weights)
+    at = (gap[:, 0] + (r + 2)) * side + (gap[:, 1] + (r + 2))  # offset of the agent's cell
+    bo = base + old_pull[at]
+    v = np.empty((m, 10, 2), dtype=np.float64)
+    pulls = new_pull.take(at[:, None] + steps, axis=0)
+    pulls += bo[:, None, :]  # (base + old) + new (+ commutes)
+    v[:, 1:] = pulls
+    # candidate 0, the continuous move: the same formula on its real offsets
     dw = weights.agent - weights.empty
-    cows = pos.astype(np.float64)
-    d_old = agent[owner] - cows  # never zero: the agent does not stand on a cow
-    n_old = np.hypot(d_old[:, 0], d_old[:, 1])
-    in_old = np.abs(d_old).max(axis=1) <= r
-    old_term = np.where(in_old[:, None], -dw * d_old / np.maximum(n_old, 1e-9)[:, None], 0.0)
-    d_new = cand[owner] - cows[:, None, :]
-    n_new = np.hypot(d_new[..., 0], d_new[..., 1])
-    in_new = (np.abs(d_new).max(axis=2) <= r) & (n_new > 1e-9)
-    new_term = np.where(in_new[..., None], dw * d_new / np.maximum(n_new, 1e-9)[..., None], 0.0)
-    v = base[:, None, :] + old_term[:, None, :] + new_term
+    d_new = cand[owner, 0] - pos
+    n_new = np.hypot(d_new[:, 0], d_new[:, 1])
+    a_new = np.abs(d_new)
+    out = (a_new[:, 0] > r) | (a_new[:, 1] > r) | ~(n_new > 1e-9)
+    new0 = dw * d_new / np.maximum(n_new, 1e-9)[:, None]
+    new0[out] = 0.0
+    v[:, 0] = new0
+    v[:, 0] += bo
     v[:, 1] = base  # candidate 1 is skip: the board as it is
-    idx = direction_indices(v.reshape(-1, 2)).reshape(len(pos), 10)
-    moved = DIRECTION_OFFSETS[idx] - DIRECTION_OFFSETS[idx[:, 1]][:, None, :]
-    np.add.at(shift, owner, moved.astype(np.float64))
+    idx = direction_indices(v.reshape(-1, 2))
+    # Per (agent, candidate), how many of its cows go each way; then the summed
+    # displacement (integers) relative to skip.
+    slot = (owner[:, None] * 10 + _CANDIDATES) * N_ACTIONS
+    counts = np.bincount((slot.reshape(-1) + idx), minlength=n * 10 * N_ACTIONS)
+    moved = counts.reshape(n * 10, N_ACTIONS) @ DIRECTION_OFFSETS
+    moved = moved.reshape(n, 10, 2)
+    shift[...] = moved - moved[:, 1:2]
     return shift
+
+
+_CANDIDATES = np.arange(10, dtype=np.intp)
+_PullTables = tuple[FloatArray, FloatArray, int, npt.NDArray[np.intp]]
+_TABLES: dict[tuple[int, float], _PullTables] = {}
+
+
+def _pull_tables(weights: CowWeights) -> _PullTables:
+    """The agent's pull on a cow by integer offset cow -> agent, flattened over a square
+    of side ``2 * (radius + 2) + 1`` (offsets up to radius + 2: a near cow plus a move):
+    ``old`` the term removed for the agent's current cell (``-dw * d / |d|``), ``new``
+    the term added at a candidate cell (``dw * d / |d|``), each 0 where the cow does not
+    see the cell (Chebyshev > radius) and ``new`` 0 on the cow's own cell; ``steps``:
+    the flat index step of each move of ``ALL_DIRECTIONS`` in that square."""
+    r = weights.radius
+    dw = weights.agent - weights.empty
+    key = (r, dw)
+    got = _TABLES.get(key)
+    if got is None:
+        k = r + 2
+        side = 2 * k + 1
+        g = np.arange(-k, k + 1, dtype=np.float64)
+        d = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+        norm = np.hypot(d[:, 0], d[:, 1])
+        seen = (np.abs(d) <= r).all(axis=1)
+        old = -dw * d / np.maximum(norm, 1e-9)[:, None]
+        old[~seen] = 0.0
+        new = dw * d / np.maximum(norm, 1e-9)[:, None]
+        new[~seen | ~(norm > 1e-9)] = 0.0
+        steps = (DIRECTION_OFFSETS[:, 0] * side + DIRECTION_OFFSETS[:, 1]).astype(np.intp)
+        got = _TABLES[key] = (old, new, side, steps)
+    return got
 
 
 def map_action(
