@@ -67,11 +67,26 @@ def _baseline(options: dict[str, Any]) -> TeamPolicy:
 
 
 def _learning(options: dict[str, Any]) -> TeamPolicy:
+    """The learning team as a contest team (the mode ``contest`` unless the options say
+    ``mode = "paper"``), from the shipped tables at the contest exploration rate unless the
+    options say otherwise (learning/shipped.py)."""
     from herdteam.learning.shipped import contest_config
     from herdteam.learning.team import LearningTeamPolicy
 
-    # the shipped tables at the contest exploration rate unless the options say otherwise
     return LearningTeamPolicy(contest_config(options))
+
+
+def _learning_paper(options: dict[str, Any]) -> TeamPolicy:
+    """The paper's system as printed (Section 3; the experiments' team), from empty tables
+    unless the options name a file (the shipped tables are the contest mode's)."""
+    from herdteam.learning.config import PlayMode
+    from herdteam.learning.shipped import FRESH
+
+    if options.get("mode", PlayMode.PAPER.value) != PlayMode.PAPER.value:
+        raise ConfigError("policy: 'learning-paper' plays the paper's mode; use 'learning'")
+    if options.get("qtables") is None:
+        options = {FRESH: True, **options}
+    return _learning({**options, "mode": PlayMode.PAPER.value})
 
 
 def _opponent(name: str) -> Factory:
@@ -91,6 +106,7 @@ POLICIES: dict[str, Factory] = {
     "random": _random,
     "baseline": _baseline,
     "learning": _learning,
+    "learning-paper": _learning_paper,
     **{name: _opponent(name) for name in ("formation", "strombom", "brainbug", "raider")},
 }
 

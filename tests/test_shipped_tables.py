@@ -106,6 +106,22 @@ def test_fresh_really_starts_empty(fake_shipped: Path) -> None:
         make_policy("learning", {"fresh": "yes"})
 
 
+def test_learning_is_the_contest_mode_and_learning_paper_the_paper_s_from_empty_tables(
+    fake_shipped: Path,
+) -> None:
+    from herdteam.learning.config import PlayMode
+
+    contest = _started(make_policy("learning"))
+    assert contest.config.mode is PlayMode.CONTEST and contest.config.qtables == fake_shipped
+    paper = _started(make_policy("learning-paper"))
+    assert paper.config.mode is PlayMode.PAPER and paper.config.qtables is None
+    assert not any(p.q.q.any() for p in paper.players)  # the shipped tables are the contest's
+    given = _started(make_policy("learning-paper", {"qtables": str(fake_shipped)}))
+    assert given.config.qtables == fake_shipped and given.players[0].q.q.any()
+    with pytest.raises(ConfigError, match="'learning-paper' plays the paper's mode"):
+        make_policy("learning-paper", {"mode": "contest"})
+
+
 def test_match_fresh_and_qtables_and_save_qtables(
     fake_shipped: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from herdteam.cli import main
-from herdteam.errors import ResultsError
+from herdteam.errors import ConfigError, ResultsError
 from herdteam.experiments.training import report
 from herdteam.experiments.training.merge import merge_tables
 from herdteam.experiments.training.plan import Plan, load_plan
@@ -155,6 +155,21 @@ def test_the_bundled_plan_loads_and_names_its_maps() -> None:
     assert [m.label for m in plan.maps] == ["map2008", "contest70", "contest100"]
     assert plan.doc.steps == 700 and plan.snapshots_used
     assert load_plan(ROOT / "configs" / "train-contest.toml").digest() == plan.digest()
+
+
+def test_the_plan_trains_the_learning_policy_s_mode_unless_it_says_otherwise(
+    tmp_path: Path,
+) -> None:
+    from herdteam.learning.config import PlayMode
+
+    assert load_plan("train-contest").learner.mode is PlayMode.CONTEST  # as `learning` plays
+    text = (ROOT / "configs" / "train-contest.toml").read_text(encoding="utf-8")
+    paper = tmp_path / "paper.toml"
+    paper.write_text(text.replace("[learner]", '[learner]\nmode = "paper"', 1), encoding="utf-8")
+    assert load_plan(paper).learner.mode is PlayMode.PAPER
+    with pytest.raises(ConfigError, match=r"learner\.mode"):
+        paper.write_text(text.replace("[learner]", '[learner]\nmode = "x"', 1), encoding="utf-8")
+        load_plan(paper)
 
 
 # --- training, resume, checkpoints -------------------------------------------------------

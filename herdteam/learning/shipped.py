@@ -15,8 +15,10 @@ plays them at the file's contest exploration rate (a constant epsilon). The opti
 - ``save_qtables = PATH`` (``--save-qtables``): save the tables after every simulation
   (nothing is written otherwise).
 
-:class:`~herdteam.learning.config.LearningConfig` itself defaults to empty tables: the
-paper's experiments and the tests build it directly and learn from scratch.
+:class:`~herdteam.learning.config.LearningConfig` itself defaults to empty tables and the
+paper's mode: the paper's experiments and the tests build it directly and learn from
+scratch. The policy ``learning`` plays the contest mode (:func:`team_options`), and
+``learning-paper`` the paper's mode from empty tables.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from typing import Any
 
 from herdteam.errors import ConfigError
 from herdteam.learning import knowledge as knowledge_io
-from herdteam.learning.config import EpsilonSchedule, LearningConfig
+from herdteam.learning.config import EpsilonSchedule, LearningConfig, PlayMode
 from herdteam.typedconfig import coerce
 
 SHIPPED_NAME = "qtables-contest.npz"
@@ -42,9 +44,15 @@ def shipped_path() -> Path | None:
     return Path(str(entry)) if entry.is_file() else None
 
 
+def team_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``learning`` policy's options: the contest mode unless they say otherwise (the
+    trainer's ``[learner]`` table takes the same default, so it trains that team)."""
+    return {"mode": PlayMode.CONTEST.value, **options}
+
+
 def contest_config(options: Mapping[str, Any]) -> LearningConfig:
     """The learning policy's config from a ``[policy]`` table (see the module's text)."""
-    options = dict(options)
+    options = team_options(options)
     fresh = coerce(bool, options.pop(FRESH, False), f"policy.{FRESH}")
     if fresh:
         if options.get("qtables") is not None:

@@ -50,6 +50,7 @@ from typing import Any
 from herdteam.errors import ConfigError
 from herdteam.experiments.tournament.spec import MapSpec, PolicySpec, map_spec, policy_spec
 from herdteam.learning.config import EpsilonSchedule, LearningConfig
+from herdteam.learning.shipped import team_options
 from herdteam.typedconfig import check_ranges, from_table, in_range, load_toml
 
 SNAPSHOT = "snapshot"  # the opponent that is an earlier frozen copy of the learner
@@ -218,7 +219,7 @@ def _learner(doc: PlanFile) -> LearningConfig:
                 "exploration: the [epsilon] table)"
             )
     try:
-        config = LearningConfig.from_mapping(doc.learner)
+        config = LearningConfig.from_mapping(team_options(doc.learner))
     except ConfigError as exc:
         raise ConfigError(str(exc).replace("policy.", "learner.", 1)) from None
     return replace(config, epsilon=doc.epsilon.schedule())
