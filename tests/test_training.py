@@ -162,14 +162,19 @@ def test_the_plan_trains_the_learning_policy_s_mode_unless_it_says_otherwise(
 ) -> None:
     from herdteam.learning.config import PlayMode
 
-    assert load_plan("train-contest").learner.mode is PlayMode.CONTEST  # as `learning` plays
     text = (ROOT / "configs" / "train-contest.toml").read_text(encoding="utf-8")
-    paper = tmp_path / "paper.toml"
-    paper.write_text(text.replace("[learner]", '[learner]\nmode = "paper"', 1), encoding="utf-8")
-    assert load_plan(paper).learner.mode is PlayMode.PAPER
+    lines = [line for line in text.splitlines() if not line.startswith("mode =")]
+    plan = tmp_path / "plan.toml"
+
+    def learner_mode(*mode: str) -> PlayMode:
+        at = next(i for i, x in enumerate(lines) if x.startswith("[learner]")) + 1
+        plan.write_text("\n".join([*lines[:at], *mode, *lines[at:]]) + "\n", encoding="utf-8")
+        return load_plan(plan).learner.mode
+
+    assert learner_mode() is PlayMode.CONTEST  # no mode: as the `learning` policy plays
+    assert learner_mode('mode = "paper"') is PlayMode.PAPER
     with pytest.raises(ConfigError, match=r"learner\.mode"):
-        paper.write_text(text.replace("[learner]", '[learner]\nmode = "x"', 1), encoding="utf-8")
-        load_plan(paper)
+        learner_mode('mode = "x"')
 
 
 # --- training, resume, checkpoints -------------------------------------------------------
