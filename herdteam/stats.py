@@ -1,10 +1,10 @@
 """Small, dependency-free statistics: the chi-square and Student t tail probabilities.
 
-Enough for the fidelity check (Pearson's chi-square), the league's confidence intervals and
-Welch's t-test, without making SciPy a runtime dependency. The special functions are the
-textbook series / continued-fraction evaluations of the regularized incomplete gamma and
-beta functions (absolute error below 1e-12 over the ranges used here; the tests compare
-them with tabulated values).
+Enough for the fidelity check (Pearson's chi-square), the league's confidence intervals,
+Welch's t-test and Holm's correction for many tests, without making SciPy a runtime
+dependency. The special functions are the textbook series / continued-fraction evaluations
+of the regularized incomplete gamma and beta functions (absolute error below 1e-12 over the
+ranges used here; the tests compare them with tabulated values).
 """
 
 from __future__ import annotations
@@ -179,12 +179,25 @@ def welch_t(a: Sequence[float], b: Sequence[float]) -> WelchResult:
     return WelchResult(t, df, min(1.0, 2.0 * t_sf(abs(t), df)), effect)
 
 
+def holm_adjust(pvalues: Sequence[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values (same order): reject where adjusted p < alpha."""
+    m = len(pvalues)
+    order = sorted(range(m), key=lambda i: pvalues[i])
+    adjusted = [0.0] * m
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * pvalues[i]))
+        adjusted[i] = running
+    return adjusted
+
+
 __all__ = [
     "MeanCI",
     "WelchResult",
     "beta_inc",
     "chi2_sf",
     "gamma_q",
+    "holm_adjust",
     "mean_ci",
     "t_quantile",
     "t_sf",

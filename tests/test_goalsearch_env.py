@@ -147,9 +147,20 @@ def test_bad_configs_are_config_errors(tmp_path: Path, text: str, words: str) ->
 
 
 def _tiny() -> GoalSearchConfig:
-    # goal just above R2 so that episode lengths vary with the seed
+    # one area and three starts below a near goal: the agents share a table (so sharing
+    # changes what they do) and episode lengths vary with the seed for every method
     cfg = GoalSearchConfig()
-    env = dataclasses.replace(cfg.env, max_steps=150, goal=Rect(140.0, 60.0, 160.0, 80.0))
+    env = dataclasses.replace(
+        cfg.env,
+        max_steps=150,
+        goal=Rect(140.0, 60.0, 160.0, 80.0),
+        areas=(Rect(0.0, 0.0, 300.0, 300.0),),
+        starts=(
+            Rect(120.0, 20.0, 130.0, 30.0),
+            Rect(145.0, 20.0, 155.0, 30.0),
+            Rect(170.0, 20.0, 180.0, 30.0),
+        ),
+    )
     return dataclasses.replace(cfg, env=env)
 
 

@@ -11,9 +11,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from herdteam.errors import ConfigError
+from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.configfile import load_config
 from herdteam.experiments.goalsearch.methods import Method
 from herdteam.experiments.goalsearch.runner import RunSpec, run_experiment
+from herdteam.experiments.goalsearch.sweep import load_sweep, write_sweep_marker
 
 __all__ = ["add_goal_search_parser"]
 
@@ -43,6 +46,21 @@ def add_goal_search_parser(experiment_subparsers: Any) -> argparse.ArgumentParse
         help="TOML file(s) overriding the built-in defaults, applied in order "
         "(the defaults equal configs/goalsearch-fig15.toml + configs/goalsearch-ref2.toml)",
     )
+    p.add_argument(
+        "--sweep",
+        type=Path,
+        metavar="FILE",
+        help="run every point of the sweep grid in FILE (e.g. configs/goalsearch-ref2-sweep.toml)"
+        " over the config, each into OUT/<point name>/",
+    )
+    p.add_argument(
+        "--point",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="with --sweep: run only this point (repeatable), "
+        "e.g. dist_threshold=0.1,replay_steps=5",
+    )
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_run_goal_search)
@@ -62,8 +80,29 @@ def _run_goal_search(args: argparse.Namespace) -> int:
         print("error: --episodes, --trials and --jobs must be >= 1", file=sys.stderr)
         return 2
     cfg = load_config(*args.config)
-    for m in _methods(args.method):
-        spec = RunSpec(m, args.episodes, args.trials, args.seed, cfg)
-        path = run_experiment(spec, args.out, jobs=args.jobs, progress=not args.no_progress)
-        print(path)
+    folders = _folders(args, cfg)
+    for out, point_cfg in folders:
+        for m in _methods(args.method):
+            spec = RunSpec(m, args.episodes, args.trials, args.seed, point_cfg)
+            path = run_experiment(spec, out, jobs=args.jobs, progress=not args.no_progress)
+            print(path)
     return 0
+
+
+def _folders(
+    args: argparse.Namespace, cfg: GoalSearchConfig
+) -> list[tuple[Path, GoalSearchConfig]]:
+    """(output folder, config) to run: OUT itself, or one folder per sweep point."""
+    if args.sweep is None:
+        if args.point:
+            raise ConfigError("--point needs --sweep")
+        return [(args.out, cfg)]
+    sweep = load_sweep(args.sweep)
+    points = sweep.points(cfg)
+    names = [p.name for p in points]
+    unknown = [n for n in args.point if n not in names]
+    if unknown:
+        raise ConfigError(f"--point {unknown[0]}: not a point of {args.sweep} ({', '.join(names)})")
+    write_sweep_marker(args.out, sweep, points)
+    chosen = [p for p in points if not args.point or p.name in args.point]
+    return [(args.out / p.name, p.config) for p in chosen]

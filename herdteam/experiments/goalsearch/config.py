@@ -138,6 +138,14 @@ class Ref2Config:
     share_min_count: int = 1  # N_min: ask teammates when own count for (s, a) is below it
     share_weight: float = 1.0  # w: teammates' counts are scaled by w when fused
 
+    def without_replay(self) -> Ref2Config:
+        """The ablation without model-based replay: only direct Q-learning (and sharing)."""
+        return dataclasses.replace(self, replay_steps=0)
+
+    def without_sharing(self) -> Ref2Config:
+        """The ablation without knowledge sharing and fusing: each agent's own model only."""
+        return dataclasses.replace(self, share=False)
+
 
 @dataclass(frozen=True)
 class GoalSearchConfig:

@@ -1,4 +1,12 @@
-"""The three compared methods and how one trial of each is built and run."""
+"""The compared methods (and their ablations) and how one trial of each is built and run.
+
+Each ablation is its parent method with exactly one thing changed, so a comparison of the
+two measures that one thing: ``independent`` / ``independent-faithful`` are ``proposed`` /
+``proposed-faithful`` without the coordinator's merge; ``ref2-no-replay`` and
+``ref2-no-sharing`` are ``ref2`` without model-based replay (K = 0) or without knowledge
+sharing and fusing. They read the same config sections as their parents, so a trial file
+of a method is matched on the same settings as its parent's.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +27,9 @@ class Method(Enum):
     PROPOSED_FAITHFUL = "proposed-faithful"  # the paper's method alone: options off
     REF2 = "ref2"  # reference [2]: model learning, replay, sharing and fusing
     INDEPENDENT = "independent"  # the proposed learners without any sharing
+    INDEPENDENT_FAITHFUL = "independent-faithful"  # proposed-faithful without any sharing
+    REF2_NO_REPLAY = "ref2-no-replay"  # [2] without model-based replay (K = 0)
+    REF2_NO_SHARING = "ref2-no-sharing"  # [2] without knowledge sharing and fusing
 
     @property
     def label(self) -> str:
@@ -27,7 +38,7 @@ class Method(Enum):
     @property
     def config_sections(self) -> tuple[str, ...]:
         """The config sections this method reads (trial files are matched on these)."""
-        if self is Method.REF2:
+        if self in _REF2_FAMILY:
             return ("env", "learning", "ref2")
         return ("env", "learning", "proposed")
 
@@ -37,7 +48,11 @@ _LABELS = {
     Method.PROPOSED_FAITHFUL: "proposed (paper, as described)",
     Method.REF2: "incremental model learning [2]",
     Method.INDEPENDENT: "independent Q-learning",
+    Method.INDEPENDENT_FAITHFUL: "independent Q-learning (paper's learner)",
+    Method.REF2_NO_REPLAY: "[2] without replay",
+    Method.REF2_NO_SHARING: "[2] without sharing",
 }
+_REF2_FAMILY = frozenset({Method.REF2, Method.REF2_NO_REPLAY, Method.REF2_NO_SHARING})
 
 
 def make_team(method: Method, env: GoalSearchEnv, cfg: GoalSearchConfig, rs: RandomStream) -> Team:
@@ -47,6 +62,12 @@ def make_team(method: Method, env: GoalSearchEnv, cfg: GoalSearchConfig, rs: Ran
         return AreaQTeam(env, cfg.learning, cfg.proposed.faithful(), rs, share=True)
     if method is Method.REF2:
         return Ref2Team(env, cfg.learning, cfg.ref2, rs)
+    if method is Method.REF2_NO_REPLAY:
+        return Ref2Team(env, cfg.learning, cfg.ref2.without_replay(), rs)
+    if method is Method.REF2_NO_SHARING:
+        return Ref2Team(env, cfg.learning, cfg.ref2.without_sharing(), rs)
+    if method is Method.INDEPENDENT_FAITHFUL:
+        return independent_team(env, cfg.learning, cfg.proposed.faithful(), rs)
     return independent_team(env, cfg.learning, cfg.proposed, rs)
 
 

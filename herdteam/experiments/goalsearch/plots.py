@@ -29,7 +29,30 @@ _COLOURS = {
     Method.PROPOSED_FAITHFUL: "tab:cyan",
     Method.REF2: "tab:red",
     Method.INDEPENDENT: "tab:gray",
+    Method.INDEPENDENT_FAITHFUL: "tab:purple",
+    Method.REF2_NO_REPLAY: "tab:orange",
+    Method.REF2_NO_SHARING: "tab:brown",
 }
+# The paper's comparison (Figs. 16-18, Tables 4-6) and the two groups of ablations,
+# each drawn in its own figures: (file prefix, methods, whether the paper's points show).
+FIGURE_GROUPS: tuple[tuple[str, tuple[Method, ...], bool], ...] = (
+    (
+        "goalsearch",
+        (Method.PROPOSED, Method.PROPOSED_FAITHFUL, Method.REF2, Method.INDEPENDENT),
+        True,
+    ),
+    (
+        "goalsearch-sharing",
+        (
+            Method.PROPOSED,
+            Method.INDEPENDENT,
+            Method.PROPOSED_FAITHFUL,
+            Method.INDEPENDENT_FAITHFUL,
+        ),
+        False,
+    ),
+    ("goalsearch-ref2", (Method.REF2, Method.REF2_NO_REPLAY, Method.REF2_NO_SHARING), False),
+)
 
 
 class PlotUnavailable(HerdteamError):
@@ -66,6 +89,7 @@ def plot_agents(
     first_episode: int = 32,
     window: int = 5,
     prefix: str = "goalsearch",
+    paper: bool = True,
 ) -> list[Path]:
     """One figure per agent (Figs. 16-18): mean steps to goal per episode, methods compared."""
     plt = _pyplot()
@@ -84,7 +108,7 @@ def plot_agents(
                 color=_COLOURS[m],
                 lw=1.2,
             )
-        if i + 1 in PAPER:
+        if paper and i + 1 in PAPER:
             for k, name in ((0, "paper: proposed"), (1, "paper: [2]")):
                 ys = [row[k] for row in PAPER[i + 1]]
                 ax.plot(
@@ -180,8 +204,13 @@ def plot_goal_search(dir: Path) -> list[Path]:
     if not summaries:
         raise ResultsError(f"{dir}: no goal-search results (*-steps.json) to plot")
     tables = dir / "goalsearch-tables.md"
-    tables.write_text(tables_markdown(summaries))
-    paths = plot_agents(summaries, dir)
+    main = {m: s for m, s in summaries.items() if m in FIGURE_GROUPS[0][1]}
+    tables.write_text(tables_markdown(main or summaries))
+    paths = []
+    for prefix, methods, paper in FIGURE_GROUPS:
+        group = {m: summaries[m] for m in methods if m in summaries}
+        if group and (prefix == "goalsearch" or len(group) > 1):
+            paths += plot_agents(group, dir, prefix=prefix, paper=paper)
     env = config_of(next(iter(summaries.values()))).env
     paths.append(plot_layout(env, dir / "goalsearch-layout.png"))
     return [*paths, tables]

@@ -3,7 +3,7 @@
 Layout of an output directory::
 
     DIR/goalsearch.json                   marker {"kind": "goal-search", ...}
-    DIR/trials/<method>/trial-007.json    one trial, written atomically
+    DIR/trials/<method>/trial-007.json    one trial (steps, CPU and wall seconds), atomically
     DIR/<method>-steps.csv / .json        per agent, mean (and std) steps per episode
 
 A trial file is reused when present and written with the same method, episodes, base
@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,11 +84,20 @@ def load_trial(out: Path, spec: RunSpec, trial: int) -> list[list[int]] | None:
     return steps
 
 
-def _compute(job: tuple[RunSpec, int], progress: Sink) -> list[list[int]]:
+@dataclass(frozen=True)
+class TrialResult:
+    steps: list[list[int]]
+    cpu_seconds: float  # the worker's CPU time for the trial (little affected by the load)
+    wall_seconds: float
+
+
+def _compute(job: tuple[RunSpec, int], progress: Sink) -> TrialResult:
     spec, trial = job
+    wall, cpu = time.perf_counter(), time.process_time()
     steps = run_method_trial(spec.method, spec.config, spec.episodes, spec.seed, trial)
+    result = TrialResult(steps, time.process_time() - cpu, time.perf_counter() - wall)
     progress.put(1)
-    return steps
+    return result
 
 
 def run_experiment(spec: RunSpec, out: Path, jobs: int = 1, progress: bool = True) -> Path:
@@ -103,10 +113,15 @@ def run_experiment(spec: RunSpec, out: Path, jobs: int = 1, progress: bool = Tru
         else:
             runs[t] = stored
 
-    def done(job: tuple[RunSpec, int], steps: list[list[int]]) -> None:
+    def done(job: tuple[RunSpec, int], result: TrialResult) -> None:
         t = job[1]
-        write_json_atomic(trial_path(out, spec.method, t), {**spec.trial_header(t), "steps": steps})
-        runs[t] = steps
+        timing = {
+            "cpu_seconds": round(result.cpu_seconds, 3),
+            "wall_seconds": round(result.wall_seconds, 3),
+        }
+        record = {**spec.trial_header(t), **timing, "steps": result.steps}
+        write_json_atomic(trial_path(out, spec.method, t), record)
+        runs[t] = result.steps
 
     bar = JobProgress(
         len(missing),
