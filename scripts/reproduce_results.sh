@@ -4,7 +4,8 @@
 #   scripts/reproduce_results.sh [SEEDS] [STEPS]
 #
 # Defaults: 10 seeds of 50,000 steps per herding condition (Table 3's eight conditions and
-# the two extra ones of Fig. 14), and the goal-search comparison (scripts/run_goalsearch.sh).
+# the two extra ones of Fig. 14), and the goal-search study (scripts/run_goalsearch.sh:
+# 40 trials per method and sweep point, docs/goalsearch.md).
 # Both runs are resumable: run the script again after an interruption and it goes on.
 # On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
 set -euo pipefail
@@ -27,9 +28,10 @@ export HERDTEAM_PROGRESS=1
 "$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 \
     --steps "$STEPS" --seeds 2 --out runs/protocol2008
 
-# The cooperative goal search (Tables 4-6, Figs 16-18)
+# The cooperative goal search (Tables 4-6, Figs 16-18, the no-sharing twins, the ablations
+# and the D_th x K sweep of [2]); it also fills the generated blocks of docs/goalsearch.md
 if [ -x scripts/run_goalsearch.sh ]; then
-    scripts/run_goalsearch.sh
+    scripts/run_goalsearch.sh runs/goalsearch 40 1
 fi
 
 "$BIN/python" scripts/make_results_md.py --herding "$OUT" --goalsearch runs/goalsearch \

@@ -1,21 +1,39 @@
 #!/usr/bin/env bash
-# Regenerates the goal-search results (Figs. 16-18, Tables 4-6): runs the three methods,
-# plots, and copies the figures to docs/figures/. Resumable: rerun after an interruption
-# and the finished trials are kept. The tables are written to OUT/goalsearch-tables.md
-# (copied by hand into docs/goalsearch.md).
-# Usage: scripts/run_goalsearch.sh [OUT_DIR] [TRIALS] [JOBS]
+# Regenerates the goal-search results of docs/goalsearch.md: the seven methods (Figs. 16-18,
+# Tables 4-6, the no-sharing twins, the ablations of [2]), the D_th x K sweep of [2]
+# (configs/goalsearch-ref2-sweep.toml), the figures in docs/figures/ and the generated
+# blocks of docs/goalsearch.md (scripts/goalsearch_report.py). Resumable: rerun after an
+# interruption and the finished trials are kept.
+# Usage: scripts/run_goalsearch.sh [OUT_DIR] [TRIALS] [JOBS] [EXTRA ARGS for every run...]
+#   OUT_DIR/ holds the methods, OUT_DIR-sweep/ the sweep points.
+#   SWEEP=0 skips the sweep (about 4.5 CPU-hours at 40 trials; the methods take about 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-runs/goalsearch}
 TRIALS=${2:-40}
 JOBS=${3:-1}
+EXTRA=("${@:4}")
+SWEEP_OUT="$OUT-sweep"
 PY=${PYTHON:-.venv/bin/python}
-for method in proposed proposed-faithful independent ref2; do
+CONFIGS=(--config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml)
+for method in proposed proposed-faithful independent independent-faithful \
+    ref2 ref2-no-replay ref2-no-sharing; do
   "$PY" -m herdteam.cli experiment goal-search --method "$method" \
-    --episodes 500 --trials "$TRIALS" --jobs "$JOBS" --out "$OUT" \
-    --config configs/goalsearch-fig15.toml --config configs/goalsearch-ref2.toml
+    --episodes 500 --trials "$TRIALS" --jobs "$JOBS" --out "$OUT" "${CONFIGS[@]}" "${EXTRA[@]}"
 done
+if [ "${SWEEP:-1}" != 0 ]; then
+  # Our default point is the same config and seeds as the ref2 run above: start from its
+  # trials (the runner checks each file's method, seed, episodes and config digest, and
+  # recomputes any that do not match).
+  default="$SWEEP_OUT/dist_threshold=0.3,replay_steps=10/trials/ref2"
+  mkdir -p "$default" && cp -n "$OUT"/trials/ref2/trial-*.json "$default"/ 2>/dev/null || true
+  "$PY" -m herdteam.cli experiment goal-search --method ref2 \
+    --sweep configs/goalsearch-ref2-sweep.toml \
+    --episodes 500 --trials "$TRIALS" --jobs "$JOBS" --out "$SWEEP_OUT" "${CONFIGS[@]}" \
+    "${EXTRA[@]}"
+fi
 "$PY" -m herdteam.cli plot "$OUT"
 mkdir -p docs/figures
 cp "$OUT"/goalsearch-*.png docs/figures/
-echo "done: figures in docs/figures/goalsearch-*.png, tables in $OUT/goalsearch-tables.md"
+"$PY" scripts/goalsearch_report.py --main "$OUT" --sweep "$SWEEP_OUT"
+echo "done: figures in docs/figures/goalsearch-*.png, tables in docs/goalsearch.md"

@@ -1,11 +1,11 @@
 """Goal-search statistics over trials: 95 % intervals, Welch's t-tests, the sweep grid.
 
 Every figure here is computed from the stored trial files (one value per trial), not from
-the averaged summaries: a trial's steps at one table episode, or its mean over a window of
-episodes (``EARLY`` = episodes 1-50, how fast a method learns; ``LATE`` = 401-500, its
-plateau). Intervals are Student-t 95 % intervals of the mean over trials
-(:func:`herdteam.stats.mean_ci`); two methods are compared with Welch's two-sided t-test
-and Cohen's d (:func:`herdteam.stats.welch_t`), trial by trial of the same seeds.
+the averaged summaries: a trial's steps at one table episode, or its mean over a window
+of episodes (early = the first tenth of the episodes, 1-50 of 500: how fast a method
+learns; late = the last fifth, 401-500: its plateau). Intervals are Student-t 95 %
+intervals of the mean over trials (:func:`herdteam.stats.mean_ci`); two methods are
+compared with Welch's two-sided t-test and Cohen's d (:func:`herdteam.stats.welch_t`).
 """
 
 from __future__ import annotations
@@ -26,8 +26,12 @@ from herdteam.experiments.goalsearch.runner import RunSpec, load_summaries, load
 from herdteam.experiments.goalsearch.sweep import SweepPoint, read_sweep_marker
 from herdteam.stats import MeanCI, holm_adjust, mean_ci, welch_t
 
-EARLY = (1, 50)
-LATE = (401, 500)
+
+def windows(n_episodes: int) -> tuple[tuple[int, int], tuple[int, int]]:
+    """The early and late windows (1-based, inclusive): 1-50 and 401-500 of 500 episodes."""
+    early = (1, max(1, n_episodes // 10))
+    late = (n_episodes - max(1, n_episodes // 5) + 1, n_episodes)
+    return early, late
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,10 @@ class MethodRuns:
     @property
     def agents(self) -> int:
         return int(self.steps.shape[1])
+
+    @property
+    def episodes(self) -> int:
+        return int(self.steps.shape[2])
 
     def at_episode(self, agent: int, episode: int) -> list[float]:
         """Each trial's steps in one (1-based) episode."""
@@ -105,14 +113,12 @@ def fmt_p(p: float) -> str:
 def _rows(a: MethodRuns) -> list[tuple[str, int, tuple[int, int]]]:
     """(label, agent, episode range) of a comparison table: table episodes, then windows."""
     rows = []
-    n_ep = a.steps.shape[2]
     for agent in range(a.agents):
         for ep in TABLE_EPISODES:
-            if ep <= n_ep:
+            if ep <= a.episodes:
                 rows.append((str(ep), agent, (ep, ep)))
-        for lo, hi in (EARLY, LATE):
-            if hi <= n_ep:
-                rows.append((f"mean {lo}-{hi}", agent, (lo, hi)))
+        for lo, hi in windows(a.episodes):
+            rows.append((f"mean {lo}-{hi}", agent, (lo, hi)))
     return rows
 
 
@@ -197,7 +203,9 @@ def sweep_markdown(cells: Sequence[SweepCell], base: GoalSearchConfig) -> str:
     if not done:
         return "(no sweep point has been run yet)\n"
     lines: list[str] = []
-    for title, (lo, hi) in (("early", EARLY), ("late", LATE)):
+    assert done[0].runs is not None
+    early, late = windows(done[0].runs.episodes)
+    for title, (lo, hi) in (("early", early), ("late", late)):
         lines += _sweep_grid(cells, ref, title, lo, hi)
     lines += _sweep_long_table(done, ref)
     return "\n".join(lines) + "\n"
@@ -257,18 +265,21 @@ def _grid_cell(
 
 
 def _sweep_long_table(done: Sequence[SweepCell], ref: SweepCell | None) -> list[str]:
-    n_agents = done[0].runs.agents if done[0].runs is not None else 0
+    first = done[0].runs
+    assert first is not None
+    n_agents = first.agents
+    (e0, e1), (l0, l1) = wins = windows(first.episodes)
     head = ["point", "trials"]
     for i in range(n_agents):
         head += [f"agent {i + 1} early", f"agent {i + 1} late"]
-    lines = ["Per agent (mean steps over episodes 1-50 and 401-500, 95 % interval):", ""]
+    lines = [f"Per agent (mean steps over episodes {e0}-{e1} and {l0}-{l1}, 95 % interval):", ""]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
     for c in done:
         assert c.runs is not None
         cells = [f"**{c.point.name}**" if c is ref else c.point.name, str(c.runs.trials)]
         for i in range(n_agents):
-            for lo, hi in (EARLY, LATE):
+            for lo, hi in wins:
                 cells.append(fmt_ci(mean_ci(c.runs.window(i, lo, hi))))
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
