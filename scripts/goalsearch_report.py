@@ -24,9 +24,11 @@ from herdteam.experiments.goalsearch.methods import Method
 from herdteam.experiments.goalsearch.plots import FIGURE_GROUPS, tables_markdown
 from herdteam.experiments.goalsearch.report import (
     MethodRuns,
+    SweepCell,
     comparison_markdown,
     load_all_runs,
     load_sweep_cells,
+    plot_sweep,
     runs_markdown,
     sweep_markdown,
 )
@@ -59,6 +61,9 @@ def main() -> int:
     ap.add_argument("--main", type=Path, default=ROOT / "runs/goalsearch")
     ap.add_argument("--sweep", type=Path, default=ROOT / "runs/goalsearch-sweep")
     ap.add_argument("--doc", type=Path, default=DOC, help="the document to update")
+    ap.add_argument(
+        "--no-figures", dest="figures", action="store_false", help="do not draw the sweep figure"
+    )
     args = ap.parse_args()
     doc = args.doc
     text = doc.read_text(encoding="utf-8")
@@ -74,6 +79,9 @@ def main() -> int:
     if (args.sweep / "sweep.json").exists():
         cells = load_sweep_cells(args.sweep, base, Method.REF2)
         sweep_text = sweep_markdown(cells, base)
+        figure = _sweep_figure(cells, doc.parent / "figures") if args.figures else None
+        if figure is not None:
+            sweep_text += f"\n![sweep](figures/{figure.name})\n"
         done = sum(c.runs is not None for c in cells)
         sweep_text += f"\nPoints run: {done} of {len(cells)}.\n"
         sweep_runs = [c.runs for c in cells if c.runs is not None]
@@ -90,6 +98,11 @@ def main() -> int:
     doc.write_text(text, encoding="utf-8")
     print(f"updated {doc}")
     return 0
+
+
+def _sweep_figure(cells: list[SweepCell], folder: Path) -> Path | None:
+    folder.mkdir(parents=True, exist_ok=True)
+    return plot_sweep(cells, folder / "goalsearch-sweep.png")
 
 
 def _point_times(names: list[str], runs: list[MethodRuns]) -> str:

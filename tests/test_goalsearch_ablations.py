@@ -273,6 +273,9 @@ def test_sweep_cli_runs_each_point_into_its_folder(tmp_path: Path) -> None:
     text = report.sweep_markdown(cells, base)
     assert "| dist_threshold \\ replay_steps | 0 | 10 |" in text
     assert "**" in text  # the default point (0.3, 10) is marked
+    pytest.importorskip("matplotlib")
+    figure = report.plot_sweep(cells, tmp_path / "sweep.png")
+    assert figure is not None and figure.stat().st_size > 1000
 
 
 def test_sweep_cli_rejects_unknown_points(

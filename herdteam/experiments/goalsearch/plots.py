@@ -59,7 +59,7 @@ class PlotUnavailable(HerdteamError):
     """matplotlib is not installed."""
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
     try:
         import matplotlib
 
@@ -92,7 +92,7 @@ def plot_agents(
     paper: bool = True,
 ) -> list[Path]:
     """One figure per agent (Figs. 16-18): mean steps to goal per episode, methods compared."""
-    plt = _pyplot()
+    plt = pyplot()
     n_agents = len(next(iter(summaries.values()))["mean_steps"])
     paths = []
     for i in range(n_agents):
@@ -134,7 +134,7 @@ def plot_agents(
 
 def plot_layout(env: EnvConfig, path: Path) -> Path:
     """The world (Fig. 15-like): areas, start regions, obstacles and goal."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.patches import Rectangle
 
     fig, ax = plt.subplots(figsize=(5.0, 5.0))

@@ -21,7 +21,7 @@ import numpy as np
 from herdteam.errors import ResultsError
 from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.methods import Method
-from herdteam.experiments.goalsearch.plots import TABLE_EPISODES, config_of
+from herdteam.experiments.goalsearch.plots import TABLE_EPISODES, config_of, pyplot
 from herdteam.experiments.goalsearch.runner import RunSpec, load_summaries, load_trial, trial_path
 from herdteam.experiments.goalsearch.sweep import SweepPoint, read_sweep_marker
 from herdteam.stats import MeanCI, holm_adjust, mean_ci, welch_t
@@ -284,3 +284,44 @@ def _sweep_long_table(done: Sequence[SweepCell], ref: SweepCell | None) -> list[
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     return lines
+
+
+def plot_sweep(cells: Sequence[SweepCell], path: Path) -> Path | None:
+    """Team mean steps (early and late) against the second axis, one line per value of the
+    first, with 95 % intervals; None if the sweep is not a two-axis grid or nothing ran."""
+    done = [c for c in cells if c.runs is not None]
+    if not done or len(cells[0].point.settings) != 2:
+        return None
+    plt = pyplot()
+    first = done[0].runs
+    assert first is not None
+    (row_key, col_key) = (cells[0].point.settings[0][1], cells[0].point.settings[1][1])
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8))
+    for ax, (title, (lo, hi)) in zip(
+        axes,
+        (("early", windows(first.episodes)[0]), ("late", windows(first.episodes)[1])),
+        strict=True,
+    ):
+        rows = dict.fromkeys(c.point.settings[0][2] for c in cells)
+        for r in rows:
+            xs, ys, errs = [], [], []
+            for c in cells:
+                if c.point.settings[0][2] != r or c.runs is None:
+                    continue
+                ci = mean_ci(c.runs.window(None, lo, hi))
+                xs.append(float(c.point.settings[1][2]))
+                ys.append(ci.mean)
+                errs.append((ci.mean - ci.low, ci.high - ci.mean))
+            if xs:
+                yerr = np.array(errs).T
+                ax.errorbar(xs, ys, yerr=yerr, marker="o", capsize=3, label=f"{row_key} = {r}")
+        ax.set_xscale("log")
+        ax.set_xlabel(col_key)
+        ax.set_ylabel("team mean steps per episode")
+        ax.set_title(f"{title} (episodes {lo}-{hi})")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
