@@ -70,8 +70,13 @@ def main() -> int:
     runs = load_all_runs(args.main) if args.main.is_dir() else {}
     summaries = load_summaries(args.main) if args.main.is_dir() else {}
     main_methods = {m: s for m, s in summaries.items() if m in FIGURE_GROUPS[0][1]}
-    if main_methods:
+    if len(main_methods) == len(FIGURE_GROUPS[0][1]):
         text = replace_block(text, "goalsearch-tables", tables_markdown(main_methods), str(doc))
+    else:
+        # Tables 4-6 compare the paper's four methods: a folder with only some of them
+        # (e.g. a run still going) leaves the block as it is rather than dropping columns.
+        missing = ", ".join(m.value for m in FIGURE_GROUPS[0][1] if m not in main_methods)
+        print(f"goalsearch-tables left as it is: no results for {missing}", file=sys.stderr)
     text = replace_block(text, "goalsearch-sharing", pairs_markdown(runs, SHARING), str(doc))
     text = replace_block(text, "goalsearch-ablations", pairs_markdown(runs, ABLATIONS), str(doc))
     base = load_config(*BASE_CONFIGS)

@@ -373,3 +373,9 @@ def test_report_script_fills_every_block_of_the_doc(tmp_path: Path) -> None:
     assert "(the sweep has not been run yet)" in text
     assert "| independent-faithful | 2 |" in text  # the compute-time block
     assert text.count("<!-- BEGIN") == text.count("<!-- END")
+    # proposed and independent are missing: Tables 4-6 keep their columns, and it says so
+    block = "<!-- BEGIN goalsearch-tables -->"
+    before = (ROOT / "docs" / "goalsearch.md").read_text()
+    end = "<!-- END goalsearch-tables -->"
+    assert text.split(block)[1].split(end)[0] == before.split(block)[1].split(end)[0]
+    assert "goalsearch-tables left as it is: no results for proposed, independent" in done.stderr
