@@ -320,7 +320,16 @@ def test_comparison_table_has_intervals_differences_and_p_values() -> None:
     assert cells[4] == f"{np.mean(vb) - np.mean(va):+.0f}"
     p = scipy_stats.ttest_ind(vb, va, equal_var=False).pvalue
     assert cells[5] == report.fmt_p(p)
-    assert float(cells[6]) > 1.0  # 3 standard deviations apart
+    assert float(cells[7]) > 1.0  # 3 standard deviations apart
+    # Holm over the table's rows: the last row's adjusted p from all raw p-values
+    rows = [r for r in text.splitlines() if r.startswith("| ") and r[2].isdigit()]
+    raw = [
+        scipy_stats.ttest_ind(b.window(ag, lo, hi), a.window(ag, lo, hi), equal_var=False).pvalue
+        for _, ag, (lo, hi) in report._rows(a)
+    ]
+    assert len(rows) == len(raw)
+    last = [c.strip() for c in rows[-1].strip("|").split("|")]
+    assert last[6] == report.fmt_p(holm_adjust(raw)[-1])
     assert "| 1 | mean 401-500 |" in text and "| 1 | mean 1-50 |" in text
 
 
@@ -363,7 +372,7 @@ def test_report_script_fills_every_block_of_the_doc(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     text = doc.read_text()
-    assert "| proposed-faithful | independent-faithful | difference | Welch p |" in text
+    assert "| proposed-faithful | independent-faithful | difference | Welch p | Holm p |" in text
     assert "**ref2 vs ref2-no-replay**" in text
     assert (
         "**ref2 vs ref2-no-sharing** (incremental model learning [2] / [2] without sharing)"

@@ -124,28 +124,35 @@ def _rows(a: MethodRuns) -> list[tuple[str, int, tuple[int, int]]]:
 
 def comparison_markdown(a: MethodRuns, b: MethodRuns) -> str:
     """Method ``a`` against ``b``: per agent and table episode (and window), mean and 95 %
-    interval of each, the difference b - a, Welch's p and Cohen's d (of b against a)."""
+    interval of each, the difference b - a, Welch's p (raw, and Holm-adjusted over the
+    table's rows) and Cohen's d (of b against a)."""
     if a.steps.shape[1:] != b.steps.shape[1:]:
         raise ResultsError(f"{a.method.value} and {b.method.value} differ in agents or episodes")
     head = (
         f"| agent | episode | {a.method.value} | {b.method.value} | difference | Welch p "
-        "| Cohen's d |"
+        "| Holm p | Cohen's d |"
     )
-    lines = [head, "|---|---|---|---|---|---|---|"]
+    cells = []
     for label, agent, (lo, hi) in _rows(a):
         va, vb = a.window(agent, lo, hi), b.window(agent, lo, hi)
-        ca, cb = mean_ci(va), mean_ci(vb)
-        w = welch_t(vb, va)
+        cells.append((label, agent, mean_ci(va), mean_ci(vb), welch_t(vb, va)))
+    # NaN p-values (no variance in either arm) are left out of the family
+    tested = [c[4].p for c in cells if not math.isnan(c[4].p)]
+    adjusted = iter(holm_adjust(tested))
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for label, agent, ca, cb, w in cells:
+        holm = math.nan if math.isnan(w.p) else next(adjusted)
         lines.append(
             f"| {agent + 1} | {label} | {fmt_ci(ca)} | {fmt_ci(cb)} | {cb.mean - ca.mean:+.0f} "
-            f"| {fmt_p(w.p)} | {w.effect:+.2f} |"
+            f"| {fmt_p(w.p)} | {fmt_p(holm)} | {w.effect:+.2f} |"
         )
     lines.append("")
     lines.append(
         f"Mean steps over {a.trials} ({a.method.value}) and {b.trials} ({b.method.value}) "
         "trials with 95 % intervals; an episode is one episode's steps per trial, "
         "a mean the trial's mean over those episodes; difference and d: "
-        f"{b.method.value} minus {a.method.value} (positive: {b.method.value} is slower)."
+        f"{b.method.value} minus {a.method.value} (positive: {b.method.value} is slower); "
+        f"Holm p: Welch's p adjusted (Holm) over the {len(tested)} rows of this table."
     )
     return "\n".join(lines) + "\n"
 
