@@ -28,7 +28,10 @@ from herdteam.experiments.executor import (
 )
 
 LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
-TIMING = {"seconds", "steps_per_second", "steps_per_second_median", "game_seconds"}
+TIMING = {
+    "seconds", "steps_per_second", "steps_per_second_median", "game_seconds",
+    "cpu_seconds", "wall_seconds",  # a goal-search trial's compute time
+}
 
 
 def strip_timing(value: Any) -> Any:
