@@ -23,6 +23,7 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -122,9 +123,8 @@ class PlayerAgent:
                 self.entrances = message.entrances  # line 38
                 self._entrance_xy = _positions(message.entrances)
         elif isinstance(message, MergedQTable):  # line 40
-            self.q.assign(
-                message.behaviours, message.states, message.actions, message.values
-            )  # line 41
+            m = message
+            self.q.assign(m.behaviours, m.states, m.actions, m.values, m.flat)  # line 41
         elif isinstance(message, Cooperation):  # line 43
             self._on_cooperation(message)  # line 44
 
@@ -155,7 +155,7 @@ class PlayerAgent:
         """Line 21, first half: herd <- detecting herd (own view, corral cows excluded)."""
         if self.detector or self.perception is None:
             return
-        self.herd = ctx.sightings().herd_of([c[0] for c in self.perception.cows], self.pos)
+        self.herd = ctx.herd_of(self.name)  # the team's detectors run as one batch
 
     def join(self, leader: str) -> None:
         """Ask ``leader`` to cooperate on our herd (once per step: the flag)."""
@@ -215,14 +215,14 @@ class PlayerAgent:
     def _herd_step(self, ctx: StepContext, herd: Herd) -> MapRequest:
         s = ctx.settings
         cfg = s.config
-        d2 = ((self._entrance_xy - herd.gcm) ** 2).sum(axis=1)
-        target = self.entrances[int(np.argmin(d2))]  # the nearest entrance
+        gcm = herd.gcm
+        target = self.entrances[ctx.nearest(self._entrance_xy, gcm)]
         tpos = (float(target.x), float(target.y))
-        zone = zone_of(s.corral, target, herd.gcm)
+        zone = zone_of(s.corral, target, gcm)
         group = len(self.members) >= 2
-        mine = features(self.pos, herd.gcm, tpos)
+        mine = features(self.pos, gcm, tpos)
         if group:
-            feats = [features((x, y), herd.gcm, tpos) for _, x, y in self.members]
+            feats = [features((x, y), gcm, tpos) for _, x, y in self.members]
             angle = sum(f.angle for f in feats) / len(feats)
         else:
             feats, angle = [mine], mine.angle
@@ -231,24 +231,24 @@ class PlayerAgent:
         )  # line 21
         state = s.space.group_index(feats) if group else s.space.index(mine)  # line 22
         radius = herd.radius
-        potential = push_potential(self.pos, herd.gcm, radius, tpos) if cfg.shaping else 0.0
+        potential = push_potential(self.pos, gcm, radius, tpos) if cfg.shaping else 0.0
         self._learn(ctx, behaviour, state, potential)  # line 23
         self.behaviour, self.state = behaviour, state
-        frame = frame_for(self.pos, herd.gcm, tpos)
+        frame = frame_for(self.pos, gcm, tpos)
         if self.exploration:  # lines 24-25
             rel = exploration_action(
-                behaviour, frame, self.pos, herd.gcm, radius, cfg.heuristics, ctx.rng
+                behaviour, frame, self.pos, gcm, radius, cfg.heuristics, ctx.rng
             )
         elif cfg.haql > 0.0 and not behaviour.is_transferring:  # HAQL (option, not paper)
-            hint = heuristic_action(behaviour, frame, self.pos, herd.gcm, radius)
+            hint = heuristic_action(behaviour, frame, self.pos, gcm, radius)
             rel = self.q.greedy_with(behaviour.index, state, hint, cfg.haql, ctx.rng)
         else:  # lines 27-28
             rel = self.q.greedy(behaviour.index, state, ctx.rng)
-        feasible = ctx.feasible_moves(*self.pos)
         self.pending = Pending(behaviour, state, rel, herd, tpos, potential)
         self.last_action_rel = rel
-        # Line 28's MapAction() runs batched over the team (actionmap.map_actions).
-        return MapRequest(rel, frame, self.pos, herd.gcm, herd.positions, tpos, feasible)
+        # Line 28's MapAction() runs batched over the team (actionmap.map_actions), which
+        # also reads the feasible moves off the step's board for all agents at once.
+        return MapRequest(rel, frame, self.pos, gcm, herd.positions, tpos)
 
     def _learn(
         self, ctx: StepContext, behaviour: Behaviour | None, state: int | None, potential: float
@@ -395,5 +395,11 @@ def herd_progress_batch(players: Sequence[PlayerAgent], ctx: StepContext) -> Non
         p.progress = (int(n), g)
 
 
+@functools.lru_cache(maxsize=16)
 def _positions(entrances: tuple[Entrance, ...]) -> npt.NDArray[np.float64]:
-    return np.array([e.position for e in entrances], dtype=np.float64).reshape(-1, 2)
+    """The entrances as a (k, 2) array, one read-only array per entrance set (all agents
+    get the coordinator's same set, so the step context's nearest-entrance cache is
+    shared by them)."""
+    xy = np.array([e.position for e in entrances], dtype=np.float64).reshape(-1, 2)
+    xy.flags.writeable = False
+    return xy

@@ -26,6 +26,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import QTableFileError
@@ -211,23 +212,53 @@ class LearningTeamPolicy:
         cfg = self.config
         score = max((p.score for p in perceptions.values()), default=self._score)
         c = self.settings.corral
-        cows: dict[str, tuple[int, int]] = {}
-        cow_cells: list[tuple[int, int]] = []
+        x0, y0, x1, y1 = c.x0, c.y0, c.x1, c.y1
+        cows: dict[str, tuple[int, int]] = {}  # outside the corral, first sighting's order
+        row_of: dict[str, int] = {}  # cow id -> its index in ``cows``
+        # every sighting's cell, and the cells of ``cows``, as flat coordinate lists
+        # (numpy makes arrays from flat lists fast, from lists of pairs slowly)
+        seen_x: list[int] = []
+        seen_y: list[int] = []
+        out_x: list[int] = []
+        out_y: list[int] = []
         keymap = self._cow_key
         out_keys: list[int] = []
-        for p in perceptions.values():
-            for cow_id, x, y in p.cows:
-                cow_cells.append((x, y))
-                k = keymap.get(cow_id)
-                if k is None:
-                    k = keymap[cow_id] = len(keymap)
-                if not (c.x0 <= x <= c.x1 and c.y0 <= y <= c.y1) and cow_id not in cows:
+        # Per agent, the rows of ``cows`` it sees (its herd detector's input, in its
+        # perception's order); ``inside``: the cows each agent saw inside the corral.
+        visible: dict[str, list[int]] = {}
+        inside: dict[str, list[str]] = {}
+        for name, p in perceptions.items():
+            rows = visible[name] = []
+            seen = p.cows
+            if not seen:
+                continue
+            seen_x.extend([c[1] for c in seen])
+            seen_y.extend([c[2] for c in seen])
+            for cow_id, x, y in seen:
+                row = row_of.get(cow_id)
+                if row is None:  # the cow's first sighting outside this step, or inside
+                    k = keymap.get(cow_id)
+                    if k is None:
+                        k = keymap[cow_id] = len(keymap)
+                    if x0 <= x <= x1 and y0 <= y <= y1:
+                        inside.setdefault(name, []).append(cow_id)
+                        continue
+                    row = row_of[cow_id] = len(cows)
                     cows[cow_id] = (x, y)
                     out_keys.append(k)
+                    out_x.append(x)
+                    out_y.append(y)
+                rows.append(row)
+        for name, ids in inside.items():
+            # A cow one agent sees in the corral may be outside in another's later view
+            # (not on a consistent server): the detector takes every id seen outside.
+            if any(i in row_of for i in ids):
+                visible[name] = [row_of[c[0]] for c in perceptions[name].cows if c[0] in row_of]
         keys = np.array(out_keys, dtype=np.int64)
+        out_cells = _cells(out_x, out_y)
         now = np.full((len(keymap), 2), np.nan)
         if len(keys):
-            now[keys] = np.array(list(cows.values()), dtype=np.float64)
+            now[keys] = out_cells
         # Estimate of the team's cows: every distinct id ever seen (corral ones included).
         total = cfg.total_cows or max(1, len(keymap), score)
         if cfg.reward is RewardKind.GAIN:
@@ -235,18 +266,18 @@ class LearningTeamPolicy:
         else:
             reward = 100.0 * score / total
         self._score = score
-        agent_cells = [p.position for p in perceptions.values()] + list(view.enemies)
-        occupied = set(cow_cells)
-        occupied.update(agent_cells)
+        agent_x = [p.position[0] for p in perceptions.values()]
+        agent_y = [p.position[1] for p in perceptions.values()]
+        agent_x.extend([e[0] for e in view.enemies])
+        agent_y.extend([e[1] for e in view.enemies])
         epsilon = cfg.epsilon.at(self.trained_steps)
         return StepContext(
             settings=self.settings,
             step=self.step,
             view=view,
             rng=self.rng,
-            occupied=occupied,
-            cow_cells=cow_cells,
-            agent_cells=agent_cells,
+            cow_cells=_cells(seen_x, seen_y),
+            agent_cells=_cells(agent_x, agent_y),
             reward=reward,
             epsilon=epsilon,
             cows=cows,
@@ -254,6 +285,9 @@ class LearningTeamPolicy:
             reward_unit=100.0 / total,
             cow_keys=keys,
             cow_now=now,
+            visible=visible,
+            cow_positions=out_cells,
+            positions={name: p.position for name, p in perceptions.items()},
         )
 
     def _cooperate(self, present: list[PlayerAgent], ctx: StepContext) -> None:
@@ -293,3 +327,11 @@ class LearningTeamPolicy:
         for name in sorted(roots):
             self._by_name[name].publish_group()
         self.bus.deliver(self._handlers)
+
+
+def _cells(xs: list[int], ys: list[int]) -> npt.NDArray[np.int64]:
+    """(n, 2) int64 cells from two coordinate lists."""
+    out = np.empty((len(xs), 2), dtype=np.int64)
+    out[:, 0] = xs
+    out[:, 1] = ys
+    return out
