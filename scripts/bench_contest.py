@@ -7,7 +7,7 @@ median, p99 and max of one ``act()`` call (the team's decision for all its agent
 thread's CPU time and as wall-clock time, with the load average before and after.
 
     .venv/bin/python scripts/bench_contest.py [--seeds 2] [--steps 700]
-        [--config configs/map2008.toml] [--against baseline]
+        [--config configs/map2008.toml] [--against baseline] [--qtables FILE]
 """
 
 from __future__ import annotations
@@ -68,6 +68,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=700)
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "map2008.toml")
     ap.add_argument("--against", default="baseline")
+    ap.add_argument("--qtables", type=Path, default=None, help="tables to play (not saved)")
     args = ap.parse_args()
     load_before = os.getloadavg()
     cpu: list[float] = []
@@ -77,7 +78,8 @@ def main() -> None:
             data = load_toml(args.config)
             data.update(seed=seed, steps=args.steps, simulations=1)
             cfg = parse_config(data, args.config.parent, include_optional=True)
-            ours = Timed(make_policy("learning"))
+            opts = {} if args.qtables is None else {"qtables": args.qtables, "save_qtables": False}
+            ours = Timed(make_policy("learning", opts))
             teams = [ours.policy, make_policy(args.against)]
             if side:
                 teams.reverse()
