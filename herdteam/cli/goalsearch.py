@@ -12,10 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from herdteam.cli.executor import add_executor_arguments, executor_spec
+from herdteam.errors import ConfigError
 from herdteam.experiments.executor import open_executor
+from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.configfile import load_config
 from herdteam.experiments.goalsearch.methods import Method
 from herdteam.experiments.goalsearch.runner import RunSpec, run_experiment
+from herdteam.experiments.goalsearch.sweep import load_sweep, write_sweep_marker
 
 __all__ = ["add_goal_search_parser"]
 
@@ -45,6 +48,21 @@ def add_goal_search_parser(experiment_subparsers: Any) -> argparse.ArgumentParse
         help="TOML file(s) overriding the built-in defaults, applied in order "
         "(the defaults equal configs/goalsearch-fig15.toml + configs/goalsearch-ref2.toml)",
     )
+    p.add_argument(
+        "--sweep",
+        type=Path,
+        metavar="FILE",
+        help="run every point of the sweep grid in FILE (e.g. configs/goalsearch-ref2-sweep.toml)"
+        " over the config, each into OUT/<point name>/",
+    )
+    p.add_argument(
+        "--point",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="with --sweep: run only this point (repeatable), "
+        "e.g. dist_threshold=0.1,replay_steps=5",
+    )
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_run_goal_search)
@@ -65,9 +83,30 @@ def _run_goal_search(args: argparse.Namespace) -> int:
         return 2
     where = executor_spec(args, local_jobs=1)
     cfg = load_config(*args.config)
+    folders = _folders(args, cfg)
     with open_executor(where, args.trials) as executor:
-        for m in _methods(args.method):
-            spec = RunSpec(m, args.episodes, args.trials, args.seed, cfg)
-            path = run_experiment(spec, args.out, executor, progress=not args.no_progress)
-            print(path)
+        for out, point_cfg in folders:
+            for m in _methods(args.method):
+                spec = RunSpec(m, args.episodes, args.trials, args.seed, point_cfg)
+                path = run_experiment(spec, out, executor, progress=not args.no_progress)
+                print(path)
     return 0
+
+
+def _folders(
+    args: argparse.Namespace, cfg: GoalSearchConfig
+) -> list[tuple[Path, GoalSearchConfig]]:
+    """(output folder, config) to run: OUT itself, or one folder per sweep point."""
+    if args.sweep is None:
+        if args.point:
+            raise ConfigError("--point needs --sweep")
+        return [(args.out, cfg)]
+    sweep = load_sweep(args.sweep)
+    points = sweep.points(cfg)
+    names = [p.name for p in points]
+    unknown = [n for n in args.point if n not in names]
+    if unknown:
+        raise ConfigError(f"--point {unknown[0]}: not a point of {args.sweep} ({', '.join(names)})")
+    write_sweep_marker(args.out, sweep, points)
+    chosen = [p for p in points if not args.point or p.name in args.point]
+    return [(args.out / p.name, p.config) for p in chosen]
