@@ -28,7 +28,6 @@ from herdteam.experiments.jobs import JobProgress, Sink
 from herdteam.experiments.metrics import curve_metrics, estimate
 from herdteam.files import atomic_write
 
-ROOT = Path(__file__).resolve().parents[2]
 STATE_SPACES = {1: (10, 5), 2: (20, 10)}  # Table 2: (d, a)
 RESULTS = "results.json"
 KIND = "herding"
@@ -174,19 +173,9 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
 def _commit() -> str | None:
     """The code version of this checkout (recorded with each job, not part of its
     settings; the executor checks that every node runs the same code)."""
-    import subprocess
+    from herdteam.experiments.provenance import code_version
 
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
+    return code_version().short()
 
 
 # --- files -----------------------------------------------------------------------------

@@ -39,15 +39,12 @@ def _league_options(options: dict[str, Any]) -> dict[str, Any]:
     """A policy file's options for league play: a league never writes Q-tables back (each
     game starts from the same tables, or the results would depend on the order the games
     ran in)."""
-    options = dict(options)
-    if options.get("save_qtables") is True:
+    if "save_qtables" in options:
         raise ConfigError(
             "options.save_qtables: a league never saves Q-tables (its games must not "
             "depend on each other); leave it out"
         )
-    if isinstance(options.get("qtables"), str):
-        options["save_qtables"] = False
-    return options
+    return dict(options)
 
 
 def policy_spec(arg: str) -> PolicySpec:
