@@ -87,6 +87,10 @@ class LearningConfig:
     docs/learning.md (False + credit TEAM + gamma 0.9 = the paper's sparse reward).
     haql: Bianchi et al.'s heuristically accelerated Q-learning weight xi (0 = off):
     greedy steps take argmax Q + xi * H with H = 1 on the Section 3.4 heuristic action.
+    transfer_gate (not the paper; 0 = off, plain Eq. 5): confidence-gated sharing. The
+    coordinator still merges with Eq. 5, but an agent adopts the merged value of a cell
+    only while its own visit count of that cell is below the gate; from then on it keeps
+    learning from its own experience at the full rate (docs/transfer.md says why).
     angle_threshold, angle_hysteresis: the 120 +/- 10 degrees
     of the behavioural decomposer. cluster_threshold: cows within this Chebyshev distance
     belong to one herd. reward: see :class:`RewardKind`. total_cows: the true number of
@@ -112,12 +116,13 @@ class LearningConfig:
     shaping: bool = True
     shaping_weight: float = field(default=4.0, metadata=in_range())
     haql: float = field(default=0.0, metadata=in_range(0.0))
+    transfer_gate: int = field(default=0, metadata=in_range(0))
     total_cows: int | None = field(default=None, metadata=in_range(1))
     qtables: Path | None = None
     save_qtables: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("d", "a", "cluster_threshold"):
+        for name in ("d", "a", "cluster_threshold", "transfer_gate"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"policy.{name}: must be an integer, got {value!r}")
@@ -176,6 +181,15 @@ def add_cli_arguments(parser: argparse.ArgumentParser) -> None:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="Eq. 5 knowledge transfer between the agents",
+    )
+    g.add_argument(
+        "--transfer-gate",
+        dest="policy_transfer_gate",
+        type=int,
+        default=None,
+        metavar="VISITS",
+        help="confidence-gated sharing (not the paper): an agent adopts a merged value "
+        "only while its own visits of the cell are below VISITS (0 = plain Eq. 5)",
     )
     g.add_argument(
         "--heuristics",

@@ -45,10 +45,17 @@ CountArray = npt.NDArray[np.int64]
 
 
 class ConflictManager:
-    """Eq. 5 per behaviour over the N agents' tables, evaluated where something changed."""
+    """Eq. 5 per behaviour over the N agents' tables, evaluated where something changed.
 
-    def __init__(self, n_agents: int, shape: tuple[int, int, int]) -> None:
+    ``gate`` > 0 (``LearningConfig.transfer_gate``, not the paper): the merge is still
+    Eq. 5, but only the agents that visited a cell fewer than ``gate`` times adopt it;
+    the mirrors follow what each agent does, so the incremental merge stays exact (a
+    cell nobody touched since the last merge has the same inputs, so the same result).
+    """
+
+    def __init__(self, n_agents: int, shape: tuple[int, int, int], gate: int = 0) -> None:
         self.n_agents = n_agents
+        self.gate = gate
         self.shape = shape
         self.q: FloatArray = np.zeros((n_agents, *shape), dtype=np.float64)
         self.m: CountArray = np.zeros((n_agents, *shape), dtype=np.int64)
@@ -67,10 +74,10 @@ class ConflictManager:
         flat_q = self.q.reshape(self.n_agents, b * s, a)
         flat_m = self.m.reshape(self.n_agents, b * s, a)
         self.merged[...] = merge_count_weighted(flat_q, flat_m).reshape(self.shape)
-        self.q[...] = self.merged[None]
+        self._adopt(np.arange(self.merged.size, dtype=np.intp), self._merged_f)
         self._touched.clear()
         bi, si, ai = np.indices(self.shape).reshape(3, -1)
-        return MergedQTable(bi, si, ai, self.merged.reshape(-1).copy())
+        return MergedQTable(bi, si, ai, self.merged.reshape(-1).copy(), gate=self.gate)
 
     def record(self, agent: int, report: QTableReport) -> None:
         """Algorithm 1 line 17: fold one agent's changed cells into the tables."""
@@ -95,9 +102,17 @@ class ConflictManager:
         keep = self._merged_f[flat]
         vals = np.where(total > 0, (q * m).sum(axis=0) / np.where(total > 0, total, 1), keep)
         self._merged_f[flat] = vals
-        self._qf[:, flat] = vals[None, :]
+        self._adopt(flat, vals)
         b, s, a = np.unravel_index(flat, self.shape)
-        return MergedQTable(b, s, a, vals, flat)
+        return MergedQTable(b, s, a, vals, flat, self.gate)
+
+    def _adopt(self, flat: npt.NDArray[np.intp], vals: FloatArray) -> None:
+        """The mirrors take the merged values as the agents do (Algorithm 2 line 41)."""
+        if self.gate > 0:
+            q = self._qf[:, flat]
+            self._qf[:, flat] = np.where(self._mf[:, flat] < self.gate, vals[None, :], q)
+        else:
+            self._qf[:, flat] = vals[None, :]
 
     def full_merge(self) -> FloatArray:
         """Eq. 5 over the whole stacks via ``merge_count_weighted`` (reference, benchmark)."""

@@ -81,13 +81,16 @@ class MergedQTable:
     """Eq. 5 results for the cells touched this round, per behaviour index.
 
     ``flat``: the same cells as flat indices into a (behaviours, states, actions) table,
-    when the sender has them (a receiver then writes all values with one ``put``)."""
+    when the sender has them (a receiver then writes all values with one ``put``).
+    ``gate``: confidence-gated sharing (``LearningConfig.transfer_gate``; 0 = Eq. 5 as in
+    the paper): a receiver takes a value only where its own visit count is below it."""
 
     behaviours: IdxArray
     states: IdxArray
     actions: IdxArray
     values: FloatArray
     flat: IdxArray | None = None
+    gate: int = 0
 
 
 class CooperationKind(Enum):

@@ -124,7 +124,7 @@ class PlayerAgent:
                 self._entrance_xy = _positions(message.entrances)
         elif isinstance(message, MergedQTable):  # line 40
             m = message
-            self.q.assign(m.behaviours, m.states, m.actions, m.values, m.flat)  # line 41
+            self.q.assign(m.behaviours, m.states, m.actions, m.values, m.flat, m.gate)  # l. 41
         elif isinstance(message, Cooperation):  # line 43
             self._on_cooperation(message)  # line 44
 

@@ -95,12 +95,19 @@ class QTables:
         actions: npt.NDArray[np.intp],
         values: FloatArray,
         flat: npt.NDArray[np.intp] | None = None,
+        gate: int = 0,
     ) -> None:
         """Algorithm 2 line 41: take the coordinator's merged values (counts stay own).
 
         ``flat``: the same cells as flat indices, if known (one ``put``, no index
-        arithmetic)."""
-        if flat is not None:
+        arithmetic). ``gate`` > 0 (not the paper): only the cells this agent visited
+        fewer than ``gate`` times take the merged value; the others keep their own."""
+        if gate > 0:
+            if flat is None:
+                flat = np.ravel_multi_index((behaviours, states, actions), self.q.shape)
+            novice = self.m.reshape(-1)[flat] < gate
+            self.q.put(flat[novice], values[novice])
+        elif flat is not None:
             self.q.put(flat, values)
         else:
             self.q[behaviours, states, actions] = values

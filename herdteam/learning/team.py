@@ -102,12 +102,18 @@ class LearningTeamPolicy:
         ]
         self.transfer_unit = None
         if cfg.transfer:
-            cm = ConflictManager(len(self.players), shape)
+            cm = ConflictManager(len(self.players), shape, cfg.transfer_gate)
             self.transfer_unit = KnowledgeTransferUnit(cm, self.bus, self.agent_names)
             if loaded:
                 merged = cm.load(np.stack([t.q for t in tables]), np.stack([t.m for t in tables]))
                 for t in tables:
-                    t.assign(merged.behaviours, merged.states, merged.actions, merged.values)
+                    t.assign(
+                        merged.behaviours,
+                        merged.states,
+                        merged.actions,
+                        merged.values,
+                        gate=merged.gate,
+                    )
         self.coordinator = Coordinator(
             self.agent_names, corral.center, self.bus, self.transfer_unit
         )
