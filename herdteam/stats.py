@@ -181,14 +181,46 @@ def welch_t(a: Sequence[float], b: Sequence[float]) -> WelchResult:
     return WelchResult(t, df, min(1.0, 2.0 * t_sf(abs(t), df)), effect)
 
 
+def hedges_g(a: Sequence[float], b: Sequence[float]) -> float:
+    """Hedges' g of ``a`` against ``b``: Cohen's d (pooled SD) with the small-sample
+    correction J = 1 - 3 / (4 (na + nb) - 9) (it shrinks d by 8 % at ten per group)."""
+    d = welch_t(a, b).effect
+    return d * (1.0 - 3.0 / (4.0 * (len(a) + len(b)) - 9.0))
+
+
+def welch_diff_ci(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> MeanCI:
+    """The difference of means ``a - b`` with its Welch (unequal variances) interval."""
+    res = welch_t(a, b)
+    diff = sum(a) / len(a) - sum(b) / len(b)
+    if res.t == 0.0 or math.isinf(res.t):
+        return MeanCI(diff, diff, diff, len(a) + len(b))
+    half = t_quantile(0.5 + level / 2.0, res.df) * abs(diff / res.t)
+    return MeanCI(diff, diff - half, diff + half, len(a) + len(b))
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error), in the input's order."""
+    m = len(p_values)
+    order = sorted(range(m), key=lambda i: p_values[i])
+    adjusted = [1.0] * m
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
+
+
 __all__ = [
     "MeanCI",
     "WelchResult",
     "beta_inc",
     "chi2_sf",
     "gamma_q",
+    "hedges_g",
+    "holm",
     "mean_ci",
     "t_quantile",
     "t_sf",
+    "welch_diff_ci",
     "welch_t",
 ]

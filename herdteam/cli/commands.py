@@ -299,5 +299,7 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     c.add_argument("dir", help="a herding --out folder")
     c.set_defaults(func=_cmd_compare)
     from herdteam.cli.goalsearch import add_goal_search_parser
+    from herdteam.cli.transfer import add_transfer_study_parser
 
     add_goal_search_parser(kinds)
+    add_transfer_study_parser(kinds)

@@ -17,7 +17,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -93,6 +93,10 @@ class Job:
     def stem(self) -> str:
         return f"seed{self.seed}"
 
+    @property
+    def folder(self) -> str:
+        return self.condition.key
+
     def settings(self) -> dict[str, Any]:
         d, a = self.condition.d_a
         return {
@@ -110,8 +114,11 @@ class Job:
         }
 
 
-def scenario_config(scenario: int, seed: int, steps: int, scoring: str | None = None) -> Any:
-    """The scenario's world with its map drawn from ``seed`` (one map per seed)."""
+def scenario_config(
+    scenario: int, seed: int, steps: int, scoring: str | None = None, agents: int | None = None
+) -> Any:
+    """The scenario's world with its map drawn from ``seed`` (one map per seed);
+    ``agents``: the team's herders (None: the scenario's six)."""
     from fake_massim.configs import bundled_path
     from fake_massim.tomlconfig import parse_config
 
@@ -123,28 +130,36 @@ def scenario_config(scenario: int, seed: int, steps: int, scoring: str | None = 
     data["steps"] = steps
     if scoring is not None:
         data["scoring"] = scoring
+    if agents is not None:
+        data["teams"][0]["agents"] = agents
     return parse_config(data, path.parent)
 
 
 def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
+    d, a = job.condition.d_a
+    table = {
+        **VARIANTS[job.variant],
+        "d": d,
+        "a": a,
+        "transfer": job.condition.transfer,
+        "heuristics": job.condition.heuristics,
+    }
+    config = scenario_config(job.condition.scenario, job.seed, job.steps, job.scoring)
+    return {"settings": job.settings(), **play_learning_game(config, table, job.seed, progress)}
+
+
+def play_learning_game(
+    config: Any, policy_table: dict[str, Any], seed: int, progress: Sink | None = None
+) -> dict[str, Any]:
+    """One game of the learning team (``[policy]`` keys ``policy_table``) on ``config``:
+    the summary of a job's files without its settings (the curve under "curve")."""
     from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning.config import LearningConfig
     from herdteam.learning.state import state_space_for
     from herdteam.learning.team import LearningTeamPolicy
 
-    config = scenario_config(job.condition.scenario, job.seed, job.steps, job.scoring)
-    d, a = job.condition.d_a
-    learning = LearningConfig.from_mapping(
-        {
-            **VARIANTS[job.variant],
-            "d": d,
-            "a": a,
-            "transfer": job.condition.transfer,
-            "heuristics": job.condition.heuristics,
-            "total_cows": len(config.cows),
-        }
-    )
+    learning = LearningConfig.from_mapping({**policy_table, "total_cows": len(config.cows)})
     policy = LearningTeamPolicy(learning, config.weights)
 
     def tick(step: int, _world: object) -> None:
@@ -152,21 +167,19 @@ def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
             progress.put(1000)
 
     started = time.perf_counter()
-    result = play_inprocess(config, [policy], seeds=[job.seed], on_step=tick)
+    result = play_inprocess(config, [policy], seeds=[seed], on_step=tick)
     seconds = time.perf_counter() - started
     if progress is not None:
-        progress.put(job.steps % 1000)
+        progress.put(config.steps % 1000)
     curve = result.herded[:, 0].astype(np.float64) * 100.0
-    metrics = curve_metrics(curve)
-    space = state_space_for(d, a, config.width, config.height)
+    space = state_space_for(learning.d, learning.a, config.width, config.height)
     return {
-        "settings": job.settings(),
         "commit": None,  # filled in where the files are written (a node may have no git)
-        "metrics": asdict(metrics),
+        "metrics": asdict(curve_metrics(curve)),
         "state_space_size": int(space.size),
         "cows": len(config.cows),
         "seconds": seconds,
-        "steps_per_second": job.steps / seconds if seconds > 0 else None,
+        "steps_per_second": config.steps / seconds if seconds > 0 else None,
         "curve": curve,
     }
 
@@ -192,8 +205,24 @@ def _commit() -> str | None:
 # --- files -----------------------------------------------------------------------------
 
 
-def save_job(out: Path, job: Job, summary: dict[str, Any]) -> None:
-    folder = out / job.condition.key
+class GameJob(Protocol):
+    """What the files and :func:`run_all` need of a job: its folder, file stem, steps and
+    settings (a herding :class:`Job`, a transfer-study game)."""
+
+    @property
+    def folder(self) -> str: ...
+    @property
+    def stem(self) -> str: ...
+    @property
+    def steps(self) -> int: ...
+    def settings(self) -> dict[str, Any]: ...
+
+
+G = TypeVar("G", bound=GameJob)
+
+
+def save_job(out: Path, job: GameJob, summary: dict[str, Any]) -> None:
+    folder = out / job.folder
     folder.mkdir(parents=True, exist_ok=True)
     curve: npt.NDArray[np.float64] = summary.pop("curve")
     lines = ["step,success"] + [f"{i},{v:.4f}" for i, v in enumerate(curve.tolist())]
@@ -202,10 +231,10 @@ def save_job(out: Path, job: Job, summary: dict[str, Any]) -> None:
     atomic_write(folder / f"{job.stem}.json", json.dumps(summary, indent=1).encode())
 
 
-def load_job(out: Path, job: Job) -> dict[str, Any] | None:
+def load_job(out: Path, job: GameJob) -> dict[str, Any] | None:
     """A finished job's summary, or None if it must (re)run."""
-    path = out / job.condition.key / f"{job.stem}.json"
-    if not path.exists() or not (out / job.condition.key / f"{job.stem}.csv").exists():
+    path = out / job.folder / f"{job.stem}.json"
+    if not path.exists() or not (out / job.folder / f"{job.stem}.csv").exists():
         return None
     try:
         summary: dict[str, Any] = json.loads(path.read_text())
@@ -217,8 +246,10 @@ def load_job(out: Path, job: Job) -> dict[str, Any] | None:
     return summary if settings == job.settings() else None
 
 
-def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.float64]:
-    path = out / condition.key / f"seed{seed}.csv"
+def load_curve(out: Path, condition: Condition | str, seed: int) -> npt.NDArray[np.float64]:
+    """A game's success curve; ``condition``: a herding condition or a job's folder name."""
+    folder = condition.key if isinstance(condition, Condition) else condition
+    path = out / folder / f"seed{seed}.csv"
     try:
         data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError) as exc:
@@ -230,15 +261,17 @@ def load_curve(out: Path, condition: Condition, seed: int) -> npt.NDArray[np.flo
 
 
 def run_all(
-    jobs: Sequence[Job],
+    jobs: Sequence[G],
     out: Path,
     executor: Executor = SERIAL,
-    on_done: Callable[[Job], None] | None = None,
+    on_done: Callable[[G], None] | None = None,
+    work: Callable[[G, Sink], dict[str, Any]] = run_job,  # type: ignore[assignment]
 ) -> None:
     """Run the jobs not done yet on ``executor`` (local processes or a Ray cluster).
 
     ``on_done(job)`` is called after each job's files are written (the CLI refreshes
-    results.json there, so an interrupted run still has up-to-date results).
+    results.json there, so an interrupted run still has up-to-date results). ``work``
+    plays one job (a module-level function: it is pickled for worker processes).
     """
     todo = [j for j in jobs if load_job(out, j) is None]
     if not todo:
@@ -246,12 +279,12 @@ def run_all(
     progress = JobProgress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
     commit = _commit()
 
-    def done(job: Job, summary: dict[str, Any]) -> None:
+    def done(job: G, summary: dict[str, Any]) -> None:
         save_job(out, job, {**summary, "commit": commit})
         if on_done is not None:
             on_done(job)
 
-    executor.run(todo, run_job, done, progress)
+    executor.run(todo, work, done, progress)
 
 
 # --- aggregation ---------------------------------------------------------------------

@@ -1,0 +1,114 @@
+"""``herdteam experiment transfer-study``: the parser and the handler (wiring only)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from herdteam.cli.executor import add_executor_arguments, executor_spec
+from herdteam.errors import ConfigError
+
+__all__ = ["add_transfer_study_parser"]
+
+MARKER = "design.json"  # the design a folder's games were played for
+
+
+def add_transfer_study_parser(experiment_subparsers: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = experiment_subparsers.add_parser(
+        "transfer-study",
+        help="where Eq. 5 sharing helps, hurts or does nothing (docs/transfer.md)",
+        description="One factor at a time around a base point; each cell played with "
+        "sharing off, with Eq. 5 and with gated Eq. 5 on the same seeds; Welch's t-test, "
+        "Hedges' g and Holm's correction per cell. JSON and Markdown in --out.",
+    )
+    p.add_argument(
+        "--design",
+        type=Path,
+        default=None,
+        help="design file (TOML; default: the bundled configs/transfer-study.toml)",
+    )
+    p.add_argument("--seeds", type=int, default=None, help="seeds per arm and cell")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="the base point's training budget (the budget factor's values scale with it)",
+    )
+    add_executor_arguments(p, jobs_help="processes (default: the cores)")
+    p.add_argument("--out", type=Path, default=Path("runs/transfer-study"))
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the study in --out (its finished games are kept)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="no figures (no matplotlib needed)")
+    p.set_defaults(func=_cmd_transfer_study)
+    return p
+
+
+def _cmd_transfer_study(args: argparse.Namespace) -> int:
+    from herdteam.experiments.executor import open_executor
+    from herdteam.experiments.transfer.design import load_design
+    from herdteam.experiments.transfer.report import plot_study, study_markdown
+    from herdteam.experiments.transfer.study import (
+        aggregate,
+        games,
+        run_study,
+        timing,
+        write_results,
+    )
+    from herdteam.files import atomic_write
+
+    if args.seeds is not None and args.seeds < 2:
+        raise ConfigError(f"--seeds {args.seeds}: at least 2 (a t-test needs two per arm)")
+    if args.steps is not None and args.steps < 10:
+        raise ConfigError(f"--steps {args.steps}: at least 10")
+    design = load_design(args.design).with_overrides(args.seeds, args.steps)
+    spec = executor_spec(args)  # before any file is written: a bad option fails fast
+    out: Path = args.out
+    _claim(out, design.to_json(), args.resume)
+    todo = games(design)
+
+    def refresh(_game: object = None) -> dict[str, Any]:
+        results = aggregate(design, out)
+        write_results(out, results)
+        return results
+
+    with open_executor(spec, len(todo)) as executor:
+        run_study(design, out, executor, on_done=refresh)
+    results = refresh()
+    atomic_write(out / "transfer.md", study_markdown(results).encode())
+    atomic_write(out / "timing.json", json.dumps(timing(design, out), indent=1).encode())
+    written = [] if args.no_plots else plot_study(results, out)
+    print(f"{len(todo)} games in {out}; results in {out / 'results.json'}, {out / 'transfer.md'}")
+    for path in written:
+        print(path)
+    return 0
+
+
+def _claim(out: Path, design: dict[str, Any], resume: bool) -> None:
+    """Mark ``out`` as this design's folder; an existing study continues only with
+    --resume, and only the same design (more or fewer seeds are fine: a game's files do
+    not depend on how many there are)."""
+    from herdteam.files import atomic_write
+
+    marker = out / MARKER
+    if marker.exists():
+        if not resume:
+            raise ConfigError(f"{out}: holds a transfer study already; --resume continues it")
+        try:
+            old = json.loads(marker.read_text())
+        except (OSError, ValueError):
+            old = None
+        if not isinstance(old, dict) or {**old, "seeds": 0} != {**design, "seeds": 0}:
+            raise ConfigError(
+                f"{out}: holds a study of another design (or --steps); use another --out"
+            )
+        atomic_write(marker, json.dumps(design, indent=1).encode())
+        return
+    if out.exists() and any(out.iterdir()) and not resume:
+        raise ConfigError(f"{out}: not empty; use a new folder or --resume")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(marker, json.dumps(design, indent=1).encode())
