@@ -53,6 +53,7 @@ def _cmd_transfer_study(args: argparse.Namespace) -> int:
     from herdteam.experiments.transfer.design import load_design
     from herdteam.experiments.transfer.report import plot_study, study_markdown
     from herdteam.experiments.transfer.study import (
+        StudyGame,
         aggregate,
         games,
         run_study,
@@ -71,14 +72,13 @@ def _cmd_transfer_study(args: argparse.Namespace) -> int:
     _claim(out, design.to_json(), args.resume)
     todo = games(design)
 
-    def refresh(_game: object = None) -> dict[str, Any]:
-        results = aggregate(design, out)
-        write_results(out, results)
-        return results
+    def refresh(_game: StudyGame | None = None) -> None:
+        write_results(out, aggregate(design, out))
 
     with open_executor(spec, len(todo)) as executor:
         run_study(design, out, executor, on_done=refresh)
-    results = refresh()
+    results = aggregate(design, out)
+    write_results(out, results)
     atomic_write(out / "transfer.md", study_markdown(results).encode())
     atomic_write(out / "timing.json", json.dumps(timing(design, out), indent=1).encode())
     written = [] if args.no_plots else plot_study(results, out)

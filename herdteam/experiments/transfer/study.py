@@ -102,18 +102,20 @@ def play_game(game: StudyGame, progress: Sink | None = None) -> dict[str, Any]:
 
 
 def games(design: Design) -> list[StudyGame]:
-    """Every game the design needs, seed-major (an interrupted run has about as many
-    seeds everywhere); cells of one line share the games of its longest budget."""
+    """Every game the design needs; cells of one line share the games of its longest
+    budget. Line by line in the design's order (the base point first), seed by seed
+    within a line: an interrupted study has its first cells complete, at every seed,
+    rather than every cell at a few seeds."""
     longest: dict[Setting, int] = {}
     for cell in design.cells():
         line = cell.setting.line
         longest[line] = max(longest.get(line, 0), cell.setting.steps)
-    out = []
-    for seed in range(design.seeds):
-        for line, steps in longest.items():
-            for arm in design.arms:
-                out.append(_game(design, dataclasses.replace(line, steps=steps), arm, seed))
-    return out
+    return [
+        _game(design, dataclasses.replace(line, steps=steps), arm, seed)
+        for line, steps in longest.items()
+        for seed in range(design.seeds)
+        for arm in design.arms
+    ]
 
 
 def _game(design: Design, setting: Setting, arm: Arm, seed: int) -> StudyGame:
