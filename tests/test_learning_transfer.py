@@ -112,3 +112,58 @@ def test_algorithm1_broadcasts_merged_tables_when_all_reported() -> None:
     for box in inbox:
         (msg,) = box
         assert isinstance(msg, MergedQTable) and msg.values.tolist() == [2.5]
+
+
+# --- confidence-gated sharing (LearningConfig.transfer_gate; not the paper) ---------------
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gated_merge_novices_adopt_eq5_experts_keep_their_own(seed: int) -> None:
+    """Reference: each round Eq. 5 over the agents' real tables on the cells reported
+    that round (Algorithm 1 merges what it was sent); an agent takes it where its own
+    count is below the gate. The mirrored merge and the agents' own adoption
+    (QTables.assign with the message's gate) must give exactly that."""
+    rng = np.random.default_rng(seed)
+    n, shape, gate = 4, (2, 5, 3), 3  # few cells: counts pass the gate within the test
+    agents = [QTables(*shape) for _ in range(n)]
+    cm = ConflictManager(n, shape, gate)
+    kept = adopted = 0
+    for _ in range(200):
+        touched = np.zeros(shape, dtype=bool)
+        for i, t in enumerate(agents):
+            cells = []
+            for _ in range(int(rng.integers(1, 3))):
+                b, s, a = (int(rng.integers(k)) for k in shape)
+                cells.append(t.update(b, s, a, float(rng.normal()), 0.0, 0.3, 0.9))
+                touched[b, s, a] = True
+            cm.record(i, QTableReport(f"a{i}", tuple(cells)))
+        qs = np.stack([t.q for t in agents])
+        ms = np.stack([t.m for t in agents])
+        full = merge_count_weighted(qs.reshape(n, -1, 3), ms.reshape(n, -1, 3)).reshape(shape)
+        expected = np.where(touched[None] & (ms < gate), full[None], qs)
+        merged = cm.merge()
+        assert merged.gate == gate
+        for t in agents:
+            t.assign(merged.behaviours, merged.states, merged.actions, merged.values, gate=gate)
+        got = np.stack([t.q for t in agents])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cm.q, got, rtol=0, atol=1e-12)  # the mirrors follow
+        kept += int((touched[None] & (ms >= gate) & (qs != full[None])).sum())
+        adopted += int((touched[None] & (ms < gate) & (qs != full[None])).sum())
+    assert kept > 0 and adopted > 0  # both sides of the gate were exercised
+
+
+def test_gate_off_is_plain_eq5() -> None:
+    """gate 0 (the default) adopts everywhere, as Eq. 5 does; a gate of 1 keeps every
+    value an agent has visited itself."""
+    for gate, expect_own in ((0, False), (1, True)):
+        cm = ConflictManager(2, (1, 1, 2), gate)
+        cm.record(0, QTableReport("a0", (CellUpdate(0, 0, 0, 4.0, 1),)))
+        cm.record(1, QTableReport("a1", (CellUpdate(0, 0, 0, 2.0, 3),)))
+        merged = cm.merge()
+        t = QTables(1, 1, 2)
+        t.q[0, 0, 0], t.m[0, 0, 0] = 4.0, 1
+        t.assign(merged.behaviours, merged.states, merged.actions, merged.values, gate=merged.gate)
+        assert merged.values.tolist() == [pytest.approx(2.5)]
+        assert t.q[0, 0, 0] == (4.0 if expect_own else pytest.approx(2.5))
+        assert cm.q[0, 0, 0, 0] == t.q[0, 0, 0]

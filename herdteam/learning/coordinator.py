@@ -48,9 +48,10 @@ class ConflictManager:
     """Eq. 5 per behaviour over the N agents' tables, evaluated where something changed.
 
     ``gate`` > 0 (``LearningConfig.transfer_gate``, not the paper): the merge is still
-    Eq. 5, but only the agents that visited a cell fewer than ``gate`` times adopt it;
-    the mirrors follow what each agent does, so the incremental merge stays exact (a
-    cell nobody touched since the last merge has the same inputs, so the same result).
+    Eq. 5 over the cells reported this round, but only the agents that visited a cell
+    fewer than ``gate`` times adopt it; the mirrors follow what each agent does. (With
+    the gate, a cell nobody reported is not merged again: after a gated adoption the
+    tables differ, so Eq. 5 over all cells would not be a fixed point as it is without.)
     """
 
     def __init__(self, n_agents: int, shape: tuple[int, int, int], gate: int = 0) -> None:
@@ -93,7 +94,7 @@ class ConflictManager:
         """Eq. 5 on every cell touched since the last merge; all mirrors adopt the result."""
         if not self._touched:
             e = np.zeros(0, dtype=np.intp)
-            return MergedQTable(e, e, e, np.zeros(0), e)
+            return MergedQTable(e, e, e, np.zeros(0), e, self.gate)
         flat = np.array(sorted(set(self._touched)), dtype=np.intp)
         self._touched.clear()
         q = self._qf[:, flat]

@@ -10,7 +10,8 @@ from ``configs/``) has::
     [base]                      # the base point: every field of Setting
     scenario = 1
     ...
-    [epsilon.default]           # named exploration schedules (EpsilonSchedule fields)
+    [epsilon.fast]              # named exploration schedules (EpsilonSchedule fields;
+                                # "default" is the package's unless redefined)
     start = 0.5
     ...
     [vary]                      # per factor, the values other than the base's
@@ -227,10 +228,10 @@ def parse_design(data: dict[str, Any], where: str) -> Design:
 def _epsilons(table: Any, where: str) -> dict[str, EpsilonSchedule]:
     if not isinstance(table, dict):
         raise ConfigError(f"{where}: epsilon: must be a table of [epsilon.NAME] tables")
-    return {
-        name: from_table(EpsilonSchedule, t, f"{where}: epsilon.{name}")
-        for name, t in table.items()
-    }
+    schedules = {"default": EpsilonSchedule()}  # the package's, unless the file says
+    for name, t in table.items():
+        schedules[name] = from_table(EpsilonSchedule, t, f"{where}: epsilon.{name}")
+    return schedules
 
 
 def _vary(table: Any, base: Setting, where: str) -> dict[str, tuple[Any, ...]]:

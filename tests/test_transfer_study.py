@@ -1,0 +1,149 @@
+"""The transfer study (herdteam experiment transfer-study): design, games, statistics."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from herdteam.cli import main
+from herdteam.errors import ConfigError
+from herdteam.experiments.transfer.design import Arm, Scoring, load_design, parse_design
+from herdteam.experiments.transfer.study import StudyGame, games, play_game
+from herdteam.stats import hedges_g, holm, welch_diff_ci, welch_t
+
+TINY = """
+seeds = 2
+gate = 3
+arms = ["off", "eq5", "gated"]
+[base]
+steps = 40
+[epsilon.default]
+start = 0.5
+end = 0.05
+decay_steps = 100
+[vary]
+steps = [60]
+agents = [3]
+"""
+
+
+def _tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+def test_bundled_design_cells_and_shared_games() -> None:
+    design = load_design()
+    keys = [c.key for c in design.cells()]
+    assert keys[0] == "base" and "heuristics=off" in keys and "variant=tuned" in keys
+    assert {"state_space=1", "agents=3", "scoring=protocol2008", "epsilon=fast"} <= set(keys)
+    assert design.arms == (Arm.OFF, Arm.EQ5, Arm.GATED) and design.seeds >= 10
+    # the budget cells share the base point's games: one line, its longest budget
+    all_games = games(design)
+    budgets = [c.setting.steps for c in design.cells() if c.factor in (None, "steps")]
+    base_games = [g for g in all_games if g.setting.line == design.base.line]
+    assert {g.steps for g in base_games} == {max(budgets)}
+    lines = {c.setting.line for c in design.cells()}
+    assert len(all_games) == len(lines) * len(design.arms) * design.seeds
+    # line by line: the base point's games come first, every seed of them
+    assert all(g.setting.line == design.base.line for g in all_games[: len(base_games)])
+
+
+def test_overrides_scale_the_budget_factor() -> None:
+    design = parse_design({"base": {"steps": 5000}, "vary": {"steps": [10000, 20000]}}, "x")
+    small = design.with_overrides(seeds=3, steps=100)
+    assert small.seeds == 3 and small.base.steps == 100 and small.vary["steps"] == (200, 400)
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"vary": {"colour": [1]}}, "vary.colour: not a factor"),
+        ({"vary": {"agents": ["six"]}}, "must be an integer"),
+        ({"base": {"scoring": "fifa"}}, "must be one of"),
+        ({"base": {"epsilon": "slow"}}, "'slow' is not defined"),
+        ({"epsilon": {"fast": {"start": 2}}}, "epsilon.fast.start"),
+        ({"arms": ["eq5"]}, "needs 'off'"),
+        ({"arms": ["off", "bogus"]}, "'bogus' is not one of"),
+        ({"seeds": 1}, "seeds: an integer of at least 2"),
+        ({"sede": 3}, "unknown key(s) 'sede'"),
+        ({"base": {"steps": 2}}, "base.steps"),
+    ],
+)
+def test_bad_designs_are_one_line_errors(data: dict[str, object], message: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        parse_design(data, "d.toml")
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def _game(steps: int, arm: Arm = Arm.GATED, agents: int = 6) -> StudyGame:
+    design = parse_design({"base": {"steps": steps, "agents": agents}}, "x")
+    return next(g for g in games(design) if g.arm is arm and g.seed == 1)
+
+
+@pytest.mark.slow
+def test_a_short_budget_is_the_start_of_a_longer_game() -> None:
+    """Why the budget cells may share games: the first steps of a longer game are the
+    shorter game, but for its last step (the agents skip it, Algorithm 2 line 11)."""
+    short = play_game(_game(50))["curve"]
+    long = play_game(_game(120))["curve"]
+    np.testing.assert_array_equal(short[:-1], long[: len(short) - 1])
+
+
+@pytest.mark.slow
+def test_study_cli_jobs_independence_resume_and_report(tmp_path: Path) -> None:
+    design = _tiny(tmp_path)
+    one, two = tmp_path / "one", tmp_path / "two"
+    base = ["experiment", "transfer-study", "--design", str(design), "--no-plots"]
+    assert main([*base, "--jobs", "1", "--out", str(one)]) == 0
+    assert main([*base, "--jobs", "2", "--out", str(two)]) == 0
+    a, b = (json.loads((d / "results.json").read_text()) for d in (one, two))
+    assert a == b  # the statistics do not depend on how many processes played
+    assert (one / "transfer.md").read_text() == (two / "transfer.md").read_text()
+    cells = {c["key"]: c for c in a["cells"]}
+    assert set(cells) == {"base", "steps=60", "agents=3"}
+    gated = cells["base"]["vs_off"]["gated"]["auc"]
+    assert gated is not None and 0.0 <= gated["p"] <= gated["p_holm"] <= 1.0
+    assert math.isfinite(gated["hedges_g"])
+    assert cells["steps=60"]["arms"]["off"]["auc"]["n"] == 2
+    # the base point's AUC is read off the first 40 steps of the 60-step games
+    assert cells["base"]["folders"] == cells["steps=60"]["folders"]
+    # a second run needs --resume and then plays nothing again
+    assert main([*base, "--out", str(one)]) == 1
+    stamp = {p: p.stat().st_mtime_ns for p in one.rglob("seed*.json")}
+    assert main([*base, "--resume", "--out", str(one)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in one.rglob("seed*.json")} == stamp
+    # another design may not reuse the folder
+    design.write_text(TINY.replace("gate = 3", "gate = 4"))
+    assert main([*base, "--resume", "--out", str(one)]) == 1
+    table = (one / "transfer.md").read_text()
+    assert "| base point | 40 | 2 |" in table and "Holm" in table
+
+
+def test_game_settings_name_the_sharing_rule() -> None:
+    off, eq5, gated = (_game(40, arm) for arm in Arm)
+    assert off.policy_table()["transfer"] is False
+    assert eq5.policy_table()["transfer"] and eq5.policy_table()["transfer_gate"] == 0
+    assert gated.policy_table()["transfer_gate"] == gated.gate > 0
+    assert len({g.folder for g in (off, eq5, gated)}) == 3
+    assert _game(40).setting.scoring is Scoring.MASSIM2011
+
+
+def test_statistics_against_scipy() -> None:
+    stats = pytest.importorskip("scipy.stats")
+    rng = np.random.default_rng(3)
+    a, b = list(rng.normal(1.0, 1.0, 10)), list(rng.normal(0.0, 2.0, 10))
+    ref = stats.ttest_ind(a, b, equal_var=False)
+    assert welch_t(a, b).p == pytest.approx(ref.pvalue, rel=1e-9)
+    ci = welch_diff_ci(a, b)
+    low, high = ref.confidence_interval(0.95)
+    assert (ci.low, ci.high) == (pytest.approx(low, rel=1e-6), pytest.approx(high, rel=1e-6))
+    d = welch_t(a, b).effect
+    assert hedges_g(a, b) == pytest.approx(d * (1 - 3 / (4 * 20 - 9)))
+    assert holm([0.01, 0.04, 0.03, 0.5]) == pytest.approx([0.04, 0.09, 0.09, 0.5])
+    assert holm([]) == []
