@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Regenerates every number and figure in docs/results.md.
+# Regenerates every number and figure in docs/results.md and docs/transfer.md.
 #
 #   scripts/reproduce_results.sh [SEEDS] [STEPS]
 #
 # Defaults: 10 seeds of 50,000 steps per herding condition (Table 3's eight conditions and
-# the two extra ones of Fig. 14), and the goal-search comparison (scripts/run_goalsearch.sh).
-# Both runs are resumable: run the script again after an interruption and it goes on.
+# the two extra ones of Fig. 14), under the real server's scoring (massim2011) and under
+# the protocol documents' (protocol2008); the transfer study (configs/transfer-study.toml,
+# docs/transfer.md); and the goal-search comparison (scripts/run_goalsearch.sh).
+# Every run is resumable: run the script again after an interruption and it goes on.
 # On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
 # HERDTEAM_SWEEP holds executor options for every sweep, e.g. to run them on a Ray
 # cluster: HERDTEAM_SWEEP="--executor ray --address HEAD:6379" (README, "Sweeps on a cluster").
@@ -28,7 +30,12 @@ read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
     --steps "$STEPS" --seeds 3 --out runs/tuned "${SWEEP[@]}"
 # Table 3 under the protocol documents' scoring (a cow entering the corral scores, leaves)
 "$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 \
-    --steps "$STEPS" --seeds 2 --out runs/protocol2008 "${SWEEP[@]}"
+    --steps "$STEPS" --seeds "$SEEDS" --out runs/protocol2008 "${SWEEP[@]}"
+"$BIN/herdteam" experiment compare runs/protocol2008
+
+# The transfer study: where Eq. 5 sharing helps, hurts or does nothing (docs/transfer.md)
+"$BIN/herdteam" experiment transfer-study --resume --out runs/transfer-study "${SWEEP[@]}"
+"$BIN/python" scripts/make_transfer_md.py runs/transfer-study
 
 # The cooperative goal search (Tables 4-6, Figs 16-18)
 if [ -x scripts/run_goalsearch.sh ]; then

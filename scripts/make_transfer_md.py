@@ -1,0 +1,64 @@
+"""Fill the generated blocks of docs/transfer.md from a transfer-study folder; copy its figures.
+
+    python scripts/make_transfer_md.py runs/transfer-study
+
+Only the parts between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` are replaced:
+``transfer-tables`` (the study's tables), ``transfer-runs`` (games, seeds, core-seconds,
+the machine) and ``transfer-figures``; the rest of the page is written by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _docs import replace_block
+from _machine import machine
+
+from herdteam.experiments.transfer.report import study_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "transfer.md"
+FIGURES = ROOT / "docs" / "figures"
+
+
+def runs_block(folder: Path, results: dict[str, object]) -> str:
+    timing = json.loads((folder / "timing.json").read_text())
+    cells = results["cells"]
+    assert isinstance(cells, list)
+    complete = [c["key"] for c in cells if min(a["auc"]["n"] for a in c["arms"].values()) > 0]
+    commits = sorted({json.loads(p.read_text()).get("commit") or "?" for p in folder.rglob("seed*.json")})
+    return (
+        f"{timing['games']} games, {timing['steps']:,} steps, "
+        f"{timing['seconds'] / 60:.0f} minutes of game time (one process, nice 10, on a "
+        f"machine shared with other work); machine: {machine()}; commit(s) "
+        f"{', '.join(commits)}. Cells with results: {', '.join(complete)}."
+    )
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path, help="a transfer-study --out folder")
+    args = ap.parse_args()
+    results = json.loads((args.folder / "results.json").read_text())
+    text = DOC.read_text(encoding="utf-8")
+    text = replace_block(text, "transfer-tables", study_markdown(results), "docs/transfer.md")
+    text = replace_block(text, "transfer-runs", runs_block(args.folder, results), "docs/transfer.md")
+    figures = []
+    for png in sorted(args.folder.glob("transfer-*.png")):
+        FIGURES.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(png, FIGURES / png.name)
+        figures.append(f"![{png.stem}](figures/{png.name})")
+    body = "\n\n".join(figures) or "(no figures yet)"
+    text = replace_block(text, "transfer-figures", body, "docs/transfer.md")
+    DOC.write_text(text, encoding="utf-8")
+    print(f"updated {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
