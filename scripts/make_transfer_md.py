@@ -31,7 +31,9 @@ def runs_block(folder: Path, results: dict[str, object]) -> str:
     cells = results["cells"]
     assert isinstance(cells, list)
     complete = [c["key"] for c in cells if min(a["auc"]["n"] for a in c["arms"].values()) > 0]
-    commits = sorted({json.loads(p.read_text()).get("commit") or "?" for p in folder.rglob("seed*.json")})
+    commits = sorted(
+        {json.loads(p.read_text()).get("commit") or "?" for p in folder.rglob("seed*.json")}
+    )
     return (
         f"{timing['games']} games, {timing['steps']:,} steps, "
         f"{timing['seconds'] / 60:.0f} minutes of game time (one process, nice 10, on a "
@@ -47,7 +49,9 @@ def main() -> int:
     results = json.loads((args.folder / "results.json").read_text())
     text = DOC.read_text(encoding="utf-8")
     text = replace_block(text, "transfer-tables", study_markdown(results), "docs/transfer.md")
-    text = replace_block(text, "transfer-runs", runs_block(args.folder, results), "docs/transfer.md")
+    text = replace_block(
+        text, "transfer-runs", runs_block(args.folder, results), "docs/transfer.md"
+    )
     figures = []
     for png in sorted(args.folder.glob("transfer-*.png")):
         FIGURES.mkdir(parents=True, exist_ok=True)

@@ -109,15 +109,19 @@ def _forest(plt: Any, results: dict[str, Any], out: Path) -> Path:
                 label=NAMES[arm] if yi == y[0] else None,
             )
     ax.axvline(0.0, color="grey", lw=0.8)
-    ax.set_yticks(y, [f"{c['label']} ({c['steps']})" for c in cells])
+    ax.set_yticks(y, [_tick(c) for c in cells])
     ax.set_xlabel("AUC with sharing − without (percentage points, Welch 95 % CI)")
-    ax.set_title("Transfer study: what sharing changes, cell by cell (filled: Holm p < 0.05)")
+    ax.set_title("Sharing minus no sharing, per cell (filled: Holm p < 0.05)", fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     path = out / "transfer-forest.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _tick(cell: dict[str, Any]) -> str:
+    return cell["label"] if cell["factor"] == "steps" else f"{cell['label']} ({cell['steps']})"
 
 
 def _budget_curves(plt: Any, results: dict[str, Any], out: Path) -> Path:
