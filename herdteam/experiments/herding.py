@@ -115,10 +115,16 @@ class Job:
 
 
 def scenario_config(
-    scenario: int, seed: int, steps: int, scoring: str | None = None, agents: int | None = None
+    scenario: int,
+    seed: int,
+    steps: int,
+    scoring: str | None = None,
+    agents: int | None = None,
+    rules: str | None = None,
 ) -> Any:
     """The scenario's world with its map drawn from ``seed`` (one map per seed);
-    ``agents``: the team's herders (None: the scenario's six)."""
+    ``agents``: the team's herders (None: the scenario's six); ``rules``: the rules
+    profile (None: the file's)."""
     from fake_massim.configs import bundled_path
     from fake_massim.tomlconfig import parse_config
 
@@ -132,6 +138,8 @@ def scenario_config(
         data["scoring"] = scoring
     if agents is not None:
         data["teams"][0]["agents"] = agents
+    if rules is not None:
+        data["rules"] = rules
     return parse_config(data, path.parent)
 
 

@@ -70,6 +70,13 @@ class Scoring(enum.Enum):
     PROTOCOL2008 = "protocol2008"
 
 
+class Rules(enum.Enum):
+    """The simulator's rules profile (fake_massim.rules.RulesProfile; docs/fidelity.md)."""
+
+    MASSIM2011 = "massim2011"
+    PROTOCOL2008 = "protocol2008"
+
+
 @dataclass(frozen=True, slots=True)
 class Setting:
     """One point of the design: everything a game depends on besides arm and seed."""
@@ -82,6 +89,7 @@ class Setting:
     epsilon: str = "default"
     scoring: Scoring = Scoring.MASSIM2011
     steps: int = field(default=5000, metadata=in_range(10))
+    rules: Rules | None = None  # None: the scenario file's (massim2011, the real server's)
 
     @property
     def line(self) -> Setting:
@@ -92,9 +100,10 @@ class Setting:
     def key(self) -> str:
         """A folder name for the games of this setting's line (the budget left out)."""
         h = "heur" if self.heuristics else "noheur"
+        rules = "" if self.rules is None else f"-rules_{self.rules.value}"
         return (
             f"s{self.scenario}-ss{self.state_space}-n{self.agents}-{h}-{self.variant.value}"
-            f"-eps_{self.epsilon}-{self.scoring.value}"
+            f"-eps_{self.epsilon}-{self.scoring.value}{rules}"
         )
 
 
@@ -107,6 +116,7 @@ FACTORS = {
     "state_space": "state space",
     "agents": "team size (herders)",
     "scoring": "scoring",
+    "rules": "simulator rules",
     "scenario": "scenario",
 }
 

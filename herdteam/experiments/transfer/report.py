@@ -65,7 +65,7 @@ def metric_table(results: dict[str, Any], metric: str) -> str:
 
 def study_markdown(results: dict[str, Any]) -> str:
     d = results["design"]
-    base = ", ".join(f"{k} {v}" for k, v in d["base"].items())
+    base = ", ".join(f"{k} {v}" for k, v in d["base"].items() if v is not None)
     text = [
         f"Base point: {base}. {d['seeds']} seeds per arm and cell, the same seeds in "
         f"every arm; gated arm: gate {d['gate']} visits.",

@@ -90,13 +90,16 @@ class StudyGame:
             "variant": s.variant.value,
             "arm": self.arm.value,
             "policy": self.policy_table(),
+            # only when set: the games of studies from before the factor stay valid
+            **({} if s.rules is None else {"rules": s.rules.value}),
         }
 
 
 def play_game(game: StudyGame, progress: Sink | None = None) -> dict[str, Any]:
     """Play one study game (module level: the executor pickles it)."""
     s = game.setting
-    config = scenario_config(s.scenario, game.seed, s.steps, s.scoring.value, s.agents)
+    rules = None if s.rules is None else s.rules.value
+    config = scenario_config(s.scenario, game.seed, s.steps, s.scoring.value, s.agents, rules)
     summary = play_learning_game(config, game.policy_table(), game.seed, progress)
     return {"settings": game.settings(), **summary}
 
