@@ -113,8 +113,11 @@ def _forest(plt: Any, results: dict[str, Any], out: Path) -> Path:
     ax.set_xlabel("AUC with sharing − without (percentage points, Welch 95 % CI)")
     ax.set_title("Sharing minus no sharing, per cell (filled: Holm p < 0.05)", fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
+    return _save(plt, fig, out / "transfer-forest.png")
+
+
+def _save(plt: Any, fig: Any, path: Path) -> Path:
     fig.tight_layout()
-    path = out / "transfer-forest.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -141,8 +144,4 @@ def _budget_curves(plt: Any, results: dict[str, Any], out: Path) -> Path:
     ax.set_ylabel("cows in the corral (%)")
     ax.set_title("Base point: success by step (mean, 95 % CI)")
     ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    path = out / "transfer-curves.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, out / "transfer-curves.png")
