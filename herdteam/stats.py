@@ -198,6 +198,21 @@ def welch_diff_ci(a: Sequence[float], b: Sequence[float], level: float = 0.95) -
     return MeanCI(diff, diff - half, diff + half, len(a) + len(b))
 
 
+def paired_t(a: Sequence[float], b: Sequence[float]) -> float:
+    """The two-sided p of the paired t-test of ``a`` against ``b`` (same seeds, so the
+    map's difficulty cancels); 1.0 or 0.0 where every difference is the same."""
+    if len(a) != len(b) or len(a) < 2:
+        raise ValueError("a paired t-test needs two or more pairs")
+    d = [x - y for x, y in zip(a, b, strict=True)]
+    n = len(d)
+    mean = sum(d) / n
+    var = sum((x - mean) ** 2 for x in d) / (n - 1)
+    if var == 0:
+        return 1.0 if mean == 0 else 0.0
+    t = mean / math.sqrt(var / n)
+    return min(1.0, 2.0 * t_sf(abs(t), n - 1))
+
+
 def holm(p_values: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p-values (family-wise error), in the input's order."""
     m = len(p_values)
@@ -219,6 +234,7 @@ __all__ = [
     "hedges_g",
     "holm",
     "mean_ci",
+    "paired_t",
     "t_quantile",
     "t_sf",
     "welch_diff_ci",

@@ -13,7 +13,7 @@ from herdteam.cli import main
 from herdteam.errors import ConfigError
 from herdteam.experiments.transfer.design import Arm, Scoring, load_design, parse_design
 from herdteam.experiments.transfer.study import StudyGame, games, play_game
-from herdteam.stats import hedges_g, holm, welch_diff_ci, welch_t
+from herdteam.stats import hedges_g, holm, paired_t, welch_diff_ci, welch_t
 
 TINY = """
 seeds = 2
@@ -118,6 +118,10 @@ def test_study_cli_jobs_independence_resume_and_report(tmp_path: Path) -> None:
     stamp = {p: p.stat().st_mtime_ns for p in one.rglob("seed*.json")}
     assert main([*base, "--resume", "--out", str(one)]) == 0
     assert {p: p.stat().st_mtime_ns for p in one.rglob("seed*.json")} == stamp
+    # --report-only plays nothing and needs a study folder
+    assert main([*base, "--report-only", "--out", str(one)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in one.rglob("seed*.json")} == stamp
+    assert main([*base, "--report-only", "--out", str(tmp_path / "none")]) == 1
     # another design may not reuse the folder
     design.write_text(TINY.replace("gate = 3", "gate = 4"))
     assert main([*base, "--resume", "--out", str(one)]) == 1
@@ -147,3 +151,4 @@ def test_statistics_against_scipy() -> None:
     assert hedges_g(a, b) == pytest.approx(d * (1 - 3 / (4 * 20 - 9)))
     assert holm([0.01, 0.04, 0.03, 0.5]) == pytest.approx([0.04, 0.09, 0.09, 0.5])
     assert holm([]) == []
+    assert paired_t(a, b) == pytest.approx(stats.ttest_rel(a, b).pvalue, rel=1e-9)

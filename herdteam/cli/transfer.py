@@ -44,6 +44,11 @@ def add_transfer_study_parser(experiment_subparsers: Any) -> argparse.ArgumentPa
         help="continue the study in --out (its finished games are kept)",
     )
     p.add_argument("--no-plots", action="store_true", help="no figures (no matplotlib needed)")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="play nothing: results, tables and figures from the games in --out so far",
+    )
     p.set_defaults(func=_cmd_transfer_study)
     return p
 
@@ -69,20 +74,25 @@ def _cmd_transfer_study(args: argparse.Namespace) -> int:
     design = load_design(args.design).with_overrides(args.seeds, args.steps)
     spec = executor_spec(args)  # before any file is written: a bad option fails fast
     out: Path = args.out
-    _claim(out, design.to_json(), args.resume)
-    todo = games(design)
+    if args.report_only:
+        if not (out / MARKER).exists():
+            raise ConfigError(f"{out}: no transfer study here to report on")
+    else:
+        _claim(out, design.to_json(), args.resume)
+    todo = [] if args.report_only else games(design)
 
     def refresh(_game: StudyGame | None = None) -> None:
         write_results(out, aggregate(design, out))
 
-    with open_executor(spec, len(todo)) as executor:
-        run_study(design, out, executor, on_done=refresh)
+    if todo:
+        with open_executor(spec, len(todo)) as executor:
+            run_study(design, out, executor, on_done=refresh)
     results = aggregate(design, out)
     write_results(out, results)
     atomic_write(out / "transfer.md", study_markdown(results).encode())
     atomic_write(out / "timing.json", json.dumps(timing(design, out), indent=1).encode())
     written = [] if args.no_plots else plot_study(results, out)
-    print(f"{len(todo)} games in {out}; results in {out / 'results.json'}, {out / 'transfer.md'}")
+    print(f"{len(todo)} games in the design; results in {out / 'results.json'} and transfer.md")
     for path in written:
         print(path)
     return 0

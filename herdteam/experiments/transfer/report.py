@@ -38,7 +38,8 @@ def _test(t: dict[str, Any] | None) -> str:
     mark = " **" if t.get("p_holm", 1.0) < 0.05 else ""
     return (
         f"{t['diff']:+.2f} [{t['low']:+.2f}, {t['high']:+.2f}]; p {_p(t['p'])}, "
-        f"Holm {_p(t.get('p_holm'))}, g {t['hedges_g']:+.2f}{mark}"
+        f"Holm {_p(t.get('p_holm'))}, g {t['hedges_g']:+.2f}; paired p "
+        f"{_p(t.get('p_paired'))}{mark}"
     )
 
 
@@ -49,7 +50,8 @@ def metric_table(results: dict[str, Any], metric: str) -> str:
     head += [f"{NAMES[a]} − no sharing" for a in sharing]
     lines = [
         f"{METRIC_TITLES[metric]}: mean [95 % CI]; difference [Welch 95 % CI]; Welch's p, "
-        "Holm-adjusted p across the cells, Hedges' g (** Holm p < 0.05).",
+        "Holm-adjusted p across the cells, Hedges' g; the paired t-test's p over the same "
+        "seeds (a check, uncorrected) (** Holm p < 0.05).",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),

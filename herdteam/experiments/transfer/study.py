@@ -34,7 +34,7 @@ from herdteam.experiments.jobs import Sink
 from herdteam.experiments.metrics import curve_metrics
 from herdteam.experiments.transfer.design import KIND, Arm, Cell, Design, Setting
 from herdteam.files import atomic_write
-from herdteam.stats import hedges_g, holm, mean_ci, welch_diff_ci, welch_t
+from herdteam.stats import hedges_g, holm, mean_ci, paired_t, welch_diff_ci, welch_t
 
 RESULTS = "results.json"
 METRICS = ("auc", "final")  # AUC first: the study's primary metric (Eq. 6's S)
@@ -164,12 +164,17 @@ def _interval(values: list[float]) -> dict[str, Any]:
     return {"mean": ci.mean, "low": ci.low, "high": ci.high, "n": ci.n}
 
 
-def _compare(shared: list[float], alone: list[float]) -> dict[str, Any] | None:
+def _compare(
+    shared: list[float], alone: list[float], paired: tuple[list[float], list[float]]
+) -> dict[str, Any] | None:
+    """Sharing arm against no sharing: Welch (the study's test) and, over the seeds both
+    arms finished, the paired t-test (same maps: a check, not corrected)."""
     if len(shared) < 2 or len(alone) < 2:
         return None
     diff = welch_diff_ci(shared, alone)
     test = welch_t(shared, alone)
     return {
+        "p_paired": paired_t(*paired) if len(paired[0]) >= 2 else None,
         "diff": diff.mean,
         "low": diff.low,
         "high": diff.high,
@@ -178,6 +183,16 @@ def _compare(shared: list[float], alone: list[float]) -> dict[str, Any] | None:
         "p": test.p,
         "hedges_g": hedges_g(shared, alone),
     }
+
+
+def _pairs(
+    a: dict[str, list[float]], b: dict[str, list[float]], metric: str
+) -> tuple[list[float], list[float]]:
+    """The metric's values of the seeds both arms have, in seed order."""
+    va = dict(zip(a["seed"], a[metric], strict=True))
+    vb = dict(zip(b["seed"], b[metric], strict=True))
+    both = sorted(set(va) & set(vb))
+    return [va[s] for s in both], [vb[s] for s in both]
 
 
 def aggregate(design: Design, out: Path) -> dict[str, Any]:
@@ -203,8 +218,9 @@ def aggregate(design: Design, out: Path) -> dict[str, Any]:
         alone = per_arm[Arm.OFF]
         for arm in design.arms:
             if arm is not Arm.OFF:
+                shared = per_arm[arm]
                 entry["vs_off"][arm.value] = {
-                    m: _compare(per_arm[arm][m], alone[m]) for m in METRICS
+                    m: _compare(shared[m], alone[m], _pairs(shared, alone, m)) for m in METRICS
                 }
         cells.append(entry)
     _holm(cells, design)
