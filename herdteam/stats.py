@@ -1,10 +1,10 @@
 """Small, dependency-free statistics: the chi-square and Student t tail probabilities.
 
-Enough for the fidelity check (Pearson's chi-square), the league's confidence intervals and
-Welch's t-test, without making SciPy a runtime dependency. The special functions are the
-textbook series / continued-fraction evaluations of the regularized incomplete gamma and
-beta functions (absolute error below 1e-12 over the ranges used here; the tests compare
-them with tabulated values).
+Enough for the fidelity check (Pearson's chi-square), the league's confidence intervals,
+Welch's t-test and Holm's correction for many tests, without making SciPy a runtime
+dependency. The special functions are the textbook series / continued-fraction evaluations
+of the regularized incomplete gamma and beta functions (absolute error below 1e-12 over the
+ranges used here; the tests compare them with tabulated values).
 """
 
 from __future__ import annotations
@@ -213,14 +213,14 @@ def paired_t(a: Sequence[float], b: Sequence[float]) -> float:
     return min(1.0, 2.0 * t_sf(abs(t), n - 1))
 
 
-def holm(p_values: Sequence[float]) -> list[float]:
-    """Holm's step-down adjusted p-values (family-wise error), in the input's order."""
-    m = len(p_values)
-    order = sorted(range(m), key=lambda i: p_values[i])
-    adjusted = [1.0] * m
+def holm_adjust(pvalues: Sequence[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values (same order): reject where adjusted p < alpha."""
+    m = len(pvalues)
+    order = sorted(range(m), key=lambda i: pvalues[i])
+    adjusted = [0.0] * m
     running = 0.0
     for rank, i in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p_values[i]))
+        running = max(running, min(1.0, (m - rank) * pvalues[i]))
         adjusted[i] = running
     return adjusted
 
@@ -232,7 +232,7 @@ __all__ = [
     "chi2_sf",
     "gamma_q",
     "hedges_g",
-    "holm",
+    "holm_adjust",
     "mean_ci",
     "paired_t",
     "t_quantile",

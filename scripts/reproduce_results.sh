@@ -6,7 +6,8 @@
 # Defaults: 10 seeds of 50,000 steps per herding condition (Table 3's eight conditions and
 # the two extra ones of Fig. 14), under the real server's scoring (massim2011) and under
 # the protocol documents' (protocol2008); the transfer study (configs/transfer-study.toml,
-# docs/transfer.md); and the goal-search comparison (scripts/run_goalsearch.sh).
+# docs/transfer.md); and the goal-search study (scripts/run_goalsearch.sh: 40 trials per
+# method and sweep point, docs/goalsearch.md).
 # Every run is resumable: run the script again after an interruption and it goes on.
 # On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
 # HERDTEAM_SWEEP holds executor options for every sweep, e.g. to run them on a Ray
@@ -37,9 +38,10 @@ read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 "$BIN/herdteam" experiment transfer-study --resume --out runs/transfer-study "${SWEEP[@]}"
 "$BIN/python" scripts/make_transfer_md.py runs/transfer-study
 
-# The cooperative goal search (Tables 4-6, Figs 16-18)
+# The cooperative goal search (Tables 4-6, Figs 16-18, the no-sharing twins, the ablations
+# and the D_th x K sweep of [2]); it also fills the generated blocks of docs/goalsearch.md
 if [ -x scripts/run_goalsearch.sh ]; then
-    scripts/run_goalsearch.sh
+    scripts/run_goalsearch.sh runs/goalsearch 40 1
 fi
 
 "$BIN/python" scripts/make_results_md.py --herding "$OUT" --goalsearch runs/goalsearch \

@@ -13,7 +13,7 @@ from herdteam.cli import main
 from herdteam.errors import ConfigError
 from herdteam.experiments.transfer.design import Arm, Scoring, load_design, parse_design
 from herdteam.experiments.transfer.study import StudyGame, games, play_game
-from herdteam.stats import hedges_g, holm, paired_t, welch_diff_ci, welch_t
+from herdteam.stats import hedges_g, holm_adjust, paired_t, welch_diff_ci, welch_t
 
 TINY = """
 seeds = 2
@@ -149,6 +149,6 @@ def test_statistics_against_scipy() -> None:
     assert (ci.low, ci.high) == (pytest.approx(low, rel=1e-6), pytest.approx(high, rel=1e-6))
     d = welch_t(a, b).effect
     assert hedges_g(a, b) == pytest.approx(d * (1 - 3 / (4 * 20 - 9)))
-    assert holm([0.01, 0.04, 0.03, 0.5]) == pytest.approx([0.04, 0.09, 0.09, 0.5])
-    assert holm([]) == []
+    assert holm_adjust([0.01, 0.04, 0.03, 0.5]) == pytest.approx([0.04, 0.09, 0.09, 0.5])
+    assert holm_adjust([]) == []
     assert paired_t(a, b) == pytest.approx(stats.ttest_rel(a, b).pvalue, rel=1e-9)

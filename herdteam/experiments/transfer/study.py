@@ -34,7 +34,7 @@ from herdteam.experiments.jobs import Sink
 from herdteam.experiments.metrics import curve_metrics
 from herdteam.experiments.transfer.design import KIND, Arm, Cell, Design, Setting
 from herdteam.files import atomic_write
-from herdteam.stats import hedges_g, holm, mean_ci, paired_t, welch_diff_ci, welch_t
+from herdteam.stats import hedges_g, holm_adjust, mean_ci, paired_t, welch_diff_ci, welch_t
 
 RESULTS = "results.json"
 METRICS = ("auc", "final")  # AUC first: the study's primary metric (Eq. 6's S)
@@ -235,7 +235,7 @@ def _holm(cells: list[dict[str, Any]], design: Design) -> None:
         for m in METRICS:
             tests = [c["vs_off"][arm.value][m] for c in cells]
             done = [t for t in tests if t is not None]
-            for t, adjusted in zip(done, holm([t["p"] for t in done]), strict=True):
+            for t, adjusted in zip(done, holm_adjust([t["p"] for t in done]), strict=True):
                 t["p_holm"] = adjusted
 
 
