@@ -25,6 +25,8 @@ Every bad name, import path, class or entry point is a one-line :class:`ConfigEr
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import importlib
 import os
 import re
@@ -66,21 +68,24 @@ def _baseline(options: dict[str, Any]) -> TeamPolicy:
 
 def _learning(options: dict[str, Any]) -> TeamPolicy:
     """The learning team as a contest team (the mode ``contest`` unless the options say
-    ``mode = "paper"``)."""
-    from herdteam.learning.config import LearningConfig, PlayMode
+    ``mode = "paper"``), from the shipped tables at the contest exploration rate unless the
+    options say otherwise (learning/shipped.py)."""
+    from herdteam.learning.shipped import contest_config
     from herdteam.learning.team import LearningTeamPolicy
 
-    return LearningTeamPolicy(
-        LearningConfig.from_mapping({"mode": PlayMode.CONTEST.value, **options})
-    )
+    return LearningTeamPolicy(contest_config(options))
 
 
 def _learning_paper(options: dict[str, Any]) -> TeamPolicy:
-    """The paper's system as printed (Section 3; the experiments' team)."""
+    """The paper's system as printed (Section 3; the experiments' team), from empty tables
+    unless the options name a file (the shipped tables are the contest mode's)."""
     from herdteam.learning.config import PlayMode
+    from herdteam.learning.shipped import FRESH
 
     if options.get("mode", PlayMode.PAPER.value) != PlayMode.PAPER.value:
         raise ConfigError("policy: 'learning-paper' plays the paper's mode; use 'learning'")
+    if options.get("qtables") is None:
+        options = {FRESH: True, **options}
     return _learning({**options, "mode": PlayMode.PAPER.value})
 
 
@@ -260,8 +265,21 @@ class PolicySpec:
         return make_policy(self.policy, self.options)
 
     def identity(self) -> dict[str, Any]:
-        """What decides how this policy plays (a cached game is reused only if it matches)."""
-        return {"policy": self.policy, "options": _plain(self.options)}
+        """What decides how this policy plays (a cached game is reused only if it matches):
+        its name, its options and the content of the Q-tables file it starts from."""
+        out = {"policy": self.policy, "options": _plain(self.options)}
+        config = getattr(self.build(), "config", None)  # the learning policy's
+        path = getattr(config, "qtables", None)
+        if isinstance(path, Path) and path.is_file():
+            stat = path.stat()
+            out["tables_digest"] = _digest(str(path), stat.st_mtime_ns, stat.st_size)
+        return out
+
+
+@functools.cache
+def _digest(path: str, mtime_ns: int, size: int) -> str:
+    """A file's content digest (cached while the file is unchanged)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def _plain(value: Any) -> Any:
