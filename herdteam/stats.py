@@ -181,6 +181,38 @@ def welch_t(a: Sequence[float], b: Sequence[float]) -> WelchResult:
     return WelchResult(t, df, min(1.0, 2.0 * t_sf(abs(t), df)), effect)
 
 
+def hedges_g(a: Sequence[float], b: Sequence[float]) -> float:
+    """Hedges' g of ``a`` against ``b``: Cohen's d (pooled SD) with the small-sample
+    correction J = 1 - 3 / (4 (na + nb) - 9) (it shrinks d by 8 % at ten per group)."""
+    d = welch_t(a, b).effect
+    return d * (1.0 - 3.0 / (4.0 * (len(a) + len(b)) - 9.0))
+
+
+def welch_diff_ci(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> MeanCI:
+    """The difference of means ``a - b`` with its Welch (unequal variances) interval."""
+    res = welch_t(a, b)
+    diff = sum(a) / len(a) - sum(b) / len(b)
+    if res.t == 0.0 or math.isinf(res.t):
+        return MeanCI(diff, diff, diff, len(a) + len(b))
+    half = t_quantile(0.5 + level / 2.0, res.df) * abs(diff / res.t)
+    return MeanCI(diff, diff - half, diff + half, len(a) + len(b))
+
+
+def paired_t(a: Sequence[float], b: Sequence[float]) -> float:
+    """The two-sided p of the paired t-test of ``a`` against ``b`` (same seeds, so the
+    map's difficulty cancels); 1.0 or 0.0 where every difference is the same."""
+    if len(a) != len(b) or len(a) < 2:
+        raise ValueError("a paired t-test needs two or more pairs")
+    d = [x - y for x, y in zip(a, b, strict=True)]
+    n = len(d)
+    mean = sum(d) / n
+    var = sum((x - mean) ** 2 for x in d) / (n - 1)
+    if var == 0:
+        return 1.0 if mean == 0 else 0.0
+    t = mean / math.sqrt(var / n)
+    return min(1.0, 2.0 * t_sf(abs(t), n - 1))
+
+
 def holm_adjust(pvalues: Sequence[float]) -> list[float]:
     """Holm-Bonferroni adjusted p-values (same order): reject where adjusted p < alpha."""
     m = len(pvalues)
@@ -199,9 +231,12 @@ __all__ = [
     "beta_inc",
     "chi2_sf",
     "gamma_q",
+    "hedges_g",
     "holm_adjust",
     "mean_ci",
+    "paired_t",
     "t_quantile",
     "t_sf",
+    "welch_diff_ci",
     "welch_t",
 ]
