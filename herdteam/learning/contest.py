@@ -34,11 +34,11 @@ from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.contestmap import Intent, PushScene
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.player import PlayerAgent
-from herdteam.protocol.messages import MOVES, Perception
+from herdteam.protocol.messages import Perception
 from herdteam.tactics.corral import EnemyCorral, Entrance, find_entrances
 from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
 from herdteam.tactics.herd import Herd
-from herdteam.tactics.navigation import UNREACHED, distance_field, step_down
+from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
 from herdteam.tactics.push import MAX_GAIN, CorralPotential
 from herdteam.teamview import TeamView
@@ -250,7 +250,7 @@ class ContestLayer:
         return got
 
     def _find_goal(self, field: npt.NDArray[np.int32], cell: tuple[int, int]) -> Point:
-        x, y = _descend(field, cell, self.cfg.lookahead)
+        x, y = descend(field, cell, self.cfg.lookahead)
         c = self.settings.corral
         if int(field[x, y]) == 0:
             cx, cy = c.center
@@ -354,25 +354,6 @@ class _WalkState:
 
 def _cell(p: Point, width: int, height: int) -> tuple[int, int]:
     return (min(max(round(p[0]), 0), width - 1), min(max(round(p[1]), 0), height - 1))
-
-
-def _descend(field: npt.NDArray[np.int32], start: tuple[int, int], steps: int) -> tuple[int, int]:
-    w, h = field.shape
-    x, y = start
-    for _ in range(steps):
-        here = int(field[x, y])
-        if here == 0:
-            break
-        best, bx, by = here, x, y
-        for m in MOVES:
-            nx, ny = min(max(x + m.dx, 0), w - 1), min(max(y + m.dy, 0), h - 1)
-            v = int(field[nx, ny])
-            if v < best:
-                best, bx, by = v, nx, ny
-        if best >= here:
-            break
-        x, y = bx, by
-    return x, y
 
 
 def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:

@@ -344,6 +344,20 @@ def corral_inside(corral: Corral, width: int, height: int) -> BoolGrid:
     return mask
 
 
+def fill_unreached(field: IntGrid, corral: Corral) -> IntGrid:
+    """``field`` with every cell no path reaches set to 10,000 plus its Chebyshev distance
+    to ``corral``: walled-in cells still slope towards the corral, far above any real way."""
+    if not (field == UNREACHED).any():
+        return field
+    w, h = field.shape
+    xs = np.arange(w)[:, None]
+    ys = np.arange(h)[None, :]
+    dx = np.maximum(np.maximum(corral.x0 - xs, xs - corral.x1), 0)
+    dy = np.maximum(np.maximum(corral.y0 - ys, ys - corral.y1), 0)
+    cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
+    return np.where(field == UNREACHED, cheb, field).astype(np.int32)
+
+
 class CorralField:
     """A multi-source BFS distance field from a corral's cells over the cells not known to
     be obstacles (unknown counts as free), recomputed at most every ``FIELD_REFRESH`` steps
@@ -370,15 +384,7 @@ class CorralField:
         due = refresh and step - self._step >= FIELD_REFRESH
         if self._field is None or (n_obst != self._obstacles and due):
             field = multi_source_field(~obstacles, self._sources)
-            if (field == UNREACHED).any():
-                c = self.corral
-                xs = np.arange(self.width)[:, None]
-                ys = np.arange(self.height)[None, :]
-                dx = np.maximum(np.maximum(c.x0 - xs, xs - c.x1), 0)
-                dy = np.maximum(np.maximum(c.y0 - ys, ys - c.y1), 0)
-                cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
-                field = np.where(field == UNREACHED, cheb, field).astype(np.int32)
-            self._field = field
+            self._field = fill_unreached(field, self.corral)
             self._obstacles = n_obst
             self._step = step
         return self._field

@@ -37,8 +37,8 @@ from herdteam.cowmodel import (
     direction_indices,
 )
 from herdteam.protocol.messages import ALL_DIRECTIONS
-from herdteam.tactics.corral import Corral
-from herdteam.tactics.navigation import UNREACHED, BoolGrid, multi_source_field
+from herdteam.tactics.corral import Corral, fill_unreached
+from herdteam.tactics.navigation import BoolGrid, multi_source_field
 
 FloatArray = npt.NDArray[np.float64]
 FloatGrid = npt.NDArray[np.float64]
@@ -102,15 +102,7 @@ class CorralPotential:
             return self.values
         self._obstacles, self._step = n, step
         free = ~obstacles
-        field = multi_source_field(free, self.inside)
-        if (field == UNREACHED).any():
-            c = self.corral
-            xs = np.arange(self.width)[:, None]
-            ys = np.arange(self.height)[None, :]
-            dx = np.maximum(np.maximum(c.x0 - xs, xs - c.x1), 0)
-            dy = np.maximum(np.maximum(c.y0 - ys, ys - c.y1), 0)
-            cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
-            field = np.where(field == UNREACHED, cheb, field).astype(np.int32)
+        field = fill_unreached(multi_source_field(free, self.inside), self.corral)
         self.distance = field
         depth = multi_source_field(free, free & ~self.inside)
         depth = np.where(self.inside, np.minimum(depth, 10_000), 0).astype(np.int32)
