@@ -159,3 +159,40 @@ def interrupt_and_resume(tmp_path: Path, *executor: str) -> None:
 @pytest.mark.slow
 def test_ctrl_c_on_local_processes_keeps_finished_jobs(tmp_path: Path) -> None:
     interrupt_and_resume(tmp_path, "--jobs", "2")
+
+
+POOL_SCRIPT = """
+import sys, time
+from herdteam.experiments.jobs import WorkerPool
+with WorkerPool(2) as pool:
+    futures = [pool.executor.submit(time.sleep, 120) for _ in range(2)]
+    time.sleep(1.0)
+    print(" ".join(str(p) for p in pool.executor._processes), flush=True)
+    time.sleep(120)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+        state = Path(f"/proc/{pid}/stat").read_text().split()[2]
+    except (ProcessLookupError, FileNotFoundError):
+        return False
+    return state != "Z"  # a zombie has exited
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to see the workers")
+def test_workers_exit_when_their_parent_is_killed_outright() -> None:
+    parent = subprocess.Popen([sys.executable, "-c", POOL_SCRIPT], stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert parent.stdout is not None
+        workers = [int(p) for p in parent.stdout.readline().split()]
+        assert len(workers) == 2 and all(_alive(p) for p in workers)
+    finally:
+        parent.kill()  # SIGKILL: the pool gets no chance to stop its workers
+        parent.wait()
+    deadline = time.monotonic() + 20
+    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(p) for p in workers), "orphaned workers still running"

@@ -12,7 +12,9 @@ runners do not call :func:`run_jobs` themselves: they get an executor
 
 from __future__ import annotations
 
+import os
 import queue as queue_mod
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -80,6 +82,19 @@ class JobProgress:
             self.line.close()
 
 
+def watch_parent(parent: int, every: float = 1.0) -> None:
+    """In a worker: exit as soon as the process that started it is gone. A parent killed
+    outright (SIGTERM, SIGKILL) cannot stop its pool, and orphaned workers would go on
+    burning the cores on jobs nobody collects."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
 class WorkerPool:
     """Worker processes and their progress queue, kept across several :func:`run_jobs`
     calls (a goal search's methods, a trainer's rounds: starting processes costs about a
@@ -98,7 +113,10 @@ class WorkerPool:
             ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
             self._manager = ctx.Manager()
             self.sink = self._manager.Queue()
-            self.executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+            self.executor = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=ctx,
+                initializer=watch_parent, initargs=(os.getpid(),),
+            )
         return self
 
     def __exit__(self, *exc: object) -> None:
