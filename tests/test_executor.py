@@ -167,7 +167,8 @@ from herdteam.experiments.jobs import WorkerPool
 with WorkerPool(2) as pool:
     futures = [pool.executor.submit(time.sleep, 120) for _ in range(2)]
     time.sleep(1.0)
-    print(" ".join(str(p) for p in pool.executor._processes), flush=True)
+    pids = [*pool.executor._processes, pool._manager._process.pid]
+    print(" ".join(str(p) for p in pids), flush=True)
     time.sleep(120)
 """
 
@@ -188,7 +189,8 @@ def test_workers_exit_when_their_parent_is_killed_outright() -> None:
     try:
         assert parent.stdout is not None
         workers = [int(p) for p in parent.stdout.readline().split()]
-        assert len(workers) == 2 and all(_alive(p) for p in workers)
+        # two workers and the manager of their progress queue
+        assert len(workers) == 3 and all(_alive(p) for p in workers)
     finally:
         parent.kill()  # SIGKILL: the pool gets no chance to stop its workers
         parent.wait()

@@ -109,9 +109,11 @@ class WorkerPool:
     def __enter__(self) -> WorkerPool:
         if self.workers > 1:
             import multiprocessing
+            from multiprocessing.managers import SyncManager
 
             ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-            self._manager = ctx.Manager()
+            self._manager = SyncManager(ctx=ctx)
+            self._manager.start(initializer=watch_parent, initargs=(os.getpid(),))
             self.sink = self._manager.Queue()
             self.executor = ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=ctx,
