@@ -58,8 +58,13 @@ class Case:
 
 def _ref2_grid() -> list[Case]:
     return [
-        Case(f"ref2-dth{dth}-k{k}", Method.REF2, 6 if k < 50 else 3, trial=k, ref2={
-            "dist_threshold": dth, "replay_steps": k})
+        Case(
+            f"ref2-dth{dth}-k{k}",
+            Method.REF2,
+            6 if k < 50 else 3,
+            trial=k,
+            ref2={"dist_threshold": dth, "replay_steps": k},
+        )
         for dth in (0.1, 0.3, 1.5)
         for k in (0, 10, 50)
     ]
@@ -69,10 +74,19 @@ CASES: list[Case] = [
     *(Case(m.value, m, 10, trial=1) for m in Method),
     *_ref2_grid(),
     Case("ref2-random-start", Method.REF2, 5, ref2={"replay_start": ReplayStart.RANDOM}),
-    Case("ref2-share-min3-w0.5", Method.REF2, 5, ref2={
-        "share_min_count": 3, "share_weight": 0.5, "outcome_sample_prob": 0.6}),
-    Case("ref2-depth1-restart", Method.REF2, 5, ref2={"rollout_depth": 1},
-         env={"episode_mode": EpisodeMode.RESTART}),
+    Case(
+        "ref2-share-min3-w0.5",
+        Method.REF2,
+        5,
+        ref2={"share_min_count": 3, "share_weight": 0.5, "outcome_sample_prob": 0.6},
+    ),
+    Case(
+        "ref2-depth1-restart",
+        Method.REF2,
+        5,
+        ref2={"rollout_depth": 1},
+        env={"episode_mode": EpisodeMode.RESTART},
+    ),
     Case("ref2-no-noise", Method.REF2, 5, env={"noise_sigma": 0.0, "slip_prob": 0.0}),
     Case("proposed-restart", Method.PROPOSED, 10, env={"episode_mode": EpisodeMode.RESTART}),
 ]
