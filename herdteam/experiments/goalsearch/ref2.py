@@ -29,7 +29,7 @@ import math
 
 from herdteam.experiments.goalsearch.config import QLearningConfig, Ref2Config, ReplayStart
 from herdteam.experiments.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
-from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, new_table
+from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, greedy, new_table
 from herdteam.experiments.goalsearch.ref2_model import (
     Cluster,
     ModelScale,
@@ -152,19 +152,64 @@ class Ref2Team:
                 cx, cy = self.cell_centre(s)
                 self._virtual_step(agent, cx, cy, a)
             return
-        depth = self.cfg.rollout_depth
-        eps = self.cfg.replay_epsilon
+        self._rollouts(agent, x, y, budget)
+
+    def _rollouts(self, agent: int, x: float, y: float, budget: int) -> None:
+        """``CURRENT`` replay: rollouts of depth H from (x, y) until ``budget`` updates.
+
+        This loop is where [2] spends its time (K updates per real step), so it is
+        :meth:`act`'s action choice, :meth:`_virtual_step` and :meth:`_q_update` written
+        out in one function on local names: the same operations in the same order (the
+        same random draws, the same floats; tests/test_goalsearch_golden.py checks it),
+        each cell computed once instead of three times, no call per step.
+        """
+        cfg = self.cfg
+        depth, eps, share = cfg.rollout_depth, cfg.replay_epsilon, cfg.share
+        thr, alpha, gamma = cfg.terminal_threshold, self.alpha, self.gamma
+        q, model = self.q[agent], self.models[agent]
+        n, inv, size = self.n_side, self._inv_cell, self.size
+        last = n - 1
+        rs = self.rs
+        uniform = rs.uniform
         while budget > 0:
             vx, vy = x, y
+            ix, iy = int(vx * inv), int(vy * inv)
+            s = (ix if ix < last else last) * n + (iy if iy < last else last)
             for _ in range(min(depth, budget)):
                 budget -= 1
-                a = epsilon_greedy(self.q[agent][self.cell(vx, vy)], eps, self.rs)
-                out = self._virtual_step(agent, vx, vy, a)
-                if out is None:
+                row = q[s]
+                if eps > 0.0 and uniform() < eps:  # epsilon_greedy, written out
+                    a = rs.below(N_ACTIONS)
+                else:
+                    best = max(row)
+                    a = row.index(best) if row.count(best) == 1 else greedy(row, rs)
+                key = s * N_ACTIONS + a
+                clusters = model.get(key)
+                if not clusters and share:
+                    self.request(agent, key)
+                    clusters = model.get(key)
+                if not clusters:
                     break
-                vx, vy, terminal = out
+                c = clusters[0] if len(clusters) == 1 else self._pick(clusters)
+                mean = c.mean
+                terminal = c.n_terminal > thr * c.n
+                nx = vx + mean[0]  # clipped to the outer walls only, as min(max(., 0), size)
+                if nx < 0.0:
+                    nx = 0.0
+                if nx > size:
+                    nx = size
+                ny = vy + mean[1]
+                if ny < 0.0:
+                    ny = 0.0
+                if ny > size:
+                    ny = size
                 if terminal:
+                    row[a] += alpha * (mean[2] - row[a])
                     break
+                ix, iy = int(nx * inv), int(ny * inv)
+                ns = (ix if ix < last else last) * n + (iy if iy < last else last)
+                row[a] += alpha * (mean[2] + gamma * max(q[ns]) - row[a])
+                vx, vy, s = nx, ny, ns
 
     def _virtual_step(
         self, agent: int, x: float, y: float, a: int
