@@ -13,7 +13,9 @@ draws from a numpy Generator in blocks, so a run is a pure function of its seed.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from enum import IntEnum
+from itertools import chain
 
 import numpy as np
 
@@ -32,38 +34,33 @@ DIRECTIONS: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.0, -1.0), (-1.0, 0
 
 
 class RandomStream:
-    """Uniform and normal draws served from blocks of a numpy Generator."""
+    """Uniform and normal draws served from blocks of a numpy Generator.
 
-    __slots__ = ("_block", "_n", "_ni", "_rng", "_u", "_ui")
+    Each kind of draw is a chain of blocks (``rng.random(block)`` resp.
+    ``rng.standard_normal(block)`` as lists), drawn from the Generator when the previous
+    block of that kind is used up, so the sequence of draws is a pure function of the
+    Generator. ``uniform`` and ``normal`` are the chains' ``__next__``: a call costs no
+    Python frame, which matters where [2]'s replay draws millions of them.
+    """
+
+    __slots__ = ("normal", "uniform")
 
     def __init__(self, rng: np.random.Generator, block: int = 8192) -> None:
-        self._rng = rng
-        self._block = block
-        self._u: list[float] = []
-        self._ui = 0
-        self._n: list[float] = []
-        self._ni = 0
-
-    def uniform(self) -> float:
-        """A float in [0, 1)."""
-        i = self._ui
-        if i >= len(self._u):
-            self._u = self._rng.random(self._block).tolist()
-            i = 0
-        self._ui = i + 1
-        return self._u[i]
-
-    def normal(self) -> float:
-        i = self._ni
-        if i >= len(self._n):
-            self._n = self._rng.standard_normal(self._block).tolist()
-            i = 0
-        self._ni = i + 1
-        return self._n[i]
+        self.uniform: Callable[[], float] = chain.from_iterable(
+            _blocks(rng.random, block)
+        ).__next__  # a float in [0, 1)
+        self.normal: Callable[[], float] = chain.from_iterable(
+            _blocks(rng.standard_normal, block)
+        ).__next__
 
     def below(self, n: int) -> int:
         """An int in [0, n)."""
         return min(int(self.uniform() * n), n - 1)
+
+
+def _blocks(draw: Callable[[int], np.ndarray], block: int) -> Iterator[list[float]]:
+    while True:
+        yield draw(block).tolist()
 
 
 class GoalSearchEnv:

@@ -26,6 +26,7 @@ counting of the same experience; the receiver's own later experience adds to it)
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 
 from herdteam.experiments.goalsearch.config import QLearningConfig, Ref2Config, ReplayStart
 from herdteam.experiments.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
@@ -166,6 +167,7 @@ class Ref2Team:
         cfg = self.cfg
         depth, eps, share = cfg.rollout_depth, cfg.replay_epsilon, cfg.share
         thr, alpha, gamma = cfg.terminal_threshold, self.alpha, self.gamma
+        sample_prob = cfg.outcome_sample_prob
         q, model = self.q[agent], self.models[agent]
         n, inv, size = self.n_side, self._inv_cell, self.size
         last = n - 1
@@ -190,7 +192,12 @@ class Ref2Team:
                     clusters = model.get(key)
                 if not clusters:
                     break
-                c = clusters[0] if len(clusters) == 1 else self._pick(clusters)
+                if len(clusters) == 1:  # _pick, written out
+                    c = clusters[0]
+                elif uniform() < sample_prob:
+                    c = _sample(clusters, uniform())
+                else:
+                    c = max(clusters, key=_COUNT)
                 mean = c.mean
                 terminal = c.n_terminal > thr * c.n
                 nx = vx + mean[0]  # clipped to the outer walls only, as min(max(., 0), size)
@@ -234,10 +241,18 @@ class Ref2Team:
         if len(clusters) == 1:
             return clusters[0]
         if self.rs.uniform() < self.cfg.outcome_sample_prob:
-            u = self.rs.uniform() * sum(c.n for c in clusters)
-            for c in clusters:
-                u -= c.n
-                if u < 0.0:
-                    return c
-            return clusters[-1]
-        return max(clusters, key=lambda c: c.n)
+            return _sample(clusters, self.rs.uniform())
+        return max(clusters, key=_COUNT)  # the first of the most frequent
+
+
+_COUNT = attrgetter("n")
+
+
+def _sample(clusters: list[Cluster], u: float) -> Cluster:
+    """The cluster that ``u`` in [0, 1) falls into, each with probability N_l / sum N."""
+    u *= sum(c.n for c in clusters)
+    for c in clusters:
+        u -= c.n
+        if u < 0.0:
+            return c
+    return clusters[-1]
