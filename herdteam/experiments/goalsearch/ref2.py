@@ -34,9 +34,9 @@ from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, greedy, new_t
 from herdteam.experiments.goalsearch.ref2_model import (
     Cluster,
     ModelScale,
+    count_at_least,
     fuse_cell,
     learn_transition,
-    total_count,
 )
 
 
@@ -120,26 +120,26 @@ class Ref2Team:
 
     def request(self, agent: int, key: int) -> bool:
         """Ask teammates for pair ``key`` if own knowledge of it is weak; True if fused."""
-        model = self.models[agent]
-        if total_count(model.get(key)) >= self.cfg.share_min_count:
-            return False
-        got = False
         fused = self.fused[agent]
+        offers = []  # (teammate, its clusters) not fused yet; fusing does not change them
         for j, theirs in enumerate(self.models):
-            if j == agent or (j, key) in fused:
-                continue
-            clusters = theirs.get(key)
-            if not clusters:
-                continue
-            own = model.get(key)
-            if own is None:
-                own = model[key] = []
-                self.known[agent].append(key)
+            if j != agent and (j, key) not in fused:
+                clusters = theirs.get(key)
+                if clusters:
+                    offers.append((j, clusters))
+        # the count check second: the same answer, but most requests have no offer
+        model = self.models[agent]
+        if not offers or count_at_least(model.get(key), self.cfg.share_min_count):
+            return False
+        own = model.get(key)
+        if own is None:
+            own = model[key] = []
+            self.known[agent].append(key)
+        for j, clusters in offers:
             fuse_cell(own, clusters, self.scale, self.cfg.share_weight)
             fused.add((j, key))
             self.shared_pairs += 1
-            got = True
-        return got
+        return True
 
     # -- model-based replay -------------------------------------------------------------
 

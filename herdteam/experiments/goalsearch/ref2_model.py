@@ -56,13 +56,26 @@ class ModelScale:
         return math.sqrt(ex * ex + ey * ey + er * er)
 
 
-def nearest(clusters: list[Cluster], dx: float, dy: float, r: float, ms: ModelScale) -> int:
+def nearest(
+    clusters: list[Cluster], dx: float, dy: float, r: float, ms: ModelScale
+) -> tuple[int, float]:
+    """Index of the (first) nearest cluster centre to a raw variation, and its distance.
+
+    :meth:`ModelScale.distance` written out in the loop (the same floats): with a small
+    D_th a pair holds tens of clusters and this loop is most of Algorithm 2's cost.
+    """
+    si, ri = ms.inv_step, ms.inv_r
+    sqrt = math.sqrt
     best, best_d = 0, math.inf
     for k, c in enumerate(clusters):
-        d = ms.distance(c, dx, dy, r)
+        m = c.mean
+        ex = (m[0] - dx) * si
+        ey = (m[1] - dy) * si
+        er = (m[2] - r) * ri
+        d = sqrt(ex * ex + ey * ey + er * er)
         if d < best_d:
             best, best_d = k, d
-    return best
+    return best, best_d
 
 
 def learn_transition(
@@ -81,17 +94,18 @@ def learn_transition(
         c = Cluster(1.0, [dx, dy, r], [0.0, 0.0, 0.0], term)
         cells[key] = [c]
         return c
-    c = clusters[nearest(clusters, dx, dy, r, ms)]
-    if ms.distance(c, dx, dy, r) > ms.threshold:
+    k, d = nearest(clusters, dx, dy, r, ms)
+    if d > ms.threshold:
         c = Cluster(1.0, [dx, dy, r], [0.0, 0.0, 0.0], term)
         clusters.append(c)
         return c
+    c = clusters[k]
     n = c.n
     mean, var = c.mean, c.var
-    for k, value in enumerate((dx, dy, r)):  # Welford, one observation
-        old = mean[k]
-        mean[k] = old + (value - old) / (n + 1.0)
-        var[k] = (n * var[k] + (value - old) * (value - mean[k])) / (n + 1.0)
+    for i, value in enumerate((dx, dy, r)):  # Welford, one observation
+        old = mean[i]
+        mean[i] = old + (value - old) / (n + 1.0)
+        var[i] = (n * var[i] + (value - old) * (value - mean[i])) / (n + 1.0)
     c.n = n + 1.0
     c.n_terminal += term
     return c
@@ -118,12 +132,24 @@ def fuse_cell(
     """Knowledge fusing for one (s, a): merge close clusters, append the others."""
     for cj in received:
         if own:
-            k = nearest(own, cj.mean[0], cj.mean[1], cj.mean[2], ms)
-            if ms.distance(own[k], cj.mean[0], cj.mean[1], cj.mean[2]) <= ms.threshold:
+            k, d = nearest(own, cj.mean[0], cj.mean[1], cj.mean[2], ms)
+            if d <= ms.threshold:
                 merge_into(own[k], cj, weight)
                 continue
         own.append(cj.copy(weight))
 
 
-def total_count(clusters: list[Cluster] | None) -> float:
-    return sum(c.n for c in clusters) if clusters else 0.0
+def count_at_least(clusters: list[Cluster] | None, bound: float) -> bool:
+    """Whether the clusters' total count N reaches ``bound``.
+
+    The sum is taken in list order as ``sum`` would and stops once it reaches the bound:
+    counts are positive, so a partial sum that reaches it means the total does too.
+    """
+    if bound <= 0.0:
+        return True
+    total = 0.0
+    for c in clusters or ():
+        total += c.n
+        if total >= bound:
+            return True
+    return False
