@@ -57,10 +57,23 @@ class Ref2Team:
         self.q = [new_table(n_cells, learning.q_init) for _ in range(n)]
         self.models: list[dict[int, list[Cluster]]] = [{} for _ in range(n)]
         self.known: list[list[int]] = [[] for _ in range(n)]  # keys in order of creation
-        self.fused: list[set[tuple[int, int]]] = [set() for _ in range(n)]
+        # per agent i, per teammate j: the pairs of j's model that i has fused
+        self._fused_from: list[list[set[int]]] = [[set() for _ in range(n)] for _ in range(n)]
+        self._peers = [
+            [(self.models[j], self._fused_from[i][j]) for j in range(n) if j != i] for i in range(n)
+        ]
         self.scale = ModelScale(env.cfg.step, cfg.reward_scale, cfg.dist_threshold)
         self._last_cell = [-1] * n
+        self._where = [(math.nan, math.nan, -1)] * n  # per agent (x, y, cell(x, y))
         self.shared_pairs = 0  # (teammate, pair) fusions performed, for the report
+
+    @property
+    def fused(self) -> list[set[tuple[int, int]]]:
+        """Per agent, the (teammate, pair) fusions done (each is done at most once)."""
+        return [
+            {(j, key) for j, keys in enumerate(by_peer) for key in keys}
+            for by_peer in self._fused_from
+        ]
 
     def cell(self, x: float, y: float) -> int:
         n = self.n_side
@@ -75,8 +88,18 @@ class Ref2Team:
 
     # -- acting and real learning -------------------------------------------------------
 
-    def act(self, agent: int, x: float, y: float, epsilon: float) -> int:
+    def _cell_of(self, agent: int, x: float, y: float) -> int:
+        """``cell(x, y)``, remembered per agent: act and learn of a step ask for the same
+        position, and the next step's act for the position learn just saw."""
+        c = self._where[agent]
+        if c[0] == x and c[1] == y:
+            return c[2]
         s = self.cell(x, y)
+        self._where[agent] = (x, y, s)
+        return s
+
+    def act(self, agent: int, x: float, y: float, epsilon: float) -> int:
+        s = self._cell_of(agent, x, y)
         if self.cfg.share and s != self._last_cell[agent]:
             self._last_cell[agent] = s
             for a in range(N_ACTIONS):
@@ -94,8 +117,13 @@ class Ref2Team:
         ny: float,
         done: bool,
     ) -> None:
-        s = self.cell(x, y)
-        self._q_update(agent, s, action, reward, nx, ny, done)
+        s = self._cell_of(agent, x, y)
+        q = self.q[agent]  # _q_update, with the next cell remembered for the next act
+        target = reward
+        if not done:
+            target += self.gamma * max(q[self._cell_of(agent, nx, ny)])
+        row = q[s]
+        row[action] += self.alpha * (target - row[action])
         key = s * N_ACTIONS + action
         model = self.models[agent]
         if key not in model:
@@ -120,14 +148,13 @@ class Ref2Team:
 
     def request(self, agent: int, key: int) -> bool:
         """Ask teammates for pair ``key`` if own knowledge of it is weak; True if fused."""
-        fused = self.fused[agent]
-        offers = []  # (teammate, its clusters) not fused yet; fusing does not change them
-        for j, theirs in enumerate(self.models):
-            if j != agent and (j, key) not in fused:
-                clusters = theirs.get(key)
-                if clusters:
-                    offers.append((j, clusters))
-        # the count check second: the same answer, but most requests have no offer
+        # teammates' clusters not fused yet (fusing does not change them); looked for
+        # before the own count, the same answer, as most requests get no offer
+        offers = [
+            (fused, clusters)
+            for theirs, fused in self._peers[agent]
+            if key not in fused and (clusters := theirs.get(key))
+        ]
         model = self.models[agent]
         if not offers or count_at_least(model.get(key), self.cfg.share_min_count):
             return False
@@ -135,9 +162,9 @@ class Ref2Team:
         if own is None:
             own = model[key] = []
             self.known[agent].append(key)
-        for j, clusters in offers:
+        for fused, clusters in offers:
             fuse_cell(own, clusters, self.scale, self.cfg.share_weight)
-            fused.add((j, key))
+            fused.add(key)
             self.shared_pairs += 1
         return True
 
@@ -170,9 +197,9 @@ class Ref2Team:
         sample_prob = cfg.outcome_sample_prob
         q, model = self.q[agent], self.models[agent]
         n, inv, size = self.n_side, self._inv_cell, self.size
-        last = n - 1
+        last, n_actions = n - 1, N_ACTIONS
         rs = self.rs
-        uniform = rs.uniform
+        uniform, below = rs.uniform, rs.below
         while budget > 0:
             vx, vy = x, y
             ix, iy = int(vx * inv), int(vy * inv)
@@ -181,11 +208,11 @@ class Ref2Team:
                 budget -= 1
                 row = q[s]
                 if eps > 0.0 and uniform() < eps:  # epsilon_greedy, written out
-                    a = rs.below(N_ACTIONS)
+                    a = below(n_actions)
                 else:
                     best = max(row)
                     a = row.index(best) if row.count(best) == 1 else greedy(row, rs)
-                key = s * N_ACTIONS + a
+                key = s * n_actions + a
                 clusters = model.get(key)
                 if not clusters and share:
                     self.request(agent, key)
@@ -200,16 +227,12 @@ class Ref2Team:
                     c = max(clusters, key=_COUNT)
                 mean = c.mean
                 terminal = c.n_terminal > thr * c.n
-                nx = vx + mean[0]  # clipped to the outer walls only, as min(max(., 0), size)
-                if nx < 0.0:
-                    nx = 0.0
-                if nx > size:
-                    nx = size
+                nx = vx + mean[0]  # clipped to the outer walls only: min(max(., 0), size)
+                if not 0.0 <= nx <= size:
+                    nx = 0.0 if nx < 0.0 else size
                 ny = vy + mean[1]
-                if ny < 0.0:
-                    ny = 0.0
-                if ny > size:
-                    ny = size
+                if not 0.0 <= ny <= size:
+                    ny = 0.0 if ny < 0.0 else size
                 if terminal:
                     row[a] += alpha * (mean[2] - row[a])
                     break

@@ -101,12 +101,17 @@ def learn_transition(
         return c
     c = clusters[k]
     n = c.n
-    mean, var = c.mean, c.var
-    for i, value in enumerate((dx, dy, r)):  # Welford, one observation
-        old = mean[i]
-        mean[i] = old + (value - old) / (n + 1.0)
-        var[i] = (n * var[i] + (value - old) * (value - mean[i])) / (n + 1.0)
-    c.n = n + 1.0
+    n1 = n + 1.0
+    mean, var = c.mean, c.var  # updated in place
+    m0, m1, m2 = mean  # Welford, one observation, per dimension (written out)
+    v0, v1, v2 = var
+    mean[0] = u0 = m0 + (dx - m0) / n1
+    mean[1] = u1 = m1 + (dy - m1) / n1
+    mean[2] = u2 = m2 + (r - m2) / n1
+    var[0] = (n * v0 + (dx - m0) * (dx - u0)) / n1
+    var[1] = (n * v1 + (dy - m1) * (dy - u1)) / n1
+    var[2] = (n * v2 + (r - m2) * (r - u2)) / n1
+    c.n = n1
     c.n_terminal += term
     return c
 
