@@ -5,8 +5,10 @@
 Blocks (between ``<!-- BEGIN name -->`` and ``<!-- END name -->``; the rest of the document
 is hand-written): ``goalsearch-tables`` (Tables 4-6), ``goalsearch-sharing`` (each method
 against its no-sharing twin), ``goalsearch-ablations`` ([2] without replay, without
-sharing), ``goalsearch-sweep`` (the D_th x K grid) and ``goalsearch-runs`` (trials and compute
-time per method). A block whose results are missing says so instead of failing.
+sharing), ``goalsearch-sweep`` (the D_th x K grid), ``goalsearch-runs`` (trials and compute
+time per method) and ``goalsearch-sweep-runs`` (the same per sweep point). A block whose
+results are missing says so instead of failing; without the ``--main`` folder the method
+blocks are left as they are (a rerun of the sweep alone keeps the methods' figures).
 """
 
 from __future__ import annotations
@@ -67,18 +69,15 @@ def main() -> int:
     args = ap.parse_args()
     doc = args.doc
     text = doc.read_text(encoding="utf-8")
-    runs = load_all_runs(args.main) if args.main.is_dir() else {}
-    summaries = load_summaries(args.main) if args.main.is_dir() else {}
-    main_methods = {m: s for m, s in summaries.items() if m in FIGURE_GROUPS[0][1]}
-    if len(main_methods) == len(FIGURE_GROUPS[0][1]):
-        text = replace_block(text, "goalsearch-tables", tables_markdown(main_methods), str(doc))
+    if args.main.is_dir():
+        text = _method_blocks(text, args.main, str(doc))
     else:
-        # Tables 4-6 compare the paper's four methods: a folder with only some of them
-        # (e.g. a run still going) leaves the block as it is rather than dropping columns.
-        missing = ", ".join(m.value for m in FIGURE_GROUPS[0][1] if m not in main_methods)
-        print(f"goalsearch-tables left as it is: no results for {missing}", file=sys.stderr)
-    text = replace_block(text, "goalsearch-sharing", pairs_markdown(runs, SHARING), str(doc))
-    text = replace_block(text, "goalsearch-ablations", pairs_markdown(runs, ABLATIONS), str(doc))
+        # e.g. only the sweep was rerun: the methods' figures stay as they were
+        print(
+            f"{args.main}: no such folder; goalsearch-tables, -sharing, -ablations and "
+            "-runs left as they are",
+            file=sys.stderr,
+        )
     base = load_config(*BASE_CONFIGS)
     sweep_runs: list[MethodRuns] = []
     if (args.sweep / "sweep.json").exists():
@@ -95,14 +94,32 @@ def main() -> int:
         sweep_text = "(the sweep has not been run yet)\n"
         names = []
     text = replace_block(text, "goalsearch-sweep", sweep_text, str(doc))
-    time_text = runs_markdown(list(runs.values()))
+    point_text = "(no sweep point has been run yet)\n"
     if sweep_runs:
-        time_text += "\nSweep points (method ref2):\n\n" + _point_times(names, sweep_runs)
-    time_text += f"\nMachine: {machine()}.\n"
-    text = replace_block(text, "goalsearch-runs", time_text, str(doc))
+        point_text = "Sweep points (method ref2):\n\n" + _point_times(names, sweep_runs)
+        point_text += f"\nMachine: {machine()}.\n"
+    text = replace_block(text, "goalsearch-sweep-runs", point_text, str(doc))
     doc.write_text(text, encoding="utf-8")
     print(f"updated {doc}")
     return 0
+
+
+def _method_blocks(text: str, main: Path, doc: str) -> str:
+    """Tables 4-6, the sharing and ablation comparisons and the runs of the methods."""
+    runs = load_all_runs(main)
+    summaries = load_summaries(main)
+    main_methods = {m: s for m, s in summaries.items() if m in FIGURE_GROUPS[0][1]}
+    if len(main_methods) == len(FIGURE_GROUPS[0][1]):
+        text = replace_block(text, "goalsearch-tables", tables_markdown(main_methods), doc)
+    else:
+        # Tables 4-6 compare the paper's four methods: a folder with only some of them
+        # (e.g. a run still going) leaves the block as it is rather than dropping columns.
+        missing = ", ".join(m.value for m in FIGURE_GROUPS[0][1] if m not in main_methods)
+        print(f"goalsearch-tables left as it is: no results for {missing}", file=sys.stderr)
+    text = replace_block(text, "goalsearch-sharing", pairs_markdown(runs, SHARING), doc)
+    text = replace_block(text, "goalsearch-ablations", pairs_markdown(runs, ABLATIONS), doc)
+    time_text = runs_markdown(list(runs.values())) + f"\nMachine: {machine()}.\n"
+    return replace_block(text, "goalsearch-runs", time_text, doc)
 
 
 def _sweep_figure(cells: list[SweepCell], folder: Path) -> Path | None:

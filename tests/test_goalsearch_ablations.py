@@ -388,3 +388,28 @@ def test_report_script_fills_every_block_of_the_doc(tmp_path: Path) -> None:
     end = "<!-- END goalsearch-tables -->"
     assert text.split(block)[1].split(end)[0] == before.split(block)[1].split(end)[0]
     assert "goalsearch-tables left as it is: no results for proposed, independent" in done.stderr
+
+
+def test_report_script_without_the_main_folder_keeps_the_method_blocks(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    doc = tmp_path / "goalsearch.md"
+    before = (ROOT / "docs" / "goalsearch.md").read_text()
+    doc.write_text(before)
+    args = ["--main", str(tmp_path / "absent"), "--sweep", str(tmp_path / "none")]
+    script = ROOT / "scripts" / "goalsearch_report.py"
+    done = subprocess.run(
+        [sys.executable, str(script), *args, "--doc", str(doc)], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert "no such folder" in done.stderr
+    text = doc.read_text()
+
+    def block(t: str, name: str) -> str:
+        return t.split(f"<!-- BEGIN {name} -->")[1].split(f"<!-- END {name} -->")[0]
+
+    for name in ("tables", "sharing", "ablations", "runs"):
+        assert block(text, f"goalsearch-{name}") == block(before, f"goalsearch-{name}")
+    assert block(text, "goalsearch-sweep").strip() == "(the sweep has not been run yet)"
+    assert block(text, "goalsearch-sweep-runs").strip() == "(no sweep point has been run yet)"
