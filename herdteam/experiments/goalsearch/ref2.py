@@ -102,9 +102,22 @@ class Ref2Team:
         s = self._cell_of(agent, x, y)
         if self.cfg.share and s != self._last_cell[agent]:
             self._last_cell[agent] = s
-            for a in range(N_ACTIONS):
-                self.request(agent, s * N_ACTIONS + a)
+            self._request_cell(agent, s)
         return epsilon_greedy(self.q[agent][s], epsilon, self.rs)
+
+    def _request_cell(self, agent: int, s: int) -> None:
+        """:meth:`request` of each pair of cell ``s``, in action order, skipping those it
+        would refuse at once: most are strong already or have no teammate offer."""
+        model, peers = self.models[agent], self._peers[agent]
+        bound = self.cfg.share_min_count
+        for key in range(s * N_ACTIONS, (s + 1) * N_ACTIONS):
+            own = model.get(key)
+            if own and own[0].n >= bound:  # count_at_least's first partial sum
+                continue
+            for theirs, fused in peers:
+                if key not in fused and theirs.get(key):
+                    self.request(agent, key)
+                    break
 
     def learn(
         self,
@@ -204,8 +217,8 @@ class Ref2Team:
             vx, vy = x, y
             ix, iy = int(vx * inv), int(vy * inv)
             s = (ix if ix < last else last) * n + (iy if iy < last else last)
-            for _ in range(min(depth, budget)):
-                budget -= 1
+            used = 0
+            for used in range(1, min(depth, budget) + 1):  # noqa: B007 (read below; depth >= 1)
                 row = q[s]
                 if eps > 0.0 and uniform() < eps:  # epsilon_greedy, written out
                     a = below(n_actions)
@@ -214,11 +227,12 @@ class Ref2Team:
                     a = row.index(best) if row.count(best) == 1 else greedy(row, rs)
                 key = s * n_actions + a
                 clusters = model.get(key)
-                if not clusters and share:
-                    self.request(agent, key)
-                    clusters = model.get(key)
                 if not clusters:
-                    break
+                    if share:
+                        self.request(agent, key)
+                        clusters = model.get(key)
+                    if not clusters:
+                        break
                 if len(clusters) == 1:  # _pick, written out
                     c = clusters[0]
                 elif uniform() < sample_prob:
@@ -240,6 +254,7 @@ class Ref2Team:
                 ns = (ix if ix < last else last) * n + (iy if iy < last else last)
                 row[a] += alpha * (mean[2] + gamma * max(q[ns]) - row[a])
                 vx, vy, s = nx, ny, ns
+            budget -= used  # the updates of this rollout, the one that broke it off included
 
     def _virtual_step(
         self, agent: int, x: float, y: float, a: int
