@@ -112,10 +112,23 @@ def test_opponents_league_prints_a_table(tmp_path: Path) -> None:
 
 def test_bench_env_prints_rates() -> None:
     pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
-    out = _script("scripts/bench_env.py", "--steps", "30", "--repeats", "1", "--opponents",
-                  "none,random")
+    out = _script(
+        "scripts/bench_env.py", "--steps", "30", "--repeats", "1", "--opponents", "none,random"
+    )
     assert out.startswith("machine: ")
     for name in ("none", "random"):
-        found = re.search(rf"opponent {name} +30 steps x 1: median \d+ env steps/s wall-clock "
-                          r".* \d+ per CPU-second .*load average", out)
+        found = re.search(
+            rf"opponent {name} +30 steps x 1: median \d+ env steps/s wall-clock "
+            r".* \d+ per CPU-second .*load average",
+            out,
+        )
         assert found is not None, out
+
+
+def test_bench_goalsearch_prints_cpu_seconds_per_trial() -> None:
+    out = _script(
+        "scripts/bench_goalsearch.py", "--cases", "ref2:0.3:5,independent", "--episodes", "2"
+    )
+    assert out.startswith("code: ")
+    assert re.search(r"ref2:0\.3:5 +CPU s per trial: median +[\d.]+ .* \| steps \d+ \| load", out)
+    assert re.search(r"independent +CPU s per trial: median", out), out
