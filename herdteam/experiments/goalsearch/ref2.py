@@ -217,13 +217,14 @@ class Ref2Team:
             vx, vy = x, y
             ix, iy = int(vx * inv), int(vy * inv)
             s = (ix if ix < last else last) * n + (iy if iy < last else last)
-            used = 0
+            used, best, known_best = 0, 0.0, False
             for used in range(1, min(depth, budget) + 1):  # noqa: B007 (read below; depth >= 1)
                 row = q[s]
                 if eps > 0.0 and uniform() < eps:  # epsilon_greedy, written out
                     a = below(n_actions)
                 else:
-                    best = max(row)
+                    if not known_best:
+                        best = max(row)
                     a = row.index(best) if row.count(best) == 1 else greedy(row, rs)
                 key = s * n_actions + a
                 clusters = model.get(key)
@@ -252,7 +253,9 @@ class Ref2Team:
                     break
                 ix, iy = int(nx * inv), int(ny * inv)
                 ns = (ix if ix < last else last) * n + (iy if iy < last else last)
-                row[a] += alpha * (mean[2] + gamma * max(q[ns]) - row[a])
+                best = max(q[ns])
+                row[a] += alpha * (mean[2] + gamma * best - row[a])
+                known_best = ns != s  # then q[ns] is unchanged: best is its max next step
                 vx, vy, s = nx, ny, ns
             budget -= used  # the updates of this rollout, the one that broke it off included
 
