@@ -64,6 +64,9 @@ class Ref2Team:
         ]
         self.scale = ModelScale(env.cfg.step, cfg.reward_scale, cfg.dist_threshold)
         self._last_cell = [-1] * n
+        # per agent, pair -> _summary of its clusters, for replay; dropped whenever the
+        # pair's clusters change (learn_transition, fusing), the only places they do
+        self._outcomes: list[dict[int, tuple[Cluster, float]]] = [{} for _ in range(n)]
         self._where = [(math.nan, math.nan, -1)] * n  # per agent (x, y, cell(x, y))
         self.shared_pairs = 0  # (teammate, pair) fusions performed, for the report
 
@@ -142,6 +145,7 @@ class Ref2Team:
         if key not in model:
             self.known[agent].append(key)
         learn_transition(model, key, nx - x, ny - y, reward, done, self.scale)
+        self._outcomes[agent].pop(key, None)
         if self.cfg.replay_steps > 0:
             if done:  # plan from where the agent was, not from inside the goal
                 nx, ny = x, y
@@ -179,6 +183,7 @@ class Ref2Team:
             fuse_cell(own, clusters, self.scale, self.cfg.share_weight)
             fused.add(key)
             self.shared_pairs += 1
+        self._outcomes[agent].pop(key, None)
         return True
 
     # -- model-based replay -------------------------------------------------------------
@@ -208,7 +213,7 @@ class Ref2Team:
         depth, eps, share = cfg.rollout_depth, cfg.replay_epsilon, cfg.share
         thr, alpha, gamma = cfg.terminal_threshold, self.alpha, self.gamma
         sample_prob = cfg.outcome_sample_prob
-        q, model = self.q[agent], self.models[agent]
+        q, model, outcomes = self.q[agent], self.models[agent], self._outcomes[agent]
         n, inv, size = self.n_side, self._inv_cell, self.size
         last, n_actions = n - 1, N_ACTIONS
         rs = self.rs
@@ -236,10 +241,14 @@ class Ref2Team:
                         break
                 if len(clusters) == 1:  # _pick, written out
                     c = clusters[0]
-                elif uniform() < sample_prob:
-                    c = _sample(clusters, uniform())
                 else:
-                    c = max(clusters, key=_COUNT)
+                    known = outcomes.get(key)
+                    if known is None:
+                        known = outcomes[key] = _summary(clusters)
+                    if uniform() < sample_prob:
+                        c = _sample(clusters, uniform() * known[1])
+                    else:
+                        c = known[0]
                 mean = c.mean
                 terminal = c.n_terminal > thr * c.n
                 nx = vx + mean[0]  # clipped to the outer walls only: min(max(., 0), size)
@@ -282,16 +291,21 @@ class Ref2Team:
         if len(clusters) == 1:
             return clusters[0]
         if self.rs.uniform() < self.cfg.outcome_sample_prob:
-            return _sample(clusters, self.rs.uniform())
+            return _sample(clusters, self.rs.uniform() * _summary(clusters)[1])
         return max(clusters, key=_COUNT)  # the first of the most frequent
 
 
 _COUNT = attrgetter("n")
 
 
+def _summary(clusters: list[Cluster]) -> tuple[Cluster, float]:
+    """The first of the most frequent clusters, and the total count N (summed in order)."""
+    return max(clusters, key=_COUNT), sum(c.n for c in clusters)
+
+
 def _sample(clusters: list[Cluster], u: float) -> Cluster:
-    """The cluster that ``u`` in [0, 1) falls into, each with probability N_l / sum N."""
-    u *= sum(c.n for c in clusters)
+    """The cluster that ``u`` in [0, sum N) falls into: cluster l with probability
+    N_l / sum N for ``u`` uniform."""
     for c in clusters:
         u -= c.n
         if u < 0.0:
