@@ -1,10 +1,13 @@
 """Fill the generated blocks of docs/transfer.md from a transfer-study folder; copy its figures.
 
-    python scripts/make_transfer_md.py runs/transfer-study
+    python scripts/make_transfer_md.py runs/transfer-study [--extension runs/transfer-extension]
 
 Only the parts between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` are replaced:
 ``transfer-tables`` (the study's tables), ``transfer-runs`` (games, seeds, core-seconds,
-the machine) and ``transfer-figures``; the rest of the page is written by hand.
+the machine) and ``transfer-figures``; with ``--extension`` (a second study folder, e.g.
+configs/transfer-extension.toml's), the same three blocks named ``transfer-extension-*``.
+Either folder may be given alone (``-`` for the first). The rest of the page is written by
+hand.
 """
 
 from __future__ import annotations
@@ -36,29 +39,41 @@ def runs_block(folder: Path, results: dict[str, object]) -> str:
     )
     return (
         f"{timing['games']} games, {timing['steps']:,} steps, "
-        f"{timing['seconds'] / 60:.0f} minutes of game time (one process, nice 10, on a "
+        f"{timing['seconds'] / 60:.0f} minutes of game time (nice 10, on a "
         f"machine shared with other work); machine: {machine()}; commit(s) "
         f"{', '.join(commits)}. Cells with results: {', '.join(complete)}."
     )
 
 
+def fill(text: str, folder: Path, prefix: str) -> str:
+    """The ``prefix``-tables, -runs and -figures blocks from one study folder; its figures
+    are copied to docs/figures/ renamed ``prefix``-*.png."""
+    try:
+        results = json.loads((folder / "results.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"{folder}: no readable results.json ({exc})") from None
+    text = replace_block(text, f"{prefix}-tables", study_markdown(results), "docs/transfer.md")
+    text = replace_block(text, f"{prefix}-runs", runs_block(folder, results), "docs/transfer.md")
+    figures = []
+    for png in sorted(folder.glob("transfer-*.png")):
+        name = prefix + png.name.removeprefix("transfer")
+        FIGURES.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(png, FIGURES / name)
+        figures.append(f"![{Path(name).stem}](figures/{name})")
+    body = "\n\n".join(figures) or "(no figures yet)"
+    return replace_block(text, f"{prefix}-figures", body, "docs/transfer.md")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folder", type=Path, help="a transfer-study --out folder")
+    ap.add_argument("folder", help="a transfer-study --out folder ('-': only --extension)")
+    ap.add_argument("--extension", type=Path, help="the extension study's --out folder")
     args = ap.parse_args()
-    results = json.loads((args.folder / "results.json").read_text())
     text = DOC.read_text(encoding="utf-8")
-    text = replace_block(text, "transfer-tables", study_markdown(results), "docs/transfer.md")
-    text = replace_block(
-        text, "transfer-runs", runs_block(args.folder, results), "docs/transfer.md"
-    )
-    figures = []
-    for png in sorted(args.folder.glob("transfer-*.png")):
-        FIGURES.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(png, FIGURES / png.name)
-        figures.append(f"![{png.stem}](figures/{png.name})")
-    body = "\n\n".join(figures) or "(no figures yet)"
-    text = replace_block(text, "transfer-figures", body, "docs/transfer.md")
+    if args.folder != "-":
+        text = fill(text, Path(args.folder), "transfer")
+    if args.extension is not None:
+        text = fill(text, args.extension, "transfer-extension")
     DOC.write_text(text, encoding="utf-8")
     print(f"updated {DOC}")
     return 0

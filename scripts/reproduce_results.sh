@@ -36,7 +36,10 @@ read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 
 # The transfer study: where Eq. 5 sharing helps, hurts or does nothing (docs/transfer.md)
 "$BIN/herdteam" experiment transfer-study --resume --out runs/transfer-study "${SWEEP[@]}"
-"$BIN/python" scripts/make_transfer_md.py runs/transfer-study
+# ... and its extension: the budget line to 20,000 steps, scenarios 2 and 3
+"$BIN/herdteam" experiment transfer-study --design configs/transfer-extension.toml --resume \
+    --out runs/transfer-extension "${SWEEP[@]}"
+"$BIN/python" scripts/make_transfer_md.py runs/transfer-study --extension runs/transfer-extension
 
 # The cooperative goal search (Tables 4-6, Figs 16-18, the no-sharing twins, the ablations
 # and the D_th x K sweep of [2]); it also fills the generated blocks of docs/goalsearch.md

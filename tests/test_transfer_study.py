@@ -152,3 +152,18 @@ def test_statistics_against_scipy() -> None:
     assert holm_adjust([0.01, 0.04, 0.03, 0.5]) == pytest.approx([0.04, 0.09, 0.09, 0.5])
     assert holm_adjust([]) == []
     assert paired_t(a, b) == pytest.approx(stats.ttest_rel(a, b).pvalue, rel=1e-9)
+
+
+def test_extension_design_keeps_the_first_studys_base_point() -> None:
+    # docs/transfer.md reads the extension's 3k/5k/10k cells as a check of the first study:
+    # that holds only while both designs have the same base point, schedules, arms and seeds.
+    root = Path(__file__).resolve().parents[1] / "configs"
+    first = load_design(root / "transfer-study.toml")
+    ext = load_design(root / "transfer-extension.toml")
+    assert ext.base == first.base
+    assert (ext.seeds, ext.gate, ext.arms) == (first.seeds, first.gate, first.arms)
+    assert ext.epsilons["default"] == first.epsilons["default"]
+    keys = [c.key for c in ext.cells()]
+    assert {"steps=5000", "steps=10000", "steps=20000", "scenario=2", "scenario=3"} <= set(keys)
+    longest = max(g.setting.steps for g in games(ext) if g.setting.scenario == 1)
+    assert longest == 20000
