@@ -8,7 +8,8 @@
 #   OUT_DIR/ holds the methods, OUT_DIR-sweep/ the sweep points.
 #   JOBS: worker processes (default 1); HERDTEAM_SWEEP: executor options, as in
 #   scripts/reproduce_results.sh (with --executor ray, leave JOBS out: the cluster's CPUs).
-#   GOALSEARCH_SWEEP=0 skips the sweep (about 4.5 CPU-hours at 40 trials; the methods take
+#   GOALSEARCH_SWEEP=0 skips the sweep (about 2 CPU-hours at 40 trials, 4.5 before the speed
+#   work on [2]; the methods take
 #   about 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
