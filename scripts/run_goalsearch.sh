@@ -9,8 +9,7 @@
 #   JOBS: worker processes (default 1); HERDTEAM_SWEEP: executor options, as in
 #   scripts/reproduce_results.sh (with --executor ray, leave JOBS out: the cluster's CPUs).
 #   GOALSEARCH_SWEEP=0 skips the sweep (about 2 CPU-hours at 40 trials, 4.5 before the speed
-#   work on [2]; the methods take
-#   about 1).
+#   work on [2]; the methods take about 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-runs/goalsearch}
