@@ -3,7 +3,8 @@
 A trace plays one fixed-seed game in process and records each step's actions (one digit,
 the index into ``ALL_DIRECTIONS``, per agent in account order), the scores every
 ``CHECKPOINT`` steps, and a SHA-256 of every agent's Q-values and visit counts (and the
-coordinator's merged table) at the same checkpoints. ``tests/data/policy_golden.json``
+coordinator's merged table) and of the world's state after every step so far (agents,
+cows, scores: what a world log records) at the same checkpoints. ``tests/data/policy_golden.json``
 holds the traces of the code before the speed work (issue 13, item 2);
 ``tests/test_policy_golden.py`` replays them, so a faster policy must make exactly the
 same decisions and learn exactly the same values. When what the team *decides* is meant
@@ -12,7 +13,8 @@ new decisions with::
 
     .venv/bin/python -m tests.policy_trace --write
 
-(the map2008 case was re-recorded that way from main's code when main made map2008 700
+(the contest cases and the world hashes were recorded from main's code at 12f08cf; the
+map2008 case was re-recorded that way from main's code when main made map2008 700
 steps without fog; main's decision code was the pre-speed code).
 """
 
@@ -27,10 +29,12 @@ from typing import Any
 
 from fake_massim.configs import bundled_path
 from fake_massim.tomlconfig import load_config
+from fake_massim.worldlog import snapshot_of
 from herdteam.baseline import BaselinePolicy
 from herdteam.drivers.inprocess import play_inprocess
 from herdteam.experiments.herding import VARIANTS, scenario_config
 from herdteam.learning.config import LearningConfig
+from herdteam.learning.shipped import contest_config
 from herdteam.learning.team import LearningTeamPolicy
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import ALL_DIRECTIONS
@@ -51,6 +55,7 @@ class Case:
     steps: int
     options: dict[str, Any] = field(default_factory=dict)
     opponent: bool = False  # a rule-based baseline team on the other corral
+    contest: bool = False  # the policy ``learning`` (contest mode, shipped tables)
 
 
 CASES = (
@@ -66,10 +71,24 @@ CASES = (
         1000,
         {**VARIANTS["paper"], "d": 10, "a": 5, "transfer": False, "heuristics": False},
     ),
+    # Table 3's scenario 3 with state space 1 and transfer, as the runner builds it.
+    Case("paper-s3-ss1", 3, 3, 1000, {**VARIANTS["paper"], "d": 10, "a": 5, "total_cows": 400}),
     # HAQL's greedy_with on the obstacle-rich scenario 3.
     Case("default-s3-haql", 3, 2, 1000, {"haql": 0.5}),
     # Two teams on the 2008 map: enemies in view.
     Case("default-map2008-vs-baseline", "map2008", 3, 700, opponent=True),
+    # The contest team `learning` (contest mode, shipped tables) on the 2008 map, and from
+    # empty tables with its learning schedule.
+    Case("contest-map2008-vs-baseline", "map2008", 4, 700, opponent=True, contest=True),
+    Case(
+        "contest-fresh-map2008-vs-baseline",
+        "map2008",
+        5,
+        700,
+        {"fresh": True},
+        opponent=True,
+        contest=True,
+    ),
 )
 
 
@@ -97,17 +116,26 @@ def trace(case: Case) -> dict[str, Any]:
         from dataclasses import replace
 
         config = replace(load_config(bundled_path(case.world)), steps=case.steps, seed=case.seed)
-    learning = LearningConfig.from_mapping(case.options)
-    policy = LearningTeamPolicy(learning, config.weights)
+    if case.contest:
+        policy = LearningTeamPolicy(contest_config(dict(case.options)))
+    else:
+        policy = LearningTeamPolicy(LearningConfig.from_mapping(case.options), config.weights)
     policies: list[TeamPolicy] = [policy]
     if case.opponent:
         policies.append(BaselinePolicy())
     checkpoints: list[dict[str, Any]] = []
+    world_hash = hashlib.sha256()
 
     def on_step(step: int, world: Any) -> None:
+        world_hash.update(repr(snapshot_of(world)).encode())
         if (step + 1) % CHECKPOINT == 0 or step + 1 == case.steps:
             checkpoints.append(
-                {"step": step + 1, "scores": list(world.scores), "tables": table_hash(policy)}
+                {
+                    "step": step + 1,
+                    "scores": list(world.scores),
+                    "tables": table_hash(policy),
+                    "world": world_hash.hexdigest(),
+                }
             )
 
     seeds = [case.seed] * len(policies)
