@@ -38,6 +38,18 @@ class PerceptionBuilder:
         self.tables = (B.content_table(0), B.content_table(1))
         self._xs: dict[tuple[int, int, int], Axis] = {}
         self._ys: dict[tuple[int, int, int], Axis] = {}
+        self._axes: dict[tuple[int, int, int, int], tuple[Axis, Axis]] = {}
+
+    def _window_axes(self, x0: int, x1: int, y0: int, y1: int) -> tuple[Axis, Axis]:
+        """Both coordinate axes of a clipped window, one look-up per perception."""
+        key = (x0, x1, y0, y1)
+        got = self._axes.get(key)
+        if got is None:
+            got = self._axes[key] = (
+                self._axis_x(x0, x1, y1 - y0),
+                self._axis_y(y0, y1, x1 - x0),
+            )
+        return got
 
     def _axis_x(self, x0: int, x1: int, ny: int) -> Axis:
         key = (x0, x1, ny)
@@ -76,8 +88,8 @@ class PerceptionBuilder:
         y0, y1 = max(0, y - r), min(self.height, y + r + 1)
         window = board[x0 + p : x1 + p, y0 + p : y1 + p]
         contents = self.tables[team].take(window).ravel()  # take: a fresh C-order array
-        xs = self._axis_x(x0, x1, y1 - y0)
-        ys = self._axis_y(y0, y1, x1 - x0)
+        got = self._axes.get((x0, x1, y0, y1))
+        xs, ys = got if got is not None else self._window_axes(x0, x1, y0, y1)
         if fog is not None:
             hidden = fog[x0 - x + r : x1 - x + r, y0 - y + r : y1 - y + r].ravel()
             contents[hidden] = _UNKNOWN
@@ -93,7 +105,7 @@ class PerceptionBuilder:
                     strict=True,
                 )
             )
-        _frozen(contents)
+        contents.flags.writeable = False
         return Perception(step, str(step + 1), deadline, x, y, score, xs, ys, contents, cows)
 
 

@@ -98,9 +98,10 @@ class TeamView:
         for p in perceptions.values():
             cows = p.cows
             if cows:
-                ids.extend([c[0] for c in cows])
-                xs.extend([c[1] for c in cows])
-                ys.extend([c[2] for c in cows])
+                i, x, y = zip(*cows, strict=True)  # one pass for the three columns
+                ids.extend(i)
+                xs.extend(x)
+                ys.extend(y)
                 steps.extend([p.step] * len(cows))
         if not ids:
             return
@@ -113,7 +114,7 @@ class TeamView:
             grow = len(self._cow_ids) - len(self._cow_seen)
             self._cow_xy = np.vstack([self._cow_xy, np.zeros((grow, 2), dtype=np.int32)])
             self._cow_seen = np.concatenate([self._cow_seen, np.full(grow, -1, np.int32)])
-        idx = np.array([index[c] for c in ids], dtype=np.intp)
+        idx = np.fromiter(map(index.__getitem__, ids), np.intp, len(ids))
         # a cow several agents see: the last sighting wins, as one row-wise assignment
         self._cow_xy[idx, 0] = xs
         self._cow_xy[idx, 1] = ys

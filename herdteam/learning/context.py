@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,9 +84,18 @@ class StepContext:
         key = (id(points), p)
         best = self._nearest.get(key)
         if best is None:
-            d = points - p
-            d *= d
-            best = self._nearest[key] = int(np.argmin(d[:, 0] + d[:, 1]))
+            if len(points) == 0:
+                raise ValueError("nearest: no points")
+            # Plain floats over the few rows (numpy's per-call cost dominates at this
+            # size): the same squared distances, in the same order, and the first of equals.
+            px, py = p
+            best, low = 0, math.inf
+            for i, (x, y) in enumerate(points.tolist()):
+                dx, dy = x - px, y - py
+                d = dx * dx + dy * dy
+                if d < low or i == 0:
+                    best, low = i, d
+            self._nearest[key] = best
         return best
 
     def cow_board(self) -> CowBoard:

@@ -369,8 +369,9 @@ class LearningTeamPolicy:
             seen = p.cows
             if not seen:
                 continue
-            seen_x.extend([c[1] for c in seen])
-            seen_y.extend([c[2] for c in seen])
+            _, xs, ys = zip(*seen, strict=True)  # one pass for both columns
+            seen_x.extend(xs)
+            seen_y.extend(ys)
             for cow_id, x, y in seen:
                 row = row_of.get(cow_id)
                 if row is None:  # the cow's first sighting outside this step, or inside

@@ -18,6 +18,8 @@ import numpy as np
 import numpy.typing as npt
 
 IntArray = npt.NDArray[np.int64]
+# Herds of more cows than this get their radius from numpy (plain Python is faster below).
+_RADIUS_NUMPY = 12
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -56,9 +58,16 @@ class Herd:
         r = self._radius
         if r is None:
             gx, gy = self.gcm
-            r = math.sqrt(
-                max((x - gx) * (x - gx) + (y - gy) * (y - gy) for x, y in self.positions.tolist())
-            )
+            pos = self.positions
+            if len(pos) > _RADIUS_NUMPY:
+                # The same float64 operations elementwise (int - float, squares, sum).
+                d = pos - (gx, gy)
+                d *= d
+                r = math.sqrt(float((d[:, 0] + d[:, 1]).max()))
+            else:
+                r = math.sqrt(
+                    max((x - gx) * (x - gx) + (y - gy) * (y - gy) for x, y in pos.tolist())
+                )
             object.__setattr__(self, "_radius", r)
         return r
 
@@ -101,7 +110,7 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     while True:
         new = np.minimum.reduceat(labels.take(cols), starts)
         new = new.take(new)  # pointer jumping: adopt the label's label
-        if np.array_equal(new, labels):
+        if not (new != labels).any():  # np.array_equal's test without its checks
             return labels
         labels = new
 
@@ -260,7 +269,7 @@ class TeamSightings:
                 out[i] = self.herd_of([ids[r] for r in visible[i]], agents[i])
                 continue
             out[i] = Herd(
-                tuple(ids[r] for r in member_list[a:b]),
+                tuple(map(ids.__getitem__, member_list[a:b])),
                 positions[a:b],
                 (gcm[j][0], gcm[j][1]),
                 None if keys is None else keys[a:b],
