@@ -407,20 +407,37 @@ class World:
         pos = self.cow_pos[cows]
         return self.cow_at[pos[:, 0], pos[:, 1]] != cows
 
-    def cow_claim_table(self, cows: IntArray) -> FloatArray:
-        """(n, 9) probabilities of the move each of ``cows`` tries, from the current board."""
+    def _wanted_moves(self, cows: IntArray) -> tuple[IntArray, IntArray]:
+        """The cells of ``cows`` and the move each prefers (its weighted vector's sector)."""
         pos = self.cow_pos[cows]
         vectors = self._sight.vectors(pos[:, 0], pos[:, 1])
-        wanted = direction_indices(vectors, self.config.rules.sector_rule)
+        return pos, direction_indices(vectors, self.config.rules.sector_rule)
+
+    def cow_claim_table(self, cows: IntArray) -> FloatArray:
+        """(n, 9) probabilities of the move each of ``cows`` tries, from the current board."""
+        pos, wanted = self._wanted_moves(cows)
         return rules.cow_claims(
             self.board.ravel(), self._flat(pos), wanted, self._step_flat, self.config.rules
+        )
+
+    def _sample_cow_moves(self, cows: IntArray) -> IntArray:
+        """The move each of ``cows`` tries: ``rules.sample_claims`` of
+        :meth:`cow_claim_table`, drawn the same way without the certain rows' table."""
+        pos, wanted = self._wanted_moves(cows)
+        return rules.sample_cow_moves(
+            self.board.ravel(),
+            self._flat(pos),
+            wanted,
+            self._step_flat,
+            self.config.rules,
+            self._rng,
         )
 
     def _move_cows(self) -> int:
         due = self.due_cows()
         if len(due) == 0:
             return 0
-        d = rules.sample_claims(self.cow_claim_table(due), self._rng)
+        d = self._sample_cow_moves(due)
         rank = self._ranks(len(due))
         if self.hidden_cows(due).any():
             return self._move_cows_one_by_one(due, d, rank)

@@ -142,6 +142,25 @@ def sample_claims(probs: FloatArray, rng: np.random.Generator) -> IntArray:
     return out
 
 
+def sample_cow_moves(
+    flat_board: npt.NDArray[np.uint8],
+    base: IntArray,
+    wanted: IntArray,
+    steps: IntArray,
+    profile: RulesProfile,
+    rng: np.random.Generator,
+) -> IntArray:
+    """``sample_claims(cow_claims(...), rng)`` without the (n, 9) table of the cows whose
+    claim is certain (their wanted move): only the blocked cows' rows are built and drawn
+    from, in the same order, so the draws and the result are the same."""
+    target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
+    blocked = np.flatnonzero((wanted != 0) & ~target_free)
+    out = wanted.astype(np.intp, copy=True)
+    if len(blocked):
+        out[blocked] = sample_claims(blocked_draw(flat_board, base[blocked], steps, profile), rng)
+    return out
+
+
 def first_claims(keys: IntArray, rank: IntArray) -> IntArray:
     """Indices into ``keys`` of the claimant with the lowest ``rank`` for each distinct key."""
     if len(keys) <= 1:
@@ -181,4 +200,5 @@ __all__ = [
     "flat_steps",
     "phase_of_world_step",
     "sample_claims",
+    "sample_cow_moves",
 ]

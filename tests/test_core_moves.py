@@ -326,3 +326,40 @@ def test_a_hidden_cow_is_free_ground_until_its_turn_marks_it_again() -> None:
         w.step([SKIP])
     w.step([SKIP])  # cow 0's turn: boxed in by the agent on its own cell, it is marked
     assert not w.hidden_cows(np.array([0]))[0]
+
+
+@pytest.mark.parametrize("profile", list(RulesProfile))
+def test_sampled_cow_moves_are_the_claim_tables_draws(profile: RulesProfile) -> None:
+    """The simulator's shortcut (rows only for blocked cows) draws exactly what sampling the
+    full claim table draws, on crowded random boards, and leaves the generator the same."""
+    from fake_massim import board as B
+    from fake_massim.rules import (
+        blocked_draw,
+        cow_claims,
+        flat_steps,
+        sample_claims,
+        sample_cow_moves,
+    )
+
+    gen = np.random.default_rng(7)
+    h = 12
+    steps = flat_steps(h)
+    blocked_rows = 0
+    for trial in range(200):
+        board = np.where(gen.random((12, h)) < 0.45, B.COW, 0).astype(np.uint8)
+        board[gen.random((12, h)) < 0.15] |= B.OBSTACLE
+        board[[0, -1], :] = board[:, [0, -1]] = B.OBSTACLE  # padding: every move stays inside
+        inner = np.array([(x, y) for x in range(1, 11) for y in range(1, h - 1)])
+        cells = inner[gen.permutation(len(inner))[: gen.integers(1, 40)]]
+        base = (cells[:, 0] * h + cells[:, 1]).astype(np.intp)
+        wanted = gen.integers(0, 9, len(base)).astype(np.intp)
+        flat = board.ravel()
+        a, b = np.random.default_rng(trial), np.random.default_rng(trial)
+        want = sample_claims(cow_claims(flat, base, wanted, steps, profile), a)
+        got = sample_cow_moves(flat, base, wanted, steps, profile, b)
+        assert got.tolist() == want.tolist()
+        assert a.random() == b.random()
+        free = (flat[base + steps[wanted]] & B.BLOCKING) == 0
+        blocked_rows += int(((wanted != 0) & ~free).sum())
+        assert blocked_draw(flat, base, steps, profile).shape == (len(base), 9)
+    assert blocked_rows > 500  # the draws were exercised, not only the certain moves
