@@ -380,7 +380,7 @@ class World:
         outcomes[wants & fail] = AgentOutcome.FAILED
         outcomes[wants & ~fail] = AgentOutcome.BLOCKED
         targets = self.agent_targets(acts, fail)
-        cand = np.flatnonzero(targets >= 0)
+        cand = (targets >= 0).nonzero()[0]
         if len(cand) == 0:
             return outcomes
         keys = targets[cand]
@@ -400,7 +400,7 @@ class World:
         """Indices of the live cows that move in the step about to be played."""
         cfg = self.config
         phase = rules.phase_of_world_step(self._step, cfg.cow_period, cfg.rules)
-        return np.flatnonzero(self.cow_alive & (self.cow_phase == phase))
+        return (self.cow_alive & (self.cow_phase == phase)).nonzero()[0]
 
     def hidden_cows(self, cows: IntArray) -> npt.NDArray[np.bool_]:
         """Which of ``cows`` the board does not show (a twin left their shared cell)."""
@@ -444,7 +444,7 @@ class World:
         # Every due cow stands on its own marked cell and every claimed cell was free when
         # the cows decided, so the only conflict left is two cows claiming one cell: the
         # first in the order gets it, and no mark but the movers' changes.
-        movers = np.flatnonzero(d != 0)
+        movers = (d != 0).nonzero()[0]
         new = self.cow_pos[due[movers]] + DIRECTION_OFFSETS[d[movers]]
         win = rules.first_claims(self._flat(new), rank[movers])
         cows, new = due[movers[win]], new[win]

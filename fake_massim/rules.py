@@ -108,8 +108,8 @@ def cow_claims(
     probs = np.zeros((n, N_MOVES))
     target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
     plain = (wanted == 0) | target_free
-    probs[np.flatnonzero(plain), wanted[plain]] = 1.0
-    blocked = np.flatnonzero(~plain)
+    probs[plain.nonzero()[0], wanted[plain]] = 1.0
+    blocked = (~plain).nonzero()[0]
     if len(blocked):
         probs[blocked] = blocked_draw(flat_board, base[blocked], steps, profile)
     return probs
@@ -133,12 +133,12 @@ def blocked_draw(
 
 def sample_claims(probs: FloatArray, rng: np.random.Generator) -> IntArray:
     """One direction per row of ``probs``; rows with a single certain outcome draw nothing."""
-    out = np.argmax(probs, axis=1).astype(np.intp)
-    uncertain = np.flatnonzero(probs.max(axis=1) < 1.0)
+    out = probs.argmax(axis=1).astype(np.intp)
+    uncertain = (probs.max(axis=1) < 1.0).nonzero()[0]
     if len(uncertain):
-        cum = np.cumsum(probs[uncertain], axis=1)
+        cum = probs[uncertain].cumsum(axis=1)
         u = rng.random(len(uncertain)) * cum[:, -1]
-        out[uncertain] = np.argmax(cum > u[:, None], axis=1)
+        out[uncertain] = (cum > u[:, None]).argmax(axis=1)
     return out
 
 
@@ -154,7 +154,7 @@ def sample_cow_moves(
     claim is certain (their wanted move): only the blocked cows' rows are built and drawn
     from, in the same order, so the draws and the result are the same."""
     target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
-    blocked = np.flatnonzero((wanted != 0) & ~target_free)
+    blocked = ((wanted != 0) & ~target_free).nonzero()[0]
     out = wanted.astype(np.intp, copy=True)
     if len(blocked):
         out[blocked] = sample_claims(blocked_draw(flat_board, base[blocked], steps, profile), rng)

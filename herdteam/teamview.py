@@ -59,6 +59,11 @@ class TeamView:
         self._cow_ids: list[str] = []
         self._cow_xy = np.zeros((0, 2), dtype=np.int32)
         self._cow_seen = np.zeros(0, dtype=np.int32)
+        # Which cells this update saw, and saw a cow on: the update's number stamped on
+        # two grids kept across updates (no two fresh grids and no grid-wide mask a step).
+        self._updates = 0
+        self._seen_in: IntGrid = np.zeros(shape, dtype=np.int32)
+        self._cow_in: IntGrid = np.zeros(shape, dtype=np.int32)
 
     # --- updating ---------------------------------------------------------------------
 
@@ -76,18 +81,18 @@ class TeamView:
         keep = ((cs & _UNKNOWN) == 0) & (xs >= 0) & (xs < self.width)
         keep &= (ys >= 0) & (ys < self.height)
         xs, ys, cs = xs[keep], ys[keep], cs[keep]
-        seen_now = np.zeros((self.width, self.height), dtype=np.bool_)
-        seen_now[xs, ys] = True
+        self._updates += 1
+        stamp = self._updates
+        self._seen_in[xs, ys] = stamp
         obstacle = (cs & _OBSTACLE) != 0
         self.obstacles[xs[obstacle], ys[obstacle]] = True
-        cow_now = np.zeros_like(seen_now)
         cow = (cs & _COW) != 0
-        cow_now[xs[cow], ys[cow]] = True
+        self._cow_in[xs[cow], ys[cow]] = stamp
         em = (cs & _ENEMY) != 0
         self.enemies = sorted(set(zip(xs[em].tolist(), ys[em].tolist(), strict=True)))
-        self.last_seen[seen_now] = step
+        self.last_seen[xs, ys] = step
         self._remember_cows(perceptions)
-        self._forget_moved_cows(step, seen_now, cow_now)
+        self._forget_moved_cows(step, stamp)
 
     def _remember_cows(self, perceptions: Mapping[str, Perception]) -> None:
         # Flat lists, not a list of (x, y) pairs: numpy reads those far faster.
@@ -120,12 +125,12 @@ class TeamView:
         self._cow_xy[idx, 1] = ys
         self._cow_seen[idx] = steps
 
-    def _forget_moved_cows(self, step: int, seen_now: BoolGrid, cow_now: BoolGrid) -> None:
+    def _forget_moved_cows(self, step: int, stamp: int) -> None:
         seen = self._cow_seen
         if not len(seen):
             return
         # Remembered cows not re-seen this step ...
-        old = np.flatnonzero((seen >= 0) & (seen < step))
+        old = ((seen >= 0) & (seen < step)).nonzero()[0]
         if not len(old):
             return
         x, y = self._cow_xy[old, 0], self._cow_xy[old, 1]
@@ -134,7 +139,9 @@ class TeamView:
             old, x, y = old[inside], x[inside], y[inside]
         # ... whose old cell was seen empty of cows have moved on.
         cell = x.astype(np.intp) * self.height + y
-        stale = seen_now.reshape(-1)[cell] & ~cow_now.reshape(-1)[cell]
+        stale = (self._seen_in.reshape(-1)[cell] == stamp) & (
+            self._cow_in.reshape(-1)[cell] != stamp
+        )
         seen[old[stale]] = -1
 
     # --- queries ----------------------------------------------------------------------

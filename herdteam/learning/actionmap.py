@@ -241,7 +241,7 @@ def map_actions(
     nt = np.hypot(vt[..., 0], vt[..., 1])
     den = d_ac * nt
     cosang = (va * vt).sum(axis=2) / np.where(den > 0, den, 1.0)
-    ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+    ang = np.arccos(cosang.clip(-1.0, 1.0))
     # Angle differences as arc length at the herd distance: cells, like the distances.
     arc = np.maximum(1.0, d_ac[:, :1])
     cost = (
@@ -254,7 +254,7 @@ def map_actions(
         if r.feasible is not None:
             feasible[k] = r.feasible
     cost = np.where(feasible, cost, np.inf)
-    best = np.argmin(cost, axis=1).tolist()
+    best = cost.argmin(axis=1).tolist()
     for k, i in enumerate(todo):
         out[i] = ALL_DIRECTIONS[best[k]]
     return out
@@ -278,10 +278,10 @@ def _herd_shift(
     n = len(reqs)
     r = weights.radius
     pos = np.concatenate([q.herd_positions for q in reqs])
-    owner = np.repeat(np.arange(n), [len(q.herd_positions) for q in reqs])
+    owner = np.arange(n).repeat([len(q.herd_positions) for q in reqs])
     cells = agent.astype(np.int64)  # the agents' cells (integers held as floats)
     gap = cells[owner] - pos  # agent - cow, integers
-    near = np.flatnonzero((np.abs(gap) <= r + 1).all(axis=1))
+    near = (np.abs(gap) <= r + 1).all(axis=1).nonzero()[0]
     shift = np.zeros((n, 10, 2), dtype=np.float64)
     if not len(near):
         return shift

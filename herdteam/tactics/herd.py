@@ -249,14 +249,14 @@ class TeamSightings:
         rows = np.fromiter(
             itertools.chain.from_iterable(visible[i] for i in todo), np.intp, sum(sizes)
         )
-        owner = np.repeat(np.arange(k), sizes)
+        owner = np.arange(k).repeat(sizes)
         labels = self.labels[rows]
         counts = np.bincount(owner * n + labels, minlength=k * n).reshape(k, n)
         chosen = counts.argmax(axis=1)  # the first (smallest) label of the most cows
         most = counts[np.arange(k), chosen]
         tied = ((counts == most[:, None]).sum(axis=1) > 1).tolist()
         members = rows[labels == chosen[owner]]  # grouped by agent, in visible order
-        ends = np.cumsum(most)
+        ends = most.cumsum()
         starts = ends - most
         positions = self.positions[members]
         # Integer sums are exact, so sum / n is the float64 mean of the herd's cells.
