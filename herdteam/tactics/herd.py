@@ -9,6 +9,7 @@ into one (union by cow id), whose centre of mass (the paper's GCM) is the mean p
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterable, Sequence
@@ -106,7 +107,7 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     valid = nb >= 0
     cols = nb[valid]
     starts = np.zeros(n, dtype=np.intp)
-    np.cumsum(valid.sum(axis=1)[:-1], out=starts[1:])
+    np.cumsum(np.add.reduce(valid, axis=1, dtype=np.intp)[:-1], out=starts[1:])
     while True:
         new = np.minimum.reduceat(labels.take(cols), starts)
         new = new.take(new)  # pointer jumping: adopt the label's label
@@ -180,13 +181,23 @@ class TeamSightings:
         (numpy makes an array from a list of pairs slowly)."""
         self.ids = list(cows)
         self.keys = keys
-        self.index = {cow: i for i, cow in enumerate(self.ids)}
         if positions is None:
             positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
         self.positions = positions
-        self.cells = positions.tolist()
         self.labels = cluster_labels(self.positions, threshold)
-        self._labels = self.labels.tolist()
+
+    # What only :meth:`herd_of` reads (ties, one agent at a time), made on first use.
+    @functools.cached_property
+    def index(self) -> dict[str, int]:
+        return {cow: i for i, cow in enumerate(self.ids)}
+
+    @functools.cached_property
+    def cells(self) -> list[list[int]]:
+        return self.positions.tolist()
+
+    @functools.cached_property
+    def _labels(self) -> list[int]:
+        return self.labels.tolist()
 
     def herd_of(self, visible: Sequence[str], agent: tuple[int, int]) -> Herd | None:
         """The most populous cluster among the agent's own visible cows (ties: nearest).
