@@ -99,7 +99,7 @@ class PerceptionBuilder:
             ids = cow_at[x0:x1, y0:y1].ravel()[seen].tolist()
             cows = tuple(
                 zip(
-                    [cow_ids[i] for i in ids],
+                    list(map(cow_ids.__getitem__, ids)),
                     xs[seen].tolist(),
                     ys[seen].tolist(),
                     strict=True,
