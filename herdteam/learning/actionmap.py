@@ -131,6 +131,9 @@ class CowBoard:
             offgrid_bits=CODE_OFFGRID,
         )
         self._sight = BoardSight(self.codes, r, weights, far, near)
+        # Each move's offset plus the padding, per axis (free_moves asks every step).
+        self._move_x = r + DIRECTION_OFFSETS[:, 0]
+        self._move_y = r + DIRECTION_OFFSETS[:, 1]
 
     @classmethod
     def of(
@@ -166,9 +169,8 @@ class CowBoard:
         """(n, 9): may an agent at each of ``cells`` ((n, 2) x, y) take each move of
         ``ALL_DIRECTIONS``? Skip always; a move only into a cell with no obstacle, cow,
         agent or off-grid padding on this board."""
-        pad = self.pad
-        xs = cells[:, 0:1] + (pad + DIRECTION_OFFSETS[:, 0])
-        ys = cells[:, 1:2] + (pad + DIRECTION_OFFSETS[:, 1])
+        xs = cells[:, 0:1] + self._move_x
+        ys = cells[:, 1:2] + self._move_y
         free: npt.NDArray[np.bool_] = (self.codes[xs, ys] & _BLOCKING) == 0
         free[:, _SKIP] = True
         return free
@@ -231,24 +233,29 @@ def map_actions(
     )
     cand = np.empty((n, 10, 2), dtype=np.float64)
     cand[:, 0] = agent + ideal
-    cand[:, 1:] = agent[:, None, :] + DIRECTION_OFFSETS[None, :, :]
+    np.add(agent[:, None, :], DIRECTION_OFFSETS, out=cand[:, 1:])
     shift = _herd_shift(reqs, agent, cand, board, weights)
     gcm2 = gcm[:, None, :] + shift * (_COW_MOVE_SHARE / size)[:, None, None]
-    d_at = np.hypot(cand[..., 0] - target[:, None, 0], cand[..., 1] - target[:, None, 1])
-    va = cand - gcm2
-    vt = target[:, None, :] - gcm2
-    d_ac = np.hypot(va[..., 0], va[..., 1])
-    nt = np.hypot(vt[..., 0], vt[..., 1])
-    den = d_ac * nt
+    # Per candidate the vectors target <- candidate, GCM -> candidate and GCM -> target,
+    # stacked so that one hypot gives D_at, D_ac and |GCM -> target| (few numpy calls:
+    # their per-call cost dominates at this size; every element's arithmetic as before).
+    vec = np.empty((3, n, 10, 2), dtype=np.float64)
+    np.subtract(cand, target[:, None, :], out=vec[0])
+    np.subtract(cand, gcm2, out=vec[1])
+    np.subtract(target[:, None, :], gcm2, out=vec[2])
+    va, vt = vec[1], vec[2]
+    feats = np.hypot(vec[..., 0], vec[..., 1])  # D_at, D_ac, |vt|
+    d_ac = feats[1]
+    den = d_ac * feats[2]
     cosang = (va * vt).sum(axis=2) / np.where(den > 0, den, 1.0)
-    ang = np.arccos(cosang.clip(-1.0, 1.0))
     # Angle differences as arc length at the herd distance: cells, like the distances.
     arc = np.maximum(1.0, d_ac[:, :1])
-    cost = (
-        (d_at[:, 1:] - d_at[:, :1]) ** 2
-        + (d_ac[:, 1:] - d_ac[:, :1]) ** 2
-        + ((ang[:, 1:] - ang[:, :1]) * arc) ** 2
-    )
+    np.arccos(cosang.clip(-1.0, 1.0), out=feats[2])  # the angle replaces |vt|
+    # cost = dD_at^2 + dD_ac^2 + (d angle * arc)^2 against candidate 0, summed in that order
+    diff = feats[:, :, 1:] - feats[:, :, :1]
+    diff[2] *= arc
+    diff *= diff
+    cost = diff[0] + diff[1] + diff[2]
     feasible = board.free_moves(rows[:, 0:2].astype(np.intp))
     for k, r in enumerate(reqs):
         if r.feasible is not None:
@@ -289,7 +296,8 @@ def _herd_shift(
     m = len(pos)
     base = board.vectors(pos)
     old_pull, new_pull, side, steps = _pull_tables(weights)
-    at = (gap[:, 0] + (r + 2)) * side + (gap[:, 1] + (r + 2))  # offset of the agent's cell
+    # offset of the agent's cell in the tables (integers: one product, exact)
+    at = gap @ np.array((side, 1), dtype=np.int64) + (r + 2) * (side + 1)
     bo = base + old_pull[at]
     v = np.empty((m, 10, 2), dtype=np.float64)
     pulls = new_pull.take(at[:, None] + steps, axis=0)
@@ -303,8 +311,7 @@ def _herd_shift(
     out = (a_new[:, 0] > r) | (a_new[:, 1] > r) | ~(n_new > 1e-9)
     new0 = dw * d_new / np.maximum(n_new, 1e-9)[:, None]
     new0[out] = 0.0
-    v[:, 0] = new0
-    v[:, 0] += bo
+    np.add(new0, bo, out=v[:, 0])
     v[:, 1] = base  # candidate 1 is skip: the board as it is
     idx = direction_indices(v.reshape(-1, 2))
     # Per (agent, candidate), how many of its cows go each way; then the summed
