@@ -16,6 +16,8 @@ from herdteam.tactics.corral import Corral
 from herdteam.tactics.herd import Herd, TeamSightings
 from herdteam.teamview import TeamView
 
+_FEW_POINTS = 8  # up to this many points, nearest() is faster in plain Python
+
 
 @dataclass(frozen=True, slots=True)
 class Settings:
@@ -84,17 +86,23 @@ class StepContext:
         key = (id(points), p)
         best = self._nearest.get(key)
         if best is None:
-            if len(points) == 0:
+            k = len(points)
+            if k == 0:
                 raise ValueError("nearest: no points")
-            # Plain floats over the few rows (numpy's per-call cost dominates at this
-            # size): the same squared distances, in the same order, and the first of equals.
-            px, py = p
-            best, low = 0, math.inf
-            for i, (x, y) in enumerate(points.tolist()):
-                dx, dy = x - px, y - py
-                d = dx * dx + dy * dy
-                if d < low or i == 0:
-                    best, low = i, d
+            if k > _FEW_POINTS:
+                d = points - p
+                d *= d
+                best = int((d[:, 0] + d[:, 1]).argmin())
+            else:
+                # Plain floats over a few rows (numpy's per-call cost dominates there):
+                # the same squared distances and the first of equals.
+                px, py = p
+                best, low = 0, math.inf
+                for i, (x, y) in enumerate(points.tolist()):
+                    dx, dy = x - px, y - py
+                    d2 = dx * dx + dy * dy
+                    if d2 < low or i == 0:
+                        best, low = i, d2
             self._nearest[key] = best
         return best
 

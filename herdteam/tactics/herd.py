@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 IntArray = npt.NDArray[np.int64]
 # Herds of more cows than this get their radius from numpy (plain Python is faster below).
-_RADIUS_NUMPY = 12
+_RADIUS_NUMPY = 16
 
 
 @dataclass(frozen=True, slots=True, eq=False)
