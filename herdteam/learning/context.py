@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,6 +15,8 @@ from herdteam.learning.state import StateSpace
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.herd import Herd, TeamSightings
 from herdteam.teamview import TeamView
+
+_FEW_POINTS = 8  # up to this many points, nearest() is faster in plain Python
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,9 +86,24 @@ class StepContext:
         key = (id(points), p)
         best = self._nearest.get(key)
         if best is None:
-            d = points - p
-            d *= d
-            best = self._nearest[key] = int(np.argmin(d[:, 0] + d[:, 1]))
+            k = len(points)
+            if k == 0:
+                raise ValueError("nearest: no points")
+            if k > _FEW_POINTS:
+                d = points - p
+                d *= d
+                best = int((d[:, 0] + d[:, 1]).argmin())
+            else:
+                # Plain floats over a few rows (numpy's per-call cost dominates there):
+                # the same squared distances and the first of equals.
+                px, py = p
+                best, low = 0, math.inf
+                for i, (x, y) in enumerate(points.tolist()):
+                    dx, dy = x - px, y - py
+                    d2 = dx * dx + dy * dy
+                    if d2 < low or i == 0:
+                        best, low = i, d2
+            self._nearest[key] = best
         return best
 
     def cow_board(self) -> CowBoard:

@@ -9,6 +9,7 @@ into one (union by cow id), whose centre of mass (the paper's GCM) is the mean p
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterable, Sequence
@@ -18,6 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 IntArray = npt.NDArray[np.int64]
+# Herds of more cows than this get their radius from numpy (plain Python is faster below).
+_RADIUS_NUMPY = 16
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -56,9 +59,16 @@ class Herd:
         r = self._radius
         if r is None:
             gx, gy = self.gcm
-            r = math.sqrt(
-                max((x - gx) * (x - gx) + (y - gy) * (y - gy) for x, y in self.positions.tolist())
-            )
+            pos = self.positions
+            if len(pos) > _RADIUS_NUMPY:
+                # The same float64 operations elementwise (int - float, squares, sum).
+                d = pos - (gx, gy)
+                d *= d
+                r = math.sqrt(float((d[:, 0] + d[:, 1]).max()))
+            else:
+                r = math.sqrt(
+                    max((x - gx) * (x - gx) + (y - gy) * (y - gy) for x, y in pos.tolist())
+                )
             object.__setattr__(self, "_radius", r)
         return r
 
@@ -97,11 +107,11 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     valid = nb >= 0
     cols = nb[valid]
     starts = np.zeros(n, dtype=np.intp)
-    np.cumsum(valid.sum(axis=1)[:-1], out=starts[1:])
+    np.cumsum(np.add.reduce(valid, axis=1, dtype=np.intp)[:-1], out=starts[1:])
     while True:
         new = np.minimum.reduceat(labels.take(cols), starts)
         new = new.take(new)  # pointer jumping: adopt the label's label
-        if np.array_equal(new, labels):
+        if not (new != labels).any():  # np.array_equal's test without its checks
             return labels
         labels = new
 
@@ -171,13 +181,23 @@ class TeamSightings:
         (numpy makes an array from a list of pairs slowly)."""
         self.ids = list(cows)
         self.keys = keys
-        self.index = {cow: i for i, cow in enumerate(self.ids)}
         if positions is None:
             positions = np.array(list(cows.values()), dtype=np.int64).reshape(-1, 2)
         self.positions = positions
-        self.cells = positions.tolist()
         self.labels = cluster_labels(self.positions, threshold)
-        self._labels = self.labels.tolist()
+
+    # What only :meth:`herd_of` reads (ties, one agent at a time), made on first use.
+    @functools.cached_property
+    def index(self) -> dict[str, int]:
+        return {cow: i for i, cow in enumerate(self.ids)}
+
+    @functools.cached_property
+    def cells(self) -> list[list[int]]:
+        return self.positions.tolist()
+
+    @functools.cached_property
+    def _labels(self) -> list[int]:
+        return self.labels.tolist()
 
     def herd_of(self, visible: Sequence[str], agent: tuple[int, int]) -> Herd | None:
         """The most populous cluster among the agent's own visible cows (ties: nearest).
@@ -240,14 +260,14 @@ class TeamSightings:
         rows = np.fromiter(
             itertools.chain.from_iterable(visible[i] for i in todo), np.intp, sum(sizes)
         )
-        owner = np.repeat(np.arange(k), sizes)
+        owner = np.arange(k).repeat(sizes)
         labels = self.labels[rows]
         counts = np.bincount(owner * n + labels, minlength=k * n).reshape(k, n)
         chosen = counts.argmax(axis=1)  # the first (smallest) label of the most cows
         most = counts[np.arange(k), chosen]
         tied = ((counts == most[:, None]).sum(axis=1) > 1).tolist()
         members = rows[labels == chosen[owner]]  # grouped by agent, in visible order
-        ends = np.cumsum(most)
+        ends = most.cumsum()
         starts = ends - most
         positions = self.positions[members]
         # Integer sums are exact, so sum / n is the float64 mean of the herd's cells.
@@ -260,7 +280,7 @@ class TeamSightings:
                 out[i] = self.herd_of([ids[r] for r in visible[i]], agents[i])
                 continue
             out[i] = Herd(
-                tuple(ids[r] for r in member_list[a:b]),
+                tuple(map(ids.__getitem__, member_list[a:b])),
                 positions[a:b],
                 (gcm[j][0], gcm[j][1]),
                 None if keys is None else keys[a:b],
