@@ -21,18 +21,19 @@ BIN=.venv/bin
 export HERDTEAM_PROGRESS=1
 read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 
-# Table 3's eight conditions and Fig. 14's two without heuristics, seed by seed
-"$BIN/herdteam" experiment herding --preset table3 --steps "$STEPS" --seeds "$SEEDS" \
-    --out "$OUT" "${SWEEP[@]}"
-"$BIN/herdteam" experiment compare "$OUT"
-"$BIN/herdteam" plot "$OUT"
-# The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
-"$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
-    --steps "$STEPS" --seeds 3 --out runs/tuned "${SWEEP[@]}"
-# Table 3 under the protocol documents' scoring (a cow entering the corral scores, leaves)
+# Table 3's eight conditions and Fig. 14's two without heuristics, seed by seed, under the
+# protocol documents' scoring (a cow entering the corral scores and leaves): the main table
 "$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 \
     --steps "$STEPS" --seeds "$SEEDS" --out runs/protocol2008 "${SWEEP[@]}"
 "$BIN/herdteam" experiment compare runs/protocol2008
+"$BIN/herdteam" plot runs/protocol2008
+# ... and under the real server's scoring (a cow counts while it stands in the corral)
+"$BIN/herdteam" experiment herding --preset table3 --steps "$STEPS" --seeds "$SEEDS" \
+    --out "$OUT" "${SWEEP[@]}"
+"$BIN/herdteam" experiment compare "$OUT"
+# The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
+"$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
+    --steps "$STEPS" --seeds 3 --out runs/tuned "${SWEEP[@]}"
 
 # The transfer study: where Eq. 5 sharing helps, hurts or does nothing (docs/transfer.md)
 "$BIN/herdteam" experiment transfer-study --resume --out runs/transfer-study "${SWEEP[@]}"
@@ -47,5 +48,5 @@ if [ -x scripts/run_goalsearch.sh ]; then
     scripts/run_goalsearch.sh runs/goalsearch 40 1
 fi
 
-"$BIN/python" scripts/make_results_md.py --herding "$OUT" --goalsearch runs/goalsearch \
-    --table herding-tuned=runs/tuned --table herding-protocol2008=runs/protocol2008
+"$BIN/python" scripts/make_results_md.py --herding runs/protocol2008 --goalsearch runs/goalsearch \
+    --table herding-tuned=runs/tuned --table herding-massim2011="$OUT"
