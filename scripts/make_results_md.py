@@ -1,6 +1,6 @@
 """Fill the generated blocks of docs/results.md from experiment folders; copy the figures.
 
-    python scripts/make_results_md.py --herding runs/table3 [--goalsearch runs/goalsearch]
+    python scripts/make_results_md.py --herding runs/protocol2008 [--goalsearch runs/goalsearch]
         [--table herding-tuned=runs/tuned] [--table herding-massim2011=runs/table3]
 
 docs/results.md keeps its hand-written text; only the parts between
