@@ -26,16 +26,17 @@ counting of the same experience; the receiver's own later experience adds to it)
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 
 from herdteam.experiments.goalsearch.config import QLearningConfig, Ref2Config, ReplayStart
 from herdteam.experiments.goalsearch.env import N_ACTIONS, GoalSearchEnv, RandomStream
-from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, new_table
+from herdteam.experiments.goalsearch.qlearn import epsilon_greedy, greedy, new_table
 from herdteam.experiments.goalsearch.ref2_model import (
     Cluster,
     ModelScale,
+    count_at_least,
     fuse_cell,
     learn_transition,
-    total_count,
 )
 
 
@@ -56,10 +57,26 @@ class Ref2Team:
         self.q = [new_table(n_cells, learning.q_init) for _ in range(n)]
         self.models: list[dict[int, list[Cluster]]] = [{} for _ in range(n)]
         self.known: list[list[int]] = [[] for _ in range(n)]  # keys in order of creation
-        self.fused: list[set[tuple[int, int]]] = [set() for _ in range(n)]
+        # per agent i, per teammate j: the pairs of j's model that i has fused
+        self._fused_from: list[list[set[int]]] = [[set() for _ in range(n)] for _ in range(n)]
+        self._peers = [
+            [(self.models[j], self._fused_from[i][j]) for j in range(n) if j != i] for i in range(n)
+        ]
         self.scale = ModelScale(env.cfg.step, cfg.reward_scale, cfg.dist_threshold)
         self._last_cell = [-1] * n
+        # per agent, pair -> _summary of its clusters, for replay; dropped whenever the
+        # pair's clusters change (learn_transition, fusing), the only places they do
+        self._outcomes: list[dict[int, tuple[Cluster, float]]] = [{} for _ in range(n)]
+        self._where = [(math.nan, math.nan, -1)] * n  # per agent (x, y, cell(x, y))
         self.shared_pairs = 0  # (teammate, pair) fusions performed, for the report
+
+    @property
+    def fused(self) -> list[set[tuple[int, int]]]:
+        """Per agent, the (teammate, pair) fusions done (each is done at most once)."""
+        return [
+            {(j, key) for j, keys in enumerate(by_peer) for key in keys}
+            for by_peer in self._fused_from
+        ]
 
     def cell(self, x: float, y: float) -> int:
         n = self.n_side
@@ -74,13 +91,36 @@ class Ref2Team:
 
     # -- acting and real learning -------------------------------------------------------
 
-    def act(self, agent: int, x: float, y: float, epsilon: float) -> int:
+    def _cell_of(self, agent: int, x: float, y: float) -> int:
+        """``cell(x, y)``, remembered per agent: act and learn of a step ask for the same
+        position, and the next step's act for the position learn just saw."""
+        c = self._where[agent]
+        if c[0] == x and c[1] == y:
+            return c[2]
         s = self.cell(x, y)
+        self._where[agent] = (x, y, s)
+        return s
+
+    def act(self, agent: int, x: float, y: float, epsilon: float) -> int:
+        s = self._cell_of(agent, x, y)
         if self.cfg.share and s != self._last_cell[agent]:
             self._last_cell[agent] = s
-            for a in range(N_ACTIONS):
-                self.request(agent, s * N_ACTIONS + a)
+            self._request_cell(agent, s)
         return epsilon_greedy(self.q[agent][s], epsilon, self.rs)
+
+    def _request_cell(self, agent: int, s: int) -> None:
+        """:meth:`request` of each pair of cell ``s``, in action order, skipping those it
+        would refuse at once: most are strong already or have no teammate offer."""
+        model, peers = self.models[agent], self._peers[agent]
+        bound = self.cfg.share_min_count
+        for key in range(s * N_ACTIONS, (s + 1) * N_ACTIONS):
+            own = model.get(key)
+            if own and own[0].n >= bound:  # count_at_least's first partial sum
+                continue
+            for theirs, fused in peers:
+                if key not in fused and theirs.get(key):
+                    self.request(agent, key)
+                    break
 
     def learn(
         self,
@@ -93,13 +133,19 @@ class Ref2Team:
         ny: float,
         done: bool,
     ) -> None:
-        s = self.cell(x, y)
-        self._q_update(agent, s, action, reward, nx, ny, done)
+        s = self._cell_of(agent, x, y)
+        q = self.q[agent]  # _q_update, with the next cell remembered for the next act
+        target = reward
+        if not done:
+            target += self.gamma * max(q[self._cell_of(agent, nx, ny)])
+        row = q[s]
+        row[action] += self.alpha * (target - row[action])
         key = s * N_ACTIONS + action
         model = self.models[agent]
         if key not in model:
             self.known[agent].append(key)
         learn_transition(model, key, nx - x, ny - y, reward, done, self.scale)
+        self._outcomes[agent].pop(key, None)
         if self.cfg.replay_steps > 0:
             if done:  # plan from where the agent was, not from inside the goal
                 nx, ny = x, y
@@ -119,26 +165,26 @@ class Ref2Team:
 
     def request(self, agent: int, key: int) -> bool:
         """Ask teammates for pair ``key`` if own knowledge of it is weak; True if fused."""
+        # teammates' clusters not fused yet (fusing does not change them); looked for
+        # before the own count, the same answer, as most requests get no offer
+        offers = [
+            (fused, clusters)
+            for theirs, fused in self._peers[agent]
+            if key not in fused and (clusters := theirs.get(key))
+        ]
         model = self.models[agent]
-        if total_count(model.get(key)) >= self.cfg.share_min_count:
+        if not offers or count_at_least(model.get(key), self.cfg.share_min_count):
             return False
-        got = False
-        fused = self.fused[agent]
-        for j, theirs in enumerate(self.models):
-            if j == agent or (j, key) in fused:
-                continue
-            clusters = theirs.get(key)
-            if not clusters:
-                continue
-            own = model.get(key)
-            if own is None:
-                own = model[key] = []
-                self.known[agent].append(key)
+        own = model.get(key)
+        if own is None:
+            own = model[key] = []
+            self.known[agent].append(key)
+        for fused, clusters in offers:
             fuse_cell(own, clusters, self.scale, self.cfg.share_weight)
-            fused.add((j, key))
+            fused.add(key)
             self.shared_pairs += 1
-            got = True
-        return got
+        self._outcomes[agent].pop(key, None)
+        return True
 
     # -- model-based replay -------------------------------------------------------------
 
@@ -152,19 +198,75 @@ class Ref2Team:
                 cx, cy = self.cell_centre(s)
                 self._virtual_step(agent, cx, cy, a)
             return
-        depth = self.cfg.rollout_depth
-        eps = self.cfg.replay_epsilon
+        self._rollouts(agent, x, y, budget)
+
+    def _rollouts(self, agent: int, x: float, y: float, budget: int) -> None:
+        """``CURRENT`` replay: rollouts of depth H from (x, y) until ``budget`` updates.
+
+        This loop is where [2] spends its time (K updates per real step), so it is
+        :meth:`act`'s action choice, :meth:`_virtual_step` and :meth:`_q_update` written
+        out in one function on local names: the same operations in the same order (the
+        same random draws, the same floats; tests/test_goalsearch_golden.py checks it),
+        each cell computed once instead of three times, no call per step.
+        """
+        cfg = self.cfg
+        depth, eps, share = cfg.rollout_depth, cfg.replay_epsilon, cfg.share
+        thr, alpha, gamma = cfg.terminal_threshold, self.alpha, self.gamma
+        sample_prob = cfg.outcome_sample_prob
+        q, model, outcomes = self.q[agent], self.models[agent], self._outcomes[agent]
+        n, inv, size = self.n_side, self._inv_cell, self.size
+        last, n_actions = n - 1, N_ACTIONS
+        rs = self.rs
+        uniform, below = rs.uniform, rs.below
         while budget > 0:
             vx, vy = x, y
-            for _ in range(min(depth, budget)):
-                budget -= 1
-                a = epsilon_greedy(self.q[agent][self.cell(vx, vy)], eps, self.rs)
-                out = self._virtual_step(agent, vx, vy, a)
-                if out is None:
-                    break
-                vx, vy, terminal = out
+            ix, iy = int(vx * inv), int(vy * inv)
+            s = (ix if ix < last else last) * n + (iy if iy < last else last)
+            used, best, known_best = 0, 0.0, False
+            for used in range(1, min(depth, budget) + 1):  # noqa: B007 (read below; depth >= 1)
+                row = q[s]
+                if eps > 0.0 and uniform() < eps:  # epsilon_greedy, written out
+                    a = below(n_actions)
+                else:
+                    if not known_best:
+                        best = max(row)
+                    a = row.index(best) if row.count(best) == 1 else greedy(row, rs)
+                key = s * n_actions + a
+                clusters = model.get(key)
+                if not clusters:
+                    if share:
+                        self.request(agent, key)
+                        clusters = model.get(key)
+                    if not clusters:
+                        break
+                if len(clusters) == 1:  # _pick, written out
+                    c = clusters[0]
+                else:
+                    known = outcomes.get(key)
+                    if known is None:
+                        known = outcomes[key] = _summary(clusters)
+                    if uniform() < sample_prob:
+                        c = _sample(clusters, uniform() * known[1])
+                    else:
+                        c = known[0]
+                mean = c.mean
+                terminal = c.n_terminal > thr * c.n
+                nx = vx + mean[0]  # clipped to the outer walls only: min(max(., 0), size)
+                if not 0.0 <= nx <= size:
+                    nx = 0.0 if nx < 0.0 else size
+                ny = vy + mean[1]
+                if not 0.0 <= ny <= size:
+                    ny = 0.0 if ny < 0.0 else size
                 if terminal:
+                    row[a] += alpha * (mean[2] - row[a])
                     break
+                ix, iy = int(nx * inv), int(ny * inv)
+                ns = (ix if ix < last else last) * n + (iy if iy < last else last)
+                best = max(q[ns])
+                row[a] += alpha * (mean[2] + gamma * best - row[a])
+                known_best = ns != s  # then q[ns] is unchanged: best is its max next step
+                vx, vy, s = nx, ny, ns
+            budget -= used  # the updates of this rollout, the one that broke it off included
 
     def _virtual_step(
         self, agent: int, x: float, y: float, a: int
@@ -189,10 +291,23 @@ class Ref2Team:
         if len(clusters) == 1:
             return clusters[0]
         if self.rs.uniform() < self.cfg.outcome_sample_prob:
-            u = self.rs.uniform() * sum(c.n for c in clusters)
-            for c in clusters:
-                u -= c.n
-                if u < 0.0:
-                    return c
-            return clusters[-1]
-        return max(clusters, key=lambda c: c.n)
+            return _sample(clusters, self.rs.uniform() * _summary(clusters)[1])
+        return max(clusters, key=_COUNT)  # the first of the most frequent
+
+
+_COUNT = attrgetter("n")
+
+
+def _summary(clusters: list[Cluster]) -> tuple[Cluster, float]:
+    """The first of the most frequent clusters, and the total count N (summed in order)."""
+    return max(clusters, key=_COUNT), sum(c.n for c in clusters)
+
+
+def _sample(clusters: list[Cluster], u: float) -> Cluster:
+    """The cluster that ``u`` in [0, sum N) falls into: cluster l with probability
+    N_l / sum N for ``u`` uniform."""
+    for c in clusters:
+        u -= c.n
+        if u < 0.0:
+            return c
+    return clusters[-1]
