@@ -38,7 +38,6 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from _machine import machine  # noqa: E402
 
 from herdteam.experiments.herding import (  # noqa: E402
-    VARIANTS,
     Condition,
     play_learning_game,
     scenario_config,
@@ -58,9 +57,7 @@ def world(way: str, scenario: int, seed: int, steps: int, scoring: str) -> Any:
 
 
 def play(way: str, scenario: int, seed: int, steps: int, scoring: str) -> dict[str, float]:
-    cond = Condition(scenario, 2, False)
-    d, a = cond.d_a
-    table = {**VARIANTS["paper"], "d": d, "a": a, "transfer": False, "heuristics": True}
+    table = Condition(scenario, 2, False).policy_table("paper")
     summary = play_learning_game(world(way, scenario, seed, steps, scoring), table, seed)
     m = summary["metrics"]
     return {"final": float(m["final"]), "auc": float(m["auc"])}

@@ -50,6 +50,17 @@ class Condition:
     def d_a(self) -> tuple[int, int]:
         return STATE_SPACES[self.state_space]
 
+    def policy_table(self, variant: str) -> dict[str, Any]:
+        """The learning team's ``[policy]`` keys for this condition in ``variant``."""
+        d, a = self.d_a
+        return {
+            **VARIANTS[variant],
+            "d": d,
+            "a": a,
+            "transfer": self.transfer,
+            "heuristics": self.heuristics,
+        }
+
     def label(self) -> str:
         t = "with transfer" if self.transfer else "no transfer"
         h = "" if self.heuristics else ", no heuristics"
@@ -144,14 +155,7 @@ def scenario_config(
 
 def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
-    d, a = job.condition.d_a
-    table = {
-        **VARIANTS[job.variant],
-        "d": d,
-        "a": a,
-        "transfer": job.condition.transfer,
-        "heuristics": job.condition.heuristics,
-    }
+    table = job.condition.policy_table(job.variant)
     config = scenario_config(job.condition.scenario, job.seed, job.steps, job.scoring)
     return {"settings": job.settings(), **play_learning_game(config, table, job.seed, progress)}
 
