@@ -91,6 +91,14 @@ def phase_of_world_step(step: int, period: int, profile: RulesProfile) -> int:
 # --- cow claims -----------------------------------------------------------------------------
 
 
+def _wanted_blocked(
+    flat_board: npt.NDArray[np.uint8], base: IntArray, wanted: IntArray, steps: IntArray
+) -> npt.NDArray[np.bool_]:
+    """Which cows want to move (``wanted`` != 0) onto a blocking cell: they draw instead."""
+    target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
+    return (wanted != 0) & ~target_free
+
+
 def cow_claims(
     flat_board: npt.NDArray[np.uint8],
     base: IntArray,
@@ -106,8 +114,7 @@ def cow_claims(
     """
     n = len(wanted)
     probs = np.zeros((n, N_MOVES))
-    target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
-    plain = (wanted == 0) | target_free
+    plain = ~_wanted_blocked(flat_board, base, wanted, steps)
     probs[plain.nonzero()[0], wanted[plain]] = 1.0
     blocked = (~plain).nonzero()[0]
     if len(blocked):
@@ -153,8 +160,7 @@ def sample_cow_moves(
     """``sample_claims(cow_claims(...), rng)`` without the (n, 9) table of the cows whose
     claim is certain (their wanted move): only the blocked cows' rows are built and drawn
     from, in the same order, so the draws and the result are the same."""
-    target_free = (flat_board[base + steps[wanted]] & B.BLOCKING) == 0
-    blocked = ((wanted != 0) & ~target_free).nonzero()[0]
+    blocked = _wanted_blocked(flat_board, base, wanted, steps).nonzero()[0]
     out = wanted.astype(np.intp, copy=True)
     if len(blocked):
         out[blocked] = sample_claims(blocked_draw(flat_board, base[blocked], steps, profile), rng)
