@@ -134,12 +134,8 @@ class Ref2Team:
         done: bool,
     ) -> None:
         s = self._cell_of(agent, x, y)
-        q = self.q[agent]  # _q_update, with the next cell remembered for the next act
-        target = reward
-        if not done:
-            target += self.gamma * max(q[self._cell_of(agent, nx, ny)])
-        row = q[s]
-        row[action] += self.alpha * (target - row[action])
+        # the next cell through _cell_of: the next step's act asks for the same position
+        self._q_update(agent, s, action, reward, None if done else self._cell_of(agent, nx, ny))
         key = s * N_ACTIONS + action
         model = self.models[agent]
         if key not in model:
@@ -154,11 +150,11 @@ class Ref2Team:
     def end_step(self) -> None:
         """No coordinator: [2] shares model cells between agents on demand instead."""
 
-    def _q_update(
-        self, agent: int, s: int, a: int, r: float, nx: float, ny: float, done: bool
-    ) -> None:
-        row = self.q[agent][s]
-        target = r if done else r + self.gamma * max(self.q[agent][self.cell(nx, ny)])
+    def _q_update(self, agent: int, s: int, a: int, r: float, next_cell: int | None) -> None:
+        """One-step Q update of (s, a); ``next_cell`` None: the step ended the episode."""
+        q = self.q[agent]
+        row = q[s]
+        target = r if next_cell is None else r + self.gamma * max(q[next_cell])
         row[a] += self.alpha * (target - row[a])
 
     # -- sharing and fusing -------------------------------------------------------------
@@ -284,7 +280,7 @@ class Ref2Team:
         terminal = c.n_terminal > self.cfg.terminal_threshold * c.n
         nx = min(max(x + c.mean[0], 0.0), self.size)
         ny = min(max(y + c.mean[1], 0.0), self.size)
-        self._q_update(agent, s, a, c.mean[2], nx, ny, terminal)
+        self._q_update(agent, s, a, c.mean[2], None if terminal else self.cell(nx, ny))
         return nx, ny, terminal
 
     def _pick(self, clusters: list[Cluster]) -> Cluster:
