@@ -22,8 +22,7 @@ from typing import Any
 
 from herdteam.experiments.executor import SERIAL, Executor
 from herdteam.experiments.herding import (
-    STATE_SPACES,
-    VARIANTS,
+    Condition,
     load_curve,
     load_job,
     play_learning_game,
@@ -64,15 +63,11 @@ class StudyGame:
 
     def policy_table(self) -> dict[str, Any]:
         s = self.setting
-        d, a = STATE_SPACES[s.state_space]
+        condition = Condition(s.scenario, s.state_space, self.arm is not Arm.OFF, s.heuristics)
         start, end, decay = self.epsilon
         return {
-            **VARIANTS[s.variant.value],
-            "d": d,
-            "a": a,
-            "transfer": self.arm is not Arm.OFF,
+            **condition.policy_table(s.variant.value),
             "transfer_gate": self.gate if self.arm is Arm.GATED else 0,
-            "heuristics": s.heuristics,
             "epsilon_start": start,
             "epsilon_end": end,
             "epsilon_decay_steps": decay,
