@@ -23,7 +23,6 @@ Usage: .venv/bin/python scripts/corral_corner.py [--scenario 1 2] [--seeds 3] [-
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -49,11 +48,8 @@ WAYS = ("sw", "ne", "sw-documents")
 
 def world(way: str, scenario: int, seed: int, steps: int, scoring: str) -> Any:
     rules = "protocol2008" if way == "sw-documents" else None
-    config = scenario_config(scenario, seed, steps, scoring, rules=rules)
-    if way == "ne":
-        sw, ne = config.corrals
-        config = dataclasses.replace(config, corrals=(ne, sw))
-    return config
+    corral = "ne" if way == "ne" else "sw"
+    return scenario_config(scenario, seed, steps, scoring, rules=rules, corral=corral)
 
 
 def play(way: str, scenario: int, seed: int, steps: int, scoring: str) -> dict[str, float]:

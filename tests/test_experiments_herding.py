@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from herdteam.errors import ConfigError
 from herdteam.experiments import herding
 from herdteam.experiments.compare import compare
 from herdteam.experiments.executor import LocalExecutor
@@ -77,7 +78,6 @@ def _run(out: Path, jobs: int, steps: int = 300) -> list[Job]:
 
 
 @pytest.mark.slow
-@pytest.mark.slow
 def test_smoke_run_resume_and_jobs_independence(tmp_path: Path) -> None:
     one, two = tmp_path / "one", tmp_path / "two"
     jobs = _run(one, 1)
@@ -98,6 +98,23 @@ def test_smoke_run_resume_and_jobs_independence(tmp_path: Path) -> None:
     assert {p: p.stat().st_mtime_ns for p in one.rglob("seed*.json")} == stamp
     text, path = compare(one)
     assert path.exists() and "| With transfer | One | 2 |" in text and "Transfer rate" in text
+
+
+def test_corral_ne_swaps_the_corner_corrals_and_nothing_else() -> None:
+    sw = herding.scenario_config(2, 4, 100)
+    ne = herding.scenario_config(2, 4, 100, corral="ne")
+    assert ne.corrals == sw.corrals[::-1] and ne.corrals[0].x0 > 0
+    for name in ("obstacles", "cows", "teams", "seed", "rules", "scoring"):
+        assert repr(getattr(ne, name)) == repr(getattr(sw, name)), name
+    with pytest.raises(ConfigError, match="corral 'se'"):
+        herding.scenario_config(1, 0, 10, corral="se")
+    # the default leaves a job's settings as before the option (old games resume) ...
+    job = Job(Condition(1, 2, False), 0, 50)
+    assert "corral" not in job.settings()
+    ne_job = Job(Condition(1, 2, False), 0, 50, corral="ne")
+    assert ne_job.settings()["corral"] == "ne" and ne_job.folder == job.folder
+    # ... and an NE game is another game: the team's score counts the other corner
+    assert not np.array_equal(herding.run_job(job)["curve"], herding.run_job(ne_job)["curve"])
 
 
 def test_interrupted_job_reruns(tmp_path: Path) -> None:

@@ -11,7 +11,13 @@ import pytest
 
 from herdteam.cli import main
 from herdteam.errors import ConfigError
-from herdteam.experiments.transfer.design import Arm, Scoring, load_design, parse_design
+from herdteam.experiments.transfer.design import (
+    Arm,
+    Corral,
+    Scoring,
+    load_design,
+    parse_design,
+)
 from herdteam.experiments.transfer.study import StudyGame, games, play_game
 from herdteam.stats import hedges_g, holm_adjust, paired_t, welch_diff_ci, welch_t
 
@@ -138,6 +144,17 @@ def test_game_settings_name_the_sharing_rule() -> None:
     assert _game(40).setting.scoring is Scoring.MASSIM2011
 
 
+def test_the_corral_factor_is_its_own_line_and_names_itself() -> None:
+    design = parse_design({"base": {"steps": 40}, "vary": {"corral": ["ne"]}}, "x")
+    assert [c.key for c in design.cells()] == ["base", "corral=ne"]
+    by_corral = {g.setting.corral: g for g in games(design) if g.arm is Arm.OFF and g.seed == 0}
+    sw, ne = by_corral[Corral.SW], by_corral[Corral.NE]
+    assert sw.folder != ne.folder and "-corral_ne-" in ne.folder
+    assert "corral" not in sw.settings() and ne.settings()["corral"] == "ne"
+    with pytest.raises(ConfigError, match="corral"):
+        parse_design({"vary": {"corral": ["se"]}}, "x")
+
+
 def test_statistics_against_scipy() -> None:
     stats = pytest.importorskip("scipy.stats")
     rng = np.random.default_rng(3)
@@ -167,3 +184,8 @@ def test_extension_design_keeps_the_first_studys_base_point() -> None:
     assert {"steps=5000", "steps=10000", "steps=20000", "scenario=2", "scenario=3"} <= set(keys)
     longest = max(g.setting.steps for g in games(ext) if g.setting.scenario == 1)
     assert longest == 20000
+    # the 50,000-step line replays the extension's scenario-1 games as its prefixes
+    paper = load_design(root / "transfer-50k.toml")
+    assert paper.base == first.base and paper.epsilons == ext.epsilons
+    assert (paper.seeds, paper.gate, paper.arms) == (first.seeds, first.gate, first.arms)
+    assert {g.setting.steps for g in games(paper)} == {50000}

@@ -193,7 +193,9 @@ def _cmd_herding(args: argparse.Namespace) -> int:
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     # seed-major order: an interrupted run has about as many seeds for every condition
     jobs = [
-        Job(c, seed, args.steps, args.scoring, args.variant) for seed in seeds for c in conditions
+        Job(c, seed, args.steps, args.scoring, args.variant, args.corral)
+        for seed in seeds
+        for c in conditions
     ]
     spec = executor_spec(args)  # before any file is written: a bad option fails fast
     out = Path(args.out)
@@ -201,7 +203,8 @@ def _cmd_herding(args: argparse.Namespace) -> int:
 
     def refresh(_job: Job | None = None) -> None:
         write_results(
-            out, aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant)
+            out,
+            aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant, args.corral),
         )
 
     with open_executor(spec, len(jobs)) as executor:
@@ -242,6 +245,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from herdteam.experiments.herding import CORRALS
+
     exp = sub.add_parser("experiment", help="run the paper's experiments (in-process, no TCP)")
     kinds = exp.add_subparsers(dest="experiment", metavar="EXPERIMENT")
     kinds.required = True
@@ -297,6 +302,13 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="paper: the paper's reward as printed (team credit, no shaping, "
         "gamma 0.9); tuned: the package defaults (own-herd credit, shaping, "
         "gamma 0.95; docs/learning.md)",
+    )
+    h.add_argument(
+        "--corral",
+        choices=CORRALS,
+        default="sw",
+        help="the learning team's corral: sw, the scenarios' own (default), or ne "
+        "(the corner corrals swap owners; docs/results.md, the corral's corner)",
     )
     add_executor_arguments(h, jobs_help="processes (default: the cores)")
     h.add_argument("--out", required=True, help="results folder (resumable)")

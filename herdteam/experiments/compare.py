@@ -79,8 +79,10 @@ def comparisons(data: dict[str, Any]) -> list[dict[str, Any]]:
 
 def table3_markdown(data: dict[str, Any]) -> str:
     conds = data["conditions"]
+    # a run with the corral swapped says so: its figures are not the paper's set-up
+    corral = " the team's corral north-east;" if data.get("corral", "sw") == "ne" else ""
     lines = [
-        f"Table 3 layout; {data['steps']} steps per game; mean ± 95% CI over seeds "
+        f"Table 3 layout; {data['steps']} steps per game;{corral} mean ± 95% CI over seeds "
         "(paper's value in brackets).",
         "",
         "| Condition | Scenario | State space | Success (%) | Convergence iteration | "

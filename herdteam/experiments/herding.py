@@ -15,7 +15,7 @@ import json
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
@@ -31,6 +31,9 @@ from herdteam.files import atomic_write
 STATE_SPACES = {1: (10, 5), 2: (20, 10)}  # Table 2: (d, a)
 RESULTS = "results.json"
 KIND = "herding"
+#: The learning team's corral (scenario_config): the scenarios' south-west one, or the
+#: north-east one (the corners swap owners), where the real server's cows do not freeze.
+CORRALS = ("sw", "ne")
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +101,7 @@ class Job:
     steps: int
     scoring: str | None = None  # None: the scenario file's
     variant: str = "paper"
+    corral: str = "sw"  # scenario_config's
 
     @property
     def stem(self) -> str:
@@ -121,6 +125,8 @@ class Job:
             "steps": self.steps,
             "scoring": self.scoring,
             "variant": self.variant,
+            # only when not the default: the games from before the option stay valid
+            **({} if self.corral == "sw" else {"corral": self.corral}),
         }
 
 
@@ -131,10 +137,13 @@ def scenario_config(
     scoring: str | None = None,
     agents: int | None = None,
     rules: str | None = None,
+    corral: str = "sw",
 ) -> Any:
     """The scenario's world with its map drawn from ``seed`` (one map per seed);
     ``agents``: the team's herders (None: the scenario's six); ``rules``: the rules
-    profile (None: the file's)."""
+    profile (None: the file's); ``corral``: the learning team's corral, ``"sw"`` (the
+    scenarios' own, south-west) or ``"ne"`` (the two corner corrals swap owners; map,
+    obstacles, cows and starts stay: scripts/corral_corner.py, docs/results.md)."""
     from fake_massim.configs import bundled_path
     from fake_massim.tomlconfig import parse_config
 
@@ -150,13 +159,22 @@ def scenario_config(
         data["teams"][0]["agents"] = agents
     if rules is not None:
         data["rules"] = rules
-    return parse_config(data, path.parent)
+    if corral not in CORRALS:
+        raise ConfigError(f"corral {corral!r}: not one of {', '.join(CORRALS)}")
+    config = parse_config(data, path.parent)
+    if corral == "ne":
+        own, other = config.corrals
+        config = replace(config, corrals=(other, own))
+    return config
 
 
 def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
     table = job.condition.policy_table(job.variant)
-    config = scenario_config(job.condition.scenario, job.seed, job.steps, job.scoring)
+    condition = job.condition
+    config = scenario_config(
+        condition.scenario, job.seed, job.steps, job.scoring, corral=job.corral
+    )
     return {"settings": job.settings(), **play_learning_game(config, table, job.seed, progress)}
 
 
@@ -298,11 +316,13 @@ def aggregate(
     steps: int,
     scoring: str | None = None,
     variant: str = "paper",
+    corral: str = "sw",
 ) -> dict[str, Any]:
     """results.json: per condition, the metrics over seeds (mean and 95% CI)."""
     table: dict[str, Any] = {}
     for cond in conditions:
-        summaries = [load_job(out, Job(cond, s, steps, scoring, variant)) for s in seeds]
+        jobs = [Job(cond, s, steps, scoring, variant, corral) for s in seeds]
+        summaries = [load_job(out, job) for job in jobs]
         done = [s for s in summaries if s is not None]
         if not done:
             continue
@@ -329,6 +349,7 @@ def aggregate(
         "steps": steps,
         "scoring": scoring,
         "variant": variant,
+        "corral": corral,
         "conditions": table,
     }
 
@@ -343,6 +364,7 @@ def write_results(out: Path, results: dict[str, Any]) -> Path:
             old = {}
     same_run = old.get("steps") == results["steps"]
     same_run &= old.get("variant", "paper") == results["variant"]
+    same_run &= old.get("corral", "sw") == results["corral"]
     if old.get("kind") == KIND and same_run:
         merged = dict(old.get("conditions", {}))
         merged.update(results["conditions"])

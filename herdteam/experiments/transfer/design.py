@@ -77,6 +77,14 @@ class Rules(enum.Enum):
     PROTOCOL2008 = "protocol2008"
 
 
+class Corral(enum.Enum):
+    """The learning team's corral (herding.scenario_config): the scenarios' south-west
+    one, or the north-east one (the corner corrals swap owners)."""
+
+    SW = "sw"
+    NE = "ne"
+
+
 @dataclass(frozen=True, slots=True)
 class Setting:
     """One point of the design: everything a game depends on besides arm and seed."""
@@ -90,6 +98,7 @@ class Setting:
     scoring: Scoring = Scoring.MASSIM2011
     steps: int = field(default=5000, metadata=in_range(10))
     rules: Rules | None = None  # None: the scenario file's (massim2011, the real server's)
+    corral: Corral = Corral.SW
 
     @property
     def line(self) -> Setting:
@@ -101,9 +110,10 @@ class Setting:
         """A folder name for the games of this setting's line (the budget left out)."""
         h = "heur" if self.heuristics else "noheur"
         rules = "" if self.rules is None else f"-rules_{self.rules.value}"
+        corral = "" if self.corral is Corral.SW else f"-corral_{self.corral.value}"
         return (
             f"s{self.scenario}-ss{self.state_space}-n{self.agents}-{h}-{self.variant.value}"
-            f"-eps_{self.epsilon}-{self.scoring.value}{rules}"
+            f"-eps_{self.epsilon}-{self.scoring.value}{rules}{corral}"
         )
 
 
@@ -117,6 +127,7 @@ FACTORS = {
     "agents": "team size (herders)",
     "scoring": "scoring",
     "rules": "simulator rules",
+    "corral": "the team's corral",
     "scenario": "scenario",
 }
 

@@ -31,7 +31,7 @@ from herdteam.experiments.herding import (
 )
 from herdteam.experiments.jobs import Sink
 from herdteam.experiments.metrics import curve_metrics
-from herdteam.experiments.transfer.design import KIND, Arm, Cell, Design, Setting
+from herdteam.experiments.transfer.design import KIND, Arm, Cell, Corral, Design, Setting
 from herdteam.files import atomic_write
 from herdteam.stats import hedges_g, holm_adjust, mean_ci, paired_t, welch_diff_ci, welch_t
 
@@ -87,6 +87,7 @@ class StudyGame:
             "policy": self.policy_table(),
             # only when set: the games of studies from before the factor stay valid
             **({} if s.rules is None else {"rules": s.rules.value}),
+            **({} if s.corral is Corral.SW else {"corral": s.corral.value}),
         }
 
 
@@ -94,7 +95,9 @@ def play_game(game: StudyGame, progress: Sink | None = None) -> dict[str, Any]:
     """Play one study game (module level: the executor pickles it)."""
     s = game.setting
     rules = None if s.rules is None else s.rules.value
-    config = scenario_config(s.scenario, game.seed, s.steps, s.scoring.value, s.agents, rules)
+    config = scenario_config(
+        s.scenario, game.seed, s.steps, s.scoring.value, s.agents, rules, s.corral.value
+    )
     summary = play_learning_game(config, game.policy_table(), game.seed, progress)
     return {"settings": game.settings(), **summary}
 
