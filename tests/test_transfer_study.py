@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -189,3 +190,7 @@ def test_extension_design_keeps_the_first_studys_base_point() -> None:
     assert paper.base == first.base and paper.epsilons == ext.epsilons
     assert (paper.seeds, paper.gate, paper.arms) == (first.seeds, first.gate, first.arms)
     assert {g.setting.steps for g in games(paper)} == {50000}
+    # the corral design: the same base point but for the corral (the same seeds and maps)
+    corral = load_design(root / "transfer-corral.toml")
+    assert corral.base.corral is Corral.NE
+    assert dataclasses.replace(corral.base, corral=Corral.SW, steps=first.base.steps) == first.base
