@@ -1,13 +1,14 @@
 """Fill the generated blocks of docs/transfer.md from a transfer-study folder; copy its figures.
 
     python scripts/make_transfer_md.py runs/transfer-study [--extension runs/transfer-extension]
-        [--paper-budget runs/transfer-50k]
+        [--paper-budget runs/transfer-50k] [--corral runs/transfer-corral]
 
 Only the parts between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` are replaced:
 ``transfer-tables`` (the study's tables), ``transfer-runs`` (games, seeds, core-seconds,
 the machine) and ``transfer-figures``; with ``--extension`` (a second study folder, e.g.
 configs/transfer-extension.toml's), the same three blocks named ``transfer-extension-*``;
-with ``--paper-budget`` (configs/transfer-50k.toml's folder), ``transfer-50k-*``.
+with ``--paper-budget`` (configs/transfer-50k.toml's folder), ``transfer-50k-*``; with
+``--corral`` (configs/transfer-corral.toml's), ``transfer-corral-*``.
 Any folder may be given alone (``-`` for the first). The rest of the page is written by
 hand.
 """
@@ -70,9 +71,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", help="a transfer-study --out folder ('-': only --extension)")
     ap.add_argument("--extension", type=Path, help="the extension study's --out folder")
-    ap.add_argument(
-        "--paper-budget", type=Path, help="the 50,000-step study's --out folder"
-    )
+    ap.add_argument("--paper-budget", type=Path, help="the 50,000-step study's --out folder")
+    ap.add_argument("--corral", type=Path, help="the corral-north-east study's --out folder")
     args = ap.parse_args()
     text = DOC.read_text(encoding="utf-8")
     if args.folder != "-":
@@ -81,6 +81,8 @@ def main() -> int:
         text = fill(text, args.extension, "transfer-extension")
     if args.paper_budget is not None:
         text = fill(text, args.paper_budget, "transfer-50k")
+    if args.corral is not None:
+        text = fill(text, args.corral, "transfer-corral")
     DOC.write_text(text, encoding="utf-8")
     print(f"updated {DOC}")
     return 0

@@ -43,8 +43,11 @@ read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 # ... and the budget line to the paper's 50,000 steps (scenario 1, three arms)
 "$BIN/herdteam" experiment transfer-study --design configs/transfer-50k.toml --resume \
     --out runs/transfer-50k "${SWEEP[@]}"
+# ... and where the team can herd: the corral north-east (scenarios 1 and 2)
+"$BIN/herdteam" experiment transfer-study --design configs/transfer-corral.toml --resume \
+    --out runs/transfer-corral "${SWEEP[@]}"
 "$BIN/python" scripts/make_transfer_md.py runs/transfer-study --extension runs/transfer-extension \
-    --paper-budget runs/transfer-50k
+    --paper-budget runs/transfer-50k --corral runs/transfer-corral
 
 # The cooperative goal search (Tables 4-6, Figs 16-18, the no-sharing twins, the ablations
 # and the D_th x K sweep of [2]); it also fills the generated blocks of docs/goalsearch.md
