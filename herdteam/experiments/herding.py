@@ -171,10 +171,8 @@ def scenario_config(
 def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
     table = job.condition.policy_table(job.variant)
-    condition = job.condition
-    config = scenario_config(
-        condition.scenario, job.seed, job.steps, job.scoring, corral=job.corral
-    )
+    scenario = job.condition.scenario
+    config = scenario_config(scenario, job.seed, job.steps, job.scoring, corral=job.corral)
     return {"settings": job.settings(), **play_learning_game(config, table, job.seed, progress)}
 
 
