@@ -42,7 +42,7 @@ def runs_block(folder: Path, results: dict[str, object]) -> str:
     )
     return (
         f"{timing['games']} games, {timing['steps']:,} steps, "
-        f"{timing['seconds'] / 60:.0f} minutes of game time (at low priority, on a "
+        f"{timing['seconds'] / 60:.0f} minutes of game time summed over the workers (on a "
         f"machine shared with other work); machine: {machine()}; commit(s) "
         f"{', '.join(commits)}. Cells with results: {', '.join(complete)}."
     )
