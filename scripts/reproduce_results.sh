@@ -31,6 +31,9 @@ read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 "$BIN/herdteam" experiment herding --preset table3 --steps "$STEPS" --seeds "$SEEDS" \
     --out "$OUT" "${SWEEP[@]}"
 "$BIN/herdteam" experiment compare "$OUT"
+# ... and with the learning team's corral north-east (docs/results.md, Section 1.6.1)
+"$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 --corral ne \
+    --steps "$STEPS" --seeds "$SEEDS" --out runs/table3-ne "${SWEEP[@]}"
 # The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
 "$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
     --steps "$STEPS" --seeds 3 --out runs/tuned "${SWEEP[@]}"
@@ -56,4 +59,5 @@ if [ -x scripts/run_goalsearch.sh ]; then
 fi
 
 "$BIN/python" scripts/make_results_md.py --herding runs/protocol2008 --goalsearch runs/goalsearch \
-    --table herding-tuned=runs/tuned --table herding-massim2011="$OUT"
+    --table herding-tuned=runs/tuned --table herding-massim2011="$OUT" \
+    --table herding-ne=runs/table3-ne
