@@ -28,17 +28,17 @@ into their own corral (that would scare the cows out again).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral, CorralField, corral_inside
 from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
-from herdteam.tactics.formation import detour
+from herdteam.tactics.formation import detour, reach_along
 from herdteam.tactics.geometry import rotate as _rot
 from herdteam.tactics.geometry import unit as _unit
 from herdteam.tactics.herd import cluster_labels
@@ -70,12 +70,10 @@ def formation_slots(
     back = _unit(gcm[0] - goal[0], gcm[1] - goal[1])
     if back == (0.0, 0.0):
         back = (1.0, 0.0)
-    rel = cows.astype(np.float64) - np.asarray(gcm)
     out = []
     for a in ARC[min(max(n, 1), 3)]:
         d = _rot(back, a)
-        reach = float(max(0.0, (rel @ np.asarray(d)).max()))
-        r = reach + STANDOFF
+        r = reach_along(cows, gcm, d) + STANDOFF
         out.append((gcm[0] + r * d[0], gcm[1] + r * d[1]))
     return out
 
@@ -118,11 +116,11 @@ class BaselinePolicy:
             want = 1 if n <= 2 else (2 if n <= 6 else self.max_per_herd)
             want = min(want, len(free))
             gx, gy = herd.gcm
-            free.sort(key=lambda a: (math.hypot(pos[a][0] - gx, pos[a][1] - gy), a))
+            free.sort(key=lambda a: (numerics.hypot(pos[a][0] - gx, pos[a][1] - gy), a))
             team = free[:want]
             free = free[want:]
             slots = formation_slots(herd.positions, herd.gcm, herd.goal, want)
-            radius = float(np.hypot(*(herd.positions - np.asarray(herd.gcm)).T).max())
+            radius = float(numerics.hypot_np(*(herd.positions - np.asarray(herd.gcm)).T).max())
             for a, slot in zip(self._match(team, slots, pos, herd.gcm), slots, strict=True):
                 targets[a] = detour(pos[a], herd.gcm, radius, slot)
         claimed = [(round(hd.gcm[0]), round(hd.gcm[1])) for hd in herds]
@@ -130,7 +128,7 @@ class BaselinePolicy:
         for a in free:
             t = self._explore.get(a)
             stale = t is None or view.step - t[2] >= KEEP_TARGET_STEPS
-            if t is not None and math.hypot(t[0] - pos[a][0], t[1] - pos[a][1]) <= 2.0:
+            if t is not None and numerics.hypot(t[0] - pos[a][0], t[1] - pos[a][1]) <= 2.0:
                 stale = True
             if t is None or stale:
                 t = (*self._explore_target(view, pos[a], claimed, taken), view.step)
@@ -190,13 +188,13 @@ class BaselinePolicy:
             return team
 
         def angle(p: tuple[float, float]) -> float:
-            return math.atan2(p[1] - gcm[1], p[0] - gcm[0])
+            return numerics.atan2(p[1] - gcm[1], p[0] - gcm[0])
 
         # Unwrap the slot angles round the first slot so the ordering is continuous.
         ref = angle(slots[0])
 
         def rel(p: tuple[float, float]) -> float:
-            return (angle(p) - ref + math.pi) % (2 * math.pi)
+            return (angle(p) - ref + numerics.PI) % (2 * numerics.PI)
 
         slot_order = sorted(range(len(slots)), key=lambda i: rel(slots[i]))
         agents = sorted(team, key=lambda a: (rel((float(pos[a][0]), float(pos[a][1]))), a))

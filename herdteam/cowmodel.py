@@ -42,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.lib.stride_tricks import sliding_window_view
 
+from herdteam import numerics
 from herdteam.errors import ConfigError
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 
@@ -132,18 +133,34 @@ class CowWeights:
 _KERNELS: dict[CowWeights, SightKernel] = {}
 
 
+def _split_square(r2: int) -> tuple[int, int]:
+    """(m, s) with r2 = m * m * s and s square-free: sqrt(r2) = m * sqrt(s)."""
+    m = math.isqrt(r2)
+    while r2 % (m * m):
+        m -= 1
+    return m, r2 // (m * m)
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class SightKernel:
     """The sight square, flattened x outer / y inner like the server's loops.
 
-    ``units`` holds the unit vector towards each cell of the square, the cow's own cell
-    being (0, 0) so that whatever stands there adds nothing; ``near`` marks the private
-    square.
+    A cow's vector sums ``w_i * d_i / |d_i|`` over the cells of the square. The lengths
+    ``|d_i|`` are ``m * sqrt(s)`` with ``s`` square-free (1, 2, 5, 10, 13, 17 for a 9-wide
+    square), so the vector is ``sum_g C_g / (L * sqrt(s_g))`` with *integer* coefficients
+    ``C_g = sum_{i in g} w_i * d_i * L / m_i`` (``L`` the least common multiple of the
+    ``m``): ``coefficients`` holds ``d_i * L / m_i`` in the columns of its group
+    (``(S*S, 2G)``, x and y per group), ``scales`` the ``1 / (L * sqrt(s_g))``. With
+    integer weights the coefficients are exact in any summation order (a BLAS product of
+    integer-valued floats is exact below 2^53), so the vector is the same bits on every
+    machine; only the final ``G`` products and sums round, in a fixed order. The cow's
+    own cell is ``(0, 0)`` and adds nothing; ``near`` marks the private square.
     """
 
     dx: IntArray
     dy: IntArray
-    units: FloatArray  # (S*S, 2)
+    coefficients: FloatArray  # (S*S, 2G), integer-valued
+    scales: FloatArray  # (G,)
     near: BoolArray  # (S*S,)
     radius: int
 
@@ -151,23 +168,82 @@ class SightKernel:
     def width(self) -> int:
         return 2 * self.radius + 1
 
+    @property
+    def groups(self) -> int:
+        return len(self.scales)
+
     @staticmethod
     def build(weights: CowWeights) -> SightKernel:
         cached = _KERNELS.get(weights)
         if cached is not None:
             return cached
-        r = weights.radius
-        gx, gy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-        dx, dy = gx.ravel().astype(np.intp), gy.ravel().astype(np.intp)
-        length = np.hypot(dx, dy)
-        length[length == 0] = 1.0  # the own cell: its offset is (0, 0), so its unit is too
-        units = np.stack([dx / length, dy / length], axis=1)
-        near = np.maximum(np.abs(dx), np.abs(dy)) <= weights.private_radius
-        kernel = SightKernel(dx, dy, units, near, r)
-        for arr in (dx, dy, units, near):
-            arr.flags.writeable = False
+        kernel = SightKernel.of_radius(weights.radius, weights.private_radius)
         _KERNELS[weights] = kernel
         return kernel
+
+    @staticmethod
+    def of_radius(r: int, private_radius: int) -> SightKernel:
+        gx, gy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        dx, dy = gx.ravel().astype(np.intp), gy.ravel().astype(np.intp)
+        splits = [
+            _split_square(int(a * a + b * b)) if a or b else (1, 0)
+            for a, b in zip(dx.tolist(), dy.tolist(), strict=True)
+        ]
+        roots = sorted({sf for _, sf in splits if sf})
+        lcm = math.lcm(*(m for m, sf in splits if sf)) if roots else 1
+        coeff = np.zeros((len(dx), 2 * len(roots)))
+        for i, (m, sf) in enumerate(splits):
+            if sf:
+                g = roots.index(sf)
+                coeff[i, 2 * g] = dx[i] * (lcm // m)
+                coeff[i, 2 * g + 1] = dy[i] * (lcm // m)
+        scales = np.array([1.0 / (lcm * math.sqrt(sf)) for sf in roots])
+        near = np.maximum(np.abs(dx), np.abs(dy)) <= private_radius
+        kernel = SightKernel(dx, dy, coeff, scales, near, r)
+        for arr in (dx, dy, coeff, scales, near):
+            arr.flags.writeable = False
+        return kernel
+
+    def combine(self, coefficients: FloatArray) -> FloatArray:
+        """Vectors (n, 2) from integer coefficients (n, 2G): the group sums, in order."""
+        c = coefficients.reshape(len(coefficients), -1, 2)
+        s = self.scales
+        v = c[:, 0] * s[0]
+        for g in range(1, len(s)):
+            v += c[:, g] * s[g]
+        return numerics.rounding_np(v)
+
+
+def exact_products(table: FloatArray, kernel: SightKernel) -> bool:
+    """Are the coefficient sums over ``table``'s weights exact in floats (integer weights
+    and sums below 2^53)? Then a BLAS product gives them bit for bit on every machine."""
+    integral = bool(np.all(np.floor(table) == table))
+    column = np.abs(kernel.coefficients).sum(axis=0).max(initial=0.0)
+    bound = float(np.abs(table).max(initial=0.0)) * float(column)
+    return integral and bound < 2.0**52
+
+
+_PULLS: dict[tuple[SightKernel, float, int], FloatArray] = {}
+
+
+def pull_coefficients(kernel: SightKernel, weight: float, reach: int) -> FloatArray:
+    """What a thing of ``weight`` at integer offset d from a cow adds to the cow's
+    coefficients (:class:`SightKernel`), for every offset up to ``reach`` each way:
+    ``(2 reach + 1, 2 reach + 1, 2G)``, indexed by offset + reach; zero where the cow does
+    not see the cell (beyond its sight radius) and on the cow's own cell. Integer-valued
+    for an integer weight, so sums of these and of :meth:`BoardSight.coefficients` are
+    exact."""
+    key = (kernel, float(weight), reach)
+    got = _PULLS.get(key)
+    if got is None:
+        side = 2 * reach + 1
+        r, w = kernel.radius, kernel.width
+        got = np.zeros((side, side, kernel.coefficients.shape[1]))
+        lo = reach - r
+        got[lo : lo + w, lo : lo + w] = (weight * kernel.coefficients).reshape(w, w, -1)
+        got.flags.writeable = False
+        _PULLS[key] = got
+    return got
 
 
 def weight_tables(
@@ -225,14 +301,25 @@ class BoardSight:
         self._shift = pad - kernel.radius
         self._table = np.concatenate([far, near])
         self._near_add = np.where(kernel.near, len(far), 0).astype(np.uint8)
-        self._units = kernel.units
+        self.kernel = kernel
         self._cells = kernel.width * kernel.width
+        self._exact = exact_products(self._table, kernel)
+
+    def coefficients(self, xs: IntArray, ys: IntArray) -> FloatArray:
+        """The integer coefficients (n, 2G) of the cows' vectors (:class:`SightKernel`)."""
+        codes = self._windows[xs + self._shift, ys + self._shift].reshape(len(xs), self._cells)
+        codes += self._near_add
+        w = self._table.take(codes)
+        k = self.kernel.coefficients
+        if self._exact:
+            return w @ k  # exact: integer-valued operands, sums below 2^53 (exact_products)
+        # Non-integer weights: a fixed-order sum (numpy's reduction), never BLAS.
+        out: FloatArray = (w[:, :, None] * k[None, :, :]).sum(axis=1)
+        return out
 
     def vectors(self, xs: IntArray, ys: IntArray) -> FloatArray:
         """Weighted vectors (n, 2) of the cows at grid cells (xs, ys)."""
-        codes = self._windows[xs + self._shift, ys + self._shift].reshape(len(xs), self._cells)
-        codes += self._near_add
-        return self._table.take(codes) @ self._units
+        return self.kernel.combine(self.coefficients(xs, ys))
 
 
 def vectors_from_codes(
@@ -289,14 +376,20 @@ def cow_vectors(
     return vectors_from_codes(padded, r, pos[:, 0], pos[:, 1], kernel, far, near)
 
 
-def truncate2(vectors: npt.ArrayLike) -> FloatArray:
-    """Cut components to two decimals towards zero (no rounding).
+def hundredths(vectors: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Components in whole hundredths, cut towards zero (no rounding).
 
     Scaling by 100 first rounds at the 1e-6 level so that float noise such as
     0.29 * 100 == 28.999999999999996 does not lose a hundredth.
     """
     v = np.asarray(vectors, dtype=np.float64)
-    return np.trunc(np.round(v * 100.0, 6)) / 100.0
+    return np.trunc(np.round(v * 100.0, 6)).astype(np.int64)
+
+
+def truncate2(vectors: npt.ArrayLike) -> FloatArray:
+    """Cut components to two decimals towards zero (no rounding): :func:`hundredths` / 100."""
+    out: FloatArray = hundredths(vectors) / 100.0
+    return out
 
 
 class SectorRule(Enum):
@@ -329,7 +422,7 @@ def _server_sectors(v: FloatArray, hyp: FloatArray | None = None) -> IntArray:
     vx, vy = v[:, 0], v[:, 1]
     if hyp is None:
         with np.errstate(invalid="ignore", divide="ignore"):
-            sin = np.abs(vy) / np.hypot(vx, vy)
+            sin = np.abs(vy) / np.sqrt(vx * vx + vy * vy)
     else:
         # Only the zero vector has hyp 0, and the caller makes it a skip whatever its
         # sector: divide by the smallest positive float there instead (no warning, and
@@ -343,20 +436,29 @@ def _server_sectors(v: FloatArray, hyp: FloatArray | None = None) -> IntArray:
 
 
 def _document_sectors(v: FloatArray) -> IntArray:
-    """The documents' rule: components cut to two decimals, then 45-degree sectors."""
-    t = truncate2(v)
-    # The angle with y growing south is atan2(-y, x); in units of 45 degrees, shifted by
-    # half a sector, its floor is the sector counted counter-clockwise from east, so east
-    # is [-22.5, 22.5). (A two-decimal vector never lies exactly on a sector boundary.)
-    turns = np.arctan2(-t[:, 1], t[:, 0]) * (4.0 / np.pi) + 0.5
-    sector = np.floor(turns).astype(np.intp) % 8 + 1
+    """The documents' rule: components cut to two decimals, then 45-degree sectors.
+
+    With y growing south the angle is atan2(-y, x), east being [-22.5, 22.5). The cut
+    components are whole hundredths ``(a, b)``, and a sector boundary has slope tan 22.5 =
+    sqrt 2 - 1 or tan 67.5 = sqrt 2 + 1, irrational: no two-decimal vector lies on one,
+    and the side is decided exactly in integers (``|b| < |a| tan 22.5`` iff ``(|a| +
+    |b|)^2 < 2 a^2``), so the same table as the server's rule applies."""
+    t = hundredths(v)
+    a, b = np.abs(t[:, 0]), np.abs(t[:, 1])
+    along_x = (a + b) ** 2 < 2 * a * a
+    along_y = (b > a) & ((b - a) ** 2 > 2 * a * a)
+    code = (t[:, 0] > 0).view(np.uint8) + ((t[:, 1] < 0).view(np.uint8) << 1)
+    code += np.uint8(8)
+    code -= along_x.view(np.uint8) << 3
+    code -= along_y.view(np.uint8) << 2
+    sector = _SERVER_TABLE.take(code)
     return np.where(t.any(axis=1), sector, 0)
 
 
 def direction_indices(vectors: npt.ArrayLike, rule: SectorRule = SectorRule.SERVER) -> IntArray:
     """Index into :data:`ALL_DIRECTIONS` (0 = skip, 1..8 = east counter-clockwise) per vector."""
     raw = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
-    hyp = np.hypot(raw[:, 0], raw[:, 1])
+    hyp = np.sqrt(raw[:, 0] * raw[:, 0] + raw[:, 1] * raw[:, 1])
     sector = _server_sectors(raw, hyp) if rule is SectorRule.SERVER else _document_sectors(raw)
     # sector 0 (the documents' rule for a vector cut to zero) is a skip too
     sector[hyp < MIN_LENGTH] = 0
@@ -402,6 +504,7 @@ __all__ = [
     "direction_indices",
     "direction_of",
     "predict_directions",
+    "pull_coefficients",
     "truncate2",
     "vectors_from_codes",
     "weight_tables",

@@ -19,6 +19,7 @@ length at the herd distance, so no term dominates by its unit.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.cowmodel import (
     CODE_AGENT,
     CODE_COW,
@@ -34,7 +36,9 @@ from herdteam.cowmodel import (
     DIRECTION_OFFSETS,
     BoardSight,
     CowWeights,
+    SightKernel,
     direction_indices,
+    pull_coefficients,
     weight_tables,
 )
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
@@ -63,6 +67,9 @@ _BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
 _SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 # Cows move on one step in three: a predicted cow move shifts the herd by a third of it.
 _COW_MOVE_SHARE = 1.0 / 3.0
+COST_UNIT = 2.0**-20  # the mapper compares costs (cells^2) in these units
+# (cos, sin) of each relative heading 1..8 (45 degrees apart).
+_HEADINGS = tuple(numerics.sincos_deg(45.0 * k)[::-1] for k in range(8))
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,8 +83,7 @@ class Frame:
         """World unit vector of a relative action (0, 0 for skip)."""
         if rel == REL_SKIP:
             return (0.0, 0.0)
-        theta = math.radians(45.0 * (rel - 1))
-        c, s = math.cos(theta), math.sin(theta)
+        c, s = _HEADINGS[rel - 1]
         return (
             c * self.forward[0] + s * self.inward[0],
             c * self.forward[1] + s * self.inward[1],
@@ -89,7 +95,7 @@ class Frame:
         i = vx * self.inward[0] + vy * self.inward[1]
         if f == 0.0 and i == 0.0:
             return REL_SKIP
-        theta = math.degrees(math.atan2(i, f)) % 360.0
+        theta = (numerics.atan2(i, f) * numerics.DEGREES_PER_RADIAN) % 360.0
         return math.floor((theta + 22.5) / 45.0) % 8 + 1
 
 
@@ -97,11 +103,11 @@ def frame_for(
     agent: tuple[float, float], gcm: tuple[float, float], target: tuple[float, float]
 ) -> Frame:
     fx, fy = target[0] - gcm[0], target[1] - gcm[1]
-    n = math.hypot(fx, fy)
+    n = numerics.hypot(fx, fy)
     if n == 0.0:
         # Herd on the target: any forward will do; use "away from the agent".
         fx, fy = gcm[0] - agent[0], gcm[1] - agent[1]
-        n = math.hypot(fx, fy)
+        n = numerics.hypot(fx, fy)
         if n == 0.0:
             fx, fy, n = 1.0, 0.0, 1.0
     fx, fy = fx / n, fy / n
@@ -175,11 +181,20 @@ class CowBoard:
         free[:, _SKIP] = True
         return free
 
-    def vectors(self, positions: npt.NDArray[np.int64]) -> FloatArray:
-        """Cow-algorithm vectors (n, 2) of cows at ``positions`` on this board."""
+    @property
+    def kernel(self) -> SightKernel:
+        return self._sight.kernel
+
+    def coefficients(self, positions: npt.NDArray[np.int64]) -> FloatArray:
+        """The cow model's integer coefficients (n, 2G) of cows at ``positions``
+        (:class:`~herdteam.cowmodel.SightKernel`)."""
         xs = positions[:, 0].astype(np.intp)
         ys = positions[:, 1].astype(np.intp)
-        return self._sight.vectors(xs, ys)
+        return self._sight.coefficients(xs, ys)
+
+    def vectors(self, positions: npt.NDArray[np.int64]) -> FloatArray:
+        """Cow-algorithm vectors (n, 2) of cows at ``positions`` on this board."""
+        return self._sight.kernel.combine(self.coefficients(positions))
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -244,13 +259,14 @@ def map_actions(
     np.subtract(cand, gcm2, out=vec[1])
     np.subtract(target[:, None, :], gcm2, out=vec[2])
     va, vt = vec[1], vec[2]
-    feats = np.hypot(vec[..., 0], vec[..., 1])  # D_at, D_ac, |vt|
+    feats = numerics.hypot_np(vec[..., 0], vec[..., 1])  # D_at, D_ac, |vt|
     d_ac = feats[1]
     den = d_ac * feats[2]
-    cosang = (va * vt).sum(axis=2) / np.where(den > 0, den, 1.0)
     # Angle differences as arc length at the herd distance: cells, like the distances.
     arc = np.maximum(1.0, d_ac[:, :1])
-    np.arccos(cosang.clip(-1.0, 1.0), out=feats[2])  # the angle replaces |vt|
+    # The angle at the GCM (a right angle where a vector is zero) replaces |vt|.
+    angle = numerics.angle_at_np(va[..., 0], va[..., 1], vt[..., 0], vt[..., 1])
+    feats[2] = np.where(den > 0, angle, numerics.HALF_PI)
     # cost = dD_at^2 + dD_ac^2 + (d angle * arc)^2 against candidate 0, summed in that order
     diff = feats[:, :, 1:] - feats[:, :, :1]
     diff[2] *= arc
@@ -260,8 +276,10 @@ def map_actions(
     for k, r in enumerate(reqs):
         if r.feasible is not None:
             feasible[k] = r.feasible
-    cost = np.where(feasible, cost, np.inf)
-    best = cost.argmin(axis=1).tolist()
+    # In fixed point (2^-20 cells^2): candidates equal in exact arithmetic tie exactly,
+    # and a tie goes to the first in ALL_DIRECTIONS order (skip first).
+    score = np.where(feasible, numerics.quantise_np(cost, COST_UNIT), np.iinfo(np.int64).max)
+    best = score.argmin(axis=1).tolist()
     for k, i in enumerate(todo):
         out[i] = ALL_DIRECTIONS[best[k]]
     return out
@@ -278,9 +296,9 @@ def _herd_shift(
 
     A cow's vector for a candidate is its board vector, minus the agent's pull from the
     agent's cell, plus the pull from the candidate cell. For the nine compass candidates
-    and the agent's own cell both pulls depend only on the integer offset cow -> cell, so
-    they come from :func:`_pull_tables`, worked out once with the very expression used
-    for the continuous candidate 0 (same floats); only candidate 0 is computed per cow.
+    both pulls sit at integer offsets, so they are added in the cow model's integer
+    coefficients (:func:`~herdteam.cowmodel.pull_coefficients`): exact, and equal
+    predictions tie exactly. Only candidate 0, the continuous move, adds a float pull.
     """
     n = len(reqs)
     r = weights.radius
@@ -288,72 +306,54 @@ def _herd_shift(
     owner = np.arange(n).repeat([len(q.herd_positions) for q in reqs])
     cells = agent.astype(np.int64)  # the agents' cells (integers held as floats)
     gap = cells[owner] - pos  # agent - cow, integers
-    near = (np.abs(gap) <= r + 1).all(axis=1).nonzero()[0]
+    near = np.flatnonzero((np.abs(gap) <= r + 1).all(axis=1))
     shift = np.zeros((n, 10, 2), dtype=np.float64)
     if not len(near):
         return shift
     pos, owner, gap = pos[near], owner[near], gap[near]
     m = len(pos)
-    base = board.vectors(pos)
-    old_pull, new_pull, side, steps = _pull_tables(weights)
-    # offset of the agent's cell in the tables (integers: one product, exact)
-    at = gap @ np.array((side, 1), dtype=np.int64) + (r + 2) * (side + 1)
-    bo = base + old_pull[at]
-    v = np.empty((m, 10, 2), dtype=np.float64)
-    pulls = new_pull.take(at[:, None] + steps, axis=0)
-    pulls += bo[:, None, :]  # (base + old) + new (+ commutes)
-    v[:, 1:] = pulls
-    # candidate 0, the continuous move: the same formula on its real offsets
+    kernel = board.kernel
+    reach = r + 2
     dw = weights.agent - weights.empty
+    pull = pull_coefficients(kernel, dw, reach)
+    side = 2 * reach + 1
+    flat_pull = pull.reshape(side * side, -1)
+    at = (gap[:, 0] + reach) * side + gap[:, 1] + reach  # the agent's offset in the table
+    bo = board.coefficients(pos) - flat_pull[at]  # the board without the agent
+    coeff = flat_pull.take(at[:, None] + _pull_steps(side), axis=0)  # (m, 9, 2G)
+    coeff += bo[:, None, :]  # candidate 1 (skip) gets the board as it is
+    v = np.empty((m, 10, 2), dtype=np.float64)
+    v[:, 1:] = kernel.combine(coeff.reshape(m * 9, -1)).reshape(m, 9, 2)
+    # candidate 0, the continuous move: the cow model's own formula at its real offset
     d_new = cand[owner, 0] - pos
-    n_new = np.hypot(d_new[:, 0], d_new[:, 1])
+    n_new = numerics.hypot_np(d_new[:, 0], d_new[:, 1])
     a_new = np.abs(d_new)
     out = (a_new[:, 0] > r) | (a_new[:, 1] > r) | ~(n_new > 1e-9)
     new0 = dw * d_new / np.maximum(n_new, 1e-9)[:, None]
     new0[out] = 0.0
-    np.add(new0, bo, out=v[:, 0])
-    v[:, 1] = base  # candidate 1 is skip: the board as it is
+    np.add(new0, kernel.combine(bo), out=v[:, 0])
     idx = direction_indices(v.reshape(-1, 2))
     # Per (agent, candidate), how many of its cows go each way; then the summed
     # displacement (integers) relative to skip.
     slot = (owner[:, None] * 10 + _CANDIDATES) * N_ACTIONS
     counts = np.bincount((slot.reshape(-1) + idx), minlength=n * 10 * N_ACTIONS)
-    moved = counts.reshape(n * 10, N_ACTIONS) @ DIRECTION_OFFSETS
+    counts = counts.reshape(n * 10, N_ACTIONS)
+    ox, oy = DIRECTION_OFFSETS[:, 0], DIRECTION_OFFSETS[:, 1]
+    moved = np.stack([(counts * ox).sum(axis=1), (counts * oy).sum(axis=1)], axis=1)
     moved = moved.reshape(n, 10, 2)
     shift[...] = moved - moved[:, 1:2]
     return shift
 
 
 _CANDIDATES = np.arange(10, dtype=np.intp)
-_PullTables = tuple[FloatArray, FloatArray, int, npt.NDArray[np.intp]]
-_TABLES: dict[tuple[int, float], _PullTables] = {}
 
 
-def _pull_tables(weights: CowWeights) -> _PullTables:
-    """The agent's pull on a cow by integer offset cow -> agent, flattened over a square
-    of side ``2 * (radius + 2) + 1`` (offsets up to radius + 2: a near cow plus a move):
-    ``old`` the term removed for the agent's current cell (``-dw * d / |d|``), ``new``
-    the term added at a candidate cell (``dw * d / |d|``), each 0 where the cow does not
-    see the cell (Chebyshev > radius) and ``new`` 0 on the cow's own cell; ``steps``:
-    the flat index step of each move of ``ALL_DIRECTIONS`` in that square."""
-    r = weights.radius
-    dw = weights.agent - weights.empty
-    key = (r, dw)
-    got = _TABLES.get(key)
-    if got is None:
-        k = r + 2
-        side = 2 * k + 1
-        g = np.arange(-k, k + 1, dtype=np.float64)
-        d = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
-        norm = np.hypot(d[:, 0], d[:, 1])
-        seen = (np.abs(d) <= r).all(axis=1)
-        old = -dw * d / np.maximum(norm, 1e-9)[:, None]
-        old[~seen] = 0.0
-        new = dw * d / np.maximum(norm, 1e-9)[:, None]
-        new[~seen | ~(norm > 1e-9)] = 0.0
-        steps = (DIRECTION_OFFSETS[:, 0] * side + DIRECTION_OFFSETS[:, 1]).astype(np.intp)
-        got = _TABLES[key] = (old, new, side, steps)
-    return got
+@functools.lru_cache(maxsize=8)
+def _pull_steps(side: int) -> npt.NDArray[np.intp]:
+    """The flat index step of each move of ``ALL_DIRECTIONS`` in a pull table of ``side``."""
+    steps = (DIRECTION_OFFSETS[:, 0] * side + DIRECTION_OFFSETS[:, 1]).astype(np.intp)
+    steps.flags.writeable = False
+    return steps
 
 
 def map_action(

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.contestmap import Intent, PushScene
 from herdteam.learning.context import Settings, StepContext
@@ -37,6 +38,7 @@ from herdteam.learning.player import PlayerAgent
 from herdteam.protocol.messages import Perception
 from herdteam.tactics.corral import EnemyCorral, Entrance, find_entrances
 from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
+from herdteam.tactics.formation import reach_along
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
@@ -165,7 +167,7 @@ class ContestLayer:
             n = herd.size
             want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(free))
             gx, gy = herd.gcm
-            free.sort(key=lambda a: (math.hypot(positions[a][0] - gx, positions[a][1] - gy), a))
+            free.sort(key=lambda a: (numerics.hypot(positions[a][0] - gx, positions[a][1] - gy), a))
             team, free = free[:want], free[want:]
             k = len(plans)
             plans.append(HerdPlan(herd, goal, dist, tuple(sorted(team))))
@@ -200,16 +202,16 @@ class ContestLayer:
         if not intruders or int(inside.sum()) < GUARD_MIN_COWS:
             return {}
         cx, cy = cells[inside].mean(axis=0).tolist()
-        intruders.sort(key=lambda e: (math.hypot(e[0] - cx, e[1] - cy), e))
+        intruders.sort(key=lambda e: (numerics.hypot(e[0] - cx, e[1] - cy), e))
         free = sorted(positions)
         out: dict[str, Assignment] = {}
         for ex, ey in intruders[: min(MAX_GUARDS, len(positions) - 1)]:
             vx, vy = cx - ex, cy - ey
-            n = math.hypot(vx, vy)
+            n = numerics.hypot(vx, vy)
             vx, vy = (vx / n, vy / n) if n > 1e-9 else (0.0, 0.0)
             tx = min(max(cx + GUARD_OFFSET * vx, c.x0), c.x1)
             ty = min(max(cy + GUARD_OFFSET * vy, c.y0), c.y1)
-            a = min(free, key=lambda q: (math.hypot(positions[q][0] - tx, positions[q][1] - ty), q))
+            a = min(free, key=lambda q: (numerics.dist(positions[q], (tx, ty)), q))
             free.remove(a)
             out[a] = Assignment(None, False, (tx, ty), guard=True)
         return out
@@ -254,7 +256,7 @@ class ContestLayer:
         c = self.settings.corral
         if int(field[x, y]) == 0:
             cx, cy = c.center
-            n = math.hypot(cx - x, cy - y)
+            n = numerics.hypot(cx - x, cy - y)
             return (x + 4.0 * (cx - x) / n, y + 4.0 * (cy - y) / n) if n > 1e-9 else (cx, cy)
         if (x, y) == cell:
             return c.center
@@ -268,7 +270,7 @@ class ContestLayer:
         stale = t is None or ctx.view.step - t.chosen_step >= KEEP_TARGET_STEPS
         if t is not None and not stale:
             near_claim = any(max(abs(t.x - c[0]), abs(t.y - c[1])) <= CLAIM_RADIUS for c in claimed)
-            stale = math.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0 or (t.is_cow and near_claim)
+            stale = numerics.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0 or (t.is_cow and near_claim)
         if stale:
             cells = [(round(c[0]), round(c[1])) for c in claimed]
             t = ex.choose_target(ctx.view, pos, self.settings.corral, cells)
@@ -309,7 +311,7 @@ class ContestLayer:
         for a while when it does not."""
         w = self._walks.get(name)
         cell = _cell(target, self.settings.width, self.settings.height)
-        d = math.hypot(target[0] - pos[0], target[1] - pos[1])
+        d = numerics.hypot(target[0] - pos[0], target[1] - pos[1])
         step = view.step
         if w is None or w.goal != cell:
             w = self._walks[name] = _WalkState(cell, d, step, -1)
@@ -361,15 +363,12 @@ def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
     beyond its outermost cow in each direction (the baseline's formation)."""
     gx, gy = herd.gcm
     bx, by = gx - goal[0], gy - goal[1]
-    nb = math.hypot(bx, by)
+    nb = numerics.hypot(bx, by)
     bx, by = (bx / nb, by / nb) if nb > 1e-9 else (1.0, 0.0)
-    rel = herd.positions.astype(np.float64) - np.asarray(herd.gcm)
     out = []
     for deg in ARC[min(max(n, 1), 3)]:
-        a = math.radians(deg)
-        dx, dy = bx * math.cos(a) - by * math.sin(a), bx * math.sin(a) + by * math.cos(a)
-        reach = float(max(0.0, (rel @ np.array([dx, dy])).max()))
-        r = reach + PUSH_GAP
+        dx, dy = numerics.rotate((bx, by), deg)
+        r = reach_along(herd.positions, herd.gcm, (dx, dy)) + PUSH_GAP
         out.append((gx + r * dx, gy + r * dy))
     return out
 
@@ -385,12 +384,12 @@ def match_slots(
         return list(team)
 
     def angle(p: Point) -> float:
-        return math.atan2(p[1] - gcm[1], p[0] - gcm[0])
+        return numerics.atan2(p[1] - gcm[1], p[0] - gcm[0])
 
     ref = angle(slots[0])
 
     def rel(p: Point) -> float:
-        return (angle(p) - ref + math.pi) % (2 * math.pi)
+        return (angle(p) - ref + numerics.PI) % (2 * numerics.PI)
 
     slot_order = sorted(range(len(slots)), key=lambda i: rel(slots[i]))
     agents = sorted(team, key=lambda a: (rel((float(positions[a][0]), float(positions[a][1]))), a))
@@ -406,13 +405,12 @@ def _detour(pos: tuple[int, int], herd: Herd, slot: Point) -> Point:
     gx, gy = herd.gcm
     vx, vy = pos[0] - gx, pos[1] - gy
     sx, sy = slot[0] - gx, slot[1] - gy
-    d = math.hypot(vx, vy)
-    ang = math.degrees(math.atan2(vx * sy - vy * sx, vx * sx + vy * sy))
+    d = numerics.hypot(vx, vy)
+    ang = numerics.signed_angle(vx, vy, sx, sy)
     safe = herd.radius + 3.0
     if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
         return slot
     ux, uy = (vx / d, vy / d) if d > 1e-9 else (1.0, 0.0)
-    a = math.radians(math.copysign(min(abs(ang), 50.0), ang))
-    rx, ry = ux * math.cos(a) - uy * math.sin(a), ux * math.sin(a) + uy * math.cos(a)
+    rx, ry = numerics.rotate((ux, uy), math.copysign(min(abs(ang), 50.0), ang))
     r = max(safe, min(d, safe + 2.0))
     return (gx + r * rx, gy + r * ry)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.cowmodel import CODE_AGENT, DIRECTION_OFFSETS, CowWeights
 from herdteam.learning.actionmap import CowBoard
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
@@ -96,7 +97,7 @@ def contest_moves(
         cells = DIRECTION_OFFSETS[moves] + np.array([x, y], dtype=np.intp)
         intent = intents[name]
         px, py = intent.point
-        score = -intent.weight * np.hypot(cells[:, 0] - px, cells[:, 1] - py)
+        score = -intent.weight * numerics.hypot_np(cells[:, 0] - px, cells[:, 1] - py)
         if len(scene.cows):
             near = (np.abs(scene.cows - (x, y)) <= reach).all(axis=1)
             if near.any():

@@ -22,13 +22,13 @@ to the full merge, at a cost of O(N * touched) instead of O(N * 6 * S * 9) per s
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.learning.messages import (
     AnyMessage,
     Closer,
@@ -200,6 +200,6 @@ class Coordinator:
 
     def is_closer(self, point1: tuple[float, float], point2: tuple[float, float]) -> bool:
         """Algorithm 1 lines 24-31 (Euclidean distance to the corral's middle)."""
-        distance1 = math.dist(point1, self.middle)  # line 25
-        distance2 = math.dist(point2, self.middle)  # line 26
+        distance1 = numerics.dist(point1, self.middle)  # line 25
+        distance2 = numerics.dist(point2, self.middle)  # line 26
         return distance1 < distance2  # lines 27-30

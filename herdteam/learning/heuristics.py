@@ -13,10 +13,9 @@ Transferring has no heuristic in the paper: it explores uniformly.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from herdteam import numerics
 from herdteam.learning.actionmap import N_ACTIONS, REL_FORWARD, Frame
 from herdteam.learning.behaviours import Behaviour
 
@@ -31,7 +30,7 @@ def rotational_motion(
     frame: Frame, agent: tuple[float, float], gcm: tuple[float, float], herd_radius: float
 ) -> int:
     vx, vy = agent[0] - gcm[0], agent[1] - gcm[1]
-    dist = math.hypot(vx, vy)
+    dist = numerics.hypot(vx, vy)
     bx, by = -frame.forward[0], -frame.forward[1]  # the herd's back
     if dist == 0.0:
         return frame.relative_of(bx, by)

@@ -24,13 +24,13 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.learning.actionmap import MapRequest, frame_for
 from herdteam.learning.behaviours import Behaviour, decompose
 from herdteam.learning.config import CreditKind, RewardKind
@@ -246,7 +246,7 @@ class PlayerAgent:
         if not cfg.shaping:
             potential = 0.0
         elif self.slot is not None:  # contest mode: the agent's slot in its herd's formation
-            potential = -math.hypot(self.pos[0] - self.slot[0], self.pos[1] - self.slot[1])
+            potential = -numerics.hypot(self.pos[0] - self.slot[0], self.pos[1] - self.slot[1])
         else:
             potential = push_potential(self.pos, gcm, radius, tpos)
         self._learn(ctx, behaviour, state, potential)  # line 23
@@ -341,12 +341,12 @@ def push_potential(
     cell ``PUSH_GAP`` behind the herd's far edge on the target-GCM line."""
     gx, gy = gcm
     fx, fy = target[0] - gx, target[1] - gy
-    n = math.hypot(fx, fy)
+    n = numerics.hypot(fx, fy)
     if n == 0.0:
         return 0.0
     back = radius + PUSH_GAP
     px, py = gx - back * fx / n, gy - back * fy / n
-    return -math.hypot(agent[0] - px, agent[1] - py)
+    return -numerics.hypot(agent[0] - px, agent[1] - py)
 
 
 def herd_progress(
@@ -367,7 +367,7 @@ def herd_progress(
     captured = 0
     progress = 0.0
     x0, y0, x1, y1 = corral.x0 - 1, corral.y0 - 1, corral.x1 + 1, corral.y1 + 1
-    hypot = math.hypot
+    hypot = numerics.hypot
     for cow, (ox, oy) in zip(herd.ids, herd.positions.tolist(), strict=True):
         before = hypot(ox - tx, oy - ty)
         cell = now.get(cow)
@@ -396,8 +396,8 @@ def herd_progress_batch(players: Sequence[PlayerAgent], ctx: StepContext) -> Non
     tgt = targets[owner]
     cur = now[keys]
     seen = cur[:, 0] == cur[:, 0]  # not NaN
-    before = np.hypot(old[:, 0] - tgt[:, 0], old[:, 1] - tgt[:, 1])
-    after = np.hypot(cur[:, 0] - tgt[:, 0], cur[:, 1] - tgt[:, 1])
+    before = numerics.hypot_np(old[:, 0] - tgt[:, 0], old[:, 1] - tgt[:, 1])
+    after = numerics.hypot_np(cur[:, 0] - tgt[:, 0], cur[:, 1] - tgt[:, 1])
     c = ctx.settings.corral
     near = (
         (old[:, 0] >= c.x0 - 1)

@@ -24,22 +24,21 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from herdteam import numerics
 from herdteam.errors import ConfigError
 
 
 def distance(p: tuple[float, float], q: tuple[float, float]) -> float:
-    return math.hypot(p[0] - q[0], p[1] - q[1])
+    return numerics.hypot(p[0] - q[0], p[1] - q[1])
 
 
 def angle_at(vertex: tuple[float, float], p: tuple[float, float], q: tuple[float, float]) -> float:
     """Angle p-vertex-q in degrees, in [0, 180]; 0 if p or q coincides with the vertex."""
     ax, ay = p[0] - vertex[0], p[1] - vertex[1]
     bx, by = q[0] - vertex[0], q[1] - vertex[1]
-    na, nb = math.hypot(ax, ay), math.hypot(bx, by)
-    if na == 0.0 or nb == 0.0:
+    if (ax == 0.0 and ay == 0.0) or (bx == 0.0 and by == 0.0):
         return 0.0
-    c = (ax * bx + ay * by) / (na * nb)
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+    return numerics.angle_between(ax, ay, bx, by)
 
 
 @dataclass(frozen=True, slots=True)

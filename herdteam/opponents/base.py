@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral, CorralDepth, CorralField
 from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
@@ -202,7 +203,7 @@ class RuleTeam:
         ``taken``."""
         kept = self._explore.get(name)
         fresh = kept is not None and view.step - kept[1] < KEEP_TARGET_STEPS
-        if kept is not None and fresh and math.dist(kept[0], pos) > 2.0:
+        if kept is not None and fresh and numerics.dist(kept[0], pos) > 2.0:
             target = kept[0]
         else:
             cow = nearest_unclaimed_cow(view, pos, self.corral, [*claimed, *taken])

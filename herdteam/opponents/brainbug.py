@@ -20,7 +20,13 @@ import numpy as np
 
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.tactics.assignment import HerdGroups
-from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots
+from herdteam.tactics.formation import (
+    assign_greedy,
+    detour,
+    free_slot,
+    line_slots,
+    reach_along,
+)
 from herdteam.tactics.geometry import clamp_point, perpendicular
 from herdteam.tactics.navigation import IntGrid
 from herdteam.tactics.occupancy import TeamStep
@@ -47,9 +53,7 @@ def drive_line(h: KnownHerd, k: int) -> list[Point]:
     """k points on the line perpendicular to ``h``'s path, ``BEHIND`` cells behind its
     last cow."""
     hx, hy = h.heading
-    rel = h.positions.astype(np.float64) - np.asarray(h.gcm)
-    back = float(-(rel @ np.array([hx, hy])).min()) if len(rel) else 0.0
-    d = back + BEHIND
+    d = reach_along(h.positions, h.gcm, (-hx, -hy)) + BEHIND
     centre = (h.gcm[0] - d * hx, h.gcm[1] - d * hy)
     return line_slots(centre, perpendicular((hx, hy)), k, SPACING)
 

@@ -23,8 +23,7 @@
 
 from __future__ import annotations
 
-import math
-
+from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.tactics.assignment import HerdGroups
 from herdteam.tactics.explore import strips
@@ -110,7 +109,7 @@ class FormationPolicy(RuleTeam):
             chosen = assign_greedy({a: pos[a] for a in g.members}, slots)
             for a, k in chosen.items():
                 targets[a] = detour(pos[a], h.gcm, h.radius, slots[k])
-            off = max(math.dist(pos[a], slots[k]) for a, k in chosen.items())
+            off = max(numerics.dist(pos[a], slots[k]) for a, k in chosen.items())
             g.turn_when_stuck(now.step, off <= READY, STALL_STEPS, STALL_MOVE, TURN, MAX_TURN)
         free = [a for a in now.names if a not in targets]
         claimed = [h.gcm for _, h in staffed]
@@ -146,7 +145,7 @@ class FormationPolicy(RuleTeam):
             side = perpendicular(way)
             off = 2.0 * self.sight
             spot = clamp_point((lx + off * side[0], ly + off * side[1]), self.width, self.height)
-            if math.dist(spot, (lx, ly)) < self.sight:  # against the map's edge: other side
+            if numerics.dist(spot, (lx, ly)) < self.sight:  # against the map's edge: other side
                 spot = clamp_point(
                     (lx - off * side[0], ly - off * side[1]), self.width, self.height
                 )

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, Target
 from herdteam.opponents.brainbug import BrainbugPolicy
 from herdteam.tactics.corral import CorralField, EnemyCorral
@@ -178,5 +179,5 @@ class RaiderPolicy(BrainbugPolicy):
             for p in line_slots(centre, perpendicular(way), n)
         ]
         rel = cows.astype(np.float64) - np.asarray(gcm)
-        radius = float(np.hypot(rel[:, 0], rel[:, 1]).max()) if len(rel) else 0.0
+        radius = float(numerics.hypot_np(rel[:, 0], rel[:, 1]).max()) if len(rel) else 0.0
         return slots, gcm, radius

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.protocol.messages import Direction
 from herdteam.tactics.assignment import HerdGroups
@@ -56,7 +57,7 @@ def strombom_point(
     already in ``home`` (the corral) are never collected: they are where they should be."""
     n = h.size
     rel = h.positions.astype(np.float64) - np.asarray(h.gcm)
-    dist = np.hypot(rel[:, 0], rel[:, 1])
+    dist = numerics.hypot_np(rel[:, 0], rel[:, 1])
     if home is not None:
         xs, ys = h.positions[:, 0], h.positions[:, 1]
         inside = (xs >= home.x0) & (xs <= home.x1) & (ys >= home.y0) & (ys <= home.y1)

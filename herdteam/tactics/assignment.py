@@ -16,6 +16,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Generic, Protocol, TypeVar
 
+from herdteam import numerics
+
 Point = tuple[float, float]
 
 
@@ -61,7 +63,7 @@ class Group:
         old = [p for s, p in self.track if s <= step - window]
         if not old:
             return self.turn
-        moved = math.dist(old[-1], now)
+        moved = numerics.dist(old[-1], now)
         if moved < move:
             self.turns += 1
             k = (self.turns + 1) // 2
@@ -106,7 +108,7 @@ class HerdGroups(Generic[H]):
         for k, h in enumerate(herds):
             g = matched.get(k) or Group([], set())
             want = max(0, wanted(h))
-            g.members.sort(key=lambda a: (math.dist(positions[a], h.gcm), a))
+            g.members.sort(key=lambda a: (numerics.dist(positions[a], h.gcm), a))
             free.extend(g.members[want:])
             del g.members[want:]
             matched[k] = g
@@ -115,7 +117,7 @@ class HerdGroups(Generic[H]):
             g = matched[index[id(h)]]
             need = max(0, wanted(h)) - len(g.members)
             if need > 0 and free:
-                free.sort(key=lambda a: (math.dist(positions[a], h.gcm), a))
+                free.sort(key=lambda a: (numerics.dist(positions[a], h.gcm), a))
                 g.members.extend(free[:need])
                 del free[:need]
             if g.members:

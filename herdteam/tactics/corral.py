@@ -24,6 +24,7 @@ from enum import Enum
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.protocol.messages import MOVES, Content, Direction, Perception, SimStart
 from herdteam.tactics.geometry import clamp_cell, unit
 from herdteam.tactics.navigation import (
@@ -199,7 +200,7 @@ class EntranceScout:
         self.corral = corral
         self.width, self.height = width, height
         wps = lap_waypoints(corral, width, height, spacing=max(2, line_of_sight))
-        first = min(range(len(wps)), key=lambda i: math.dist(wps[i], start))
+        first = min(range(len(wps)), key=lambda i: numerics.dist(wps[i], start))
         # Start at the nearest waypoint and end back on it: a closed lap.
         self.waypoints = [*wps[first:], *wps[:first], wps[first]]
         self._index = 0
@@ -267,7 +268,7 @@ class EntranceScout:
             # Far from the corral: walk greedily until the BFS box is reached.
             if self._field is None:
                 self._field = np.zeros((1, 1), dtype=np.int32)
-                self._wp_budget = 3 * int(math.dist(goal, pos)) + 20
+                self._wp_budget = 3 * int(numerics.dist(goal, pos)) + 20
             self._wp_budget -= 1
             return greedy_step(pos, goal, is_blocked, rng)
         local = (pos[0] - bx0, pos[1] - by0)

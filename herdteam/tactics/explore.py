@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from herdteam import numerics
 from herdteam.protocol.messages import Direction
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.navigation import greedy_step
@@ -46,7 +47,7 @@ def least_recent_block(
     ages = pad.reshape(nbx, block, nby, block).min(axis=(1, 3))
     cx = (np.arange(nbx) * block + block / 2.0).clip(0, w - 1)
     cy = (np.arange(nby) * block + block / 2.0).clip(0, h - 1)
-    dist = np.hypot(cx[:, None] - pos[0], cy[None, :] - pos[1])
+    dist = numerics.hypot_np(cx[:, None] - pos[0], cy[None, :] - pos[1])
     # Oldest first; distance breaks ties (scaled below one step of age).
     score = ages.astype(np.float64) + dist / (2.0 * (w + h))
     i, j = np.unravel_index(int(np.argmin(score)), score.shape)
@@ -81,7 +82,7 @@ class Explorer:
                 cheb = np.abs(cows[:, None, :] - cl[None, :, :]).max(axis=2)
                 cows = cows[(cheb > CLAIM_RADIUS).all(axis=1)]
             if len(cows):
-                d = np.hypot(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
+                d = numerics.hypot_np(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
                 k = int(np.argmin(d))
                 return ExploreTarget(float(cows[k, 0]), float(cows[k, 1]), view.step, True)
         x, y = least_recent_block(view, pos)
@@ -98,7 +99,7 @@ class Explorer:
     ) -> Direction:
         t = self.target
         stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
-        if not stale and t is not None and math.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0:
+        if not stale and t is not None and numerics.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0:
             stale = True
         if stale:
             t = self.choose_target(view, pos, corral, claimed)
@@ -134,7 +135,7 @@ def nearest_unclaimed_cow(
         cows = cows[(cheb > radius).all(axis=1)]
     if not len(cows):
         return None
-    d = np.hypot(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
+    d = numerics.hypot_np(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
     k = int(np.argmin(d))
     return (float(cows[k, 0]), float(cows[k, 1]))
 
@@ -175,7 +176,7 @@ class BlockMap:
             outside = ~(((cx >= x0) & (cx <= x1))[:, None] & ((cy >= y0) & (cy <= y1))[None, :])
             if (~outside & np.isfinite(ages)).any():
                 ages[outside] = np.inf
-        dist = np.hypot(cx[:, None] - pos[0], cy[None, :] - pos[1])
+        dist = numerics.hypot_np(cx[:, None] - pos[0], cy[None, :] - pos[1])
         score = ages + dist / (2.0 * (w + h))
         i, j = np.unravel_index(int(np.argmin(score)), score.shape)
         return (float(cx[i]), float(cy[j]))

@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.tactics.geometry import Vec, perpendicular, rotate, unit
 
 Point = tuple[float, float]
@@ -25,14 +26,13 @@ def detour(pos: tuple[int, int], gcm: Point, radius: float, slot: Point) -> Poin
     clear, else a point circling round the herd's centre at ``radius + 3``, towards it."""
     vx, vy = pos[0] - gcm[0], pos[1] - gcm[1]
     sx, sy = slot[0] - gcm[0], slot[1] - gcm[1]
-    d = math.hypot(vx, vy)
-    ang = math.degrees(math.atan2(vx * sy - vy * sx, vx * sx + vy * sy))  # pos -> slot
+    d = numerics.hypot(vx, vy)
+    ang = numerics.signed_angle(vx, vy, sx, sy)  # pos -> slot
     safe = radius + 3.0
     if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
         return slot
     u = unit(vx, vy) if d > 1e-9 else unit(sx, sy)
-    step = math.copysign(min(abs(ang), 50.0), ang)
-    rx, ry = rotate(u, step)
+    rx, ry = rotate(u, math.copysign(min(abs(ang), 50.0), ang))
     r = max(safe, min(d, safe + 2.0))
     return (gcm[0] + r * rx, gcm[1] + r * ry)
 
@@ -40,13 +40,15 @@ def detour(pos: tuple[int, int], gcm: Point, radius: float, slot: Point) -> Poin
 def herd_radius(cows: npt.NDArray[np.int64], gcm: Point) -> float:
     """Largest Euclidean distance of a cow from ``gcm`` (0 for one cow)."""
     rel = cows.astype(np.float64) - np.asarray(gcm)
-    return float(np.hypot(rel[:, 0], rel[:, 1]).max()) if len(rel) else 0.0
+    return float(numerics.hypot_np(rel[:, 0], rel[:, 1]).max()) if len(rel) else 0.0
 
 
 def reach_along(cows: npt.NDArray[np.int64], gcm: Point, direction: Vec) -> float:
     """How far the herd extends from ``gcm`` along ``direction`` (a unit vector), >= 0."""
-    rel = cows.astype(np.float64) - np.asarray(gcm)
-    return float(max(0.0, (rel @ np.asarray(direction)).max())) if len(rel) else 0.0
+    if not len(cows):
+        return 0.0
+    along = (cows[:, 0] - gcm[0]) * direction[0] + (cows[:, 1] - gcm[1]) * direction[1]
+    return float(max(0.0, along.max()))
 
 
 def wedge_slots(
@@ -115,7 +117,7 @@ def free_slot(slot: Point, gcm: Point, obstacles: npt.NDArray[np.bool_], search:
                 cx, cy = x + dx, y + dy
                 if not (0 <= cx < w and 0 <= cy < h) or obstacles[cx, cy]:
                     continue
-                d = math.dist((cx, cy), gcm)
+                d = numerics.dist((cx, cy), gcm)
                 if d > best_d:
                     best, best_d = (float(cx), float(cy)), d
         if best is not None:

@@ -2,22 +2,20 @@
 
 from __future__ import annotations
 
-import math
+from herdteam import numerics
 
 Vec = tuple[float, float]
 
 
 def unit(x: float, y: float) -> Vec:
     """(x, y) scaled to length 1; (0, 0) stays (0, 0)."""
-    n = math.hypot(x, y)
+    n = numerics.hypot(x, y)
     return (x / n, y / n) if n > 1e-9 else (0.0, 0.0)
 
 
 def rotate(v: Vec, degrees: float) -> Vec:
     """``v`` turned by ``degrees`` (positive: from +x towards +y)."""
-    a = math.radians(degrees)
-    c, s = math.cos(a), math.sin(a)
-    return (v[0] * c - v[1] * s, v[0] * s + v[1] * c)
+    return numerics.rotate(v, degrees)
 
 
 def perpendicular(v: Vec) -> Vec:

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
+
 IntArray = npt.NDArray[np.int64]
 # Herds of more cows than this get their radius from numpy (plain Python is faster below).
 _RADIUS_NUMPY = 16
@@ -334,14 +336,14 @@ def seeded_clusters(
     n = len(pos)
     if n == 0:
         return []
-    d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+    d = numerics.hypot_np(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
     near = d < link
     free = np.ones(n, dtype=np.bool_)
     out: list[IntArray] = []
     while free.any() and (limit is None or len(out) < limit):
         idx = np.flatnonzero(free)
         mean = pos[idx].mean(axis=0)
-        seed = int(idx[int(np.argmin(np.hypot(*(pos[idx] - mean).T)))])
+        seed = int(idx[int(np.argmin(numerics.hypot_np(*(pos[idx] - mean).T)))])
         members = [seed]
         free[seed] = False
         frontier = [seed]

@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
 from herdteam.protocol.messages import ALL_DIRECTIONS, MOVES, Direction
 
 BoolGrid = npt.NDArray[np.bool_]
@@ -39,7 +40,7 @@ def closest_move(
     x, y = pos
     best, best_d = moves[0], math.inf
     for m in moves:
-        d = math.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
+        d = numerics.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
         if d < best_d:
             best, best_d = m, d
     return best, best_d
@@ -57,7 +58,7 @@ def greedy_step(
     no memory; a few random steps usually get round the sparse obstacles of the maps).
     """
     x, y = pos
-    here = math.hypot(goal[0] - x, goal[1] - y)
+    here = numerics.hypot(goal[0] - x, goal[1] - y)
     if here < 0.5:
         return Direction.SKIP
     moves = feasible_moves(pos, is_blocked)
@@ -189,7 +190,7 @@ class Walker:
     ) -> Direction:
         """The move of agent ``name`` at step ``now`` (SKIP when on the target)."""
         x, y = pos
-        here = math.hypot(target[0] - x, target[1] - y)
+        here = numerics.hypot(target[0] - x, target[1] - y)
         if here < 0.75:
             return Direction.SKIP
         moves = feasible_moves(pos, blocked)

@@ -16,7 +16,7 @@ scores and a cow that walks out costs. The prediction (:func:`push_gains`):
 
 Cells are ``[x, y]``; boards are the padded cow-algorithm code boards of
 :class:`herdteam.learning.actionmap.CowBoard` (anything with ``codes``, ``pad`` and
-``vectors``).
+``coefficients``).
 """
 
 from __future__ import annotations
@@ -34,7 +34,9 @@ from herdteam.cowmodel import (
     CODE_OFFGRID,
     DIRECTION_OFFSETS,
     CowWeights,
+    SightKernel,
     direction_indices,
+    pull_coefficients,
 )
 from herdteam.protocol.messages import ALL_DIRECTIONS
 from herdteam.tactics.corral import Corral, fill_unreached
@@ -60,7 +62,10 @@ class CodeBoard(Protocol):
     codes: npt.NDArray[np.uint8]
     pad: int
 
-    def vectors(self, positions: IntArray) -> FloatArray: ...
+    @property
+    def kernel(self) -> SightKernel: ...
+
+    def coefficients(self, positions: IntArray) -> FloatArray: ...
 
 
 class CorralPotential:
@@ -161,19 +166,23 @@ def push_gains(
         return np.zeros(k)
     if potential.pad != board.pad:
         raise ValueError(f"potential padded by {potential.pad}, board by {board.pad}")
-    pull, reach = _pull_table(weights)
+    kernel = board.kernel
+    reach = weights.radius + 2
+    pull = pull_coefficients(kernel, weights.agent - weights.empty, reach)
     cows = np.asarray(cows, dtype=np.int64)
     cand = np.asarray(candidates, dtype=np.int64)
     here = np.asarray(agent, dtype=np.int64)
-    base = board.vectors(cows)
-    # The agent's pull leaves its cell and appears on the candidate's (offsets by table).
+    base = board.coefficients(cows)
+    # The agent's pull leaves its cell and appears on the candidate's (offsets by table),
+    # in the integer coefficients of the cow model: equal predictions tie exactly.
     off0 = here - cows + reach
     offk = cand[None, :, :] - cows[:, None, :] + reach
-    v = (base - pull[off0[:, 0], off0[:, 1]])[:, None, :] + pull[offk[..., 0], offk[..., 1]]
+    c = (base - pull[off0[:, 0], off0[:, 1]])[:, None, :] + pull[offk[..., 0], offk[..., 1]]
     stay = (cand == here).all(axis=1)
-    v[:, stay] = base[:, None, :]
+    c[:, stay] = base[:, None, :]
+    v = kernel.combine(c.reshape(-1, c.shape[2]))
     n = len(cows)
-    idx = direction_indices(v.reshape(-1, 2)).reshape(n, k)
+    idx = direction_indices(v).reshape(n, k)
     rows, pad = potential.rows, potential.pad
     steps = DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]
     f_cow = (cows[:, 0] + pad) * rows + cows[:, 1] + pad
@@ -196,28 +205,8 @@ def push_gains(
             g_nb[:, _WESTWARD] = 0.0  # a drawn westward move leaves the cow where it is
         drawn = (free * g_nb[:, None, :]).sum(axis=2) / (free.sum(axis=2) + 1.0)
         gain = np.where(blocked, drawn, gain)
-    return np.asarray(due, dtype=np.float64) @ gain
+    # Summed over the cows in their order (a fixed-order reduction, not a BLAS product).
+    out: FloatArray = (np.asarray(due, dtype=np.float64)[:, None] * gain).sum(axis=0)
+    return out
 
 
-_PULLS: dict[CowWeights, tuple[FloatArray, int]] = {}
-
-
-def _pull_table(weights: CowWeights) -> tuple[FloatArray, int]:
-    """The agent's pull on a cow by integer offset cow -> agent (``dw * d / |d|``, 0 where
-    the cow does not see the cell or it is the cow's own), over offsets up to cow sight +
-    2 each way (a cow near the agent and a move), indexed by offset + that reach."""
-    got = _PULLS.get(weights)
-    if got is None:
-        r = weights.radius
-        reach = r + 2
-        d = np.arange(-reach, reach + 1, dtype=np.float64)
-        dx, dy = np.meshgrid(d, d, indexing="ij")
-        norm = np.hypot(dx, dy)
-        seen = (np.maximum(np.abs(dx), np.abs(dy)) <= r) & (norm > 0)
-        dw = weights.agent - weights.empty
-        table = np.zeros((*dx.shape, 2))
-        table[seen, 0] = dw * dx[seen] / norm[seen]
-        table[seen, 1] = dw * dy[seen] / norm[seen]
-        table.flags.writeable = False
-        got = _PULLS[weights] = (table, reach)
-    return got

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from herdteam import numerics
 from herdteam.experiments.goalsearch.config import ProposedConfig, QLearningConfig
 from herdteam.experiments.goalsearch.env import DIRECTIONS, N_ACTIONS, GoalSearchEnv, RandomStream
 from herdteam.experiments.goalsearch.qlearn import epsilon_greedy
@@ -51,11 +52,11 @@ class PolarState:
     def bins(self, x: float, y: float) -> tuple[int, int]:
         dx = self.gx - x
         dy = self.gy - y
-        angle = math.degrees(math.atan2(dy, dx)) % 360.0
+        angle = numerics.atan2(dy, dx) * numerics.DEGREES_PER_RADIAN % 360.0
         ai = int(angle * self._inv_a)
         if ai >= self.n_angle:  # 360 - tiny after the modulo, or a not dividing 360
             ai = self.n_angle - 1
-        di = min(int(math.hypot(dx, dy) * self._inv_d), self.n_dist - 1)
+        di = min(int(numerics.hypot(dx, dy) * self._inv_d), self.n_dist - 1)
         return di, ai
 
     def index(self, x: float, y: float) -> int:
@@ -72,8 +73,7 @@ def initial_rows(state: PolarState, q_init: float, goal_bias: float) -> list[lis
     rows = []
     for _ in range(state.n_dist):
         for ai in range(state.n_angle):
-            th = math.radians(min((ai + 0.5) * state.a, 360.0))
-            c, sn = math.cos(th), math.sin(th)
+            sn, c = numerics.sincos_deg(min((ai + 0.5) * state.a, 360.0))
             rows.append([q_init + goal_bias * (dx * c + dy * sn) for dx, dy in DIRECTIONS])
     return rows
 
