@@ -1,4 +1,4 @@
-"""One line describing the machine a benchmark ran on (for the README's figures)."""
+"""One line describing the machine a benchmark ran on (for docs/benchmarks.md)."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@
 # Every run is resumable: run the script again after an interruption and it goes on.
 # On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
 # HERDTEAM_SWEEP holds executor options for every sweep, e.g. to run them on a Ray
-# cluster: HERDTEAM_SWEEP="--executor ray --address HEAD:6379" (README, "Sweeps on a cluster").
+# cluster: HERDTEAM_SWEEP="--executor ray --address HEAD:6379" (docs/commands.md, "Sweeps on a cluster").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SEEDS="${1:-10}"

@@ -1,4 +1,4 @@
-"""The examples in the README and docs/policies.md run as they stand."""
+"""The examples in docs/commands.md and docs/policies.md run as they stand."""
 
 from __future__ import annotations
 
@@ -26,10 +26,10 @@ def _run(cmd: list[str], cwd: Path, timeout: float = 300) -> subprocess.Complete
 
 
 @pytest.mark.slow
-def test_the_readme_q_learning_example_runs(tmp_path: Path) -> None:
+def test_the_commands_doc_q_learning_example_runs(tmp_path: Path) -> None:
     pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
     script = tmp_path / "qlearn.py"
-    script.write_text(example(ROOT / "README.md", "independent Q-learning"))
+    script.write_text(example(ROOT / "docs" / "commands.md", "independent Q-learning"))
     out = _run([sys.executable, str(script)], tmp_path)
     assert out.returncode == 0, out.stderr
     found = re.fullmatch(r"300 steps: (\d+) states learned, team return -?\d+\n", out.stdout)

@@ -197,11 +197,11 @@ def _plugin_wheel(where: Path) -> Path:
 
 def test_installed_env_passes_pettingzoos_api_test(installed: Path, tmp_path: Path) -> None:
     pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    doc = (ROOT / "docs" / "commands.md").read_text(encoding="utf-8")
     command = next(
-        line.strip() for line in readme.splitlines() if "parallel_api_test(parallel_env(" in line
+        line.strip() for line in doc.splitlines() if "parallel_api_test(parallel_env(" in line
     )
-    code = command.split(" -c ", 1)[1].strip("'")  # the README's one command
+    code = command.split(" -c ", 1)[1].strip("'")  # the environment's one command
     out = _run([str(installed / "python"), "-c", code], tmp_path)
     assert out.returncode == 0, out.stderr
     assert "Passed Parallel API test" in out.stdout
