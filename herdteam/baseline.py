@@ -38,9 +38,7 @@ from herdteam import numerics
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral, CorralField, corral_inside
 from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
-from herdteam.tactics.formation import detour, reach_along
-from herdteam.tactics.geometry import rotate as _rot
-from herdteam.tactics.geometry import unit as _unit
+from herdteam.tactics.formation import arc_slots, detour, match_slots
 from herdteam.tactics.herd import cluster_labels
 from herdteam.tactics.navigation import Walker, descend, multi_source_field
 from herdteam.tactics.occupancy import TeamStep
@@ -51,7 +49,6 @@ IntGrid = npt.NDArray[np.int32]
 
 CLUSTER = 3  # cows within this Chebyshev distance belong to one herd
 STANDOFF = 2.0  # cells between a slot and the outermost cow in its direction
-ARC = {1: (0.0,), 2: (-30.0, 30.0), 3: (0.0, -50.0, 50.0)}  # slot angles, degrees
 __all__ = ["BaselinePolicy", "descend", "detour", "formation_slots", "multi_source_field"]
 
 
@@ -67,15 +64,7 @@ def formation_slots(
     cows: npt.NDArray[np.int64], gcm: tuple[float, float], goal: tuple[float, float], n: int
 ) -> list[tuple[float, float]]:
     """``n`` points on an arc behind the herd (opposite ``goal``), just beyond its cows."""
-    back = _unit(gcm[0] - goal[0], gcm[1] - goal[1])
-    if back == (0.0, 0.0):
-        back = (1.0, 0.0)
-    out = []
-    for a in ARC[min(max(n, 1), 3)]:
-        d = _rot(back, a)
-        r = reach_along(cows, gcm, d) + STANDOFF
-        out.append((gcm[0] + r * d[0], gcm[1] + r * d[1]))
-    return out
+    return arc_slots(cows, gcm, goal, n, STANDOFF)
 
 
 class BaselinePolicy:
@@ -116,19 +105,19 @@ class BaselinePolicy:
             want = 1 if n <= 2 else (2 if n <= 6 else self.max_per_herd)
             want = min(want, len(free))
             gx, gy = herd.gcm
-            free.sort(key=lambda a: (numerics.hypot(pos[a][0] - gx, pos[a][1] - gy), a))
+            free.sort(key=lambda a: (numerics.fixed_dist(pos[a], (gx, gy)), a))
             team = free[:want]
             free = free[want:]
             slots = formation_slots(herd.positions, herd.gcm, herd.goal, want)
             radius = float(numerics.hypot_np(*(herd.positions - np.asarray(herd.gcm)).T).max())
-            for a, slot in zip(self._match(team, slots, pos, herd.gcm), slots, strict=True):
+            for a, slot in zip(match_slots(team, slots, pos, herd.gcm), slots, strict=True):
                 targets[a] = detour(pos[a], herd.gcm, radius, slot)
         claimed = [(round(hd.gcm[0]), round(hd.gcm[1])) for hd in herds]
         taken: list[tuple[float, float]] = []
         for a in free:
             t = self._explore.get(a)
             stale = t is None or view.step - t[2] >= KEEP_TARGET_STEPS
-            if t is not None and numerics.hypot(t[0] - pos[a][0], t[1] - pos[a][1]) <= 2.0:
+            if t is not None and numerics.fixed_dist(t[:2], pos[a]) <= numerics.fixed(2.0):
                 stale = True
             if t is None or stale:
                 t = (*self._explore_target(view, pos[a], claimed, taken), view.step)
@@ -175,33 +164,6 @@ class BaselinePolicy:
         # Big herds near the corral first.
         herds.sort(key=lambda hd: (-len(hd.positions) / (hd.distance + 15.0), hd.gcm))
         return herds
-
-    @staticmethod
-    def _match(
-        team: list[str],
-        slots: list[tuple[float, float]],
-        pos: Mapping[str, tuple[int, int]],
-        gcm: tuple[float, float],
-    ) -> list[str]:
-        """Agents in slot order: both sorted by angle round the herd, so paths don't cross."""
-        if len(team) == 1:
-            return team
-
-        def angle(p: tuple[float, float]) -> float:
-            return numerics.atan2(p[1] - gcm[1], p[0] - gcm[0])
-
-        # Unwrap the slot angles round the first slot so the ordering is continuous.
-        ref = angle(slots[0])
-
-        def rel(p: tuple[float, float]) -> float:
-            return (angle(p) - ref + numerics.PI) % (2 * numerics.PI)
-
-        slot_order = sorted(range(len(slots)), key=lambda i: rel(slots[i]))
-        agents = sorted(team, key=lambda a: (rel((float(pos[a][0]), float(pos[a][1]))), a))
-        out = [""] * len(slots)
-        for i, a in zip(slot_order, agents, strict=True):
-            out[i] = a
-        return out
 
     def end(self, score: int | None) -> None:
         return None

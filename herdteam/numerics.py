@@ -237,8 +237,12 @@ def angle_between(ax: float, ay: float, bx: float, by: float) -> float:
 
 def signed_angle(ax: float, ay: float, bx: float, by: float) -> float:
     """The angle from vector a to vector b in degrees, in [-180, 180] (positive: from +x
-    towards +y)."""
-    return atan2(ax * by - ay * bx, ax * bx + ay * by) * DEGREES_PER_RADIAN
+    towards +y). Its sign is decided in fixed point: vectors that are parallel or
+    opposite in exact arithmetic (a cross product within float noise of 0) give the
+    positive angle on every machine, +180 for opposite ones."""
+    cross = ax * by - ay * bx
+    turn = atan2(abs(cross), ax * bx + ay * by) * DEGREES_PER_RADIAN
+    return turn if fixed(cross) >= 0 else -turn
 
 
 def angle_at_np(ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray) -> FloatArray:
@@ -297,24 +301,53 @@ def rotate(v: tuple[float, float], degrees: float) -> tuple[float, float]:
 
 # --- fixed point --------------------------------------------------------------------------
 
+#: Fixed point for decisions: whole 2^-20 of a unit (a cell, a degree, a cell squared).
+#: Far above the float error of the quantities decided on (1e-13 for a distance of 100
+#: cells) and far below what matters (a millionth of a cell), so values that are equal in
+#: exact arithmetic compare equal, and the tie goes to the explicit rule of the caller.
+FIXED_UNITS = 2**20
 
-def quantise(x: float, unit: float) -> int:
-    """``x`` in whole ``unit``s, rounded half up: compare these, not the floats, where
-    values that are equal in exact arithmetic must tie (the caller picks a ``unit`` far
-    above the float error and far below what matters)."""
-    return math.floor(x / unit + 0.5)
+
+def fixed(x: float) -> int:
+    """``x`` in whole 2^-20, rounded half up (the scaling by 2^20 is exact)."""
+    return math.floor(x * FIXED_UNITS + 0.5)
 
 
-def quantise_np(x: npt.ArrayLike, unit: float) -> npt.NDArray[np.int64]:
-    """Elementwise :func:`quantise`."""
-    q: npt.NDArray[np.int64] = np.floor(np.asarray(x, dtype=np.float64) / unit + 0.5).astype(
-        np.int64
-    )
-    return q
+def fixed_np(x: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Elementwise :func:`fixed`; +inf (and NaN) become the largest int64, -inf the
+    smallest, so they still sort past every finite value."""
+    a = np.asarray(x, dtype=np.float64)
+    finite = np.isfinite(a)
+    scaled = np.where(finite, a, 0.0) * float(FIXED_UNITS) + 0.5
+    out: npt.NDArray[np.int64] = np.floor(scaled).astype(np.int64)
+    if not finite.all():
+        info = np.iinfo(np.int64)
+        out[~finite] = np.where(a[~finite] < 0.0, info.min, info.max)
+    return out
+
+
+def fixed_dist(p: tuple[float, float], q: tuple[float, float]) -> int:
+    """:func:`dist` in fixed point: compare distances with this."""
+    return fixed(hypot(p[0] - q[0], p[1] - q[1]))
+
+
+def nearest_int(x: float) -> int:
+    """``round(x)`` (halves to even) decided in fixed point: a point on a cell's edge in
+    exact arithmetic (a slot at x.5) goes to the same cell on every machine."""
+    q, r = divmod(fixed(x), FIXED_UNITS)
+    half = FIXED_UNITS // 2
+    return q + 1 if r > half or (r == half and q & 1) else q
+
+
+def fixed_floor_div(x: float, unit: float) -> int:
+    """floor(x / unit) decided in fixed point: a value equal in exact arithmetic to a
+    multiple of ``unit`` (a bin edge) falls on the same side on every machine."""
+    return fixed(x) // fixed(unit)
 
 
 __all__ = [
     "DEGREES_PER_RADIAN",
+    "FIXED_UNITS",
     "HALF_PI",
     "PI",
     "RADIANS_PER_DEGREE",
@@ -323,11 +356,14 @@ __all__ = [
     "atan2",
     "atan2_np",
     "dist",
+    "fixed",
+    "fixed_dist",
+    "fixed_floor_div",
+    "fixed_np",
     "hypot",
     "hypot_np",
+    "nearest_int",
     "other_rounding",
-    "quantise",
-    "quantise_np",
     "rotate",
     "rounding",
     "rounding_np",

@@ -67,7 +67,6 @@ _BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
 _SKIP = ALL_DIRECTIONS.index(Direction.SKIP)
 # Cows move on one step in three: a predicted cow move shifts the herd by a third of it.
 _COW_MOVE_SHARE = 1.0 / 3.0
-COST_UNIT = 2.0**-20  # the mapper compares costs (cells^2) in these units
 # (cos, sin) of each relative heading 1..8 (45 degrees apart).
 _HEADINGS = tuple(numerics.sincos_deg(45.0 * k)[::-1] for k in range(8))
 
@@ -110,11 +109,12 @@ def frame_for(
         n = numerics.hypot(fx, fy)
         if n == 0.0:
             fx, fy, n = 1.0, 0.0, 1.0
+    # Which side of the axis the agent is on (in fixed point: an agent on the axis in
+    # exact arithmetic takes the + side on every machine); inward points back across it.
+    side = (agent[1] - gcm[1]) * fx - (agent[0] - gcm[0]) * fy
+    sign = -1.0 if numerics.fixed(side) > 0 else 1.0
     fx, fy = fx / n, fy / n
-    px, py = -fy, fx
-    side = (agent[0] - gcm[0]) * px + (agent[1] - gcm[1]) * py
-    sign = -1.0 if side > 0 else 1.0  # inward points back across the axis
-    return Frame((fx, fy), (sign * px, sign * py))
+    return Frame((fx, fy), (-sign * fy, sign * fx))
 
 
 class CowBoard:
@@ -276,9 +276,9 @@ def map_actions(
     for k, r in enumerate(reqs):
         if r.feasible is not None:
             feasible[k] = r.feasible
-    # In fixed point (2^-20 cells^2): candidates equal in exact arithmetic tie exactly,
+    # In fixed point (numerics.fixed): candidates equal in exact arithmetic tie exactly,
     # and a tie goes to the first in ALL_DIRECTIONS order (skip first).
-    score = np.where(feasible, numerics.quantise_np(cost, COST_UNIT), np.iinfo(np.int64).max)
+    score = np.where(feasible, numerics.fixed_np(cost), np.iinfo(np.int64).max)
     best = score.argmin(axis=1).tolist()
     for k, i in enumerate(todo):
         out[i] = ALL_DIRECTIONS[best[k]]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from enum import Enum
 
+from herdteam import numerics
 from herdteam.tactics.corral import Zone
 
 
@@ -65,7 +66,7 @@ def decompose(
         limit = threshold - hysteresis
     elif previous is not None and previous.is_following:
         limit = threshold + hysteresis
-    herding = angle > limit
+    herding = numerics.fixed(angle) > numerics.fixed(limit)  # an angle on the limit follows
     if herding:
         return Behaviour.GROUP_HERDING if group else Behaviour.SOLO_HERDING
     return Behaviour.GROUP_FOLLOWING if group else Behaviour.SOLO_FOLLOWING

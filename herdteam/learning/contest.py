@@ -23,7 +23,6 @@ Every agent's move then goes through the model-predictive mapper
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -38,7 +37,8 @@ from herdteam.learning.player import PlayerAgent
 from herdteam.protocol.messages import Perception
 from herdteam.tactics.corral import EnemyCorral, Entrance, find_entrances
 from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
-from herdteam.tactics.formation import reach_along
+from herdteam.tactics.formation import arc_slots, detour, match_slots
+from herdteam.tactics.geometry import clamp_cell
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
@@ -50,7 +50,6 @@ Point = tuple[float, float]
 
 RANK_OFFSET = 15.0  # herds rank by size / (field distance + this)
 PUSH_GAP = 2.0  # cells between the herd's back edge and an agent's slot behind it
-ARC = {1: (0.0,), 2: (-30.0, 30.0), 3: (0.0, -50.0, 50.0)}  # slot angles, degrees
 ENTRANCE_REFRESH = 10  # steps between re-reading the entrances off the map
 WALK_WEIGHT = 1.0  # intent weight of a walking agent (it means to get somewhere)
 STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
@@ -167,7 +166,7 @@ class ContestLayer:
             n = herd.size
             want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(free))
             gx, gy = herd.gcm
-            free.sort(key=lambda a: (numerics.hypot(positions[a][0] - gx, positions[a][1] - gy), a))
+            free.sort(key=lambda a: (numerics.fixed_dist(positions[a], (gx, gy)), a))
             team, free = free[:want], free[want:]
             k = len(plans)
             plans.append(HerdPlan(herd, goal, dist, tuple(sorted(team))))
@@ -175,7 +174,7 @@ class ContestLayer:
             for a, slot in zip(match_slots(team, slots, positions, herd.gcm), slots, strict=True):
                 gap = np.abs(herd.positions - positions[a]).max(axis=1).min()
                 engaged = int(gap) <= sight
-                out[a] = Assignment(k, engaged, _detour(positions[a], herd, slot))
+                out[a] = Assignment(k, engaged, detour(positions[a], herd.gcm, herd.radius, slot))
         claimed: list[Point] = [p.herd.gcm for p in plans]
         for a in free:
             t = self._explore_target(ctx, a, positions[a], claimed)
@@ -202,7 +201,7 @@ class ContestLayer:
         if not intruders or int(inside.sum()) < GUARD_MIN_COWS:
             return {}
         cx, cy = cells[inside].mean(axis=0).tolist()
-        intruders.sort(key=lambda e: (numerics.hypot(e[0] - cx, e[1] - cy), e))
+        intruders.sort(key=lambda e: (numerics.fixed_dist(e, (cx, cy)), e))
         free = sorted(positions)
         out: dict[str, Assignment] = {}
         for ex, ey in intruders[: min(MAX_GUARDS, len(positions) - 1)]:
@@ -211,7 +210,7 @@ class ContestLayer:
             vx, vy = (vx / n, vy / n) if n > 1e-9 else (0.0, 0.0)
             tx = min(max(cx + GUARD_OFFSET * vx, c.x0), c.x1)
             ty = min(max(cy + GUARD_OFFSET * vy, c.y0), c.y1)
-            a = min(free, key=lambda q: (numerics.dist(positions[q], (tx, ty)), q))
+            a = min(free, key=lambda q: (numerics.fixed_dist(positions[q], (tx, ty)), q))
             free.remove(a)
             out[a] = Assignment(None, False, (tx, ty), guard=True)
         return out
@@ -234,7 +233,7 @@ class ContestLayer:
                 continue
             keys = None if sight.keys is None else sight.keys[rows]
             herd = Herd.of([sight.ids[i] for i in rows.tolist()], sight.positions[rows], keys)
-            cell = _cell(herd.gcm, self.settings.width, self.settings.height)
+            cell = clamp_cell(herd.gcm, self.settings.width, self.settings.height)
             dist = int(dist_grid[cell])
             out.append((herd, self._goal(cell), dist))
         out.sort(key=lambda h: (-h[0].size / (h[2] + RANK_OFFSET), h[0].gcm))
@@ -270,9 +269,10 @@ class ContestLayer:
         stale = t is None or ctx.view.step - t.chosen_step >= KEEP_TARGET_STEPS
         if t is not None and not stale:
             near_claim = any(max(abs(t.x - c[0]), abs(t.y - c[1])) <= CLAIM_RADIUS for c in claimed)
-            stale = numerics.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0 or (t.is_cow and near_claim)
+            near_it = numerics.fixed_dist((t.x, t.y), pos) <= numerics.fixed(2.0)
+            stale = near_it or (t.is_cow and near_claim)
         if stale:
-            cells = [(round(c[0]), round(c[1])) for c in claimed]
+            cells = [(numerics.nearest_int(c[0]), numerics.nearest_int(c[1])) for c in claimed]
             t = ex.choose_target(ctx.view, pos, self.settings.corral, cells)
             ex.target = t
         assert t is not None
@@ -310,23 +310,24 @@ class ContestLayer:
         """Greedy towards ``target`` while that makes progress, BFS steps round walls
         for a while when it does not."""
         w = self._walks.get(name)
-        cell = _cell(target, self.settings.width, self.settings.height)
-        d = numerics.hypot(target[0] - pos[0], target[1] - pos[1])
+        cell = clamp_cell(target, self.settings.width, self.settings.height)
+        # distances in fixed point (numerics.fixed): the same progress on every machine
+        d = numerics.fixed_dist(target, pos)
         step = view.step
         if w is None or w.goal != cell:
             w = self._walks[name] = _WalkState(cell, d, step, -1)
-        elif d < w.best - 0.5:
+        elif d < w.best - numerics.fixed(0.5):
             w.best, w.best_step = d, step
-        elif step - w.best_step > STUCK_AFTER and d > 2.0:
+        elif step - w.best_step > STUCK_AFTER and d > numerics.fixed(2.0):
             w.bfs_until, w.best, w.best_step = step + BFS_STEPS, d, step
         if step <= w.bfs_until:
             guard = name in self.assignments and self.assignments[name].guard
-            nxt = self._bfs_cell(pos, cell, view, guard)
+            nxt = self._bfsclamp_cell(pos, cell, view, guard)
             if nxt is not None:
                 return Intent((float(nxt[0]), float(nxt[1])), WALK_WEIGHT)
         return Intent(target, WALK_WEIGHT)
 
-    def _bfs_cell(
+    def _bfsclamp_cell(
         self, pos: tuple[int, int], goal: tuple[int, int], view: TeamView, roam: bool
     ) -> tuple[int, int] | None:
         w, h = self.settings.width, self.settings.height
@@ -349,68 +350,12 @@ class ContestLayer:
 @dataclass(slots=True)
 class _WalkState:
     goal: tuple[int, int]
-    best: float
+    best: int  # fixed point
     best_step: int
     bfs_until: int
-
-
-def _cell(p: Point, width: int, height: int) -> tuple[int, int]:
-    return (min(max(round(p[0]), 0), width - 1), min(max(round(p[1]), 0), height - 1))
 
 
 def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
     """``n`` points on an arc behind the herd (opposite ``goal``), ``PUSH_GAP`` cells
     beyond its outermost cow in each direction (the baseline's formation)."""
-    gx, gy = herd.gcm
-    bx, by = gx - goal[0], gy - goal[1]
-    nb = numerics.hypot(bx, by)
-    bx, by = (bx / nb, by / nb) if nb > 1e-9 else (1.0, 0.0)
-    out = []
-    for deg in ARC[min(max(n, 1), 3)]:
-        dx, dy = numerics.rotate((bx, by), deg)
-        r = reach_along(herd.positions, herd.gcm, (dx, dy)) + PUSH_GAP
-        out.append((gx + r * dx, gy + r * dy))
-    return out
-
-
-def match_slots(
-    team: Sequence[str],
-    slots: Sequence[Point],
-    positions: Mapping[str, tuple[int, int]],
-    gcm: Point,
-) -> list[str]:
-    """The agents in slot order, both sorted by angle round the herd (paths don't cross)."""
-    if len(team) == 1:
-        return list(team)
-
-    def angle(p: Point) -> float:
-        return numerics.atan2(p[1] - gcm[1], p[0] - gcm[0])
-
-    ref = angle(slots[0])
-
-    def rel(p: Point) -> float:
-        return (angle(p) - ref + numerics.PI) % (2 * numerics.PI)
-
-    slot_order = sorted(range(len(slots)), key=lambda i: rel(slots[i]))
-    agents = sorted(team, key=lambda a: (rel((float(positions[a][0]), float(positions[a][1]))), a))
-    out = [""] * len(slots)
-    for i, a in zip(slot_order, agents, strict=True):
-        out[i] = a
-    return out
-
-
-def _detour(pos: tuple[int, int], herd: Herd, slot: Point) -> Point:
-    """``slot``, or a point circling round the herd towards it when the straight way
-    would cross the herd (an agent crossing a herd scatters it)."""
-    gx, gy = herd.gcm
-    vx, vy = pos[0] - gx, pos[1] - gy
-    sx, sy = slot[0] - gx, slot[1] - gy
-    d = numerics.hypot(vx, vy)
-    ang = numerics.signed_angle(vx, vy, sx, sy)
-    safe = herd.radius + 3.0
-    if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
-        return slot
-    ux, uy = (vx / d, vy / d) if d > 1e-9 else (1.0, 0.0)
-    rx, ry = numerics.rotate((ux, uy), math.copysign(min(abs(ang), 50.0), ang))
-    r = max(safe, min(d, safe + 2.0))
-    return (gx + r * rx, gy + r * ry)
+    return arc_slots(herd.positions, herd.gcm, goal, n, PUSH_GAP)

@@ -111,7 +111,9 @@ def contest_moves(
                     scene.weights,
                     scene.west_bug,
                 )
-        best = int(moves[int(np.argmax(score))])
+        # Compared in fixed point: moves equal in exact arithmetic tie, and the first
+        # (ALL_DIRECTIONS order, skip first) wins.
+        best = int(moves[int(np.argmax(numerics.fixed_np(score)))])
         out[name] = ALL_DIRECTIONS[best]
         if best:
             to = here + int(steps[best])

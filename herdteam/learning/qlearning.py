@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import numerics
+
 FloatArray = npt.NDArray[np.float64]
 CountArray = npt.NDArray[np.int64]
 
@@ -69,24 +71,20 @@ class QTables:
         return CellUpdate(behaviour, state, action, new, count)
 
     def greedy(self, behaviour: int, state: int, rng: np.random.Generator) -> int:
-        """argmax_a Q(s, a), ties broken uniformly at random (an all-zero row is random)."""
-        row = self.q[behaviour, state].tolist()
-        top = max(row)
-        best = [i for i, v in enumerate(row) if v == top]
-        if len(best) == 1:
-            return best[0]
-        return best[int(rng.integers(len(best)))]
+        """argmax_a Q(s, a), ties broken uniformly at random (an all-zero row is random).
+
+        The values are compared in fixed point (:func:`herdteam.numerics.fixed`, a
+        millionth): values within float noise of each other tie, and the draw decides,
+        rather than their last bits."""
+        return _draw_best([numerics.fixed(v) for v in self.q[behaviour, state].tolist()], rng)
 
     def greedy_with(
         self, behaviour: int, state: int, hint: int, xi: float, rng: np.random.Generator
     ) -> int:
         """HAQL (Bianchi et al. 2008): argmax_a Q(s, a) + xi * H(s, a), H = 1 on ``hint``."""
-        row = self.q[behaviour, state].copy()
+        row = self.q[behaviour, state].tolist()
         row[hint] += xi
-        best = np.flatnonzero(row == row.max())
-        if len(best) == 1:
-            return int(best[0])
-        return int(best[int(rng.integers(len(best)))])
+        return _draw_best([numerics.fixed(v) for v in row], rng)
 
     def assign(
         self,
@@ -111,6 +109,15 @@ class QTables:
             self.q.put(flat, values)
         else:
             self.q[behaviours, states, actions] = values
+
+
+def _draw_best(scores: list[int], rng: np.random.Generator) -> int:
+    """The index of the highest score; several: one of them uniformly (one draw)."""
+    top = max(scores)
+    best = [i for i, v in enumerate(scores) if v == top]
+    if len(best) == 1:
+        return best[0]
+    return best[int(rng.integers(len(best)))]
 
 
 def is_exploring(epsilon: float, rng: np.random.Generator) -> bool:

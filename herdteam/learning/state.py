@@ -83,26 +83,21 @@ class StateSpace:
 
     def bins(self, f: Features) -> tuple[int, int, int]:
         """Eq. 3 as bin indices (clipped to the last bin)."""
-        return self._clip(f.d_target / self.d, f.d_herd / self.d, f.angle / self.a)
+        return self._bins(f.d_target, f.d_herd, f.angle, 1)
 
     def index(self, f: Features) -> int:
-        """The flat state index of Eq. 3 (row-major over the three bins); ``bins`` and
-        ``flat`` written out (every agent asks every step)."""
-        nd, na, d = self.n_dist, self.n_angle, self.d
-        bt = min(nd - 1, max(0, math.floor(f.d_target / d)))
-        bc = min(nd - 1, max(0, math.floor(f.d_herd / d)))
-        ba = min(na - 1, max(0, math.floor(f.angle / self.a)))
-        return (bt * nd + bc) * na + ba
+        """The flat state index of Eq. 3 (row-major over the three bins)."""
+        return self.flat(*self._bins(f.d_target, f.d_herd, f.angle, 1))
 
     def group_index(self, members: Sequence[Features]) -> int:
         """Eq. 4: the sums over the M members divided by M*d and M*a, then floored."""
         m = len(members)
         if m == 0:
             raise ValueError("a group needs at least one member")
-        st = sum(f.d_target for f in members)
-        sc = sum(f.d_herd for f in members)
-        sa = sum(f.angle for f in members)
-        return self.flat(*self._clip(st / (m * self.d), sc / (m * self.d), sa / (m * self.a)))
+        st = math.fsum(f.d_target for f in members)
+        sc = math.fsum(f.d_herd for f in members)
+        sa = math.fsum(f.angle for f in members)
+        return self.flat(*self._bins(st, sc, sa, m))
 
     def flat(self, bt: int, bc: int, ba: int) -> int:
         return (bt * self.n_dist + bc) * self.n_angle + ba
@@ -112,12 +107,17 @@ class StateSpace:
         bt, bc = divmod(rest, self.n_dist)
         return bt, bc, ba
 
-    def _clip(self, t: float, c: float, ang: float) -> tuple[int, int, int]:
+    def _bins(self, t: float, c: float, ang: float, m: int) -> tuple[int, int, int]:
+        """floor(t / (m d)), floor(c / (m d)), floor(ang / (m a)), clipped, in fixed point
+        (:func:`herdteam.numerics.fixed`): a distance or angle on a bin edge in exact
+        arithmetic (20 cells, 90 degrees) falls in the same bin on every machine."""
         top_d, top_a = self.n_dist - 1, self.n_angle - 1
+        dd = m * self.d * numerics.FIXED_UNITS
+        da = m * self.a * numerics.FIXED_UNITS
         return (
-            min(top_d, max(0, math.floor(t))),
-            min(top_d, max(0, math.floor(c))),
-            min(top_a, max(0, math.floor(ang))),
+            min(top_d, max(0, numerics.fixed(t) // dd)),
+            min(top_d, max(0, numerics.fixed(c) // dd)),
+            min(top_a, max(0, numerics.fixed(ang) // da)),
         )
 
 

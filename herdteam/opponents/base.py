@@ -203,7 +203,8 @@ class RuleTeam:
         ``taken``."""
         kept = self._explore.get(name)
         fresh = kept is not None and view.step - kept[1] < KEEP_TARGET_STEPS
-        if kept is not None and fresh and numerics.dist(kept[0], pos) > 2.0:
+        far = kept is not None and numerics.fixed_dist(kept[0], pos) > numerics.fixed(2.0)
+        if kept is not None and fresh and far:
             target = kept[0]
         else:
             cow = nearest_unclaimed_cow(view, pos, self.corral, [*claimed, *taken])

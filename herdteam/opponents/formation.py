@@ -109,8 +109,9 @@ class FormationPolicy(RuleTeam):
             chosen = assign_greedy({a: pos[a] for a in g.members}, slots)
             for a, k in chosen.items():
                 targets[a] = detour(pos[a], h.gcm, h.radius, slots[k])
-            off = max(numerics.dist(pos[a], slots[k]) for a, k in chosen.items())
-            g.turn_when_stuck(now.step, off <= READY, STALL_STEPS, STALL_MOVE, TURN, MAX_TURN)
+            off = max(numerics.fixed_dist(pos[a], slots[k]) for a, k in chosen.items())
+            ready = off <= numerics.fixed(READY)
+            g.turn_when_stuck(now.step, ready, STALL_STEPS, STALL_MOVE, TURN, MAX_TURN)
         free = [a for a in now.names if a not in targets]
         claimed = [h.gcm for _, h in staffed]
         taken: list[Point] = []
@@ -145,7 +146,8 @@ class FormationPolicy(RuleTeam):
             side = perpendicular(way)
             off = 2.0 * self.sight
             spot = clamp_point((lx + off * side[0], ly + off * side[1]), self.width, self.height)
-            if numerics.dist(spot, (lx, ly)) < self.sight:  # against the map's edge: other side
+            # against the map's edge: the other side
+            if numerics.fixed_dist(spot, (lx, ly)) < numerics.fixed(self.sight):
                 spot = clamp_point(
                     (lx - off * side[0], ly - off * side[1]), self.width, self.height
                 )

@@ -62,8 +62,10 @@ def strombom_point(
         xs, ys = h.positions[:, 0], h.positions[:, 1]
         inside = (xs >= home.x0) & (xs <= home.x1) & (ys >= home.y0) & (ys <= home.y1)
         dist = np.where(inside, -1.0, dist)
-    far = int(np.argmax(dist))
-    if float(dist[far]) <= r_a * n ** (2.0 / 3.0):
+    far = int(np.argmax(numerics.fixed_np(dist)))
+    # |far| <= r_a n^(2/3), cubed (no pow: its last bits differ between machines)
+    reach = float(dist[far]) / r_a
+    if reach <= 0.0 or reach * reach * reach <= n * n:
         return drive_point(h, 0.0, r_a), True
     ax, ay = (float(v) for v in h.positions[far])
     ux, uy = unit(ax - h.gcm[0], ay - h.gcm[1])

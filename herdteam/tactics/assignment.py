@@ -108,7 +108,7 @@ class HerdGroups(Generic[H]):
         for k, h in enumerate(herds):
             g = matched.get(k) or Group([], set())
             want = max(0, wanted(h))
-            g.members.sort(key=lambda a: (numerics.dist(positions[a], h.gcm), a))
+            g.members.sort(key=lambda a: (numerics.fixed_dist(positions[a], h.gcm), a))
             free.extend(g.members[want:])
             del g.members[want:]
             matched[k] = g
@@ -117,7 +117,7 @@ class HerdGroups(Generic[H]):
             g = matched[index[id(h)]]
             need = max(0, wanted(h)) - len(g.members)
             if need > 0 and free:
-                free.sort(key=lambda a: (numerics.dist(positions[a], h.gcm), a))
+                free.sort(key=lambda a: (numerics.fixed_dist(positions[a], h.gcm), a))
                 g.members.extend(free[:need])
                 del free[:need]
             if g.members:

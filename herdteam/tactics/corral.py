@@ -113,7 +113,7 @@ class Entrance:
 
 def provisional_entrances(corral: Corral) -> tuple[Entrance, ...]:
     """The four side midpoints: the target set until the scout reports real entrances."""
-    cx, cy = round(corral.center[0]), round(corral.center[1])
+    cx, cy = numerics.nearest_int(corral.center[0]), numerics.nearest_int(corral.center[1])
     return (
         Entrance(cx, corral.y0, (Side.NORTH,)),
         Entrance(corral.x1, cy, (Side.EAST,)),
@@ -149,7 +149,8 @@ def nearest_entrance(entrances: Sequence[Entrance], point: tuple[float, float]) 
     best, best_d = entrances[0], math.inf
     px, py = point
     for e in entrances:
-        d = (e.x - px) ** 2 + (e.y - py) ** 2
+        dx, dy = e.x - px, e.y - py
+        d = numerics.fixed(dx * dx + dy * dy)
         if d < best_d:
             best, best_d = e, d
     return best
@@ -179,7 +180,10 @@ def lap_waypoints(
     for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
         n = max(1, math.ceil(max(abs(bx - ax), abs(by - ay)) / spacing))
         for k in range(n):
-            p = (round(ax + (bx - ax) * k / n), round(ay + (by - ay) * k / n))
+            p = (
+                numerics.nearest_int(ax + (bx - ax) * k / n),
+                numerics.nearest_int(ay + (by - ay) * k / n),
+            )
             if not pts or pts[-1] != p:
                 pts.append(p)
     return list(dict.fromkeys(pts))
@@ -200,7 +204,7 @@ class EntranceScout:
         self.corral = corral
         self.width, self.height = width, height
         wps = lap_waypoints(corral, width, height, spacing=max(2, line_of_sight))
-        first = min(range(len(wps)), key=lambda i: numerics.dist(wps[i], start))
+        first = min(range(len(wps)), key=lambda i: (numerics.fixed_dist(wps[i], start), i))
         # Start at the nearest waypoint and end back on it: a closed lap.
         self.waypoints = [*wps[first:], *wps[:first], wps[first]]
         self._index = 0
@@ -268,7 +272,8 @@ class EntranceScout:
             # Far from the corral: walk greedily until the BFS box is reached.
             if self._field is None:
                 self._field = np.zeros((1, 1), dtype=np.int32)
-                self._wp_budget = 3 * int(numerics.dist(goal, pos)) + 20
+                steps = numerics.fixed_dist(goal, pos) // numerics.FIXED_UNITS
+                self._wp_budget = 3 * steps + 20
             self._wp_budget -= 1
             return greedy_step(pos, goal, is_blocked, rng)
         local = (pos[0] - bx0, pos[1] - by0)

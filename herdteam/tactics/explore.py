@@ -50,7 +50,7 @@ def least_recent_block(
     dist = numerics.hypot_np(cx[:, None] - pos[0], cy[None, :] - pos[1])
     # Oldest first; distance breaks ties (scaled below one step of age).
     score = ages.astype(np.float64) + dist / (2.0 * (w + h))
-    i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+    i, j = np.unravel_index(int(np.argmin(numerics.fixed_np(score))), score.shape)
     return (float(cx[i]), float(cy[j]))
 
 
@@ -83,7 +83,7 @@ class Explorer:
                 cows = cows[(cheb > CLAIM_RADIUS).all(axis=1)]
             if len(cows):
                 d = numerics.hypot_np(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
-                k = int(np.argmin(d))
+                k = int(np.argmin(numerics.fixed_np(d)))
                 return ExploreTarget(float(cows[k, 0]), float(cows[k, 1]), view.step, True)
         x, y = least_recent_block(view, pos)
         return ExploreTarget(x, y, view.step, False)
@@ -99,7 +99,8 @@ class Explorer:
     ) -> Direction:
         t = self.target
         stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
-        if not stale and t is not None and numerics.hypot(t.x - pos[0], t.y - pos[1]) <= 2.0:
+        near = t is not None and numerics.fixed_dist((t.x, t.y), pos) <= numerics.fixed(2.0)
+        if not stale and near:
             stale = True
         if stale:
             t = self.choose_target(view, pos, corral, claimed)
@@ -136,7 +137,7 @@ def nearest_unclaimed_cow(
     if not len(cows):
         return None
     d = numerics.hypot_np(cows[:, 0] - pos[0], cows[:, 1] - pos[1])
-    k = int(np.argmin(d))
+    k = int(np.argmin(numerics.fixed_np(d)))
     return (float(cows[k, 0]), float(cows[k, 1]))
 
 
@@ -170,7 +171,9 @@ class BlockMap:
         ages = pad.reshape(nbx, b, nby, b).min(axis=(1, 3)).astype(np.float64)
         cx, cy = self.cx, self.cy
         for tx, ty in taken:
-            ages[np.abs(cx - tx).argmin(), np.abs(cy - ty).argmin()] = np.inf
+            ix = numerics.fixed_np(np.abs(cx - tx)).argmin()
+            iy = numerics.fixed_np(np.abs(cy - ty)).argmin()
+            ages[ix, iy] = np.inf
         if region is not None:
             x0, y0, x1, y1 = region
             outside = ~(((cx >= x0) & (cx <= x1))[:, None] & ((cy >= y0) & (cy <= y1))[None, :])
@@ -178,7 +181,7 @@ class BlockMap:
                 ages[outside] = np.inf
         dist = numerics.hypot_np(cx[:, None] - pos[0], cy[None, :] - pos[1])
         score = ages + dist / (2.0 * (w + h))
-        i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+        i, j = np.unravel_index(int(np.argmin(numerics.fixed_np(score))), score.shape)
         return (float(cx[i]), float(cy[j]))
 
 

@@ -29,12 +29,66 @@ def detour(pos: tuple[int, int], gcm: Point, radius: float, slot: Point) -> Poin
     d = numerics.hypot(vx, vy)
     ang = numerics.signed_angle(vx, vy, sx, sy)  # pos -> slot
     safe = radius + 3.0
-    if abs(ang) <= 45.0 or (d > safe + 6.0 and abs(ang) <= 70.0):
+    # decided in fixed point: a way at exactly 45 degrees, or exactly 6 cells beyond
+    # the safe radius, goes the same way on every machine
+    turn, fx = numerics.fixed(abs(ang)), numerics.fixed
+    if turn <= fx(45.0) or (fx(d) > fx(safe + 6.0) and turn <= fx(70.0)):
         return slot
     u = unit(vx, vy) if d > 1e-9 else unit(sx, sy)
     rx, ry = rotate(u, math.copysign(min(abs(ang), 50.0), ang))
     r = max(safe, min(d, safe + 2.0))
     return (gcm[0] + r * rx, gcm[1] + r * ry)
+
+
+#: Slot directions round the back of a herd, in degrees from straight behind it, by the
+#: number of agents: one straight behind, two at +-30, three at 0 and +-50.
+ARC = {1: (0.0,), 2: (-30.0, 30.0), 3: (0.0, -50.0, 50.0)}
+
+
+def arc_slots(
+    cows: npt.NDArray[np.int64], gcm: Point, goal: Point, n: int, gap: float
+) -> list[Point]:
+    """``n`` points on an arc behind the herd (opposite ``goal``), each ``gap`` cells
+    beyond the herd's outermost cow in its direction (:data:`ARC`): the formation of the
+    baseline and of the contest team."""
+    back = unit(gcm[0] - goal[0], gcm[1] - goal[1])
+    if back == (0.0, 0.0):
+        back = (1.0, 0.0)
+    out = []
+    for a in ARC[min(max(n, 1), 3)]:
+        d = rotate(back, a)
+        r = reach_along(cows, gcm, d) + gap
+        out.append((gcm[0] + r * d[0], gcm[1] + r * d[1]))
+    return out
+
+
+def match_slots(
+    team: Sequence[str],
+    slots: Sequence[Point],
+    positions: Mapping[str, tuple[int, int]],
+    gcm: Point,
+) -> list[str]:
+    """The agents in slot order: agents and slots both sorted by their angle round the
+    herd, counted from the first slot's, so the agents' paths don't cross. Angles are
+    compared in fixed point; equal angles go by slot index and agent name."""
+    if len(team) == 1:
+        return list(team)
+    half = numerics.fixed(numerics.PI)
+
+    def angle(p: Point) -> int:
+        return numerics.fixed(numerics.atan2(p[1] - gcm[1], p[0] - gcm[0]))
+
+    ref = angle(slots[0])
+
+    def rel(p: Point) -> int:  # in [0, 2 pi): the first slot's angle is pi
+        return (angle(p) - ref + half) % (2 * half)
+
+    slot_order = sorted(range(len(slots)), key=lambda i: (rel(slots[i]), i))
+    agents = sorted(team, key=lambda a: (rel(positions[a]), a))
+    out = [""] * len(slots)
+    for i, a in zip(slot_order, agents, strict=True):
+        out[i] = a
+    return out
 
 
 def herd_radius(cows: npt.NDArray[np.int64], gcm: Point) -> float:
@@ -92,7 +146,7 @@ def assign_greedy(agents: Mapping[str, tuple[int, int]], slots: Sequence[Point])
     cost = np.abs(pos[:, None, :] - sl[None, :, :]).max(axis=2)
     out: dict[str, int] = {}
     for _ in range(min(len(names), len(sl))):
-        i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        i, j = np.unravel_index(int(np.argmin(numerics.fixed_np(cost))), cost.shape)
         out[names[int(i)]] = int(j)
         cost[int(i), :] = np.inf
         cost[:, int(j)] = np.inf
@@ -104,12 +158,12 @@ def free_slot(slot: Point, gcm: Point, obstacles: npt.NDArray[np.bool_], search:
     within ``search`` (Chebyshev) that lies farthest from the herd's centre ``gcm``: behind
     a wall rather than in the herd (a cow fears an agent through a wall as well)."""
     w, h = obstacles.shape
-    x, y = round(slot[0]), round(slot[1])
+    x, y = numerics.nearest_int(slot[0]), numerics.nearest_int(slot[1])
     if 0 <= x < w and 0 <= y < h and not obstacles[x, y]:
         return slot
     for r in range(1, search + 1):
         best: Point | None = None
-        best_d = -1.0
+        best_d = -1
         for dx in range(-r, r + 1):
             for dy in range(-r, r + 1):
                 if max(abs(dx), abs(dy)) != r:
@@ -117,7 +171,7 @@ def free_slot(slot: Point, gcm: Point, obstacles: npt.NDArray[np.bool_], search:
                 cx, cy = x + dx, y + dy
                 if not (0 <= cx < w and 0 <= cy < h) or obstacles[cx, cy]:
                     continue
-                d = numerics.dist((cx, cy), gcm)
+                d = numerics.fixed_dist((cx, cy), gcm)
                 if d > best_d:
                     best, best_d = (float(cx), float(cy)), d
         if best is not None:

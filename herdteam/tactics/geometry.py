@@ -25,7 +25,8 @@ def perpendicular(v: Vec) -> Vec:
 
 def clamp_cell(p: Vec, width: int, height: int) -> tuple[int, int]:
     """The grid cell nearest ``p``."""
-    return (min(max(round(p[0]), 0), width - 1), min(max(round(p[1]), 0), height - 1))
+    x, y = numerics.nearest_int(p[0]), numerics.nearest_int(p[1])
+    return (min(max(x, 0), width - 1), min(max(y, 0), height - 1))
 
 
 def clamp_point(p: Vec, width: int, height: int) -> Vec:

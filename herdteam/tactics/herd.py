@@ -157,7 +157,8 @@ def detect_herd(
         c = counts[candidates].astype(np.float64)
         cx = np.bincount(labels, weights=pos[:, 0], minlength=len(pos))[candidates] / c
         cy = np.bincount(labels, weights=pos[:, 1], minlength=len(pos))[candidates] / c
-        chosen = int(candidates[int(np.argmin((cx - agent[0]) ** 2 + (cy - agent[1]) ** 2))])
+        d2 = (cx - agent[0]) * (cx - agent[0]) + (cy - agent[1]) * (cy - agent[1])
+        chosen = int(candidates[int(np.argmin(numerics.fixed_np(d2)))])
     members = np.flatnonzero(labels == chosen)
     return Herd.of([cows[i][0] for i in members.tolist()], pos[members])
 
@@ -343,7 +344,7 @@ def seeded_clusters(
     while free.any() and (limit is None or len(out) < limit):
         idx = np.flatnonzero(free)
         mean = pos[idx].mean(axis=0)
-        seed = int(idx[int(np.argmin(numerics.hypot_np(*(pos[idx] - mean).T)))])
+        seed = int(idx[int(np.argmin(numerics.fixed_np(numerics.hypot_np(*(pos[idx] - mean).T))))])
         members = [seed]
         free[seed] = False
         frontier = [seed]
@@ -352,7 +353,8 @@ def seeded_clusters(
             if not len(cand):
                 break
             # Nearest to the seed first, so a capped cluster stays compact.
-            cand = cand[np.argsort(d[seed, cand], kind="stable")][: cap - len(members)]
+            order = np.argsort(numerics.fixed_np(d[seed, cand]), kind="stable")
+            cand = cand[order][: cap - len(members)]
             free[cand] = False
             members.extend(cand.tolist())
             frontier = cand.tolist()

@@ -7,7 +7,6 @@ cell fails (it becomes a skip), so every helper here filters those out first.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -15,6 +14,7 @@ import numpy.typing as npt
 
 from herdteam import numerics
 from herdteam.protocol.messages import ALL_DIRECTIONS, MOVES, Direction
+from herdteam.tactics.geometry import clamp_cell
 
 BoolGrid = npt.NDArray[np.bool_]
 IntGrid = npt.NDArray[np.int32]
@@ -24,6 +24,8 @@ UNREACHED = np.iinfo(np.int32).max
 STUCK_STEPS = 6  # steps a walker keeps BFS-stepping after greedy got stuck
 BFS_MARGIN = 8  # cells round the agent and its target in a walker's BFS box
 _OFFSETS = tuple((m.dx, m.dy) for m in MOVES)
+_F = numerics.fixed  # distances are compared in fixed point
+UNREACHED_FIXED = 2**62  # farther than any distance in fixed point
 
 
 def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool]) -> list[Direction]:
@@ -34,13 +36,14 @@ def feasible_moves(pos: tuple[int, int], is_blocked: Callable[[int, int], bool])
 
 def closest_move(
     moves: list[Direction], pos: tuple[int, int], goal: tuple[float, float]
-) -> tuple[Direction, float]:
+) -> tuple[Direction, int]:
     """The move (of a non-empty list) ending nearest ``goal`` (ties: the first), and that
-    distance."""
+    distance in fixed point (:func:`herdteam.numerics.fixed`: moves equally near in exact
+    arithmetic tie on every machine)."""
     x, y = pos
-    best, best_d = moves[0], math.inf
+    best, best_d = moves[0], UNREACHED_FIXED
     for m in moves:
-        d = numerics.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy)
+        d = numerics.fixed(numerics.hypot(goal[0] - x - m.dx, goal[1] - y - m.dy))
         if d < best_d:
             best, best_d = m, d
     return best, best_d
@@ -58,8 +61,8 @@ def greedy_step(
     no memory; a few random steps usually get round the sparse obstacles of the maps).
     """
     x, y = pos
-    here = numerics.hypot(goal[0] - x, goal[1] - y)
-    if here < 0.5:
+    here = numerics.fixed(numerics.hypot(goal[0] - x, goal[1] - y))
+    if here < _F(0.5):
         return Direction.SKIP
     moves = feasible_moves(pos, is_blocked)
     if not moves:
@@ -190,27 +193,27 @@ class Walker:
     ) -> Direction:
         """The move of agent ``name`` at step ``now`` (SKIP when on the target)."""
         x, y = pos
-        here = numerics.hypot(target[0] - x, target[1] - y)
-        if here < 0.75:
+        here = numerics.fixed(numerics.hypot(target[0] - x, target[1] - y))
+        if here < _F(0.75):
             return Direction.SKIP
         moves = feasible_moves(pos, blocked)
         if not moves:
             return Direction.SKIP
         best, best_d = closest_move(moves, pos, target)
-        if self.whole_map and here >= 2.0:
+        if self.whole_map and here >= _F(2.0):
             detour = self.follow_far(name, pos, target, blocked)
             if detour is not None:
                 return detour
         stuck = self._stuck.get(name, -(10**9))
-        if best_d < here - 0.2 and now - stuck > STUCK_STEPS:
+        if best_d < here - _F(0.2) and now - stuck > STUCK_STEPS:
             return best
-        if here < 2.0:
+        if here < _F(2.0):
             return best if best_d < here else Direction.SKIP
         bfs = self.bfs_step(pos, target, obstacles, blocked)
         if bfs is None and self.whole_map:
             bfs = self.far_step(name, pos, target, obstacles, blocked)
         if bfs is not None:
-            if best_d >= here - 0.2:
+            if best_d >= here - _F(0.2):
                 self._stuck[name] = now
             return bfs
         if best_d < here:
@@ -226,8 +229,7 @@ class Walker:
     ) -> Direction | None:
         """One step along a shortest known path to ``target`` (None: none in the box)."""
         w, h = obstacles.shape
-        tx = min(max(round(target[0]), 0), w - 1)
-        ty = min(max(round(target[1]), 0), h - 1)
+        tx, ty = clamp_cell(target, w, h)
         x0 = max(0, min(pos[0], tx) - BFS_MARGIN)
         y0 = max(0, min(pos[1], ty) - BFS_MARGIN)
         x1 = min(w, max(pos[0], tx) + BFS_MARGIN + 1)
@@ -268,7 +270,7 @@ class Walker:
         """One step along a shortest path over the whole known map (field cached per agent
         and target cell; recomputed when new obstacles were seen)."""
         w, h = obstacles.shape
-        goal = (min(max(round(target[0]), 0), w - 1), min(max(round(target[1]), 0), h - 1))
+        goal = clamp_cell(target, w, h)
         n_obst = int(obstacles.sum())
         kept = self._far.get(name)
         if kept is None or kept[0] != goal or kept[1] != n_obst:

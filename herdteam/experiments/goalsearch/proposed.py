@@ -42,8 +42,7 @@ class PolarState:
 
     def __init__(self, goal: tuple[float, float], size: float, cfg: ProposedConfig) -> None:
         self.gx, self.gy = goal
-        self._inv_d = 1.0 / cfg.d
-        self._inv_a = 1.0 / cfg.a
+        self.d = cfg.d
         self.a = cfg.a
         self.n_angle = math.ceil(360.0 / cfg.a - 1e-9)
         self.n_dist = int(size * math.sqrt(2.0) / cfg.d) + 1
@@ -53,10 +52,12 @@ class PolarState:
         dx = self.gx - x
         dy = self.gy - y
         angle = numerics.atan2(dy, dx) * numerics.DEGREES_PER_RADIAN % 360.0
-        ai = int(angle * self._inv_a)
+        # bins in fixed point: a position on a bin edge in exact arithmetic (a multiple of
+        # a degrees or d units) falls in the same bin on every machine
+        ai = numerics.fixed_floor_div(angle, self.a)
         if ai >= self.n_angle:  # 360 - tiny after the modulo, or a not dividing 360
             ai = self.n_angle - 1
-        di = min(int(numerics.hypot(dx, dy) * self._inv_d), self.n_dist - 1)
+        di = min(numerics.fixed_floor_div(numerics.hypot(dx, dy), self.d), self.n_dist - 1)
         return di, ai
 
     def index(self, x: float, y: float) -> int:

@@ -124,7 +124,8 @@ def merge_into(own: Cluster, other: Cluster, weight: float = 1.0) -> None:
         mu_i, mu_j = own.mean[k], other.mean[k]
         mu = (n_i * mu_i + n_j * mu_j) / n
         own.var[k] = (
-            n_i * (own.var[k] + (mu_i - mu) ** 2) + n_j * (other.var[k] + (mu_j - mu) ** 2)
+            n_i * (own.var[k] + (mu_i - mu) * (mu_i - mu))
+            + n_j * (other.var[k] + (mu_j - mu) * (mu_j - mu))
         ) / n
         own.mean[k] = mu
     own.n = n
