@@ -30,12 +30,12 @@ from typing import Any
 from fake_massim.configs import bundled_path
 from fake_massim.tomlconfig import load_config
 from fake_massim.worldlog import snapshot_of
-from herdteam.baseline import BaselinePolicy
 from herdteam.drivers.inprocess import play_inprocess
 from herdteam.experiments.herding import VARIANTS, scenario_config
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.shipped import contest_config
 from herdteam.learning.team import LearningTeamPolicy
+from herdteam.policies import make_policy
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import ALL_DIRECTIONS
 
@@ -54,8 +54,9 @@ class Case:
     seed: int
     steps: int
     options: dict[str, Any] = field(default_factory=dict)
-    opponent: bool = False  # a rule-based baseline team on the other corral
+    opponent: bool = False  # a rule-based team on the other corral
     contest: bool = False  # the policy ``learning`` (contest mode, shipped tables)
+    rival: str = "baseline"  # which one (a registered policy name)
 
 
 CASES = (
@@ -88,6 +89,12 @@ CASES = (
         {"fresh": True},
         opponent=True,
         contest=True,
+    ),
+    # The contest team against each rule-based opponent of docs/opponents.md (their
+    # decisions are in the world's hash).
+    *(
+        Case(f"contest-map2008-vs-{rival}", "map2008", 6 + i, 400, {}, True, True, rival)
+        for i, rival in enumerate(("formation", "strombom", "brainbug", "raider"))
     ),
 )
 
@@ -122,7 +129,7 @@ def trace(case: Case) -> dict[str, Any]:
         policy = LearningTeamPolicy(LearningConfig.from_mapping(case.options), config.weights)
     policies: list[TeamPolicy] = [policy]
     if case.opponent:
-        policies.append(BaselinePolicy())
+        policies.append(make_policy(case.rival))
     checkpoints: list[dict[str, Any]] = []
     world_hash = hashlib.sha256()
 

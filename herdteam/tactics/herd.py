@@ -337,14 +337,20 @@ def seeded_clusters(
     n = len(pos)
     if n == 0:
         return []
-    d = numerics.hypot_np(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
-    near = d < link
+    # Squared distances of the cells, in fixed point: exact for cells (integers), and
+    # what is compared (a cow at exactly ``link`` is not linked, on every machine).
+    dx = pos[:, None, 0] - pos[None, :, 0]
+    dy = pos[:, None, 1] - pos[None, :, 1]
+    d = numerics.fixed_np(dx * dx + dy * dy)
+    near = d < numerics.fixed(link * link)
     free = np.ones(n, dtype=np.bool_)
     out: list[IntArray] = []
     while free.any() and (limit is None or len(out) < limit):
         idx = np.flatnonzero(free)
         mean = pos[idx].mean(axis=0)
-        seed = int(idx[int(np.argmin(numerics.fixed_np(numerics.hypot_np(*(pos[idx] - mean).T))))])
+        rel = pos[idx] - mean
+        spread = numerics.fixed_np(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
+        seed = int(idx[int(np.argmin(spread))])
         members = [seed]
         free[seed] = False
         frontier = [seed]
@@ -353,7 +359,7 @@ def seeded_clusters(
             if not len(cand):
                 break
             # Nearest to the seed first, so a capped cluster stays compact.
-            order = np.argsort(numerics.fixed_np(d[seed, cand]), kind="stable")
+            order = np.argsort(d[seed, cand], kind="stable")
             cand = cand[order][: cap - len(members)]
             free[cand] = False
             members.extend(cand.tolist())
