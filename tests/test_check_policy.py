@@ -13,7 +13,7 @@ from herdteam.cli import main
 from herdteam.errors import HerdteamError
 from herdteam.policies import POLICIES, make_policy
 from herdteam.policy import RandomPolicy, TeamPolicy
-from herdteam.protocol.messages import Direction, Perception, SimStart
+from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception, SimStart
 from herdteam.teamview import TeamView
 from herdteam.testing import PolicyCheckError, check_policy
 from tests.massim_client import small_config
@@ -79,8 +79,9 @@ class Unseeded(Skipper):
     """Draws from fresh entropy instead of the generator start() hands it."""
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Any]:
+        # Nine choices for each agent: two runs agree on a step by chance once in 9^6.
         rng = np.random.default_rng()
-        return {a: Direction.NORTH if rng.random() < 0.5 else Direction.SOUTH for a in perceptions}
+        return {a: ALL_DIRECTIONS[int(rng.integers(9))] for a in perceptions}
 
 
 class Crashes(Skipper):

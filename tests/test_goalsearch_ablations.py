@@ -82,7 +82,7 @@ def test_independent_faithful_is_proposed_faithful_without_the_merge() -> None:
     assert all(v == cfg.learning.q_init for table in twin.q[0] for row in table for v in row)
     assert (twin.alpha, twin.gamma) == (faithful.alpha, faithful.gamma)
     assert twin.state.n_states == faithful.state.n_states
-    assert (twin.state.a, twin.state._inv_d) == (faithful.state.a, faithful.state._inv_d)
+    assert (twin.state.a, twin.state.d) == (faithful.state.a, faithful.state.d)
     assert twin.trace_episodes == faithful.trace_episodes == 0
     # and unlike the options' no-sharing arm, no heading prior and no traces
     indep = _team(Method.INDEPENDENT, cfg)
