@@ -4,8 +4,10 @@ Each case runs one trial of a method (a few episodes, a fixed base seed and tria
 and records every (agent, episode) step count, which is all a results JSON holds apart
 from timing, and a SHA-256 of the team's final Q-tables (every float's exact repr), so a
 difference that has not yet changed a step count is seen too.
-``tests/data/goalsearch_golden.json`` holds the traces of the code before the speed work
-on [2] (issue 13, item 4); ``tests/test_goalsearch_golden.py`` replays them, so a faster
+``tests/data/goalsearch_golden.json`` holds the traces re-recorded once after the
+machine-independent arithmetic of issue 20 (docs/determinism.md: fixed-point state
+bins, Cephes atan2 and sincos; before, the code before the speed work on [2], issue 13,
+item 4); ``tests/test_goalsearch_golden.py`` replays them, so a faster
 method must make the same decisions and learn the same values bit for bit. When a method
 is meant to decide differently, re-record from the tree that does::
 

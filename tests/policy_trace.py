@@ -13,9 +13,9 @@ new decisions with::
 
     .venv/bin/python -m tests.policy_trace --write
 
-(the contest cases and the world hashes were recorded from main's code at 12f08cf; the
-map2008 case was re-recorded that way from main's code when main made map2008 700
-steps without fog; main's decision code was the pre-speed code).
+(all cases re-recorded once after the machine-independent arithmetic of issue 20,
+docs/determinism.md, with the shipped tables retrained at that code; the rule-based
+opponents' cases were added then).
 """
 
 from __future__ import annotations
