@@ -1,0 +1,158 @@
+"""What a learning team perceives in one step, as arrays with the game first.
+
+The learning team's decision code (:mod:`herdteam.learning.core`) reads one
+:class:`TeamObservation` per step for G games at once: the batched experiment runner
+makes it straight from the simulator's arrays (``herdteam.experiments.batchplay``), live
+play makes it from the step's :class:`~herdteam.protocol.messages.Perception` objects
+(:func:`from_perceptions`, G = 1). Cows are integer *keys*: in live play assigned once,
+in first-sighting order, by :class:`CowKeys`; in the batch runner the world's cow indices.
+
+Shapes: G games, N agents of the team, C cow keys (a capacity: keys not seen are simply
+never marked), E enemy agents, L the line of sight (the window's side).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from herdteam.protocol.messages import Content, Perception
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+_UNKNOWN = np.uint8(Content.UNKNOWN)
+_OBSTACLE = np.uint8(Content.OBSTACLE)
+_ENEMY = np.uint8(Content.ENEMY)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TeamObservation:
+    """One step of the team's perceptions, for G games (see the module text).
+
+    ``present[g, n]``: agent n of game g has a perception this step (an agent whose
+    connection is down has none: it neither acts nor learns). ``cow_xy[g, c]`` is the
+    cell of cow key c where some agent of game g sees it this step (anything elsewhere).
+    ``seen`` and ``obstacles`` are each agent's window (origin: its cell minus L // 2):
+    the cells it perceived (in the grid, not distorted) and those holding an obstacle.
+    ``enemy_xy[g, e]`` with ``enemy_seen[g, e]``: the enemy agents some agent sees.
+    """
+
+    step: int
+    pos: IntArray  # (G, N, 2)
+    present: BoolArray  # (G, N)
+    cow_xy: IntArray  # (G, C, 2)
+    cow_seen: BoolArray  # (G, N, C)
+    seen: BoolArray  # (G, N, L, L)
+    obstacles: BoolArray  # (G, N, L, L)
+    enemy_xy: IntArray  # (G, E, 2)
+    enemy_seen: BoolArray  # (G, E)
+    score: IntArray  # (G,)
+
+    @property
+    def games(self) -> int:
+        return int(self.pos.shape[0])
+
+    @property
+    def agents(self) -> int:
+        return int(self.pos.shape[1])
+
+    @property
+    def cows(self) -> int:
+        return int(self.cow_xy.shape[1])
+
+    @property
+    def sight(self) -> int:
+        return int(self.seen.shape[2])
+
+    def team_cows(self) -> BoolArray:
+        """(G, C): cows some agent of the game sees this step."""
+        return np.asarray(self.cow_seen.any(axis=1), dtype=np.bool_)
+
+
+class CowKeys:
+    """Integer keys for cow ids, assigned once, in first-sighting order (live play)."""
+
+    def __init__(self) -> None:
+        self.index: dict[str, int] = {}
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def key(self, cow_id: str) -> int:
+        k = self.index.get(cow_id)
+        if k is None:
+            k = self.index[cow_id] = len(self.index)
+        return k
+
+
+def _capacity(n: int) -> int:
+    """Cow-key capacity for n keys: a power of two (arrays grow rarely)."""
+    c = 64
+    while c < n:
+        c *= 2
+    return c
+
+
+def from_perceptions(
+    perceptions: Mapping[str, Perception],
+    agents: Sequence[str],
+    keys: CowKeys,
+    sight: int,
+) -> TeamObservation:
+    """The observation (G = 1) of one step's perceptions of the team ``agents``.
+
+    Cow keys come from ``keys`` (new ids get new keys, in the order of ``agents`` and of
+    each perception's cows); an enemy agent seen by several agents counts once.
+    """
+    n = len(agents)
+    pos = np.zeros((1, n, 2), dtype=np.int64)
+    present = np.zeros((1, n), dtype=np.bool_)
+    seen = np.zeros((1, n, sight, sight), dtype=np.bool_)
+    obstacles = np.zeros((1, n, sight, sight), dtype=np.bool_)
+    sightings: list[tuple[int, int, int, int]] = []  # agent, key, x, y
+    enemies: dict[tuple[int, int], None] = {}
+    r = sight // 2
+    step, score = 0, 0
+    for i, name in enumerate(agents):
+        p = perceptions.get(name)
+        if p is None:
+            continue
+        present[0, i] = True
+        pos[0, i] = p.position
+        step, score = max(step, p.step), max(score, p.score)
+        wx = p.xs.astype(np.int64) - (p.posx - r)
+        wy = p.ys.astype(np.int64) - (p.posy - r)
+        inside = (wx >= 0) & (wx < sight) & (wy >= 0) & (wy < sight)
+        known = inside & ((p.contents & _UNKNOWN) == 0)
+        seen[0, i, wx[known], wy[known]] = True
+        obst = known & ((p.contents & _OBSTACLE) != 0)
+        obstacles[0, i, wx[obst], wy[obst]] = True
+        em = known & ((p.contents & _ENEMY) != 0)
+        for x, y in zip(p.xs[em].tolist(), p.ys[em].tolist(), strict=True):
+            enemies[(x, y)] = None
+        for cow_id, x, y in p.cows:
+            sightings.append((i, keys.key(cow_id), x, y))
+    c = _capacity(len(keys))
+    cow_xy = np.zeros((1, c, 2), dtype=np.int64)
+    cow_seen = np.zeros((1, n, c), dtype=np.bool_)
+    if sightings:
+        s = np.array(sightings, dtype=np.int64)
+        cow_xy[0, s[:, 1]] = s[:, 2:4]
+        cow_seen[0, s[:, 0], s[:, 1]] = True
+    e = np.array(sorted(enemies), dtype=np.int64).reshape(1, -1, 2)
+    return TeamObservation(
+        step=step,
+        pos=pos,
+        present=present,
+        cow_xy=cow_xy,
+        cow_seen=cow_seen,
+        seen=seen,
+        obstacles=obstacles,
+        enemy_xy=e,
+        enemy_seen=np.ones(e.shape[:2], dtype=np.bool_),
+        score=np.array([score], dtype=np.int64),
+    )
