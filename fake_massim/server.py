@@ -22,6 +22,7 @@ import contextlib
 import dataclasses
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,14 +61,17 @@ class DropLog:
     :meth:`flush`.
     """
 
-    def __init__(self, burst: int = 5, window: float = 10.0) -> None:
+    def __init__(
+        self, burst: int = 5, window: float = 10.0, clock: Callable[[], float] = time.monotonic
+    ) -> None:
         self.burst, self.window = burst, window
-        self._start = time.monotonic()
+        self.clock = clock  # injected: a test's own clock decides when a window ends
+        self._start = clock()
         self._seen: dict[str, int] = {}
         self._level: dict[str, int] = {}
 
     def event(self, kind: str, level: int, message: str, *args: object) -> None:
-        now = time.monotonic()
+        now = self.clock()
         if now - self._start >= self.window:
             self.flush()
             self._start = now
@@ -218,9 +222,18 @@ class _StepState:
 
 
 class MatchServer:
-    """Serves one match; ``await start()`` then ``await run()``."""
+    """Serves one match; ``await start()`` then ``await run()``.
 
-    def __init__(self, config: WorldConfig, options: ServerOptions | None = None) -> None:
+    ``drops``: the log throttle for bad clients (default: a :class:`DropLog` of 5 lines
+    per kind per 10 s on ``time.monotonic``; a test passes one on its own clock)."""
+
+    def __init__(
+        self,
+        config: WorldConfig,
+        options: ServerOptions | None = None,
+        *,
+        drops: DropLog | None = None,
+    ) -> None:
         self.config = config
         self.options = options or ServerOptions()
         self.accounts = {
@@ -236,7 +249,7 @@ class MatchServer:
         self._counter = 0  # the per-account message id counter (same for every account)
         self._tasks: set[asyncio.Task[None]] = set()
         self._pacing_rng = np.random.default_rng([self.options.pacing_seed, 0x9ACE])
-        self.drops = DropLog()
+        self.drops = drops if drops is not None else DropLog()
         self.world: World | None = None
 
     @property

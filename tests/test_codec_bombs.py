@@ -40,7 +40,9 @@ BOMBS = {
     "deep": DEEP,
 }
 
-# The child caps its own address space at 1 GiB and must finish within the timeout.
+# The child caps its own address space at 1 GiB and must finish within the timeout. It
+# times the refusals on its CPU clock: work that load cannot stretch (wall time would
+# count the time spent waiting for a core on a busy machine).
 CHILD = textwrap.dedent(
     """
     import resource, sys, time
@@ -48,7 +50,7 @@ CHILD = textwrap.dedent(
     from herdteam.errors import ProtocolError
     from herdteam.protocol import codec
     raw = sys.stdin.buffer.read()
-    start = time.perf_counter()
+    start = time.process_time()
     for decode in (codec.decode_server_message, codec.decode_agent_message, codec.decode_message):
         try:
             decode(raw)
@@ -56,7 +58,7 @@ CHILD = textwrap.dedent(
             print("refused:", exc.reason)
         else:
             print("ACCEPTED")
-    print("seconds", time.perf_counter() - start)
+    print("seconds", time.process_time() - start)
     """
 )
 
@@ -74,4 +76,4 @@ def test_bombs_are_refused_fast_in_bounded_memory(name: str) -> None:
     assert "ACCEPTED" not in out
     assert out.count("refused:") == 3
     seconds = float(out.rsplit("seconds", 1)[1])
-    assert seconds < 5.0  # a generous bound: refusals take microseconds
+    assert seconds < 5.0  # CPU seconds, a generous bound: refusals take microseconds

@@ -6,12 +6,13 @@ instance) are in tests/test_executor_ray.py.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,9 @@ from herdteam.experiments.executor import (
     LocalExecutor,
     open_executor,
 )
+from tests.sync import HANG, LineWatch, wait_until
+
+ROOT = Path(__file__).resolve().parents[1]
 
 LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
 TIMING = {
@@ -117,34 +121,43 @@ def test_ray_missing_says_how_to_install(
     assert {k: os.environ.get(k) for k in LOOPBACK_ENV} == LOOPBACK_ENV
 
 
-def wait_for(predicate: Any, timeout: float, proc: subprocess.Popen[str]) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if proc.poll() is not None:
-            raise AssertionError(f"the sweep ended early: {proc.communicate()}")
-        if time.monotonic() > deadline:
-            proc.kill()
-            raise AssertionError("the sweep finished no job in time")
-        time.sleep(0.05)
+#: the progress line a sweep prints once its N-th job (N >= 1) is finished and written
+JOBS_DONE = re.compile(r"\bjobs ([1-9]\d*)/(\d+)\b")
 
 
 def interrupt_and_resume(tmp_path: Path, *executor: str) -> None:
     """Ctrl-C (SIGINT to the command alone) after the first finished job: exit 130 with
     one line, the finished jobs kept as they were, and a rerun plays only the rest and
-    gives what an uninterrupted run gives."""
+    gives what an uninterrupted run gives.
+
+    The signal is synchronised with the sweep, not timed: the sweep prints its progress
+    line ``jobs N/6`` after job N's files and results.json are written, and the signal
+    goes as soon as that line with N >= 1 is read from its stderr."""
     out = tmp_path / "out"
     argv = herding_argv(out, *executor, steps=400, seeds=3)
     cmd = [sys.executable, "-m", "herdteam.cli", *argv]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    env.pop("HERDTEAM_PROGRESS", None)  # plain progress lines on the pipe
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env=env)
-    wait_for(lambda: any(out.rglob("seed*.json")), 240, proc)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        stderr = LineWatch(proc.stderr)
+        line = stderr.wait_for(lambda text: JOBS_DONE.search(text) is not None,
+                               "the sweep's first finished job")
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=HANG)
+        err = stderr.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    match = JOBS_DONE.search(line)
+    assert match is not None and match[2] == "6", line
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     assert err.strip().splitlines()[-1] == "herdteam: interrupted"
     kept = {p: p.read_bytes() for p in out.rglob("seed*.json")}
+    assert int(match[1]) <= len(kept)  # every job the line counted is on disk
     assert 1 <= len(kept) < 6, "the interrupt came too late to test anything"
     stamps = {p: p.stat().st_mtime_ns for p in kept}
     rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
@@ -161,15 +174,19 @@ def test_ctrl_c_on_local_processes_keeps_finished_jobs(tmp_path: Path) -> None:
     interrupt_and_resume(tmp_path, "--jobs", "2")
 
 
+# Each worker says its pid from inside its job (so its parent watch, started by the
+# pool's initializer before any job, is running), then stays busy far longer than the
+# test waits: a worker that outlives its parent is caught, not saved by its job's end.
 POOL_SCRIPT = """
-import sys, time
+import time
 from herdteam.experiments.jobs import WorkerPool
+from tests.sync import report_then_sleep
 with WorkerPool(2) as pool:
-    futures = [pool.executor.submit(time.sleep, 120) for _ in range(2)]
-    time.sleep(1.0)
-    pids = [*pool.executor._processes, pool._manager._process.pid]
-    print(" ".join(str(p) for p in pids), flush=True)
-    time.sleep(120)
+    futures = [pool.executor.submit(report_then_sleep, pool.sink, 3600) for _ in range(2)]
+    pids = {pool.sink.get(timeout=120) for _ in range(2)}
+    assert pids == set(pool.executor._processes), (pids, set(pool.executor._processes))
+    print(" ".join(str(p) for p in [*sorted(pids), pool._manager._process.pid]), flush=True)
+    time.sleep(3600)
 """
 
 
@@ -185,16 +202,22 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to see the workers")
 def test_workers_exit_when_their_parent_is_killed_outright() -> None:
     parent = subprocess.Popen([sys.executable, "-c", POOL_SCRIPT], stdout=subprocess.PIPE,
-                              text=True)
+                              text=True, cwd=ROOT)
+    workers: list[int] = []
     try:
-        assert parent.stdout is not None
-        workers = [int(p) for p in parent.stdout.readline().split()]
-        # two workers and the manager of their progress queue
-        assert len(workers) == 3 and all(_alive(p) for p in workers)
+        try:
+            assert parent.stdout is not None
+            workers = [int(p) for p in parent.stdout.readline().split()]
+            # two workers and the manager of their progress queue
+            assert len(workers) == 3 and all(_alive(p) for p in workers)
+        finally:
+            parent.kill()  # SIGKILL: the pool gets no chance to stop its workers
+            parent.wait()
+        # each checks its parent every second; the limit only catches a worker left running
+        with contextlib.suppress(AssertionError):
+            wait_until(lambda: not any(_alive(p) for p in workers), "workers exit", limit=60)
+        assert not any(_alive(p) for p in workers), "orphaned workers still running"
     finally:
-        parent.kill()  # SIGKILL: the pool gets no chance to stop its workers
-        parent.wait()
-    deadline = time.monotonic() + 20
-    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert not any(_alive(p) for p in workers), "orphaned workers still running"
+        for pid in workers:  # a failed check must not leave them busy for an hour
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)

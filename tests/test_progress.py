@@ -6,11 +6,11 @@ import io
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from herdteam.experiments.jobs import JobProgress
 from herdteam.progress import StatusLine
+from tests.sync import HANG, LineWatch
 
 
 class Clock:
@@ -89,19 +89,28 @@ def test_run_waits_for_a_server_that_is_not_up_yet_then_shows_progress(tmp_path:
         text=True,
         cwd=ROOT,
     )
-    time.sleep(1.5)  # the team retries meanwhile
-    server = subprocess.Popen(
-        [sys.executable, "-m", "fake_massim.cli", "--config", str(world), "--port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
     try:
-        out, err = run.communicate(timeout=60)
-        server.communicate(timeout=30)
+        out_lines, err_lines = LineWatch(run.stdout), LineWatch(run.stderr)
+        # the team has tried, failed and said so before the server comes up (a line the
+        # team writes, not a sleep that hopes it started by then)
+        err_lines.wait_for(
+            lambda line: "waiting for the server: cannot connect" in line, "the first retry"
+        )
+        server = subprocess.Popen(
+            [sys.executable, "-m", "fake_massim.cli", "--config", str(world), "--port",
+             str(port)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        try:
+            run.wait(timeout=HANG)
+            out, err = out_lines.close(), err_lines.close()
+            server.communicate(timeout=HANG)
+        finally:
+            server.kill()
     finally:
         run.kill()
-        server.kill()
     assert run.returncode == 0, err
     assert "Traceback" not in err
     assert f"waiting for the server: cannot connect to 127.0.0.1:{port}" in err

@@ -6,6 +6,7 @@ import asyncio
 import json
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -24,24 +25,26 @@ from herdteam.runtime.connection import LinkOptions
 from herdteam.runtime.team import TeamRunner, TeamStats, TimingOptions
 from herdteam.teamview import TeamView
 from tests.massim_client import HOST, small_config
+from tests.sync import HANG, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-class SleepyPolicy(RandomPolicy):
-    """Sleeps past any budget on chosen steps."""
+class BlockingPolicy(RandomPolicy):
+    """Overruns any budget on chosen steps: blocks until the test releases it (so it is
+    late by construction, not by a sleep assumed longer than the budget)."""
 
-    name = "sleepy"
+    name = "blocking"
 
-    def __init__(self, sleep_steps: set[int], seconds: float) -> None:
+    def __init__(self, block_steps: set[int], release: threading.Event) -> None:
         super().__init__()
-        self.sleep_steps = sleep_steps
-        self.seconds = seconds
+        self.block_steps = block_steps
+        self.release = release
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
         step = next(iter(perceptions.values())).step
-        if step in self.sleep_steps:
-            time.sleep(self.seconds)
+        if step in self.block_steps:
+            self.release.wait(HANG)
         return super().act(view, perceptions)
 
 
@@ -111,15 +114,32 @@ def test_dropped_connection_reconnects_and_keeps_playing() -> None:
 
 
 def test_policy_overrun_sends_fallbacks_in_time() -> None:
-    config = small_config(steps=12, team_size=2, teams=1, step_timeout_ms=400, grace_ms=0)
-    policy = SleepyPolicy({3, 4}, seconds=0.6)
+    # The 2008 timeout; with safety 0.5 the budget (1.5 s) ends 2.5 s before the deadline,
+    # so a loaded machine's late wake-up cannot make a fallback miss it. Grace 0: the
+    # deadline is the real one.
+    config = small_config(steps=12, team_size=2, teams=1, step_timeout_ms=4000, grace_ms=0)
+    release = threading.Event()
+    policy = BlockingPolicy({3, 4}, release)
 
-    result, (stats,) = asyncio.run(
-        play(
-            config,
-            lambda port: [runner_for(config, 0, port, policy, timing=TimingOptions(safety=0.5))],
+    async def during(server: MatchServer) -> None:
+        # the decision of step 3 stays busy until the server has played step 4 (ended by
+        # the fallbacks, or by its timeout if none came)
+        while server.result.steps < 5:
+            await asyncio.sleep(0.005)
+        release.set()
+
+    try:
+        result, (stats,) = asyncio.run(
+            play(
+                config,
+                lambda port: [
+                    runner_for(config, 0, port, policy, timing=TimingOptions(safety=0.5))
+                ],
+                during,
+            )
         )
-    )
+    finally:
+        release.set()
     assert stats.fallbacks >= 2  # the overrun step and the one after, while it still thinks
     assert result.missed_actions == 0  # every fallback arrived before the deadline
     assert result.steps == 12
@@ -315,16 +335,17 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_recordings(tmp_path: Path) -> None:
             stderr=subprocess.PIPE,
             text=True,
         )
-        deadline = time.monotonic() + 30
         recordings: list[Path] = []
-        while time.monotonic() < deadline:  # wait until some steps are recorded
+
+        def some_steps_recorded() -> bool:
+            nonlocal recordings
             recordings = sorted((tmp_path / "runs").glob("*/*.session.jsonl"))
-            if len(recordings) == 2 and all(p.stat().st_size > 20_000 for p in recordings):
-                break
-            time.sleep(0.1)
-        sent = time.monotonic()
-        team.send_signal(signal.SIGINT)
+            return len(recordings) == 2 and all(p.stat().st_size > 20_000 for p in recordings)
+
         try:
+            wait_until(some_steps_recorded, "both agents' recordings past 20 kB", proc=team)
+            sent = time.monotonic()
+            team.send_signal(signal.SIGINT)
             _, err = team.communicate(timeout=30)
             stopped_after = time.monotonic() - sent
         finally:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fake_massim.launch import spawn_server
-from fake_massim.server import MatchResult, MatchServer, ServerOptions
+from fake_massim.server import DropLog, MatchResult, MatchServer, ServerOptions
 from herdteam.protocol.codec import encode
 from herdteam.protocol.framing import frame
 from herdteam.protocol.messages import (
@@ -29,6 +29,7 @@ from herdteam.protocol.messages import (
     SimStart,
 )
 from tests.massim_client import HOST, Client, small_config
+from tests.sync import HANG
 
 TIMEOUT = 60
 
@@ -37,10 +38,18 @@ def run(coro: Awaitable[Any]) -> Any:
     return asyncio.run(asyncio.wait_for(coro, TIMEOUT))  # type: ignore[arg-type]
 
 
-async def serve(config: Any, **opts: Any) -> tuple[MatchServer, int, asyncio.Task[MatchResult]]:
-    server = MatchServer(config, ServerOptions(host=HOST, port=0, **opts))
+async def serve(
+    config: Any, drops: DropLog | None = None, **opts: Any
+) -> tuple[MatchServer, int, asyncio.Task[MatchResult]]:
+    server = MatchServer(config, ServerOptions(host=HOST, port=0, **opts), drops=drops)
     port = await server.start()
     return server, port, asyncio.create_task(server.run())
+
+
+async def until(predicate: Callable[[], bool], every: float = 0.002) -> None:
+    """Wait on this loop until ``predicate`` holds (run() bounds the whole test)."""
+    while not predicate():
+        await asyncio.sleep(every)
 
 
 async def play_all(client: Client, policy: Callable[[RequestAction], Direction | None]) -> list:
@@ -130,14 +139,17 @@ def test_late_answers_are_skipped_wrong_ids_ignored_first_answer_wins() -> None:
 
         async def slowpoke() -> list:
             got = []
+            first = ""
             while (msg := await b.next()) is not None:
                 got.append(msg)
                 if isinstance(msg, RequestAction):
                     rid = msg.perception.request_id
                     if msg.perception.step == 0:
-                        await asyncio.sleep(0.6)  # past timeout + grace
-                        b.act(rid, Direction.EAST)
+                        first = rid  # no answer until the server has given up on it
                     elif msg.perception.step == 1:
+                        # step 1's request: step 0 ended (past timeout + grace, since b
+                        # never answered it), so its answer now is late
+                        b.act(first, Direction.EAST)
                         b.act("999", Direction.EAST)  # wrong id: ignored
                     else:
                         b.act(rid, Direction.SOUTH)  # first answer wins
@@ -235,7 +247,7 @@ def test_ping_pong_switchable(ping: bool) -> None:
     config = small_config(steps=1, teams=1, team_size=1)
 
     async def main() -> list:
-        server, port, task = await serve(config, ping=ping, start_wait=0.5)
+        server, port, task = await serve(config, ping=ping)  # starts once c logged in
         c = clients_for(config, port)[0]
         await c.connect()
         c.send_raw(encode(Ping("hello")))
@@ -418,6 +430,17 @@ def test_drop_log_keeps_a_burst_per_kind_and_summarises_the_rest(caplog: Any) ->
     assert len(lines) == 5
 
 
+def test_drop_log_windows_end_on_its_own_clock(caplog: Any) -> None:
+    now = [0.0]
+    drops = DropLog(burst=1, window=10.0, clock=lambda: now[0])
+    with caplog.at_level(logging.INFO, logger="fake_massim"):
+        for t in (0.0, 1.0, 9.9, 10.0, 10.5):
+            now[0] = t
+            drops.event("bad frame", logging.INFO, "bad frame at %.1f", t)
+    lines = [r.getMessage() for r in caplog.records]
+    assert lines == ["bad frame at 0.0", "2 more like that in 10 s: bad frame", "bad frame at 10.0"]
+
+
 async def _flood(port: int, stop: asyncio.Event, counts: dict[str, int]) -> None:
     """Bad clients in a loop until ``stop``: idle, garbage, endless-frame, wrong-password."""
     idle: list[asyncio.StreamWriter] = []
@@ -456,20 +479,30 @@ def test_a_flood_of_bad_clients_neither_floods_the_log_nor_breaks_shutdown(caplo
         asyncio.get_running_loop().set_exception_handler(
             lambda loop, ctx: handler_calls.append(ctx)
         )
-        server, port, task = await serve(config, auth_timeout=0.2, max_frame=65536)
+        # a clock that never moves: one log window however long the test takes on a
+        # loaded machine (the window's end is the clock's business, tested above)
+        drops = DropLog(clock=lambda: 0.0)
+        server, port, task = await serve(config, drops, auth_timeout=0.2, max_frame=65536)
         good = clients_for(config, port)[0]
         stop = asyncio.Event()
         counts: dict[str, int] = {}
         flooder = asyncio.create_task(_flood(port, stop, counts))
-        await asyncio.sleep(0.3)  # the flood is running before the good client comes
+        await until(lambda: sum(counts.values()) >= 20)  # the flood runs before good comes
 
         async def slow_player() -> list:
             got = []
+            answered = 0
             await good.connect()
             while (msg := await good.next()) is not None:
                 got.append(msg)
                 if isinstance(msg, RequestAction):
-                    await asyncio.sleep(0.01)  # a slow match: the flood has time to hit
+                    # a slow match, paced by the flood (not by a sleep that assumes its
+                    # speed): two more bad clients, and one more dropped, every two steps
+                    answered += 1
+                    await until(
+                        lambda n=answered: sum(counts.values()) >= 20 + 2 * n
+                        and server.result.dropped_clients >= n // 2
+                    )
                     good.act(msg.perception.request_id, Direction.EAST)
             return got
 
@@ -495,7 +528,6 @@ def test_a_flood_of_bad_clients_neither_floods_the_log_nor_breaks_shutdown(caplo
 
 
 @pytest.mark.slow
-@pytest.mark.slow
 def test_the_cli_shuts_down_cleanly_with_bad_clients_still_connected(tmp_path: Any) -> None:
     from fake_massim.tomlconfig import config_to_toml
 
@@ -510,14 +542,16 @@ def test_the_cli_shuts_down_cleanly_with_bad_clients_still_connected(tmp_path: A
         flooder = asyncio.create_task(_flood(port, stop, counts))
         good = clients_for(config, port)[0]
         await good.connect()
+        answered = 0
         while (msg := await good.next()) is not None:
             if isinstance(msg, RequestAction):
-                await asyncio.sleep(0.01)  # a slow match: the flood has time to hit
+                # a slow match, paced by the flood: one more bad client every step
+                answered += 1
+                await until(lambda n=answered: sum(counts.values()) >= n)
                 good.act(msg.perception.request_id, Direction.EAST)
-        # The server is exiting now; keep hammering it until its port is gone.
-        for _ in range(100):
-            if proc.poll() is not None:
-                break
+        # The server is exiting now; keep hammering it until its process is gone.
+        limit = asyncio.get_running_loop().time() + HANG
+        while proc.poll() is None and asyncio.get_running_loop().time() < limit:
             await asyncio.sleep(0.02)
         stop.set()
         await flooder

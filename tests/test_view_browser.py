@@ -17,6 +17,7 @@ from herdteam.view import palette
 from herdteam.view.load import load_game
 from herdteam.view.png import render_board
 from tests.browser import BrowserUnavailable, start_chromium
+from tests.sync import HANG, wait_until
 from tests.viewdata import RecordedGame, play_and_record
 
 pytestmark = pytest.mark.slow
@@ -47,7 +48,7 @@ def _page(recording: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> Pat
 
 def _open(driver: Any, page: Path) -> dict[str, Any]:
     driver.get(page.as_uri())
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + HANG  # only a page that never loads gets there
     while time.monotonic() < deadline:
         state = driver.execute_script("return window.herdView || null")
         if state is not None:
@@ -148,7 +149,8 @@ def test_play_pause_and_speed(
     play = browser.find_element("id", "play")
     play.click()
     assert play.text == "Pause"
-    time.sleep(0.5)
+    # paused once it has moved (seen, not assumed after a sleep), long before the end
+    wait_until(lambda: browser.execute_script("return herdView.step()") > 0, "playing")
     play.click()
     assert play.text == "Play"
     paused_at = browser.execute_script("return herdView.step()")
@@ -160,9 +162,7 @@ def test_play_pause_and_speed(
     # at the fastest speed it runs to the end and stops there
     Select(browser.find_element("id", "speed")).select_by_value("2000")
     play.click()
-    deadline = time.monotonic() + 10
-    while browser.execute_script("return herdView.playing()") and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: not browser.execute_script("return herdView.playing()"), "the end")
     assert browser.execute_script("return herdView.step()") == last
     assert play.text == "Play"
 
