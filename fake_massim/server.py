@@ -364,14 +364,19 @@ class MatchServer:
         state = _StepState(loop.create_future())
         self._step = state
         delays = self._pacing_delays(world)
+        held: list[int] = []
         for agent in world.agents:
             if delays is None or delays[agent.index] <= 0:
                 self._send_request(state, world, agent.index, request_id)
             else:
-                state.unsent += 1
-                loop.call_later(
-                    delays[agent.index], self._send_held, state, world, agent.index, request_id
-                )
+                held.append(agent.index)
+        # Held perceptions are timed from here, after the step's first ones went out: the
+        # offsets are spacings from the first perception, so none goes early, however
+        # long the sending took (scheduled before it, they could, on a loaded machine).
+        for index in held:
+            assert delays is not None  # only pacing holds perceptions back
+            state.unsent += 1
+            loop.call_later(delays[index], self._send_held, state, world, index, request_id)
         self._check_done(state)
         last = 0.0 if delays is None else float(delays.max())
         wait = last + (self.timeout_ms + self.grace_ms) / 1000.0
