@@ -30,22 +30,21 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam import numerics
-from herdteam.learning.actionmap import CowBoard
+from herdteam.cowmodel import CowWeights
+from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene
-from herdteam.learning.context import Settings, StepContext
-from herdteam.learning.player import PlayerAgent
-from herdteam.protocol.messages import Perception
-from herdteam.tactics.corral import EnemyCorral, Entrance, find_entrances
+from herdteam.tactics.corral import Corral, EnemyCorral, Entrance, find_entrances
 from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
 from herdteam.tactics.formation import arc_slots, detour, match_slots
 from herdteam.tactics.geometry import clamp_cell
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
-from herdteam.tactics.push import MAX_GAIN, CorralPotential
+from herdteam.tactics.push import MAX_GAIN, CodeBoard, CorralPotential
 from herdteam.teamview import TeamView
 
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
 Point = tuple[float, float]
 
 RANK_OFFSET = 15.0  # herds rank by size / (field distance + this)
@@ -83,22 +82,34 @@ class Assignment:
 
 
 class ContestLayer:
-    """The team layer of one simulation (see the module text)."""
+    """The team layer of one simulation (see the module text). Cows are the team's
+    integer keys (:class:`~herdteam.learning.teamobs.CowKeys`)."""
 
-    def __init__(self, settings: Settings, names: Sequence[str]) -> None:
-        self.settings = s = settings
-        self.cfg = s.config.contest
+    def __init__(
+        self,
+        config: LearningConfig,
+        corral: Corral,
+        width: int,
+        height: int,
+        weights: CowWeights,
+        names: Sequence[str],
+    ) -> None:
+        self.config = config
+        self.cfg = config.contest
+        self.corral = corral
+        self.width, self.height = width, height
+        self.weights = weights
         self.names = tuple(names)
         self.phases = PhaseTracker()
-        self.potential = CorralPotential(s.corral, s.width, s.height, self.cfg.depth_cap)
-        self.enemy = EnemyCorral(s.corral, s.width, s.height)
+        self.potential = CorralPotential(corral, width, height, self.cfg.depth_cap)
+        self.enemy = EnemyCorral(corral, width, height)
         self.potential.set_enemy(self.enemy.rect)
-        self.no_go = np.zeros((s.width, s.height), dtype=np.bool_)
+        self.no_go = np.zeros((width, height), dtype=np.bool_)
         self.explorers = {n: Explorer() for n in names}
         self._walks: dict[str, _WalkState] = {}
         self._entrances: tuple[Entrance, ...] = ()
         self._entrance_step = -(10**9)
-        self.cow_ids: list[str] = []
+        self.cow_keys = np.zeros(0, dtype=np.int64)  # every cow the team sees now
         self.cow_cells = np.zeros((0, 2), dtype=np.int64)
         self._step = 0
         self._goals: dict[tuple[int, int], Point] = {}
@@ -108,21 +119,24 @@ class ContestLayer:
 
     # --- the team's picture ---------------------------------------------------------------
 
-    def begin(self, view: TeamView, perceptions: Mapping[str, Perception]) -> None:
-        """Phases, potential and the cows in sight, for this step."""
+    def begin(
+        self,
+        view: TeamView,
+        keys: IntArray,
+        cells: IntArray,
+        enemy_corral: tuple[IntArray, IntArray],
+    ) -> None:
+        """Phases, potential and the cows in sight for this step: ``keys`` and ``cells``
+        of every cow the team sees (corral ones included), the enemy-corral cells seen."""
         self._step = view.step
-        self.phases.update(view.step, perceptions)
+        self.phases.observe_keys(view.step, keys, cells)
         pot = self.potential
-        if self.enemy.update(perceptions):
+        if self.enemy.update_cells(*enemy_corral):
             pot.set_enemy(self.enemy.rect)
         pot.update(view.obstacles, view.step)
         self.no_go = pot.inside & (pot.depth > self.cfg.inner_depth)
-        seen: dict[str, tuple[int, int]] = {}
-        for p in perceptions.values():
-            for cid, x, y in p.cows:
-                seen[cid] = (x, y)
-        self.cow_ids = list(seen)
-        self.cow_cells = np.array(list(seen.values()), dtype=np.int64).reshape(-1, 2)
+        self.cow_keys = keys
+        self.cow_cells = cells
 
     def entrances(self, view: TeamView) -> tuple[Entrance, ...] | None:
         """New entrances read off the team's map (every ``ENTRANCE_REFRESH`` steps), or
@@ -131,32 +145,34 @@ class ContestLayer:
             return None
         self._entrance_step = view.step
         reachable = self.potential.distance < 10_000
-        found = find_entrances(self.settings.corral, view.obstacles, view.last_seen >= 0, reachable)
+        found = find_entrances(self.corral, view.obstacles, view.last_seen >= 0, reachable)
         if not found or found == self._entrances:
             return None
         self._entrances = found
         return found
 
-    def scene(self, board: CowBoard) -> PushScene:
-        due = self.phases.due_weights(self.cow_ids, self._step, self.cfg.not_due)
+    def scene(self, board: CodeBoard) -> PushScene:
+        due = self.phases.due_key_weights(self.cow_keys, self._step, self.cfg.not_due)
         return PushScene(
             board,
             self.potential.padded(board.pad),
             self.cow_cells,
             due,
             self.no_go,
-            self.settings.weights,
+            self.weights,
             self.cfg.west_bug,
         )
 
     # --- herds and who works them ---------------------------------------------------------
 
     def assign(
-        self, ctx: StepContext, positions: Mapping[str, tuple[int, int]]
+        self,
+        view: TeamView,
+        herds: list[tuple[Herd, Point, int]],
+        positions: Mapping[str, tuple[int, int]],
     ) -> dict[str, Assignment]:
-        """This step's herds and every present agent's assignment."""
-        herds = self._herds(ctx)
-        out = self._guards(ctx.view.enemies, positions)
+        """This step's herds (:meth:`rank_herds`) and every present agent's assignment."""
+        out = self._guards(view.enemies, positions)
         free = sorted(set(positions) - set(out))
         plans: list[HerdPlan] = []
         sight = self.cfg.engage
@@ -177,7 +193,7 @@ class ContestLayer:
                 out[a] = Assignment(k, engaged, detour(positions[a], herd.gcm, herd.radius, slot))
         claimed: list[Point] = [p.herd.gcm for p in plans]
         for a in free:
-            t = self._explore_target(ctx, a, positions[a], claimed)
+            t = self._explore_target(view, a, positions[a], claimed)
             claimed.append(t)
             out[a] = Assignment(None, False, t)
         self.herds = plans
@@ -191,7 +207,7 @@ class ContestLayer:
         opponent that drives cows out of our corral, docs/contest.md): one per intruder,
         at most ``MAX_GUARDS``, each heading for the point beyond the cows' centre seen from
         its intruder (where the cows flee to), free to walk anywhere in the corral."""
-        c = self.settings.corral
+        c = self.corral
         m = INTRUDER_MARGIN
         intruders = [
             e for e in enemies if c.x0 - m <= e[0] <= c.x1 + m and c.y0 - m <= e[1] <= c.y1 + m
@@ -215,15 +231,16 @@ class ContestLayer:
             out[a] = Assignment(None, False, (tx, ty), guard=True)
         return out
 
-    def _herds(self, ctx: StepContext) -> list[tuple[Herd, Point, int]]:
-        """The clusters of the cows in sight outside both corrals, best first (cows in
-        the opponent's corral are not worth the walk: see docs/contest.md)."""
-        if not ctx.cows:
+    def rank_herds(
+        self, keys: IntArray, cells: IntArray, labels: IntArray
+    ) -> list[tuple[Herd, Point, int]]:
+        """The clusters (``labels``) of the cows in sight outside the own corral (``keys``
+        at ``cells``), without those in the opponent's corral (not worth the walk: see
+        docs/contest.md), with their local goal and field distance, best first."""
+        if not len(keys):
             return []
-        sight = ctx.sightings()
-        labels = sight.labels
         e = self.enemy.rect
-        px, py = sight.positions[:, 0], sight.positions[:, 1]
+        px, py = cells[:, 0], cells[:, 1]
         theirs = (e.x0 <= px) & (px <= e.x1) & (e.y0 <= py) & (py <= e.y1)
         dist_grid = self.potential.distance
         out: list[tuple[Herd, Point, int]] = []
@@ -231,9 +248,9 @@ class ContestLayer:
             rows = np.flatnonzero((labels == lab) & ~theirs)
             if not len(rows):
                 continue
-            keys = None if sight.keys is None else sight.keys[rows]
-            herd = Herd.of([sight.ids[i] for i in rows.tolist()], sight.positions[rows], keys)
-            cell = clamp_cell(herd.gcm, self.settings.width, self.settings.height)
+            k = keys[rows]
+            herd = Herd.of([str(c) for c in k.tolist()], cells[rows], k)
+            cell = clamp_cell(herd.gcm, self.width, self.height)
             dist = int(dist_grid[cell])
             out.append((herd, self._goal(cell), dist))
         out.sort(key=lambda h: (-h[0].size / (h[2] + RANK_OFFSET), h[0].gcm))
@@ -252,7 +269,7 @@ class ContestLayer:
 
     def _find_goal(self, field: npt.NDArray[np.int32], cell: tuple[int, int]) -> Point:
         x, y = descend(field, cell, self.cfg.lookahead)
-        c = self.settings.corral
+        c = self.corral
         if int(field[x, y]) == 0:
             cx, cy = c.center
             n = numerics.hypot(cx - x, cy - y)
@@ -262,47 +279,49 @@ class ContestLayer:
         return (float(x), float(y))
 
     def _explore_target(
-        self, ctx: StepContext, name: str, pos: tuple[int, int], claimed: Sequence[Point]
+        self, view: TeamView, name: str, pos: tuple[int, int], claimed: Sequence[Point]
     ) -> Point:
         ex = self.explorers[name]
         t = ex.target
-        stale = t is None or ctx.view.step - t.chosen_step >= KEEP_TARGET_STEPS
+        stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
         if t is not None and not stale:
             near_claim = any(max(abs(t.x - c[0]), abs(t.y - c[1])) <= CLAIM_RADIUS for c in claimed)
             near_it = numerics.fixed_dist((t.x, t.y), pos) <= numerics.fixed(2.0)
             stale = near_it or (t.is_cow and near_claim)
         if stale:
             cells = [(numerics.nearest_int(c[0]), numerics.nearest_int(c[1])) for c in claimed]
-            t = ex.choose_target(ctx.view, pos, self.settings.corral, cells)
+            t = ex.choose_target(view, pos, self.corral, cells)
             ex.target = t
         assert t is not None
         return (t.x, t.y)
 
-    def herd_progress(self, players: Sequence[PlayerAgent]) -> None:
-        """Own-herd credit and shaping on the corral potential: per player with a pending
-        herd, (cows of it now in the corral, their summed progress down the potential,
-        clipped per cow as the mapper's), for :meth:`PlayerAgent.reward`. A cow out of
-        sight counts nothing unless it stood next to the corral (taken as captured: under
-        the documents' scoring a cow in the corral vanishes)."""
-        now = dict(zip(self.cow_ids, self.cow_cells.tolist(), strict=True))
+    def herd_progress(
+        self,
+        member: npt.NDArray[np.bool_],
+        old: IntArray,
+        now: IntArray,
+        seen: npt.NDArray[np.bool_],
+    ) -> tuple[FloatArray, FloatArray]:
+        """Own-herd credit and shaping on the corral potential, per row of ``member`` (the
+        cows of each agent's pending herd, by key, at their cells ``old``): (cows of it
+        now in the corral, their summed progress down the potential, clipped per cow as
+        the mapper's). ``now`` and ``seen``: the cows' cells this step and whether the team
+        sees them (corral ones included). A cow out of sight counts nothing unless it
+        stood next to the corral (taken as captured: under the documents' scoring a cow
+        in the corral vanishes)."""
         pot, inside = self.potential.values, self.potential.inside
-        c = self.settings.corral
-        for p in players:
-            pend = p.pending
-            if pend is None:
-                continue
-            caught, gain = 0, 0.0
-            for cid, (ox, oy) in zip(pend.herd.ids, pend.herd.positions.tolist(), strict=True):
-                cell = now.get(cid)
-                if cell is None:
-                    if c.x0 - 1 <= ox <= c.x1 + 1 and c.y0 - 1 <= oy <= c.y1 + 1:
-                        caught += 1
-                        gain += min(MAX_GAIN, float(pot[ox, oy]) + 1.0)
-                    continue
-                x, y = cell
-                caught += bool(inside[x, y])
-                gain += max(-MAX_GAIN, min(MAX_GAIN, float(pot[ox, oy] - pot[x, y])))
-            p.progress = (caught, gain)
+        c = self.corral
+        ox, oy = old[..., 0], old[..., 1]
+        nx, ny = now[..., 0], now[..., 1]
+        near = (ox >= c.x0 - 1) & (ox <= c.x1 + 1) & (oy >= c.y0 - 1) & (oy <= c.y1 + 1)
+        p_old = pot[np.clip(ox, 0, self.width - 1), np.clip(oy, 0, self.height - 1)]
+        ok = seen[None, :] & member
+        p_now = pot[np.clip(nx, 0, self.width - 1), np.clip(ny, 0, self.height - 1)]
+        lost = member & ~seen[None, :] & near
+        caught = (ok & inside[np.clip(nx, 0, self.width - 1), np.clip(ny, 0, self.height - 1)])
+        gain = np.where(ok, np.clip(p_old - p_now, -MAX_GAIN, MAX_GAIN), 0.0)
+        gain = gain + np.where(lost, np.minimum(MAX_GAIN, p_old + 1.0), 0.0)
+        return (caught | lost).sum(axis=1).astype(np.float64), gain.sum(axis=1)
 
     # --- walking ------------------------------------------------------------------------------
 
@@ -310,7 +329,7 @@ class ContestLayer:
         """Greedy towards ``target`` while that makes progress, BFS steps round walls
         for a while when it does not."""
         w = self._walks.get(name)
-        cell = clamp_cell(target, self.settings.width, self.settings.height)
+        cell = clamp_cell(target, self.width, self.height)
         # distances in fixed point (numerics.fixed): the same progress on every machine
         d = numerics.fixed_dist(target, pos)
         step = view.step
@@ -322,15 +341,15 @@ class ContestLayer:
             w.bfs_until, w.best, w.best_step = step + BFS_STEPS, d, step
         if step <= w.bfs_until:
             guard = name in self.assignments and self.assignments[name].guard
-            nxt = self._bfsclamp_cell(pos, cell, view, guard)
+            nxt = self._bfs_cell(pos, cell, view, guard)
             if nxt is not None:
                 return Intent((float(nxt[0]), float(nxt[1])), WALK_WEIGHT)
         return Intent(target, WALK_WEIGHT)
 
-    def _bfsclamp_cell(
+    def _bfs_cell(
         self, pos: tuple[int, int], goal: tuple[int, int], view: TeamView, roam: bool
     ) -> tuple[int, int] | None:
-        w, h = self.settings.width, self.settings.height
+        w, h = self.width, self.height
         x0 = max(0, min(pos[0], goal[0]) - BFS_MARGIN)
         y0 = max(0, min(pos[1], goal[1]) - BFS_MARGIN)
         x1 = min(w, max(pos[0], goal[0]) + BFS_MARGIN + 1)

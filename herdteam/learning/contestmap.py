@@ -32,9 +32,8 @@ import numpy.typing as npt
 
 from herdteam import numerics
 from herdteam.cowmodel import CODE_AGENT, DIRECTION_OFFSETS, CowWeights
-from herdteam.learning.actionmap import CowBoard
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
-from herdteam.tactics.push import BLOCKING, PaddedPotential, push_gains
+from herdteam.tactics.push import BLOCKING, CodeBoard, PaddedPotential, push_gains
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -57,7 +56,7 @@ class Intent:
 class PushScene:
     """What every agent's decision reads in one step."""
 
-    board: CowBoard  # cows, agents (ours and enemies), obstacles; updated as agents decide
+    board: CodeBoard  # cows, agents (ours and enemies), obstacles; updated as agents decide
     potential: PaddedPotential  # the corral potential, padded like the board
     cows: IntArray  # (n, 2) every cow the team sees, corral ones included
     due: FloatArray  # (n,) how likely each moves in the coming step

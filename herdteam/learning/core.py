@@ -25,6 +25,7 @@ arrive with the coordinator's merge at the end of the step), as in the reference
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,12 +96,9 @@ def facts(state: TeamState, obs: TeamObservation) -> StepFacts:
         & (xy[:, :, 1] <= c[:, None, 3])
     )
     visible = obs.cow_seen & ~inside[:, None, :] & obs.present[:, :, None]
-    total = np.where(
-        s.total_cows > 0, s.total_cows, np.maximum(1, np.maximum(team.sum(axis=1), obs.score))
-    )
-    if s.config.total_cows is None and not s.total_cows.any():
-        known = np.maximum(1, np.maximum((state.maps.cow_step >= 0).sum(axis=1), obs.score))
-        total = np.maximum(total, known)
+    # the team's cows: the runner's count, else every distinct cow ever seen
+    seen_ever = np.maximum(1, np.maximum(state.maps.ever.sum(axis=1), obs.score))
+    total = np.where(s.total_cows > 0, s.total_cows, seen_ever)
     unit = 100.0 / total
     if s.config.reward is RewardKind.GAIN:
         reward = unit * (obs.score - state.score)
@@ -323,15 +321,23 @@ class Update:
     own: FloatArray  # the agent's own updated value (before the merge)
 
 
+ProgressFn = Callable[[IntArray], tuple[FloatArray, FloatArray]]
+
+
 def learning_update(
-    state: TeamState, f: StepFacts, plan: HerdPlan, work: BoolArray, learns: BoolArray
+    state: TeamState,
+    f: StepFacts,
+    plan: HerdPlan,
+    work: BoolArray,
+    learns: BoolArray,
+    progress: ProgressFn | None = None,
 ) -> Update:
     """The update of every agent in ``learns`` with a pending (behaviour, state, action):
     V(s') is the new state's value where the agent still works a herd, 0 where the herd
     is gone (the end of its episode); the reward per :meth:`rewards`."""
     cfg = state.settings.config
     rows = np.flatnonzero(learns & state.pending & cfg.learn)
-    reward = rewards(state, f, rows)
+    reward = rewards(state, f, rows, progress)
     nxt = np.where(work[rows], plan.values[rows], 0.0)
     if cfg.shaping:
         # potential-based (Ng et al. 1999) on the agent's distance to its push point,
@@ -356,7 +362,9 @@ def plan_is_contest(state: TeamState) -> bool:
     return state.settings.config.mode is PlayMode.CONTEST
 
 
-def rewards(state: TeamState, f: StepFacts, rows: IntArray) -> FloatArray:
+def rewards(
+    state: TeamState, f: StepFacts, rows: IntArray, progress: ProgressFn | None = None
+) -> FloatArray:
     """The reward of each row's previous action (docs/learning.md, "Reward"): the team's
     (the paper); own-herd credit: 100 / total per cow of the agent's previous herd
     captured since; shaping: plus ``shaping_weight * 100 / total`` times the summed
@@ -368,11 +376,11 @@ def rewards(state: TeamState, f: StepFacts, rows: IntArray) -> FloatArray:
     if not own and not cfg.shaping:
         out: FloatArray = f.reward[g]
         return out
-    captured, progress = herd_progress(state, f, rows)
+    captured, gain = (progress or (lambda r: herd_progress(state, f, r)))(rows)
     reward = captured * f.unit[g] if own else f.reward[g]
     if cfg.shaping:
         grid = state.settings.space.grid_side
-        reward = reward + cfg.shaping_weight * f.unit[g] * progress / grid
+        reward = reward + cfg.shaping_weight * f.unit[g] * gain / grid
     return reward
 
 

@@ -29,18 +29,16 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam.cowmodel import CowWeights
-from herdteam.errors import QTableFileError
+from herdteam.errors import ConfigError, QTableFileError
 from herdteam.learning import knowledge as knowledge_io
 from herdteam.learning import qtable_io
 from herdteam.learning.actionmap import N_ACTIONS, CowBoard, MapRequest, map_actions
 from herdteam.learning.behaviours import BEHAVIOURS
 from herdteam.learning.config import CreditKind, LearningConfig, PlayMode, RewardKind
-from herdteam.learning.contest import ContestLayer
-from herdteam.learning.contestmap import Intent, contest_moves
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.coordinator import ConflictManager, Coordinator, KnowledgeTransferUnit
 from herdteam.learning.knowledge import Knowledge, TableKey, TableSet, key_of
-from herdteam.learning.messages import COORDINATOR, AnyMessage, Entrances, MessageBus
+from herdteam.learning.messages import COORDINATOR, AnyMessage, MessageBus
 from herdteam.learning.player import PlayerAgent, herd_progress_batch
 from herdteam.learning.qlearning import QTables
 from herdteam.learning.state import state_space_for
@@ -138,11 +136,11 @@ class ReferenceTeamPolicy:
         self._score = 0
         self._cow_key = {}
         self._board = CowBoard(self.weights, sim.gsizex, sim.gsizey)
-        self._contest: ContestLayer | None = None
         if cfg.mode is PlayMode.CONTEST:
-            self._contest = ContestLayer(self.settings, self.agent_names)
-            for p in self.players:
-                p.contest = True
+            raise ConfigError(
+                "the reference team plays the paper's system only (mode paper); the contest "
+                "team is herdteam.learning.team.LearningTeamPolicy"
+            )
         self._started = True
 
     def end(self, score: int | None) -> None:
@@ -227,24 +225,15 @@ class ReferenceTeamPolicy:
         for p in present:
             p.perceive(ctx, perceptions[p.name])
         self.bus.deliver(self._handlers)
-        if self._contest is not None:
-            self._contest_plan(view, perceptions, ctx, present)
-        else:
-            for p in present:
-                p.detect(ctx)
-            self._cooperate(present, ctx)
+        for p in present:
+            p.detect(ctx)
+        self._cooperate(present, ctx)
         ctx.herd_holders = [p.pos for p in present if p.herd is not None]
         cfg = self.config
         if cfg.learn and (cfg.shaping or cfg.credit is CreditKind.OWN):
-            if self._contest is not None:
-                self._contest.herd_progress(present)
-            else:
-                herd_progress_batch(present, ctx)
+            herd_progress_batch(present, ctx)
         decisions = {p.name: p.decide(ctx) for p in present}
-        if self._contest is not None:
-            actions = self._contest_map(view, decisions, ctx)
-        else:
-            actions = self._map(decisions, ctx)  # type: ignore[arg-type]
+        actions = self._map(decisions, ctx)  # type: ignore[arg-type]
         self.bus.deliver(self._handlers)  # entrances found this step
         if self.config.transfer:
             for p in self.players:
@@ -269,83 +258,6 @@ class ReferenceTeamPolicy:
         if requests:
             mapped = map_actions([r for _, r in requests], ctx.cow_board(), self.weights)
             actions.update({n: m for (n, _), m in zip(requests, mapped, strict=True)})
-        return actions
-
-    # --- the contest mode (docs/contest.md) ---------------------------------------------------
-
-    def _contest_plan(
-        self,
-        view: TeamView,
-        perceptions: Mapping[str, Perception],
-        ctx: StepContext,
-        present: list[PlayerAgent],
-    ) -> None:
-        """The team layer's herds and assignments; the players on a herd in sight get it
-        (and its local goal) and form the paper's cooperation groups per herd."""
-        layer = self._contest
-        assert layer is not None
-        layer.begin(view, perceptions)
-        found = layer.entrances(view)
-        if found is not None and present:
-            # The paper's way: the entrances go to the coordinator, which tells everyone.
-            present[0].send(COORDINATOR, Entrances(present[0].name, found))
-            self.bus.deliver(self._handlers)
-        plan = layer.assign(ctx, {p.name: p.pos for p in present})
-        for p in present:
-            a = plan[p.name]
-            if a.herd is not None and a.engaged:
-                hp = layer.herds[a.herd]
-                p.herd, p.goal, p.slot = hp.herd, hp.goal, a.target
-        groups: dict[int, list[PlayerAgent]] = {}
-        for p in present:
-            a = plan[p.name]
-            if a.herd is not None and a.engaged:
-                groups.setdefault(a.herd, []).append(p)
-        roots = []
-        for members in groups.values():
-            if len(members) < 2:
-                continue
-            leader = min(members, key=lambda q: q.index)
-            for q in members:
-                if q is not leader:
-                    q.join(leader.name)
-            roots.append(leader)
-        if roots:
-            self.bus.deliver(self._handlers)
-            for leader in roots:
-                leader.publish_group()
-            self.bus.deliver(self._handlers)
-
-    def _contest_map(
-        self,
-        view: TeamView,
-        decisions: Mapping[str, Direction | MapRequest | None],
-        ctx: StepContext,
-    ) -> dict[str, Direction]:
-        """Every agent's move through the model-predictive mapper."""
-        layer = self._contest
-        assert layer is not None
-        weight = self.config.contest.intent
-        actions: dict[str, Direction] = {}
-        intents: dict[str, Intent] = {}
-        positions: dict[str, tuple[int, int]] = {}
-        for name, d in decisions.items():
-            p = self._by_name[name]
-            if isinstance(d, Direction):
-                actions[name] = d
-                continue
-            positions[name] = p.pos
-            if isinstance(d, MapRequest):
-                ux, uy = d.frame.world(d.rel)
-                intents[name] = Intent((p.pos[0] + ux, p.pos[1] + uy), weight)
-            else:
-                target = layer.assignments[name].target
-                intents[name] = layer.walk_intent(name, p.pos, target, view)
-        if intents:
-            scene = layer.scene(ctx.cow_board())
-            order = sorted(intents, key=lambda n: self._by_name[n].index)
-            roam = frozenset(n for n in intents if layer.assignments[n].guard)
-            actions.update(contest_moves(order, positions, intents, scene, roam))
         return actions
 
     def _context(self, view: TeamView, perceptions: Mapping[str, Perception]) -> StepContext:

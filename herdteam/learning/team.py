@@ -29,6 +29,7 @@ from herdteam.learning import knowledge as knowledge_io
 from herdteam.learning import qtable_io
 from herdteam.learning.behaviours import BEHAVIOURS
 from herdteam.learning.config import LearningConfig, PlayMode
+from herdteam.learning.contestplay import ContestPlay
 from herdteam.learning.core import paper_step
 from herdteam.learning.knowledge import Knowledge, TableKey, TableSet, key_of
 from herdteam.learning.mapper import N_MOVES
@@ -64,7 +65,7 @@ class LearningTeamPolicy:
         self.team: TeamState | None = None
         self._keys = CowKeys()
         self._sight = 17
-        self._contest: object | None = None
+        self._contest: ContestPlay | None = None
 
     # --- lifecycle ------------------------------------------------------------------------
 
@@ -84,14 +85,10 @@ class LearningTeamPolicy:
         )
         self.team = team = new_team(settings, len(agents), [rng])
         self._keys = CowKeys()
-        if self._load():
-            team.trained[0] = self.trained_steps
-        else:
-            team.trained[0] = self.trained_steps
+        self._load()
+        team.trained[0] = self.trained_steps
         self._contest = None
         if cfg.mode is PlayMode.CONTEST:
-            from herdteam.learning.contest import ContestPlay
-
             self._contest = ContestPlay(team, self.agent_names)
 
     def end(self, score: int | None) -> None:
@@ -110,7 +107,7 @@ class LearningTeamPolicy:
         assert team is not None, "act() before start()"
         obs = from_perceptions(perceptions, self.agent_names, self._keys, self._sight)
         if self._contest is not None:
-            moves = self._contest.step(view, obs)  # type: ignore[attr-defined]
+            moves = self._contest.step(view, obs)
         else:
             moves = paper_step(team, obs)
         self.trained_steps = int(team.trained[0])

@@ -46,6 +46,7 @@ class TeamMaps:
         self.last_seen = np.full((games, width, height), -1, dtype=np.int32)
         self.cow_xy = np.zeros((games, cows, 2), dtype=np.int64)
         self.cow_step = np.full((games, cows), -1, dtype=np.int64)
+        self.ever: BoolArray = np.zeros((games, cows), dtype=np.bool_)  # cows ever seen
         self.step = -1
 
     @property
@@ -60,6 +61,7 @@ class TeamMaps:
         g = self.games
         self.cow_xy = np.concatenate([self.cow_xy, np.zeros((g, n - have, 2), np.int64)], 1)
         self.cow_step = np.concatenate([self.cow_step, np.full((g, n - have), -1, np.int64)], 1)
+        self.ever = np.concatenate([self.ever, np.zeros((g, n - have), np.bool_)], 1)
 
     def window_cells(self, obs: TeamObservation) -> tuple[IntArray, IntArray, IntArray, BoolArray]:
         """(game, x, y) of every perceived cell this step and whether it holds an obstacle."""
@@ -90,6 +92,7 @@ class TeamMaps:
         self.cow_step[old_g[stale], old_c[stale]] = -1
         self.cow_xy[sg, sc] = obs.cow_xy[sg, sc]
         self.cow_step[sg, sc] = step
+        self.ever[sg, sc] = True
 
     def remembered(self, max_age: int) -> BoolArray:
         """(G, C): cows remembered, last seen at most ``max_age`` steps ago."""

@@ -27,6 +27,7 @@ BoolArray = npt.NDArray[np.bool_]
 _UNKNOWN = np.uint8(Content.UNKNOWN)
 _OBSTACLE = np.uint8(Content.OBSTACLE)
 _ENEMY = np.uint8(Content.ENEMY)
+_THEIR_CORRAL = np.uint8(Content.CORRAL_ENEMY)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -51,6 +52,7 @@ class TeamObservation:
     enemy_xy: IntArray  # (G, E, 2)
     enemy_seen: BoolArray  # (G, E)
     score: IntArray  # (G,)
+    enemy_corral: BoolArray | None = None  # (G, N, L, L): cells of the opponent's corral
 
     @property
     def games(self) -> int:
@@ -113,6 +115,7 @@ def from_perceptions(
     present = np.zeros((1, n), dtype=np.bool_)
     seen = np.zeros((1, n, sight, sight), dtype=np.bool_)
     obstacles = np.zeros((1, n, sight, sight), dtype=np.bool_)
+    theirs = np.zeros((1, n, sight, sight), dtype=np.bool_)
     sightings: list[tuple[int, int, int, int]] = []  # agent, key, x, y
     enemies: dict[tuple[int, int], None] = {}
     r = sight // 2
@@ -131,6 +134,8 @@ def from_perceptions(
         seen[0, i, wx[known], wy[known]] = True
         obst = known & ((p.contents & _OBSTACLE) != 0)
         obstacles[0, i, wx[obst], wy[obst]] = True
+        ec = known & ((p.contents & _THEIR_CORRAL) != 0)
+        theirs[0, i, wx[ec], wy[ec]] = True
         em = known & ((p.contents & _ENEMY) != 0)
         for x, y in zip(p.xs[em].tolist(), p.ys[em].tolist(), strict=True):
             enemies[(x, y)] = None
@@ -155,4 +160,5 @@ def from_perceptions(
         enemy_xy=e,
         enemy_seen=np.ones(e.shape[:2], dtype=np.bool_),
         score=np.array([score], dtype=np.int64),
+        enemy_corral=theirs,
     )

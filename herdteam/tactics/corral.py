@@ -490,7 +490,13 @@ class EnemyCorral:
                 ys.append(p.ys[m])
         if not xs:
             return False
-        ax, ay = np.concatenate(xs), np.concatenate(ys)
+        return self.update_cells(np.concatenate(xs), np.concatenate(ys))
+
+    def update_cells(self, xs: npt.ArrayLike, ys: npt.ArrayLike) -> bool:
+        """Fold in enemy-corral cells seen this step; True when the estimate changed."""
+        ax, ay = np.asarray(xs), np.asarray(ys)
+        if not len(ax):
+            return False
         box = (int(ax.min()), int(ay.min()), int(ax.max()), int(ay.max()))
         if self._seen is not None:
             s = self._seen
