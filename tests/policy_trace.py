@@ -107,12 +107,9 @@ def _digest(arrays: list[Any]) -> str:
 
 
 def table_hash(policy: LearningTeamPolicy) -> str:
-    """SHA-256 of every agent's Q and M (and the coordinator's merged Q), in order."""
-    arrays = [t for p in policy.players for t in (p.q.q, p.q.m)]
-    if policy.transfer_unit is not None:
-        cm = policy.transfer_unit.conflict_manager
-        arrays += [cm.merged, cm.q, cm.m]
-    return _digest(arrays)
+    """SHA-256 of every agent's Q and M, in agent order."""
+    q, m = policy.tables()
+    return _digest([q, m])
 
 
 def trace(case: Case) -> dict[str, Any]:

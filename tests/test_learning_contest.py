@@ -11,8 +11,6 @@ from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig, PlayMode
 from herdteam.learning.contest import ContestLayer
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
-from herdteam.learning.context import Settings
-from herdteam.learning.state import state_space_for
 from herdteam.policies import make_policy
 from herdteam.protocol.messages import Direction
 from herdteam.tactics.corral import Corral
@@ -99,9 +97,7 @@ def test_contest_team_plays_legal_deterministic_games() -> None:
 
 def _layer() -> ContestLayer:
     cfg = LearningConfig(mode=PlayMode.CONTEST)
-    settings = Settings(cfg, state_space_for(cfg.d, cfg.a, SIZE, SIZE), CORRAL, SIZE, SIZE, 8,
-                        700, W)  # fmt: skip
-    layer = ContestLayer(settings, ["a", "b", "c"])
+    layer = ContestLayer(cfg, CORRAL, SIZE, SIZE, W, ["a", "b", "c"])
     layer.potential.update(np.zeros((SIZE, SIZE), dtype=bool), 0)
     return layer
 

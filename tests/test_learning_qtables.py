@@ -29,23 +29,30 @@ def _started(
     return pol
 
 
+def _with(pol: LearningTeamPolicy, *cells: tuple[int, tuple[int, int, int], float, int]) -> None:
+    """Put values (agent, (b, s, a), q, m) into the running tables (Eq. 5 with transfer)."""
+    q, m = pol.tables()
+    for agent, cell, value, count in cells:
+        q[(agent, *cell)] = value
+        m[(agent, *cell)] = count
+    pol.load_tables(q, m)
+
+
 def test_round_trip_carries_tables_and_counts(tmp_path: Path) -> None:
     path = tmp_path / "q" / "tables.npz"
-    pol = _started(save=path)
-    pol.players[2].q.q[1, 3, 4] = 2.5
-    pol.players[2].q.m[1, 3, 4] = 7
-    pol.players[4].q.q[1, 3, 4] = 0.5
-    pol.players[4].q.m[1, 3, 4] = 1
+    pol = _started(save=path, transfer=False)
+    _with(pol, (2, (1, 3, 4), 2.5, 7), (4, (1, 3, 4), 0.5, 1))
     pol.trained_steps = 1234
     pol.end(0)
     assert path.exists() and not list(path.parent.glob("*.tmp"))
     again = _started(path)
+    q, m = again.tables()
     assert again.trained_steps == 1234
-    assert again.players[2].q.m[1, 3, 4] == 7
+    assert m[2, 1, 3, 4] == 7
     # Transfer on: the loaded tables are merged with Eq. 5 at start: (2.5*7 + 0.5*1) / 8.
-    assert again.players[0].q.q[1, 3, 4] == pytest.approx(18.0 / 8.0)
+    assert q[:, 1, 3, 4].tolist() == pytest.approx([18.0 / 8.0] * 6)
     indep = _started(path, transfer=False)
-    assert indep.players[4].q.q[1, 3, 4] == 0.5
+    assert indep.tables()[0][4, 1, 3, 4] == 0.5
 
 
 def test_tables_stay_in_memory_across_simulations_and_are_saved_only_where_asked(
@@ -53,40 +60,37 @@ def test_tables_stay_in_memory_across_simulations_and_are_saved_only_where_asked
 ) -> None:
     source = tmp_path / "start.npz"
     first = _started(save=source)
-    first.players[0].q.q[0, 5, 2] = 3.0
-    first.players[0].q.m[0, 5, 2] = 2
+    _with(first, (0, (0, 5, 2), 3.0, 2))
     first.end(0)
     before = source.read_bytes()
     pol = _started(source)  # loads, saves nowhere
-    assert pol.players[3].q.q[0, 5, 2] == 3.0  # merged to every agent at start
-    pol.players[1].q.q[0, 6, 1] = -1.0
-    pol.players[1].q.m[0, 6, 1] = 1
+    assert pol.tables()[0][3, 0, 5, 2] == 3.0  # merged to every agent at start
+    _with(pol, (1, (0, 6, 1), -1.0, 1))
     pol.end(0)
     assert source.read_bytes() == before  # --qtables alone never writes the file
     assert sorted(p.name for p in tmp_path.iterdir()) == ["start.npz"]
     pol.start(_sim(), [f"a{i}" for i in range(6)], np.random.default_rng(1))
-    assert pol.players[0].q.q[0, 6, 1] == -1.0  # the second simulation goes on learning
-    assert pol.players[0].q.q[0, 5, 2] == 3.0
+    q, _ = pol.tables()
+    assert q[0, 0, 6, 1] == -1.0  # the second simulation goes on learning
+    assert q[0, 0, 5, 2] == 3.0
 
 
 def test_tables_for_another_grid_start_empty_and_both_are_kept(tmp_path: Path) -> None:
     path = tmp_path / "q.npz"
     pol = _started(save=path, size=30)
-    pol.players[0].q.q[0, 1, 1] = 1.5
-    pol.players[0].q.m[0, 1, 1] = 1
+    _with(pol, (0, (0, 1, 1), 1.5, 1))
     pol.end(0)
     pol.start(_sim(100), [f"a{i}" for i in range(6)], np.random.default_rng(0))
-    assert not pol.players[0].q.q.any()  # no tables for a 100x100 grid yet
+    assert not pol.tables()[0].any()  # no tables for a 100x100 grid yet
     assert "no tables for grid side 100" in pol.tables_note
-    pol.players[0].q.q[0, 2, 2] = 2.5
-    pol.players[0].q.m[0, 2, 2] = 1
+    _with(pol, (0, (0, 2, 2), 2.5, 1))
     pol.end(0)
     both = knowledge.load(path)
     assert sorted(k.grid_side for k in both.entries) == [30, 100]
     small = _started(path, size=30)
-    assert small.players[5].q.q[0, 1, 1] == 1.5
+    assert small.tables()[0][5, 0, 1, 1] == 1.5
     big = _started(path, size=100)
-    assert big.players[5].q.q[0, 2, 2] == 2.5
+    assert big.tables()[0][5, 0, 2, 2] == 2.5
 
 
 def test_a_missing_file_is_a_clear_error(tmp_path: Path) -> None:
@@ -103,7 +107,7 @@ def test_mismatch_is_a_clear_error(tmp_path: Path) -> None:
 
 def test_version_one_files_still_load(tmp_path: Path) -> None:
     pol = _started()
-    shape = (6, 6, pol.settings.space.size, 9)
+    shape = (6, *pol.tables()[0].shape[1:])
     q = np.zeros(shape)
     m = np.zeros(shape, dtype=np.int64)
     q[:, 2, 7, 3] = 4.0
@@ -111,7 +115,7 @@ def test_version_one_files_still_load(tmp_path: Path) -> None:
     path = tmp_path / "old.npz"
     qtable_io.save(path, qtable_io.QTableFile(replace(pol._meta(), trained_steps=99), q, m))
     old = _started(path)
-    assert old.trained_steps == 99 and old.players[4].q.q[2, 7, 3] == 4.0
+    assert old.trained_steps == 99 and old.tables()[0][4, 2, 7, 3] == 4.0
 
 
 def test_garbage_and_wrong_version(tmp_path: Path) -> None:
@@ -122,7 +126,7 @@ def test_garbage_and_wrong_version(tmp_path: Path) -> None:
     path = tmp_path / "t.npz"
     pol = _started()
     meta = pol._meta()
-    shape = (6, 6, pol.settings.space.size, 9)
+    shape = (6, *pol.tables()[0].shape[1:])
     data = qtable_io.QTableFile(
         replace(meta, version=99), np.zeros(shape), np.zeros(shape, dtype=np.int64)
     )
@@ -141,10 +145,9 @@ def test_without_a_file_the_epsilon_clock_is_left_alone() -> None:
 def test_a_team_of_another_size_starts_empty(tmp_path: Path) -> None:
     path = tmp_path / "q.npz"
     six = _started(save=path)
-    six.players[0].q.q[0, 1, 1] = 1.5
-    six.players[0].q.m[0, 1, 1] = 1
+    _with(six, (0, (0, 1, 1), 1.5, 1))
     six.end(0)
     three = LearningTeamPolicy(LearningConfig(qtables=path))
     three.start(_sim(), ["a0", "a1", "a2"], np.random.default_rng(0))
-    assert len(three.players) == 3 and not three.players[0].q.q.any()
+    assert len(three.tables()[0]) == 3 and not three.tables()[0].any()
     assert "no tables for grid side 30" in three.tables_note and "3 agents" in three.tables_note

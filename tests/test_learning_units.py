@@ -254,7 +254,7 @@ def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPa
     from fake_massim.maps import small_world
     from herdteam.drivers.inprocess import play_inprocess
     from herdteam.learning import player
-    from herdteam.learning.team import LearningTeamPolicy
+    from herdteam.learning.reference import ReferenceTeamPolicy
 
     checked = []
     reference = player.PlayerAgent.reward
@@ -269,7 +269,7 @@ def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPa
         return reference(self, ctx, p)  # type: ignore[arg-type]
 
     monkeypatch.setattr(player.PlayerAgent, "reward", reward)
-    play_inprocess(small_world(2, steps=300), [LearningTeamPolicy()], seeds=[2])
+    play_inprocess(small_world(2, steps=300), [ReferenceTeamPolicy()], seeds=[2])
     assert len(checked) > 100 and any(n for n, _ in checked)
 
 
@@ -284,13 +284,13 @@ def test_push_potential_peaks_behind_the_herd() -> None:
 def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -> None:
     from fake_massim.maps import small_world
     from herdteam.drivers.inprocess import play_inprocess
-    from herdteam.learning.team import LearningTeamPolicy
+    from herdteam.learning.reference import ReferenceTeamPolicy
     from herdteam.protocol.messages import ALL_DIRECTIONS
 
     calls = []
-    mapper = LearningTeamPolicy._map
+    mapper = ReferenceTeamPolicy._map
 
-    def checked(self: LearningTeamPolicy, decisions: Any, ctx: StepContext) -> Any:
+    def checked(self: ReferenceTeamPolicy, decisions: Any, ctx: StepContext) -> Any:
         for d in decisions.values():
             if isinstance(d, MapRequest):
                 x, y = d.agent
@@ -303,8 +303,8 @@ def test_feasible_moves_agree_with_is_blocked(monkeypatch: pytest.MonkeyPatch) -
                 calls.append(got)
         return mapper(self, decisions, ctx)
 
-    monkeypatch.setattr(LearningTeamPolicy, "_map", checked)
-    play_inprocess(small_world(3, steps=200), [LearningTeamPolicy()], seeds=[3])
+    monkeypatch.setattr(ReferenceTeamPolicy, "_map", checked)
+    play_inprocess(small_world(3, steps=200), [ReferenceTeamPolicy()], seeds=[3])
     assert len(calls) > 100 and not all(all(c) for c in calls)
 
 
@@ -324,4 +324,4 @@ def test_paper_reward_and_haql_variants_run_and_parse_from_cli() -> None:
     for variant in (cfg, LearningConfig(credit=CreditKind.TEAM, shaping=False, gamma=0.9)):
         pol = LearningTeamPolicy(variant)
         play_inprocess(small_world(1, steps=150), [pol], seeds=[1])
-        assert pol.players[0].q.m.sum() > 0
+        assert pol.tables()[1][0].sum() > 0

@@ -49,6 +49,7 @@ def test_the_table_hash_sees_a_single_bit() -> None:
     policy = LearningTeamPolicy(LearningConfig(), config.weights)
     play_inprocess(config, [policy], seeds=[0])
     before = table_hash(policy)
-    q = policy.players[3].q.q
-    q.view("u8")[1, 5, 2] ^= 1  # the lowest mantissa bit of one value
+    assert policy.team is not None
+    q = policy.team.q.q  # the team's one table (Eq. 5 sharing)
+    q.view("u8")[0, 1, 5, 2] ^= 1  # the lowest mantissa bit of one value
     assert table_hash(policy) != before

@@ -87,7 +87,7 @@ def test_learning_starts_from_the_shipped_tables_at_the_contest_rate(fake_shippe
     pol = _started(make_policy("learning"))
     assert pol.config.qtables == fake_shipped
     assert pol.config.epsilon.at(0) == pol.config.epsilon.at(10**6) == 0.02
-    assert pol.players[3].q.q.any() and pol.trained_steps == 7000
+    assert pol.tables()[0][3].any() and pol.trained_steps == 7000
     assert "grid side 70" in pol.tables_note and str(fake_shipped) in pol.tables_note
     given = make_policy("learning", {"epsilon_start": 0.4, "epsilon_end": 0.1})
     assert isinstance(given, LearningTeamPolicy)
@@ -97,7 +97,7 @@ def test_learning_starts_from_the_shipped_tables_at_the_contest_rate(fake_shippe
 def test_fresh_really_starts_empty(fake_shipped: Path) -> None:
     pol = _started(make_policy("learning", {"fresh": True}))
     assert pol.config.qtables is None
-    assert not any(p.q.q.any() or p.q.m.any() for p in pol.players)
+    assert not pol.tables()[0].any() and not pol.tables()[1].any()
     assert pol.trained_steps == 0
     assert pol.config.epsilon == LearningConfig().epsilon  # the learning schedule
     with pytest.raises(ConfigError, match=r"policy\.fresh: starts from empty tables"):
@@ -115,9 +115,9 @@ def test_learning_is_the_contest_mode_and_learning_paper_the_paper_s_from_empty_
     assert contest.config.mode is PlayMode.CONTEST and contest.config.qtables == fake_shipped
     paper = _started(make_policy("learning-paper"))
     assert paper.config.mode is PlayMode.PAPER and paper.config.qtables is None
-    assert not any(p.q.q.any() for p in paper.players)  # the shipped tables are the contest's
+    assert not paper.tables()[0].any()  # the shipped tables are the contest's
     given = _started(make_policy("learning-paper", {"qtables": str(fake_shipped)}))
-    assert given.config.qtables == fake_shipped and given.players[0].q.q.any()
+    assert given.config.qtables == fake_shipped and given.tables()[0][0].any()
     with pytest.raises(ConfigError, match="'learning-paper' plays the paper's mode"):
         make_policy("learning-paper", {"mode": "contest"})
 

@@ -127,6 +127,14 @@ class LearningTeamPolicy:
         assert self.team is not None
         return self.team.q.agent_tables(0)
 
+    def load_tables(self, q: np.ndarray, m: np.ndarray) -> None:
+        """Start the running simulation from per-agent stacks (N, B, S, A) of Q and M (with
+        transfer on, merged with Eq. 5 at once, as at a start from a file)."""
+        assert self.team is not None
+        self.team.q.load(
+            0, np.asarray(q, np.float64), np.asarray(m, np.int64), self.config.transfer
+        )
+
     def _meta(self) -> qtable_io.QTableMeta:
         assert self.team is not None
         s = self.team.settings
