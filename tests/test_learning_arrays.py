@@ -14,8 +14,8 @@ from herdteam.cowmodel import CowWeights
 from herdteam.learning import decide
 from herdteam.learning.actionmap import CowBoard, MapRequest, frame_for, map_actions
 from herdteam.learning.behaviours import BEHAVIOURS, decompose
-from herdteam.learning.heuristics import rotational_motion
 from herdteam.learning.herds import choose_herds, cluster_team_cows, groups
+from herdteam.learning.heuristics import rotational_motion
 from herdteam.learning.mapper import map_moves
 from herdteam.learning.qstore import Cells, QStore
 from herdteam.learning.state import StateSpace, features
@@ -177,3 +177,46 @@ def test_the_mapper_matches_the_reference_on_random_scenes() -> None:
             np.array([target]), np.ones((1, len(cows)), dtype=bool), cows[None], ideal,
         )  # fmt: skip
         assert ALL_DIRECTIONS[int(got[0])] == want[0], trial
+
+
+def test_herd_progress_matches_the_reference() -> None:
+    """The arrays' herd progress (own-herd credit and shaping) against the reference's."""
+    from herdteam.learning.config import LearningConfig
+    from herdteam.learning.core import StepFacts, herd_progress
+    from herdteam.learning.player import herd_progress as reference_progress
+    from herdteam.learning.teamobs import TeamObservation
+    from herdteam.learning.teamstate import new_team, team_settings
+    from herdteam.tactics.corral import Corral
+
+    corral = Corral(0, 30, 6, 39)
+    settings = team_settings(LearningConfig(), [corral], 40, 40, 100, W)
+    state = new_team(settings, 3, [np.random.default_rng(0)], cows=20)
+    for trial in range(40):
+        old = RNG.integers(0, 40, size=(20, 2))
+        old[:5] = RNG.integers([0, 29], [8, 40], size=(5, 2))  # some next to the corral
+        now = np.clip(old + RNG.integers(-1, 2, size=(20, 2)), 0, 39)
+        seen = RNG.random(20) < 0.6
+        state.prev_cow_xy[0] = old
+        member = RNG.random((3, 20)) < 0.4
+        state.pend_member[:] = member
+        state.pend_target[:] = RNG.uniform(0, 40, size=(3, 2))
+        obs = TeamObservation(
+            step=1, pos=np.zeros((1, 3, 2), np.int64), present=np.ones((1, 3), bool),
+            cow_xy=now[None], cow_seen=np.zeros((1, 3, 20), bool),
+            seen=np.zeros((1, 3, 17, 17), bool), obstacles=np.zeros((1, 3, 17, 17), bool),
+            enemy_xy=np.zeros((1, 0, 2), np.int64), enemy_seen=np.zeros((1, 0), bool),
+            score=np.zeros(1, np.int64),
+        )  # fmt: skip
+        f = StepFacts(obs, np.zeros(3, np.int64), obs.pos[0], obs.present[0],
+                      obs.cow_seen, seen[None], np.zeros(1), np.ones(1), np.zeros(1),
+                      np.zeros((3, 3)))  # fmt: skip
+        caught, gain = herd_progress(state, f, np.arange(3))
+        now_out = {str(c): (int(now[c, 0]), int(now[c, 1])) for c in np.flatnonzero(seen)}
+        for i in range(3):
+            cows = np.flatnonzero(member[i])
+            if not len(cows):
+                continue
+            herd = Herd.of([str(c) for c in cows], old[cows])
+            want = reference_progress(herd, tuple(state.pend_target[i]), now_out, corral)
+            assert caught[i] == want[0], trial
+            assert gain[i] == pytest.approx(want[1], abs=1e-9), trial

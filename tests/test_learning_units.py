@@ -250,29 +250,6 @@ def test_herd_progress_counts_own_cows() -> None:
     assert progress == pytest.approx(1.0 - 1.0 + math.hypot(1.0, 1.0))
 
 
-def test_batched_herd_progress_equals_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
-    from fake_massim.maps import small_world
-    from herdteam.drivers.inprocess import play_inprocess
-    from herdteam.learning import player
-    from herdteam.learning.reference import ReferenceTeamPolicy
-
-    checked = []
-    reference = player.PlayerAgent.reward
-
-    def reward(self: player.PlayerAgent, ctx: object, p: player.Pending) -> float:
-        if self.progress is not None:
-            c = ctx.settings.corral  # type: ignore[attr-defined]
-            want = herd_progress(p.herd, p.target, ctx.cows, c)  # type: ignore[attr-defined]
-            assert self.progress[0] == want[0]
-            assert self.progress[1] == pytest.approx(want[1])
-            checked.append(want)
-        return reference(self, ctx, p)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(player.PlayerAgent, "reward", reward)
-    play_inprocess(small_world(2, steps=300), [ReferenceTeamPolicy()], seeds=[2])
-    assert len(checked) > 100 and any(n for n, _ in checked)
-
-
 def test_push_potential_peaks_behind_the_herd() -> None:
     gcm, radius = (11.0, 10.0), 1.0
     target = (0.0, 10.0)

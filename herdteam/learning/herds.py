@@ -161,13 +161,19 @@ def herd_shape(
     """Centre of mass (K, 2), radius (K,) and size (K,) of every agent's herd (zeros for
     none). The centre is exact integer sums over the count; the radius the square root of
     the largest squared distance."""
-    xy = np.repeat(cow_xy, n_agents, axis=0).astype(np.float64)  # (K, C, 2)
-    count = member.sum(axis=1)
+    k = len(member)
+    row, cow = np.nonzero(member)
+    xy = cow_xy[row // n_agents, cow].astype(np.float64)
+    count = np.bincount(row, minlength=k)
     safe = np.maximum(count, 1)
-    sx = np.where(member, xy[:, :, 0], 0.0).sum(axis=1)
-    sy = np.where(member, xy[:, :, 1], 0.0).sum(axis=1)
-    gcm = np.stack([sx / safe, sy / safe], axis=1)
-    dx = xy[:, :, 0] - gcm[:, None, 0]
-    dy = xy[:, :, 1] - gcm[:, None, 1]
-    far = np.where(member, dx * dx + dy * dy, 0.0).max(axis=1, initial=0.0)
+    gcm = np.stack(
+        [
+            np.bincount(row, weights=xy[:, 0], minlength=k) / safe,
+            np.bincount(row, weights=xy[:, 1], minlength=k) / safe,
+        ],
+        axis=1,
+    )
+    d = xy - gcm[row]
+    far = np.zeros(k)
+    np.maximum.at(far, row, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     return gcm, np.sqrt(far), count.astype(np.int64)

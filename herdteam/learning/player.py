@@ -24,7 +24,7 @@ end-of-step Q-table message), delivery of the merged tables (lines 40-41).
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,7 +101,6 @@ class PlayerAgent:
         self.scout: EntranceScout | None = None
         self.explorer = Explorer()
         self.pending: Pending | None = None
-        self.progress: tuple[int, float] | None = None  # herd_progress_batch's result
         self.changed: list[CellUpdate] = []
         # Cooperation state: the flag suppresses duplicate cooperation messages (Section 5).
         self.cooperating = False
@@ -152,7 +151,6 @@ class PlayerAgent:
         self.herd = None
         self.goal = None
         self.slot = None
-        self.progress = None
         self.members = ()
         self.cooperating = False
         self._joins.clear()
@@ -311,11 +309,7 @@ class PlayerAgent:
         own = cfg.credit is CreditKind.OWN and cfg.reward is RewardKind.GAIN
         if not own and not cfg.shaping:
             return ctx.reward
-        if self.progress is not None:
-            captured, progress = self.progress
-            self.progress = None
-        else:
-            captured, progress = herd_progress(p.herd, p.target, ctx.cows, ctx.settings.corral)
+        captured, progress = herd_progress(p.herd, p.target, ctx.cows, ctx.settings.corral)
         reward = captured * ctx.reward_unit if own else ctx.reward
         if cfg.shaping:
             grid = ctx.settings.space.grid_side
@@ -361,7 +355,7 @@ def herd_progress(
     that stood next to (or in) the corral is taken as captured (a cow moves one cell per
     step at most; the agents next to it see it otherwise); it counts its whole remaining
     distance to the target as progress. Other missing cows (out of sight) count nothing.
-    Reference version of :func:`herd_progress_batch` (which the team uses).
+    The team's version, over arrays: :func:`herdteam.learning.core.herd_progress`.
     """
     tx, ty = target
     captured = 0
@@ -378,39 +372,6 @@ def herd_progress(
             continue
         progress += before - hypot(cell[0] - tx, cell[1] - ty)
     return captured, progress
-
-
-def herd_progress_batch(players: Sequence[PlayerAgent], ctx: StepContext) -> None:
-    """:func:`herd_progress` for every player's pending herd at once (array lookups by
-    the team's cow keys); the results wait in ``PlayerAgent.progress`` for its update."""
-    now = ctx.cow_now
-    todo = [p for p in players if p.pending is not None and p.pending.herd.keys is not None]
-    if now is None or not todo:
-        return
-    herds = [p.pending.herd for p in todo if p.pending is not None]
-    sizes = [h.size for h in herds]
-    keys = np.concatenate([h.keys for h in herds if h.keys is not None])
-    old = np.concatenate([h.positions for h in herds]).astype(np.float64)
-    targets = np.array([p.pending.target for p in todo if p.pending is not None])
-    owner = np.repeat(np.arange(len(todo)), sizes)
-    tgt = targets[owner]
-    cur = now[keys]
-    seen = cur[:, 0] == cur[:, 0]  # not NaN
-    before = numerics.hypot_np(old[:, 0] - tgt[:, 0], old[:, 1] - tgt[:, 1])
-    after = numerics.hypot_np(cur[:, 0] - tgt[:, 0], cur[:, 1] - tgt[:, 1])
-    c = ctx.settings.corral
-    near = (
-        (old[:, 0] >= c.x0 - 1)
-        & (old[:, 0] <= c.x1 + 1)
-        & (old[:, 1] >= c.y0 - 1)
-        & (old[:, 1] <= c.y1 + 1)
-    )
-    gone = near & ~seen
-    gain = np.where(seen, before - np.where(seen, after, 0.0), np.where(gone, before, 0.0))
-    progress = np.bincount(owner, weights=gain, minlength=len(todo)).tolist()
-    captured = np.bincount(owner, weights=gone, minlength=len(todo)).tolist()
-    for p, n, g in zip(todo, captured, progress, strict=True):
-        p.progress = (int(n), g)
 
 
 @functools.lru_cache(maxsize=16)

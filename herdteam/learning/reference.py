@@ -34,12 +34,12 @@ from herdteam.learning import knowledge as knowledge_io
 from herdteam.learning import qtable_io
 from herdteam.learning.actionmap import N_ACTIONS, CowBoard, MapRequest, map_actions
 from herdteam.learning.behaviours import BEHAVIOURS
-from herdteam.learning.config import CreditKind, LearningConfig, PlayMode, RewardKind
+from herdteam.learning.config import LearningConfig, PlayMode, RewardKind
 from herdteam.learning.context import Settings, StepContext
 from herdteam.learning.coordinator import ConflictManager, Coordinator, KnowledgeTransferUnit
 from herdteam.learning.knowledge import Knowledge, TableKey, TableSet, key_of
 from herdteam.learning.messages import COORDINATOR, AnyMessage, MessageBus
-from herdteam.learning.player import PlayerAgent, herd_progress_batch
+from herdteam.learning.player import PlayerAgent
 from herdteam.learning.qlearning import QTables
 from herdteam.learning.state import state_space_for
 from herdteam.protocol.messages import Direction, Perception, SimStart
@@ -229,9 +229,6 @@ class ReferenceTeamPolicy:
             p.detect(ctx)
         self._cooperate(present, ctx)
         ctx.herd_holders = [p.pos for p in present if p.herd is not None]
-        cfg = self.config
-        if cfg.learn and (cfg.shaping or cfg.credit is CreditKind.OWN):
-            herd_progress_batch(present, ctx)
         decisions = {p.name: p.decide(ctx) for p in present}
         actions = self._map(decisions, ctx)  # type: ignore[arg-type]
         self.bus.deliver(self._handlers)  # entrances found this step

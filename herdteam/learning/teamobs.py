@@ -113,52 +113,62 @@ def from_perceptions(
     n = len(agents)
     pos = np.zeros((1, n, 2), dtype=np.int64)
     present = np.zeros((1, n), dtype=np.bool_)
-    seen = np.zeros((1, n, sight, sight), dtype=np.bool_)
-    obstacles = np.zeros((1, n, sight, sight), dtype=np.bool_)
-    theirs = np.zeros((1, n, sight, sight), dtype=np.bool_)
-    sightings: list[tuple[int, int, int, int]] = []  # agent, key, x, y
-    enemies: dict[tuple[int, int], None] = {}
+    windows = np.zeros((3, 1, n, sight, sight), dtype=np.bool_)  # seen, obstacle, theirs
     r = sight // 2
     step, score = 0, 0
-    for i, name in enumerate(agents):
-        p = perceptions.get(name)
-        if p is None:
-            continue
+    got = [(i, perceptions.get(name)) for i, name in enumerate(agents)]
+    here = [(i, p) for i, p in got if p is not None]
+    cow_rows: list[int] = []
+    cow_keys: list[int] = []
+    cow_x: list[int] = []
+    cow_y: list[int] = []
+    key = keys.key
+    for i, p in here:
         present[0, i] = True
-        pos[0, i] = p.position
+        pos[0, i] = (p.posx, p.posy)
         step, score = max(step, p.step), max(score, p.score)
-        wx = p.xs.astype(np.int64) - (p.posx - r)
-        wy = p.ys.astype(np.int64) - (p.posy - r)
-        inside = (wx >= 0) & (wx < sight) & (wy >= 0) & (wy < sight)
-        known = inside & ((p.contents & _UNKNOWN) == 0)
-        seen[0, i, wx[known], wy[known]] = True
-        obst = known & ((p.contents & _OBSTACLE) != 0)
-        obstacles[0, i, wx[obst], wy[obst]] = True
-        ec = known & ((p.contents & _THEIR_CORRAL) != 0)
-        theirs[0, i, wx[ec], wy[ec]] = True
-        em = known & ((p.contents & _ENEMY) != 0)
-        for x, y in zip(p.xs[em].tolist(), p.ys[em].tolist(), strict=True):
-            enemies[(x, y)] = None
         for cow_id, x, y in p.cows:
-            sightings.append((i, keys.key(cow_id), x, y))
+            cow_rows.append(i)
+            cow_keys.append(key(cow_id))
+            cow_x.append(x)
+            cow_y.append(y)
+    enemies = np.zeros((0, 2), dtype=np.int64)
+    if here:
+        # every perceived cell of the step in one set of arrays
+        lens = [len(p.xs) for _, p in here]
+        who = np.repeat(np.array([i for i, _ in here]), lens)
+        ox = np.repeat(np.array([p.posx - r for _, p in here]), lens)
+        oy = np.repeat(np.array([p.posy - r for _, p in here]), lens)
+        xs = np.concatenate([p.xs for _, p in here]).astype(np.int64)
+        ys = np.concatenate([p.ys for _, p in here]).astype(np.int64)
+        cs = np.concatenate([p.contents for _, p in here])
+        wx, wy = xs - ox, ys - oy
+        known = (wx >= 0) & (wx < sight) & (wy >= 0) & (wy < sight) & ((cs & _UNKNOWN) == 0)
+        for plane, flag in ((0, None), (1, _OBSTACLE), (2, _THEIR_CORRAL)):
+            m = known if flag is None else known & ((cs & flag) != 0)
+            windows[plane, 0, who[m], wx[m], wy[m]] = True
+        em = known & ((cs & _ENEMY) != 0)
+        if em.any():
+            enemies = np.unique(np.stack([xs[em], ys[em]], axis=1), axis=0)
     c = _capacity(len(keys))
     cow_xy = np.zeros((1, c, 2), dtype=np.int64)
     cow_seen = np.zeros((1, n, c), dtype=np.bool_)
-    if sightings:
-        s = np.array(sightings, dtype=np.int64)
-        cow_xy[0, s[:, 1]] = s[:, 2:4]
-        cow_seen[0, s[:, 0], s[:, 1]] = True
-    e = np.array(sorted(enemies), dtype=np.int64).reshape(1, -1, 2)
+    if cow_keys:
+        k = np.array(cow_keys, dtype=np.int64)
+        cow_xy[0, k, 0] = cow_x
+        cow_xy[0, k, 1] = cow_y
+        cow_seen[0, cow_rows, k] = True
+    e = enemies.reshape(1, -1, 2)
     return TeamObservation(
         step=step,
         pos=pos,
         present=present,
         cow_xy=cow_xy,
         cow_seen=cow_seen,
-        seen=seen,
-        obstacles=obstacles,
+        seen=windows[0],
+        obstacles=windows[1],
         enemy_xy=e,
         enemy_seen=np.ones(e.shape[:2], dtype=np.bool_),
         score=np.array([score], dtype=np.int64),
-        enemy_corral=theirs,
+        enemy_corral=windows[2],
     )
