@@ -12,7 +12,7 @@ import asyncio
 import json
 from pathlib import Path
 
-from herdteam.cli.executor import add_executor_arguments
+from herdteam.cli.executor import add_batch_argument, add_executor_arguments
 from herdteam.learning.config import add_cli_arguments, cli_table
 from herdteam.policies import POLICIES
 
@@ -207,8 +207,8 @@ def _cmd_herding(args: argparse.Namespace) -> int:
             aggregate(out, conditions, seeds, args.steps, args.scoring, args.variant, args.corral),
         )
 
-    with open_executor(spec, len(jobs)) as executor:
-        run_all(jobs, out, executor, on_done=refresh)
+    with open_executor(spec, -(-len(jobs) // args.batch)) as executor:
+        run_all(jobs, out, executor, on_done=refresh, batch=args.batch)
     refresh()
     path = out / "results.json"
     print(f"{len(jobs)} games in {out}; results in {path}")
@@ -311,6 +311,7 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "(the corner corrals swap owners; docs/results.md, the corral's corner)",
     )
     add_executor_arguments(h, jobs_help="processes (default: the cores)")
+    add_batch_argument(h)
     h.add_argument("--out", required=True, help="results folder (resumable)")
     h.set_defaults(func=_cmd_herding)
     c = kinds.add_parser("compare", help="Table 3, jumpstart and transfer rate (Eq. 6)")

@@ -30,6 +30,29 @@ def add_executor_arguments(p: argparse.ArgumentParser, *, jobs_help: str) -> Non
     )
 
 
+def add_batch_argument(p: argparse.ArgumentParser) -> None:
+    """``--batch G``: G games per worker at once (the learning team and the world as
+    arrays with the game first); a game's result does not depend on G."""
+    p.add_argument(
+        "--batch",
+        type=_positive,
+        default=16,
+        metavar="G",
+        help="games each worker plays at once (default 16; 1: one at a time); the results "
+        "do not depend on it",
+    )
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def executor_spec(args: argparse.Namespace, *, local_jobs: int | None = None) -> ExecutorSpec:
     """The executor the options ask for (a bad combination: a one-line ConfigError).
 

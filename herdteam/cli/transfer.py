@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from herdteam.cli.executor import add_executor_arguments, executor_spec
+from herdteam.cli.executor import add_batch_argument, add_executor_arguments, executor_spec
 from herdteam.errors import ConfigError
 
 __all__ = ["add_transfer_study_parser"]
@@ -37,6 +37,7 @@ def add_transfer_study_parser(experiment_subparsers: Any) -> argparse.ArgumentPa
         help="the base point's training budget (the budget factor's values scale with it)",
     )
     add_executor_arguments(p, jobs_help="processes (default: the cores)")
+    add_batch_argument(p)
     p.add_argument("--out", type=Path, default=Path("runs/transfer-study"))
     p.add_argument(
         "--resume",
@@ -86,7 +87,7 @@ def _cmd_transfer_study(args: argparse.Namespace) -> int:
 
     if todo:
         with open_executor(spec, len(todo)) as executor:
-            run_study(design, out, executor, on_done=refresh)
+            run_study(design, out, executor, on_done=refresh, batch=args.batch)
     results = aggregate(design, out)
     write_results(out, results)
     atomic_write(out / "transfer.md", study_markdown(results).encode())

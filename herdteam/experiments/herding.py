@@ -17,7 +17,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Protocol, TypeVar
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -111,6 +111,13 @@ class Job:
     def folder(self) -> str:
         return self.condition.key
 
+    def game(self) -> tuple[Any, dict[str, Any], int]:
+        """The world, the learning team's ``[policy]`` keys and the team's seed."""
+        table = self.condition.policy_table(self.variant)
+        scenario = self.condition.scenario
+        config = scenario_config(scenario, self.seed, self.steps, self.scoring, corral=self.corral)
+        return config, table, self.seed
+
     def settings(self) -> dict[str, Any]:
         d, a = self.condition.d_a
         return {
@@ -168,12 +175,26 @@ def scenario_config(
     return config
 
 
+class GameJob(Protocol):
+    """What the files and :func:`run_all` need of a job: its folder, file stem, steps,
+    settings and its game (a herding :class:`Job`, a transfer-study game)."""
+
+    @property
+    def folder(self) -> str: ...
+    @property
+    def stem(self) -> str: ...
+    @property
+    def steps(self) -> int: ...
+    def settings(self) -> dict[str, Any]: ...
+    def game(self) -> tuple[Any, dict[str, Any], int]: ...
+
+
+G = TypeVar("G", bound=GameJob)
+
+
 def run_job(job: Job, progress: Sink | None = None) -> dict[str, Any]:
     """Play one job; returns its summary (also the content of seed<k>.json)."""
-    table = job.condition.policy_table(job.variant)
-    scenario = job.condition.scenario
-    config = scenario_config(scenario, job.seed, job.steps, job.scoring, corral=job.corral)
-    return {"settings": job.settings(), **play_learning_game(config, table, job.seed, progress)}
+    return run_batch(GameBatch((job,)), progress)[0]
 
 
 def play_learning_game(
@@ -181,34 +202,90 @@ def play_learning_game(
 ) -> dict[str, Any]:
     """One game of the learning team (``[policy]`` keys ``policy_table``) on ``config``:
     the summary of a job's files without its settings (the curve under "curve")."""
-    from herdteam.drivers.inprocess import play_inprocess
+    return play_learning_games([(config, policy_table, seed)], progress)[0]
+
+
+def play_learning_games(
+    games: Sequence[tuple[Any, dict[str, Any], int]], progress: Sink | None = None
+) -> list[dict[str, Any]]:
+    """Several games (world, ``[policy]`` keys, seed) of one policy table and world shape,
+    played at once by the batch runner (:mod:`herdteam.experiments.batchplay`); each
+    game's summary as :func:`play_learning_game`'s. A game plays the same alone or with
+    others, so the files do not depend on the batch size."""
+    from herdteam.experiments.batchplay import play_learning_batch
     from herdteam.learning.config import LearningConfig
     from herdteam.learning.state import state_space_for
-    from herdteam.learning.team import LearningTeamPolicy
 
-    learning = LearningConfig.from_mapping({**policy_table, "total_cows": len(config.cows)})
-    policy = LearningTeamPolicy(learning, config.weights)
+    configs = [g[0] for g in games]
+    config = configs[0]
+    learning = LearningConfig.from_mapping({**games[0][1], "total_cows": len(config.cows)})
+    n = len(games)
 
-    def tick(step: int, _world: object) -> None:
+    def tick(step: int) -> None:
         if progress is not None and (step + 1) % 1000 == 0:
-            progress.put(1000)
+            progress.put(1000 * n)
 
     started = time.perf_counter()
-    result = play_inprocess(config, [policy], seeds=[seed], on_step=tick)
-    seconds = time.perf_counter() - started
+    result = play_learning_batch(configs, learning, [g[2] for g in games], tick)
+    seconds = (time.perf_counter() - started) / n
     if progress is not None:
-        progress.put(config.steps % 1000)
-    curve = result.herded[:, 0].astype(np.float64) * 100.0
+        progress.put((config.steps % 1000) * n)
     space = state_space_for(learning.d, learning.a, config.width, config.height)
-    return {
-        "commit": None,  # filled in where the files are written (a node may have no git)
-        "metrics": asdict(curve_metrics(curve)),
-        "state_space_size": int(space.size),
-        "cows": len(config.cows),
-        "seconds": seconds,
-        "steps_per_second": config.steps / seconds if seconds > 0 else None,
-        "curve": curve,
-    }
+    out = []
+    for g in range(n):
+        curve = result.herded[:, g, 0].astype(np.float64) * 100.0
+        out.append(
+            {
+                "commit": None,  # filled in where the files are written (a node may have no git)
+                "metrics": asdict(curve_metrics(curve)),
+                "state_space_size": int(space.size),
+                "cows": len(configs[g].cows),
+                "seconds": seconds,  # the batch's time over its games
+                "steps_per_second": config.steps / seconds if seconds > 0 else None,
+                "curve": curve,
+            }
+        )
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class GameBatch(Generic[G]):
+    """Games played at once by one worker (``--batch``): same policy table and world shape."""
+
+    jobs: tuple[G, ...]
+
+    @property
+    def steps(self) -> int:
+        return sum(j.steps for j in self.jobs)
+
+
+def run_batch(batch: GameBatch[Any], progress: Sink | None = None) -> list[dict[str, Any]]:
+    """Play a batch of jobs; their summaries (the content of each seed<k>.json)."""
+    games = [j.game() for j in batch.jobs]
+    summaries = play_learning_games(games, progress)
+    return [{"settings": j.settings(), **s} for j, s in zip(batch.jobs, summaries, strict=True)]
+
+
+def batch_key(job: GameJob) -> str:
+    """Jobs of one key may share a batch: the same policy table and world shape."""
+    config, table, _ = job.game()
+    shape = (config.width, config.height, len(config.cows), config.steps, config.scoring.value)
+    return json.dumps([table, shape], sort_keys=True, default=str)
+
+
+def batches(jobs: Sequence[G], size: int) -> list[GameBatch[G]]:
+    """``jobs`` in batches of up to ``size`` of one :func:`batch_key`, in job order (a
+    batch starts where its first job stood)."""
+    groups: dict[str, list[G]] = {}
+    for j in jobs:
+        groups.setdefault(batch_key(j), []).append(j)
+    out: list[tuple[int, GameBatch[G]]] = []
+    first = {id(j): i for i, j in enumerate(jobs)}
+    for members in groups.values():
+        for k in range(0, len(members), size):
+            chunk = tuple(members[k : k + size])
+            out.append((first[id(chunk[0])], GameBatch(chunk)))
+    return [b for _, b in sorted(out, key=lambda item: item[0])]
 
 
 def _commit() -> str | None:
@@ -222,20 +299,6 @@ def _commit() -> str | None:
 # --- files -----------------------------------------------------------------------------
 
 
-class GameJob(Protocol):
-    """What the files and :func:`run_all` need of a job: its folder, file stem, steps and
-    settings (a herding :class:`Job`, a transfer-study game)."""
-
-    @property
-    def folder(self) -> str: ...
-    @property
-    def stem(self) -> str: ...
-    @property
-    def steps(self) -> int: ...
-    def settings(self) -> dict[str, Any]: ...
-
-
-G = TypeVar("G", bound=GameJob)
 
 
 def save_job(out: Path, job: GameJob, summary: dict[str, Any]) -> None:
@@ -282,13 +345,13 @@ def run_all(
     out: Path,
     executor: Executor = SERIAL,
     on_done: Callable[[G], None] | None = None,
-    work: Callable[[G, Sink], dict[str, Any]] = run_job,  # type: ignore[assignment]
+    batch: int = 1,
 ) -> None:
-    """Run the jobs not done yet on ``executor`` (local processes or a Ray cluster).
+    """Run the jobs not done yet on ``executor`` (local processes or a Ray cluster), in
+    batches of up to ``batch`` games per worker (:func:`batches`).
 
     ``on_done(job)`` is called after each job's files are written (the CLI refreshes
-    results.json there, so an interrupted run still has up-to-date results). ``work``
-    plays one job (a module-level function: it is pickled for worker processes).
+    results.json there, so an interrupted run still has up-to-date results).
     """
     todo = [j for j in jobs if load_job(out, j) is None]
     if not todo:
@@ -296,12 +359,13 @@ def run_all(
     progress = JobProgress(sum(j.steps for j in todo), len(jobs) - len(todo), len(jobs))
     commit = _commit()
 
-    def done(job: G, summary: dict[str, Any]) -> None:
-        save_job(out, job, {**summary, "commit": commit})
-        if on_done is not None:
-            on_done(job)
+    def done(group: GameBatch[G], summaries: list[dict[str, Any]]) -> None:
+        for job, summary in zip(group.jobs, summaries, strict=True):
+            save_job(out, job, {**summary, "commit": commit})
+            if on_done is not None:
+                on_done(job)
 
-    executor.run(todo, work, done, progress)
+    executor.run(batches(todo, max(1, batch)), run_batch, done, progress)
 
 
 # --- aggregation ---------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Running the transfer study and reading its statistics off the games' files.
 
 Every game is a :class:`StudyGame` (a line of the design, an arm, a seed, the longest
-budget of its line), played by :func:`play_game` on the herding experiments' runner
+budget of its line), played by the herding experiments' runner
 (:func:`herdteam.experiments.herding.run_all`: the same executor, files and resuming).
 :func:`aggregate` reads the curves back, cuts them to each cell's budget and compares
 each sharing arm with the independent learners of the same cell and seeds: per arm the
@@ -23,10 +23,11 @@ from typing import Any
 from herdteam.experiments.executor import SERIAL, Executor
 from herdteam.experiments.herding import (
     Condition,
+    GameBatch,
     load_curve,
     load_job,
-    play_learning_game,
     run_all,
+    run_batch,
     scenario_config,
 )
 from herdteam.experiments.jobs import Sink
@@ -73,6 +74,15 @@ class StudyGame:
             "epsilon_decay_steps": decay,
         }
 
+    def game(self) -> tuple[Any, dict[str, Any], int]:
+        """The world, the learning team's ``[policy]`` keys and the team's seed."""
+        s = self.setting
+        rules = None if s.rules is None else s.rules.value
+        config = scenario_config(
+            s.scenario, self.seed, s.steps, s.scoring.value, s.agents, rules, s.corral.value
+        )
+        return config, self.policy_table(), self.seed
+
     def settings(self) -> dict[str, Any]:
         s = self.setting
         return {
@@ -92,14 +102,8 @@ class StudyGame:
 
 
 def play_game(game: StudyGame, progress: Sink | None = None) -> dict[str, Any]:
-    """Play one study game (module level: the executor pickles it)."""
-    s = game.setting
-    rules = None if s.rules is None else s.rules.value
-    config = scenario_config(
-        s.scenario, game.seed, s.steps, s.scoring.value, s.agents, rules, s.corral.value
-    )
-    summary = play_learning_game(config, game.policy_table(), game.seed, progress)
-    return {"settings": game.settings(), **summary}
+    """Play one study game; its summary (the content of its seed<k>.json)."""
+    return run_batch(GameBatch((game,)), progress)[0]
 
 
 def games(design: Design) -> list[StudyGame]:
@@ -135,8 +139,9 @@ def run_study(
     out: Path,
     executor: Executor = SERIAL,
     on_done: Callable[[StudyGame], None] | None = None,
+    batch: int = 1,
 ) -> None:
-    run_all(games(design), out, executor, on_done=on_done, work=play_game)
+    run_all(games(design), out, executor, on_done=on_done, batch=batch)
 
 
 # --- statistics ------------------------------------------------------------------------
