@@ -38,6 +38,7 @@ DECISION_CODE = [
     "herdteam/cowmodel.py",
     "herdteam/teamview.py",
     "herdteam/experiments/goalsearch",
+    "herdteam/experiments/metrics.py",
     "fake_massim/rules.py",
     "fake_massim/core.py",
     "fake_massim/board.py",
@@ -49,7 +50,10 @@ TRANSCENDENTAL = {
     "log10", "log1p", "power", "pow", "dist", "degrees", "radians", "rad2deg", "deg2rad",
     "cbrt", "erf", "gamma", "lgamma",
 }  # fmt: skip
-PRODUCTS = {"dot", "vdot", "einsum", "matmul", "inner", "tensordot", "outer", "kron"}
+PRODUCTS = {
+    "dot", "vdot", "einsum", "matmul", "inner", "tensordot", "outer", "kron", "convolve",
+    "correlate",
+}  # fmt: skip
 
 
 def _modules() -> list[Path]:

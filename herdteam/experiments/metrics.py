@@ -83,7 +83,10 @@ def curve_metrics(curve: Curve) -> CurveMetrics:
     n = len(c)
     final = float(c[-_window(n, FINAL_WINDOW) :].mean())
     w = _window(n, FINAL_WINDOW)
-    smooth = np.convolve(c, np.ones(w) / w, mode="valid")  # smooth[i] = mean of c[i:i+w]
+    # smooth[i] = mean of c[i:i+w], from running sums (a fixed summation order: the same
+    # bits on every machine, where np.convolve's dot products go to BLAS)
+    total = np.concatenate([[0.0], np.cumsum(c)])
+    smooth = (total[w:] - total[:-w]) / w
     # index i of the smoothed curve stands for the window ending at step i + w - 1
     converged = convergence_step(smooth, final)
     return CurveMetrics(

@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""Are two codes' herding results the same in distribution? (issue 21, item 3)
+
+Reads two ``herdteam experiment herding`` folders of the same conditions and seeds, one
+made by the code before a change and one after (``--old`` and ``--new``), and compares
+them condition by condition:
+
+- the success curves: at every checkpoint (every ``--every`` steps) each code's mean over
+  the seeds with its 95 % interval (Student t); the curves are *inside each other's
+  interval* when at every checkpoint each mean lies in the other code's interval;
+- the final success and the AUC (mean success over the game): means, 95 % intervals,
+  Welch's t-test.
+
+Prints a Markdown table (``--out FILE`` writes it too) and exits 1 when some condition's
+curves are not inside each other's intervals (0 otherwise), so it can gate a change::
+
+    python scripts/equivalence.py --old runs/equiv-old --new runs/equiv-new --out eq.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from herdteam.experiments.herding import load_curve  # noqa: E402
+from herdteam.experiments.metrics import curve_metrics  # noqa: E402
+from herdteam.stats import mean_ci, welch_t  # noqa: E402
+
+
+def _runs(folder: Path) -> dict[str, dict[int, Path]]:
+    """condition -> seed -> the seed's json, for every finished game in ``folder``."""
+    out: dict[str, dict[int, Path]] = {}
+    for path in sorted(folder.glob("*/seed*.json")):
+        settings = json.loads(path.read_text()).get("settings", {})
+        out.setdefault(path.parent.name, {})[int(settings["seed"])] = path
+    return out
+
+
+def _band(curves: list[np.ndarray], points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    values = np.stack([c[points] for c in curves])  # (seeds, checkpoints)
+    cis = [mean_ci(values[:, j].tolist()) for j in range(values.shape[1])]
+    return (
+        np.array([c.mean for c in cis]),
+        np.array([c.low for c in cis]),
+        np.array([c.high for c in cis]),
+    )
+
+
+def compare(old: Path, new: Path, every: int) -> tuple[str, bool]:
+    a, b = _runs(old), _runs(new)
+    lines = [
+        "| condition | seeds | final success (old / new, 95 % CI) | Welch p | "
+        "AUC (old / new) | Welch p | curves inside each other's 95 % CI |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    ok = True
+    for cond in sorted(set(a) & set(b)):
+        seeds = sorted(set(a[cond]) & set(b[cond]))
+        if len(seeds) < 2:
+            continue
+        ca = [load_curve(old, cond, s) for s in seeds]
+        cb = [load_curve(new, cond, s) for s in seeds]
+        n = min(len(c) for c in ca + cb)
+        points = np.arange(every - 1, n, every)
+        ma, la, ha = _band(ca, points)
+        mb, lb, hb = _band(cb, points)
+        inside = bool(((ma >= lb) & (ma <= hb) & (mb >= la) & (mb <= ha)).all())
+        outside = int((~((ma >= lb) & (ma <= hb) & (mb >= la) & (mb <= ha))).sum())
+        ok &= inside
+        fa = [curve_metrics(c[:n]).final for c in ca]
+        fb = [curve_metrics(c[:n]).final for c in cb]
+        ua = [float(c[:n].mean()) for c in ca]
+        ub = [float(c[:n].mean()) for c in cb]
+        fa_ci, fb_ci = mean_ci(fa), mean_ci(fb)
+        lines.append(
+            f"| {cond} | {len(seeds)} | {fa_ci.mean:.1f} [{fa_ci.low:.1f}, {fa_ci.high:.1f}] / "
+            f"{fb_ci.mean:.1f} [{fb_ci.low:.1f}, {fb_ci.high:.1f}] | {welch_t(fa, fb).p:.2f} | "
+            f"{np.mean(ua):.1f} / {np.mean(ub):.1f} | {welch_t(ua, ub).p:.2f} | "
+            + ("yes" if inside else f"no ({outside} of {len(points)} checkpoints)")
+            + " |"
+        )
+    return "\n".join(lines) + "\n", ok
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", type=Path, required=True, help="results of the code before")
+    ap.add_argument("--new", type=Path, required=True, help="results of the code after")
+    ap.add_argument("--every", type=int, default=1000, help="checkpoint spacing in steps")
+    ap.add_argument("--out", type=Path, help="also write the table here")
+    args = ap.parse_args()
+    for folder in (args.old, args.new):
+        if not folder.is_dir():
+            print(f"equivalence: {folder}: no such results folder", file=sys.stderr)
+            return 2
+    text, ok = compare(args.old, args.new, args.every)
+    print(text, end="")
+    if args.out is not None:
+        args.out.write_text(text)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
