@@ -28,9 +28,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from herdteam.experiments.herding import load_curve  # noqa: E402
-from herdteam.experiments.metrics import curve_metrics  # noqa: E402
-from herdteam.stats import mean_ci, welch_t  # noqa: E402
+from herdteam.experiments.herding import load_curve
+from herdteam.experiments.metrics import curve_metrics
+from herdteam.stats import mean_ci, welch_t
 
 
 def _runs(folder: Path) -> dict[str, dict[int, Path]]:
@@ -42,7 +42,9 @@ def _runs(folder: Path) -> dict[str, dict[int, Path]]:
     return out
 
 
-def _band(curves: list[np.ndarray], points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _band(
+    curves: list[np.ndarray], points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     values = np.stack([c[points] for c in curves])  # (seeds, checkpoints)
     cis = [mean_ci(values[:, j].tolist()) for j in range(values.shape[1])]
     return (
