@@ -218,7 +218,7 @@ class TraceReplay:
         targets = self.world.agent_targets(acts, failed)
         before, after = tr.agent_pos[t - 1][cols], tr.agent_pos[t][cols]
         moved = np.any(before != after, axis=1)
-        landed = self.world._flat(after)
+        landed = self.world.flat_cells(after)
         tally.count("agent failure", "failed", failed.sum(), len(failed) * self.config.p_fail)
         tally.count(
             "agent failure", "not failed", (~failed).sum(), len(failed) * (1 - self.config.p_fail)
@@ -272,7 +272,7 @@ class TraceReplay:
             return
         claims = world.cow_claim_table(due)
         pos = tr.cow_pos[t - 1][due]
-        cells = world._flat(pos)[:, None] + world._step_flat[None, :]
+        cells = world.flat_cells(pos)[:, None] + world.flat_steps[None, :]
         stayer_cells = np.zeros(world.board.size, dtype=bool)
         stayer_cells[cells[world.hidden_cows(due), 0]] = True
         probs, approx = outcome_probabilities(claims, cells, stayer_cells)

@@ -31,17 +31,26 @@ obstacle) at the start of the step, and among several agents aiming at one cell 
 one gets it.
 
 Directions are indices into ``ALL_DIRECTIONS`` (0 = skip, 1..8 = east counter-clockwise).
+
+The functions work on one board or on a batch of games (``fake_massim.batch``): the games'
+padded boards stacked along x form one tall board, and a flat index names a cell of one
+game (the game's offset plus the cell's index in its board), so claims and conflicts of all
+games are one set of array operations. The random draws stay per game: given one
+generator per game and the game of each row (rows grouped by game in ascending order),
+each game draws its rows from its own generator in one call, in the order a lone game
+draws them, so a game's draws do not depend on the other games of its batch.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
 
 from fake_massim import board as B
-from herdteam.cowmodel import DIRECTION_OFFSETS, SectorRule
+from herdteam.cowmodel import DIRECTION_OFFSETS, WESTWARD, SectorRule, blocked_draw_probabilities
 from herdteam.protocol.messages import ALL_DIRECTIONS
 
 IntArray = npt.NDArray[np.intp]
@@ -49,8 +58,8 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 N_MOVES = len(ALL_DIRECTIONS)  # skip + the eight directions
-#: The directions whose names the real server misspells in a blocked cow's draw.
-WESTWARD = np.array(["WEST" in d.name for d in ALL_DIRECTIONS], dtype=bool)
+#: One generator, or one per game of a batch (then with the game of each row).
+Generators = np.random.Generator | Sequence[np.random.Generator]
 
 
 class RulesProfile(Enum):
@@ -67,6 +76,59 @@ class RulesProfile(Enum):
 def flat_steps(board_height: int) -> IntArray:
     """Flat-index offset of each direction on a padded board of ``board_height`` rows."""
     return (DIRECTION_OFFSETS[:, 0] * board_height + DIRECTION_OFFSETS[:, 1]).astype(np.intp)
+
+
+# --- per-game draws -----------------------------------------------------------------------
+
+
+def _one_stream(rng: Generators, games: IntArray | None) -> np.random.Generator | None:
+    """The generator when every row draws from one, else None (check the batch's rows)."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if games is None:
+        raise ValueError("one generator per game needs the game of each row")
+    if len(rng) > 1 and len(games) > 1 and bool((games[1:] < games[:-1]).any()):
+        raise ValueError("rows must be grouped by game in ascending order")
+    return None
+
+
+def uniforms(rng: Generators, games: IntArray | None, rows: IntArray) -> FloatArray:
+    """One uniform in [0, 1) for each of ``rows``: from ``rng``, or, with one generator
+    per game, from the generator of each row's game ``games[rows]``, one call per game."""
+    one = _one_stream(rng, games)
+    if one is not None:
+        return one.random(len(rows))
+    assert games is not None and not isinstance(rng, np.random.Generator)
+    if len(rng) == 1:
+        return rng[0].random(len(rows))
+    counts = np.bincount(games[rows], minlength=len(rng)).tolist()
+    parts = [rng[g].random(c) for g, c in enumerate(counts) if c]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def draw_ranks(rng: Generators, games: IntArray | None, n: int) -> IntArray:
+    """A random processing order of ``n`` rows: each row's rank among the rows of its
+    game (a permutation per game: the one generator's, or each game's own)."""
+    one = _one_stream(rng, games)
+    if one is not None:
+        return one.permutation(n).astype(np.intp)
+    assert games is not None and not isinstance(rng, np.random.Generator)
+    if len(rng) == 1:
+        return rng[0].permutation(n).astype(np.intp)
+    counts = np.bincount(games, minlength=len(rng)).tolist()
+    parts = [rng[g].permutation(c) for g, c in enumerate(counts) if c]
+    return np.concatenate(parts).astype(np.intp) if parts else np.zeros(0, dtype=np.intp)
+
+
+def draw_failures(
+    rngs: Sequence[np.random.Generator], p_fail: FloatArray, draws: FloatArray
+) -> BoolArray:
+    """(G, N): which actions fail this step, each game drawing its row of ``draws`` (a
+    (G, N) buffer, overwritten) from its own stream."""
+    for rng, row in zip(rngs, draws, strict=True):
+        rng.random(out=row)
+    out: BoolArray = draws < p_fail[:, None]
+    return out
 
 
 # --- cow phases ---------------------------------------------------------------------------
@@ -125,26 +187,22 @@ def cow_claims(
 def blocked_draw(
     flat_board: npt.NDArray[np.uint8], base: IntArray, steps: IntArray, profile: RulesProfile
 ) -> FloatArray:
-    """(n, 9) outcome probabilities of blocked cows' draws over free neighbours + skip."""
+    """(n, 9) outcome probabilities of blocked cows' draws over free neighbours + skip
+    (:func:`herdteam.cowmodel.blocked_draw_probabilities`; massim2011: the west bug)."""
     free = (flat_board[base[:, None] + steps[None, 1:]] & B.BLOCKING) == 0
-    share = 1.0 / (free.sum(axis=1) + 1.0)
-    probs = np.zeros((len(base), N_MOVES))
-    probs[:, 1:] = free * share[:, None]
-    probs[:, 0] = share
-    if profile is RulesProfile.MASSIM2011:
-        # A misspelt westward name matches no move: the cow stays.
-        probs[:, 0] += probs[:, WESTWARD].sum(axis=1)
-        probs[:, WESTWARD] = 0.0
-    return probs
+    return blocked_draw_probabilities(free, profile is RulesProfile.MASSIM2011)
 
 
-def sample_claims(probs: FloatArray, rng: np.random.Generator) -> IntArray:
-    """One direction per row of ``probs``; rows with a single certain outcome draw nothing."""
+def sample_claims(probs: FloatArray, rng: Generators, games: IntArray | None = None) -> IntArray:
+    """One direction per row of ``probs``; rows with a single certain outcome draw nothing.
+
+    ``rng``: one generator, or one per game with ``games`` the game of each row
+    (:func:`uniforms`)."""
     out = probs.argmax(axis=1).astype(np.intp)
     uncertain = (probs.max(axis=1) < 1.0).nonzero()[0]
     if len(uncertain):
         cum = probs[uncertain].cumsum(axis=1)
-        u = rng.random(len(uncertain)) * cum[:, -1]
+        u = uniforms(rng, games, uncertain) * cum[:, -1]
         out[uncertain] = (cum > u[:, None]).argmax(axis=1)
     return out
 
@@ -155,20 +213,24 @@ def sample_cow_moves(
     wanted: IntArray,
     steps: IntArray,
     profile: RulesProfile,
-    rng: np.random.Generator,
+    rng: Generators,
+    games: IntArray | None = None,
 ) -> IntArray:
-    """``sample_claims(cow_claims(...), rng)`` without the (n, 9) table of the cows whose
-    claim is certain (their wanted move): only the blocked cows' rows are built and drawn
-    from, in the same order, so the draws and the result are the same."""
+    """``sample_claims(cow_claims(...), rng, games)`` without the (n, 9) table of the cows
+    whose claim is certain (their wanted move): only the blocked cows' rows are built and
+    drawn from, in the same order, so the draws and the result are the same."""
     blocked = _wanted_blocked(flat_board, base, wanted, steps).nonzero()[0]
     out = wanted.astype(np.intp, copy=True)
     if len(blocked):
-        out[blocked] = sample_claims(blocked_draw(flat_board, base[blocked], steps, profile), rng)
+        probs = blocked_draw(flat_board, base[blocked], steps, profile)
+        out[blocked] = sample_claims(probs, rng, None if games is None else games[blocked])
     return out
 
 
 def first_claims(keys: IntArray, rank: IntArray) -> IntArray:
-    """Indices into ``keys`` of the claimant with the lowest ``rank`` for each distinct key."""
+    """Indices into ``keys`` of the claimant with the lowest ``rank`` for each distinct key.
+
+    In a batch the keys are flat indices (a cell of one game) and the ranks per game."""
     if len(keys) <= 1:
         return np.arange(len(keys))
     order = np.lexsort((rank, keys))
@@ -194,17 +256,43 @@ def agent_targets(
     return np.where((actions != 0) & ~failed & free, target, -1)
 
 
+def agent_winners(keys: IntArray, rng: Generators, games: IntArray | None = None) -> IntArray:
+    """Indices into ``keys`` (the claimed flat cells of the agents that may move, in agent
+    order) of the agents that get their cells: all of them, but where a cell is contested
+    a random claimant. A game with a contested cell draws one permutation of all its
+    claimants (its rank order); a game without draws nothing."""
+    if len(keys) < 2 or len(set(keys.tolist())) == len(keys):
+        return np.arange(len(keys))
+    one = _one_stream(rng, games)
+    if one is not None:
+        return first_claims(keys, one.permutation(len(keys)).astype(np.intp))
+    assert games is not None and not isinstance(rng, np.random.Generator)
+    order = np.argsort(keys, kind="stable")
+    dup = keys[order][1:] == keys[order][:-1]
+    contested = np.zeros(len(rng), dtype=np.bool_)
+    contested[games[order][1:][dup]] = True
+    sel = contested[games]
+    rank = np.zeros(len(keys), dtype=np.intp)
+    rank[sel] = draw_ranks(rng, games[sel], int(sel.sum()))
+    return first_claims(keys, rank)
+
+
 __all__ = [
     "N_MOVES",
     "WESTWARD",
+    "Generators",
     "RulesProfile",
     "agent_targets",
+    "agent_winners",
     "blocked_draw",
     "cow_claims",
     "draw_cow_phases",
+    "draw_failures",
+    "draw_ranks",
     "first_claims",
     "flat_steps",
     "phase_of_world_step",
     "sample_claims",
     "sample_cow_moves",
+    "uniforms",
 ]

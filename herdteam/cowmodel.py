@@ -29,6 +29,12 @@ of eight 45-degree sectors, by one of two rules (:class:`SectorRule`):
 
 The two differ only for vectors within a hundredth of a sector boundary.
 
+A cow whose wanted cell is taken (agent, cow, obstacle, off-grid) draws uniformly among its
+free neighbours and staying; the real server misspells the three westward names, so there
+a drawn westward move leaves the cow where it is (:func:`blocked_draw_probabilities`, which
+the simulator draws from, and the same in whole counts, :func:`blocked_draw_ways`, with
+which the push predictor weighs an agent's moves).
+
 Grids are indexed ``[x, y]`` (x the column, y the row), like the server's ``board[x][y]``.
 """
 
@@ -52,6 +58,9 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: Below this length the vector counts as zero and the cow stays (the server's ``hyp < 0.01``).
 MIN_LENGTH = 0.01
+
+#: A cell's neighbours: the moves of ``ALL_DIRECTIONS`` but skip.
+N_NEIGHBOURS = 8
 
 # Bit codes of the generic cell-code grid used by :func:`cow_vectors`.
 CODE_OBSTACLE = 1
@@ -274,12 +283,20 @@ def weight_tables(
     return far, near
 
 
+#: Cows per block in :meth:`BoardSight.coefficients`: OpenBLAS runs a product of more than
+#: 2^18 multiply-adds (about 270 cows of a 9-wide sight) on several threads, which on
+#: shared cores costs milliseconds instead of a tenth of one, and a block's temporaries
+#: stay in the cache. Each cow's sums are exact (or in a fixed order) either way.
+_BLOCK_ROWS = 256
+
+
 class BoardSight:
     """Gathers the sight squares of many cows at once on one padded, bit-coded board.
 
     ``padded`` is an ``[x, y]`` code board with ``pad >= radius`` off-grid cells around the
     grid (codes that weigh 0 in ``far``/``near``). The window view is made once and stays
-    valid while the board is changed in place, so the simulator keeps one per world.
+    valid while the board is changed in place, so the simulator keeps one per batch of worlds
+    (their boards stacked along x into one tall board).
     Near and far weights share one table: near cells look up ``code + len(far)``.
     """
 
@@ -307,9 +324,20 @@ class BoardSight:
 
     def coefficients(self, xs: IntArray, ys: IntArray) -> FloatArray:
         """The integer coefficients (n, 2G) of the cows' vectors (:class:`SightKernel`)."""
+        n = len(xs)
+        if n <= _BLOCK_ROWS:
+            return self._block(xs, ys)
+        out = np.empty((n, self.kernel.coefficients.shape[1]))
+        for i in range(0, n, _BLOCK_ROWS):  # many cows (a batch of games): in blocks
+            out[i : i + _BLOCK_ROWS] = self._block(xs[i : i + _BLOCK_ROWS], ys[i : i + _BLOCK_ROWS])
+        return out
+
+    def _block(self, xs: IntArray, ys: IntArray) -> FloatArray:
         codes = self._windows[xs + self._shift, ys + self._shift].reshape(len(xs), self._cells)
         codes += self._near_add
-        w = self._table.take(codes)
+        # Indices as intp: take() casts uint8 indices through a slow buffered loop once
+        # they exceed its buffer.
+        w = self._table.take(codes.astype(np.intp))
         k = self.kernel.coefficients
         if self._exact:
             return w @ k  # exact: integer-valued operands, sums below 2^53 (exact_products)
@@ -489,6 +517,67 @@ DIRECTION_OFFSETS: npt.NDArray[np.intp] = np.array(
 )
 DIRECTION_OFFSETS.flags.writeable = False
 
+#: Per entry of :data:`ALL_DIRECTIONS`: the westward moves, whose names the real server
+#: misspells in a blocked cow's draw ("weast", "southweast", "northweast").
+WESTWARD: BoolArray = np.array(["WEST" in d.name for d in ALL_DIRECTIONS], dtype=np.bool_)
+WESTWARD.flags.writeable = False
+
+
+def _ways_of(mask: BoolArray, west_bug: bool) -> tuple[IntArray, IntArray]:
+    """The rule of :func:`blocked_draw_ways` for free-neighbour masks (n, 8)."""
+    ways = np.empty((len(mask), N_NEIGHBOURS + 1), dtype=np.intp)
+    ways[:, 1:] = mask
+    ways[:, 0] = 1
+    if west_bug:
+        west = WESTWARD[1:]
+        ways[:, 0] += mask[:, west].sum(axis=1)  # a misspelt westward name: the cow stays
+        ways[:, 1:][:, west] = 0
+    total: IntArray = mask.sum(axis=1, dtype=np.intp) + 1
+    return ways, total
+
+
+# The rule tabulated for the 256 masks (bit k of the code: neighbour k free), per west bug.
+_MASKS = (np.arange(256)[:, None] >> np.arange(N_NEIGHBOURS) & 1).astype(np.bool_)
+_WAYS = {bug: _ways_of(_MASKS, bug)[0] for bug in (False, True)}
+_TOTALS = _ways_of(_MASKS, False)[1]
+_PROBS = {bug: _WAYS[bug] * (1.0 / _TOTALS)[:, None] for bug in (False, True)}
+for _table in (_MASKS, _TOTALS, *_WAYS.values(), *_PROBS.values()):
+    _table.flags.writeable = False
+
+
+def _mask_codes(free: npt.ArrayLike) -> npt.NDArray[np.uint8]:
+    mask = np.asarray(free)
+    if mask.dtype != np.bool_:
+        mask = mask.astype(np.bool_)
+    if mask.shape[-1:] != (N_NEIGHBOURS,):
+        raise ValueError(f"free: last axis must be the {N_NEIGHBOURS} neighbours, got {mask.shape}")
+    codes: npt.NDArray[np.uint8] = np.packbits(mask, axis=-1, bitorder="little")[..., 0]
+    return codes
+
+
+def blocked_draw_ways(free: npt.ArrayLike, west_bug: bool) -> tuple[IntArray, IntArray]:
+    """A blocked cow's draw as counts of equally likely outcomes.
+
+    A cow whose wanted cell is taken draws uniformly among its free neighbours and
+    staying; with ``west_bug`` (the real server's rules) a drawn westward move matches no
+    move and leaves the cow where it is. ``free`` (..., 8) says which neighbours (the
+    moves ``ALL_DIRECTIONS[1:]``) are free. Returns ``ways`` (..., 9), how many of the
+    draws end in each move (column 0: the cow stays), and ``total`` (...), the number of
+    draws (free neighbours + 1): the probabilities are ``ways / total``. In whole
+    numbers, so a caller's expectation over them rounds only where it divides.
+    """
+    codes = _mask_codes(free)
+    return _WAYS[bool(west_bug)][codes], _TOTALS[codes]
+
+
+def blocked_draw_probabilities(free: npt.ArrayLike, west_bug: bool) -> FloatArray:
+    """(..., 9) probabilities of a blocked cow's moves (column 0: it stays), from the
+    free-neighbour mask (..., 8) and the server's west bug: ``ways * (1 / total)`` of
+    :func:`blocked_draw_ways`."""
+    out: FloatArray = _PROBS[bool(west_bug)][_mask_codes(free)]
+    return out
+
+
 __all__ = [
     "CODE_AGENT",
     "CODE_COW",
@@ -496,10 +585,14 @@ __all__ = [
     "CODE_OFFGRID",
     "DIRECTION_OFFSETS",
     "MIN_LENGTH",
+    "N_NEIGHBOURS",
+    "WESTWARD",
     "BoardSight",
     "CowWeights",
     "SectorRule",
     "SightKernel",
+    "blocked_draw_probabilities",
+    "blocked_draw_ways",
     "cow_vectors",
     "direction_indices",
     "direction_of",

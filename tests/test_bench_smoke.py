@@ -132,3 +132,13 @@ def test_bench_goalsearch_prints_cpu_seconds_per_trial() -> None:
     assert out.startswith("code: ")
     assert re.search(r"ref2:0\.3:5 +CPU s per trial: median +[\d.]+ .* \| steps \d+ \| load", out)
     assert re.search(r"independent +CPU s per trial: median", out), out
+
+
+def test_bench_core_prints_world_and_batch_rates() -> None:
+    out = _script(
+        "scripts/bench_core.py", "--steps", "30", "--batch-steps", "10", "--repeats", "1",
+        "--games", "1,3",
+    )  # fmt: skip
+    assert out.startswith("machine: ") and "load average" in out
+    assert re.search(r"median: \d+ steps/s wall-clock", out), out
+    assert re.search(r"WorldBatch G=3, .*\nmedian: \d+ game-steps/s wall-clock", out), out

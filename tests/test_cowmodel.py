@@ -8,13 +8,22 @@ import numpy as np
 import pytest
 
 from herdteam.cowmodel import (
+    CODE_AGENT,
+    CODE_COW,
+    CODE_OBSTACLE,
+    CODE_OFFGRID,
+    WESTWARD,
+    BoardSight,
     CowWeights,
     SectorRule,
+    blocked_draw_probabilities,
+    blocked_draw_ways,
     cow_vectors,
     direction_indices,
     direction_of,
     predict_directions,
     truncate2,
+    weight_tables,
 )
 from herdteam.errors import ConfigError
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
@@ -286,3 +295,47 @@ def test_sectors_match_the_degree_definition_on_many_vectors() -> None:
     want = np.floor((angle + 22.5) / 45).astype(int) % 8 + 1  # sector from east, CCW
     want[(v == 0).all(axis=1)] = 0
     np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("west_bug", [False, True])
+def test_the_blocked_draw_is_uniform_over_free_neighbours_and_staying(west_bug: bool) -> None:
+    """Every mask of free neighbours: each free one and staying equally likely; with the
+    server's west bug a westward draw stays. In counts and in probabilities, any shape."""
+    free = (np.arange(256)[:, None] >> np.arange(8) & 1).astype(bool)
+    ways, total = blocked_draw_ways(free, west_bug)
+    probs = blocked_draw_probabilities(free, west_bug)
+    assert (total == free.sum(axis=1) + 1).all() and (ways.sum(axis=1) == total).all()
+    assert np.allclose(probs.sum(axis=1), 1.0)
+    assert np.allclose(probs, ways / total[:, None], rtol=0.0, atol=1e-15)
+    assert np.array_equal(probs, ways * (1.0 / total)[:, None])  # the simulator's bits
+    west = WESTWARD[1:]
+    moves = free & ~west if west_bug else free
+    assert np.array_equal(ways[:, 1:], moves.astype(int))
+    assert (ways[:, 0] == 1 + (free & west).sum(axis=1) * west_bug).all()
+    case = np.array([[1, 0, 0, 1, 1, 0, 0, 0]], dtype=bool)  # east, northwest, west free
+    assert blocked_draw_probabilities(case, True).tolist() == [
+        [0.75, 0.25, 0, 0, 0, 0, 0, 0, 0]
+    ]  # fmt: skip
+    stacked = blocked_draw_probabilities(free.reshape(16, 16, 8), west_bug)
+    assert np.array_equal(stacked.reshape(256, 9), probs)
+    with pytest.raises(ValueError, match="8 neighbours"):
+        blocked_draw_ways(np.ones((3, 9), dtype=bool), west_bug)
+
+
+def test_board_sight_gives_the_same_bits_for_many_cows_in_blocks() -> None:
+    """Thousands of cows (a batch of games) are computed in blocks: the same bits as one
+    cow at a time."""
+    gen = np.random.default_rng(4)
+    w = CowWeights()
+    kinds = np.array([0, CODE_OBSTACLE, CODE_COW, CODE_AGENT], dtype=np.uint8)
+    codes = gen.choice(kinds, size=(60, 50), p=[0.8, 0.05, 0.1, 0.05])
+    padded = np.pad(codes, 4, constant_values=CODE_OFFGRID)
+    far, near = weight_tables(
+        w, size=16, agent_bits=CODE_AGENT, cow_bits=CODE_COW, obstacle_bits=CODE_OBSTACLE,
+        offgrid_bits=CODE_OFFGRID,
+    )  # fmt: skip
+    sight = BoardSight(padded, 4, w, far, near)
+    xs, ys = gen.integers(0, 60, 1000), gen.integers(0, 50, 1000)
+    many = sight.coefficients(xs, ys)
+    one = np.concatenate([sight.coefficients(xs[i : i + 1], ys[i : i + 1]) for i in range(1000)])
+    assert many.tobytes() == one.tobytes()

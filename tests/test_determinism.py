@@ -40,6 +40,7 @@ DECISION_CODE = [
     "herdteam/experiments/goalsearch",
     "fake_massim/rules.py",
     "fake_massim/core.py",
+    "fake_massim/batch.py",
     "fake_massim/board.py",
     "fake_massim/perceive.py",
 ]

@@ -11,7 +11,8 @@ scores and a cow that walks out costs. The prediction (:func:`push_gains`):
   put on the candidate cell (the cows decide after the agents moved);
 - a cow whose wanted cell is taken draws uniformly among its free neighbours and staying;
   under the real server's rules (``west_bug``) a drawn westward move leaves it where it is
-  (docs/fidelity.md, "What the misspelt escapes do to the game");
+  (docs/fidelity.md, "What the misspelt escapes do to the game"): the simulator's own
+  draw, :func:`herdteam.cowmodel.blocked_draw_ways`;
 - each cow weighs by how likely it moves in the coming step (:mod:`herdteam.tactics.phases`).
 
 Cells are ``[x, y]``; boards are the padded cow-algorithm code boards of
@@ -35,10 +36,10 @@ from herdteam.cowmodel import (
     DIRECTION_OFFSETS,
     CowWeights,
     SightKernel,
+    blocked_draw_ways,
     direction_indices,
     pull_coefficients,
 )
-from herdteam.protocol.messages import ALL_DIRECTIONS
 from herdteam.tactics.corral import Corral, fill_unreached
 from herdteam.tactics.navigation import BoolGrid, multi_source_field
 
@@ -53,7 +54,6 @@ MAX_GAIN = 3.0
 DEPTH_CAP = 6  # deeper than this a cow in the corral stays by itself (measured)
 FIELD_REFRESH = 10  # steps between recomputations while new obstacles are being seen
 ENEMY_PENALTY = 10.0  # added to the enemy corral's cells: a cow walking in is a loss
-_WESTWARD = np.array(["WEST" in d.name for d in ALL_DIRECTIONS[1:]], dtype=np.bool_)
 
 
 class CodeBoard(Protocol):
@@ -201,9 +201,9 @@ def push_gains(
         free0 = ((codes[nb] & BLOCKING) == 0) | (nb == f_here)
         free = free0[:, None, :] & (nb[:, None, :] != f_cand[None, :, None])  # (n, k, 8)
         g_nb = np.minimum(np.maximum(p_cow[:, None] - pot[nb], -MAX_GAIN), MAX_GAIN)
-        if west_bug:
-            g_nb[:, _WESTWARD] = 0.0  # a drawn westward move leaves the cow where it is
-        drawn = (free * g_nb[:, None, :]).sum(axis=2) / (free.sum(axis=2) + 1.0)
+        # The draw's outcomes in whole counts (staying gains 0): the expectation divides once.
+        ways, total = blocked_draw_ways(free, west_bug)
+        drawn = (ways[..., 1:] * g_nb[:, None, :]).sum(axis=2) / total
         gain = np.where(blocked, drawn, gain)
     # Summed over the cows in their order (a fixed-order reduction, not a BLAS product).
     out: FloatArray = (np.asarray(due, dtype=np.float64)[:, None] * gain).sum(axis=0)
