@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from fake_massim.batch import WorldBatch
 
+from fake_massim.batch import WorldBatch
 from fake_massim.config import WorldConfig
 from fake_massim.core import simulation_rng
 from fake_massim.perceive import BatchObservation
@@ -68,7 +68,7 @@ class FirstSightKeys:
         cow_xy[gi, ki] = ob.cow_pos[gi, ci]
         cow_seen = np.zeros((g_n, agents, c_n), dtype=np.bool_)
         cow_seen[gi, :, ki] = seen[gi, :, ci]
-        enemy_seen = ob.agents_seen[:, :agents, agents:].any(axis=1)
+        enemy_seen = np.asarray(ob.agents_seen[:, :agents, agents:].any(axis=1), dtype=np.bool_)
         return TeamObservation(
             step=ob.step,
             pos=ob.agent_pos[:, :agents].astype(np.int64),
