@@ -4,18 +4,17 @@ A trace plays one fixed-seed game in process and records each step's actions (on
 the index into ``ALL_DIRECTIONS``, per agent in account order), the scores every
 ``CHECKPOINT`` steps, and a SHA-256 of every agent's Q-values and visit counts (and the
 coordinator's merged table) and of the world's state after every step so far (agents,
-cows, scores: what a world log records) at the same checkpoints. ``tests/data/policy_golden.json``
-holds the traces of the code before the speed work (issue 13, item 2);
-``tests/test_policy_golden.py`` replays them, so a faster policy must make exactly the
-same decisions and learn exactly the same values. When what the team *decides* is meant
+cows, scores: what a world log records) at the same checkpoints.
+``tests/test_policy_golden.py`` replays ``tests/data/policy_golden.json``, so a faster
+policy must make exactly the same decisions and learn exactly the same values. When what the team *decides* is meant
 to change (new tactics, a changed bundled world), re-record from the tree that makes the
 new decisions with::
 
     .venv/bin/python -m tests.policy_trace --write
 
-(all cases re-recorded once after the machine-independent arithmetic of issue 20,
-docs/determinism.md, with the shipped tables retrained at that code; the rule-based
-opponents' cases were added then).
+(re-recorded once after the machine-independent arithmetic of issue 20,
+docs/determinism.md, and once more when the team became arrays, issue 21: its new
+decisions were first held to the old code's statistically, docs/results.md).
 """
 
 from __future__ import annotations
