@@ -46,7 +46,6 @@ from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
-from numpy.lib.stride_tricks import sliding_window_view
 
 from herdteam import numerics
 from herdteam.errors import ConfigError
@@ -294,7 +293,7 @@ class BoardSight:
     """Gathers the sight squares of many cows at once on one padded, bit-coded board.
 
     ``padded`` is an ``[x, y]`` code board with ``pad >= radius`` off-grid cells around the
-    grid (codes that weigh 0 in ``far``/``near``). The window view is made once and stays
+    grid (codes that weigh 0 in ``far``/``near``). It reads the board flat, a view that stays
     valid while the board is changed in place, so the simulator keeps one per batch of worlds
     (their boards stacked along x into one tall board).
     Near and far weights share one table: near cells look up ``code + len(far)``.
@@ -314,10 +313,19 @@ class BoardSight:
             raise ValueError(f"pad {pad} is smaller than the cow sight radius {kernel.radius}")
         if len(far) != len(near) or len(far) > 128:
             raise ValueError("far and near tables must have the same size, at most 128")
-        self._windows = sliding_window_view(padded, (kernel.width, kernel.width))
-        self._shift = pad - kernel.radius
+        # the flat board (a view: it follows the board's changes) and the sight square's
+        # flat offsets from a cow's cell, x outer / y inner as the kernel's cells
+        self._flat = padded.reshape(-1)
+        if not np.shares_memory(self._flat, padded):
+            raise ValueError("the padded board must be contiguous (the sight reads it flat)")
+        self._pad = pad
+        self._rows = padded.shape[1]
+        r = kernel.radius
+        span = np.arange(-r, r + 1, dtype=np.intp)
+        self._offsets = (span[:, None] * self._rows + span[None, :]).reshape(1, -1)
         self._table = np.concatenate([far, near])
         self._near_add = np.where(kernel.near, len(far), 0).astype(np.uint8)
+        self._near_intp = self._near_add.astype(np.intp).reshape(1, -1)
         self.kernel = kernel
         self._cells = kernel.width * kernel.width
         self._exact = exact_products(self._table, kernel)
@@ -333,11 +341,13 @@ class BoardSight:
         return out
 
     def _block(self, xs: IntArray, ys: IntArray) -> FloatArray:
-        codes = self._windows[xs + self._shift, ys + self._shift].reshape(len(xs), self._cells)
-        codes += self._near_add
-        # Indices as intp: take() casts uint8 indices through a slow buffered loop once
-        # they exceed its buffer.
-        w = self._table.take(codes.astype(np.intp))
+        # the sight squares' codes by one flat gather (a fancy index of the window view
+        # is slower), then the weights of (code, near) from the table; indices as intp:
+        # take() casts uint8 indices through a slow buffered loop once they exceed its buffer
+        base = (xs + self._pad) * self._rows + (ys + self._pad)
+        codes = self._flat.take(base[:, None] + self._offsets).astype(np.intp)
+        codes += self._near_intp
+        w = self._table.take(codes)
         k = self.kernel.coefficients
         if self._exact:
             return w @ k  # exact: integer-valued operands, sums below 2^53 (exact_products)

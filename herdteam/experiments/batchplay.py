@@ -40,6 +40,7 @@ class FirstSightKeys:
 
     def __init__(self, games: int, cows: int) -> None:
         self.key = np.full((games, cows), -1, dtype=np.int64)  # world cow -> team key
+        self.cow = np.zeros((games, cows), dtype=np.int64)  # team key -> world cow
         self.count = np.zeros(games, dtype=np.int64)
 
     def update(self, seen: BoolArray, cow_pos: IntArray) -> None:
@@ -53,26 +54,24 @@ class FirstSightKeys:
         order = np.lexsort((y, x, first, g))
         g, c = g[order], c[order]
         start = np.searchsorted(g, np.arange(len(self.count)))
-        rank = np.arange(len(g)) - start[g]
-        self.key[g, c] = self.count[g] + rank
+        key = self.count[g] + np.arange(len(g)) - start[g]
+        self.key[g, c] = key
+        self.cow[g, key] = c
         self.count += np.bincount(g, minlength=len(self.count))
 
     def team_observation(self, ob: BatchObservation, agents: int) -> TeamObservation:
-        """The learning team's (team 0, the first ``agents``) observation, cows by key."""
+        """The learning team's (team 0, the first ``agents``) observation, cows by key
+        (a key not given yet reads world cow 0, never seen: its row is all False)."""
         seen = ob.cows_seen[:, :agents]
         self.update(seen, ob.cow_pos)
-        g_n, c_n = self.key.shape
-        gi, ci = np.nonzero(self.key >= 0)
-        ki = self.key[gi, ci]
-        cow_xy = np.zeros((g_n, c_n, 2), dtype=np.int64)
-        cow_xy[gi, ki] = ob.cow_pos[gi, ci]
-        cow_seen = np.zeros((g_n, agents, c_n), dtype=np.bool_)
-        cow_seen[gi, :, ki] = seen[gi, :, ci]
+        given = np.arange(self.key.shape[1])[None, :] < self.count[:, None]  # (G, C)
+        cow_xy = np.take_along_axis(ob.cow_pos, self.cow[:, :, None], axis=1).astype(np.int64)
+        cow_seen = np.take_along_axis(seen, self.cow[:, None, :], axis=2) & given[:, None, :]
         enemy_seen = np.asarray(ob.agents_seen[:, :agents, agents:].any(axis=1), dtype=np.bool_)
         return TeamObservation(
             step=ob.step,
             pos=ob.agent_pos[:, :agents].astype(np.int64),
-            present=np.ones((g_n, agents), dtype=np.bool_),
+            present=np.ones(seen.shape[:2], dtype=np.bool_),
             cow_xy=cow_xy,
             cow_seen=cow_seen,
             seen=ob.visible[:, :agents],

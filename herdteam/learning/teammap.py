@@ -48,6 +48,11 @@ class TeamMaps:
         self.cow_step = np.full((games, cows), -1, dtype=np.int64)
         self.ever: BoolArray = np.zeros((games, cows), dtype=np.bool_)  # cows ever seen
         self.step = -1
+        # which cells an update saw, and saw a cow on: the update's number stamped on two
+        # grids kept across updates (no fresh grids a step)
+        self._stamp = 0
+        self._seen_in = np.zeros((games, width, height), dtype=np.int32)
+        self._cow_in = np.zeros((games, width, height), dtype=np.int32)
 
     @property
     def games(self) -> int:
@@ -63,34 +68,41 @@ class TeamMaps:
         self.cow_step = np.concatenate([self.cow_step, np.full((g, n - have), -1, np.int64)], 1)
         self.ever = np.concatenate([self.ever, np.zeros((g, n - have), np.bool_)], 1)
 
-    def window_cells(self, obs: TeamObservation) -> tuple[IntArray, IntArray, IntArray, BoolArray]:
-        """(game, x, y) of every perceived cell this step and whether it holds an obstacle."""
+    def window_cells(self, obs: TeamObservation) -> tuple[IntArray, BoolArray]:
+        """Flat (game, x, y) index of every cell perceived this step, and whether it
+        holds an obstacle."""
         r = obs.sight // 2
-        g, n, i, j = np.nonzero(obs.seen & obs.present[:, :, None, None])
-        x = obs.pos[g, n, 0] - r + i
-        y = obs.pos[g, n, 1] - r + j
-        return g, x, y, obs.obstacles[g, n, i, j]
+        span = np.arange(obs.sight) - r
+        x = obs.pos[:, :, 0, None, None] + span[:, None]  # (G, N, L, 1)
+        y = obs.pos[:, :, 1, None, None] + span[None, :]  # (G, N, 1, L)
+        games = np.arange(obs.games)[:, None, None, None] * (self.width * self.height)
+        flat = games + x * self.height + y  # (G, N, L, L); off-grid cells are not seen
+        keep = obs.seen & obs.present[:, :, None, None]
+        return flat[keep], obs.obstacles[keep]
 
     def update(self, obs: TeamObservation) -> None:
         """Fold one step's observation in."""
         self.ensure_cows(obs.cows)
         self.step = step = obs.step
-        g, x, y, obst = self.window_cells(obs)
-        self.last_seen[g, x, y] = step
-        self.obstacles[g[obst], x[obst], y[obst]] = True
-        seen_now = np.zeros(self.obstacles.shape, dtype=np.bool_)
-        seen_now[g, x, y] = True
+        self._stamp += 1
+        stamp = self._stamp
+        cells, obst = self.window_cells(obs)
+        self.last_seen.reshape(-1)[cells] = step
+        self.obstacles.reshape(-1)[cells[obst]] = True
+        self._seen_in.reshape(-1)[cells] = stamp
         sighted = obs.team_cows()
         sg, sc = np.nonzero(sighted)
-        cow_now = np.zeros(self.obstacles.shape, dtype=np.bool_)
-        cow_now[sg, obs.cow_xy[sg, sc, 0], obs.cow_xy[sg, sc, 1]] = True
+        area = self.width * self.height
+        xy = obs.cow_xy[sg, sc]
+        self._cow_in.reshape(-1)[sg * area + xy[:, 0] * self.height + xy[:, 1]] = stamp
         # Remembered cows not re-seen whose cell was seen empty of cows have moved on.
         c = obs.cows
         old_g, old_c = np.nonzero((self.cow_step[:, :c] >= 0) & ~sighted)
-        ox, oy = self.cow_xy[old_g, old_c, 0], self.cow_xy[old_g, old_c, 1]
-        stale = seen_now[old_g, ox, oy] & ~cow_now[old_g, ox, oy]
+        old = self.cow_xy[old_g, old_c]
+        at = old_g * area + old[:, 0] * self.height + old[:, 1]
+        stale = (self._seen_in.reshape(-1)[at] == stamp) & (self._cow_in.reshape(-1)[at] != stamp)
         self.cow_step[old_g[stale], old_c[stale]] = -1
-        self.cow_xy[sg, sc] = obs.cow_xy[sg, sc]
+        self.cow_xy[sg, sc] = xy
         self.cow_step[sg, sc] = step
         self.ever[sg, sc] = True
 
