@@ -204,11 +204,19 @@ def _atan_reduced_np(z: FloatArray) -> FloatArray:
     return out
 
 
+#: Up to this many elements :func:`atan2_np` loops over :func:`atan2` (the same values):
+#: forty ufunc calls cost more than a few scalar evaluations.
+_SMALL = 24
+
+
 def atan2_np(y: npt.ArrayLike, x: npt.ArrayLike) -> FloatArray:
     """Elementwise :func:`atan2` (the same values, element by element)."""
     yy = np.asarray(y, dtype=np.float64)
     xx = np.asarray(x, dtype=np.float64)
     yy, xx = np.broadcast_arrays(yy, xx)
+    if yy.size <= _SMALL:
+        flat = [atan2(a, b) for a, b in zip(yy.ravel().tolist(), xx.ravel().tolist(), strict=True)]
+        return np.array(flat, dtype=np.float64).reshape(yy.shape)
     ay, ax = np.abs(yy), np.abs(xx)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(ax > 0.0, ay / np.where(ax > 0.0, ax, 1.0), 0.0)
