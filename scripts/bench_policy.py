@@ -1,10 +1,10 @@
-"""Benchmark: whole-team decision time of LearningTeamPolicy.act and the Eq. 5 merge.
+"""Benchmark: whole-team decision time of LearningTeamPolicy.act and its Q store's update.
 
 Runs scenario 2 (configs/scenario2.toml: 100x100, 400 cows, 160 obstacles) in process for
 ``--steps`` steps and reports median / p99 of act() for all six agents (wall clock, and
-the thread's CPU time, which other load on the machine distorts far less), of the
-incremental Eq. 5 merge per step, and of a full ``merge_count_weighted`` over all six
-behaviours for comparison. ``--variant`` picks the learning settings: ``tuned`` (the
+the thread's CPU time, which other load on the machine distorts far less), of the Q
+store's learning step with its Eq. 5 merge of the touched cells, and of a full
+``merge_count_weighted`` over all six behaviours of six agents for comparison. ``--variant`` picks the learning settings: ``tuned`` (the
 package defaults) or ``paper`` (the experiments' paper variant: team credit, no shaping,
 gamma 0.9); ``--paper`` is kept as a short form of ``--variant paper``.
 Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--variant paper] [--config PATH]
@@ -30,8 +30,9 @@ from fake_massim.tomlconfig import load_config  # noqa: E402
 from herdteam.drivers.inprocess import play_inprocess  # noqa: E402
 from herdteam.experiments.herding import VARIANTS  # noqa: E402
 from herdteam.learning.config import LearningConfig  # noqa: E402
-from herdteam.learning.coordinator import ConflictManager  # noqa: E402
+from herdteam.learning.qstore import QStore  # noqa: E402
 from herdteam.learning.team import LearningTeamPolicy  # noqa: E402
+from herdteam.learning.transfer import merge_count_weighted  # noqa: E402
 
 
 def _stats(name: str, seconds: list[float]) -> str:
@@ -70,37 +71,38 @@ def main() -> None:
 
     pol.act = timed_act  # type: ignore[method-assign]
     merges: list[float] = []
-    orig_merge = ConflictManager.merge
+    orig_learn = QStore.learn
 
-    def timed_merge(self: ConflictManager):  # type: ignore[no-untyped-def]
+    def timed_learn(self: QStore, *a, **k):  # type: ignore[no-untyped-def]
         t = time.perf_counter()
-        out = orig_merge(self)
+        out = orig_learn(self, *a, **k)
         merges.append(time.perf_counter() - t)
         return out
 
-    ConflictManager.merge = timed_merge  # type: ignore[method-assign]
+    QStore.learn = timed_learn  # type: ignore[method-assign]
     load_before = os.getloadavg()[0]
     t0, c0 = time.perf_counter(), time.process_time()
     result = play_inprocess(cfg, [pol], seeds=[1])
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    ConflictManager.merge = orig_merge  # type: ignore[method-assign]
-    assert pol.transfer_unit is not None
-    cm = pol.transfer_unit.conflict_manager
+    QStore.learn = orig_learn  # type: ignore[method-assign]
+    q, m = pol.tables()
     full: list[float] = []
     for _ in range(20):
         t = time.perf_counter()
-        cm.full_merge()
+        merge_count_weighted(q, m)
         full.append(time.perf_counter() - t)
+    assert pol.team is not None
+    size = pol.team.settings.space.size
     print(f"machine: {machine()}")
     print(
         f"{cfg.name}, variant {variant}: {args.steps} steps in {wall:.1f} s wall, "
         f"{cpu:.1f} s CPU (simulator included), herded {result.final_herded:.1%}, "
-        f"state space {pol.settings.space.size}; load average {load_before:.2f} before, "
+        f"state space {size}; load average {load_before:.2f} before, "
         f"{os.getloadavg()[0]:.2f} after"
     )
     print(_stats("team act() (6 agents)", walls))
     print(_stats("team act() CPU time", cpus))
-    print(_stats("Eq. 5 incremental merge", merges))
+    print(_stats("Q store learn + Eq. 5 merge", merges))
     print(_stats("Eq. 5 full merge (reference)", full))
 
 
