@@ -34,8 +34,15 @@ from herdteam.cowmodel import CowWeights
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene
 from herdteam.tactics.corral import Corral, EnemyCorral, Entrance, find_entrances
-from herdteam.tactics.explore import CLAIM_RADIUS, KEEP_TARGET_STEPS, Explorer
-from herdteam.tactics.formation import arc_slots, detour, match_slots
+from herdteam.tactics.explore import (
+    CLAIM_RADIUS,
+    KEEP_TARGET_STEPS,
+    BlockMap,
+    Explorer,
+    ExploreTarget,
+    nearest_unclaimed_cow,
+)
+from herdteam.tactics.formation import arc_slots, detour, free_slot, match_slots, way_is_clear
 from herdteam.tactics.geometry import clamp_cell
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
@@ -53,7 +60,7 @@ ENTRANCE_REFRESH = 10  # steps between re-reading the entrances off the map
 WALK_WEIGHT = 1.0  # intent weight of a walking agent (it means to get somewhere)
 STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
 BFS_STEPS = 8  # how long it keeps doing so
-BFS_MARGIN = 8
+BFS_MARGIN = 12  # cells round the agent and its goal in a walker's BFS box
 INTRUDER_MARGIN = 2  # an enemy agent this close (Chebyshev) to our corral is an intruder
 GUARD_MIN_COWS = 2  # cows of ours in the corral worth guarding
 MAX_GUARDS = 2
@@ -106,6 +113,7 @@ class ContestLayer:
         self.potential.set_enemy(self.enemy.rect)
         self.no_go = np.zeros((width, height), dtype=np.bool_)
         self.explorers = {n: Explorer() for n in names}
+        self.blocks = BlockMap(width, height, corral)
         self._walks: dict[str, _WalkState] = {}
         self._entrances: tuple[Entrance, ...] = ()
         self._entrance_step = -(10**9)
@@ -186,10 +194,18 @@ class ContestLayer:
             team, free = free[:want], free[want:]
             k = len(plans)
             plans.append(HerdPlan(herd, goal, dist, tuple(sorted(team))))
-            slots = formation_slots(herd, goal, len(team))
+            # slots on free cells of the grid (a slot off the map or in a wall is
+            # moved to the nearest free cell away from the herd)
+            slots = [
+                free_slot(slot, herd.gcm, view.obstacles)
+                for slot in formation_slots(herd, goal, len(team))
+            ]
             for a, slot in zip(match_slots(team, slots, positions, herd.gcm), slots, strict=True):
                 gap = np.abs(herd.positions - positions[a]).max(axis=1).min()
-                engaged = int(gap) <= sight
+                # The paper's part on the herd only with the herd in sight and a clear way
+                # to the slot: behind a wall the Q-table's intents only push the agent
+                # into the wall, so it walks round (docs/contest.md).
+                engaged = int(gap) <= sight and way_is_clear(view.obstacles, positions[a], slot)
                 out[a] = Assignment(k, engaged, detour(positions[a], herd.gcm, herd.radius, slot))
         claimed: list[Point] = [p.herd.gcm for p in plans]
         for a in free:
@@ -290,7 +306,14 @@ class ContestLayer:
             stale = near_it or (t.is_cow and near_claim)
         if stale:
             cells = [(numerics.nearest_int(c[0]), numerics.nearest_int(c[1])) for c in claimed]
-            t = ex.choose_target(view, pos, self.corral, cells)
+            cow = nearest_unclaimed_cow(view, pos, self.corral, cells)
+            if cow is not None:
+                t = ExploreTarget(cow[0], cow[1], view.step, True)
+            else:
+                # the block seen least recently, the own corral and known walls counting
+                # as just seen (agents do not walk deep into the corral)
+                x, y = self.blocks.oldest(view, pos, [(c[0], c[1]) for c in claimed])
+                t = ExploreTarget(x, y, view.step, False)
             ex.target = t
         assert t is not None
         return (t.x, t.y)
@@ -339,7 +362,9 @@ class ContestLayer:
             w.best, w.best_step = d, step
         elif step - w.best_step > STUCK_AFTER and d > numerics.fixed(2.0):
             w.bfs_until, w.best, w.best_step = step + BFS_STEPS, d, step
-        if step <= w.bfs_until:
+        # BFS steps while stuck, and whenever a known wall stands on the straight way (a
+        # greedy walk would only press against it, and oscillate round its end)
+        if step <= w.bfs_until or not way_is_clear(view.obstacles, pos, target):
             guard = name in self.assignments and self.assignments[name].guard
             nxt = self._bfs_cell(pos, cell, view, guard)
             if nxt is not None:

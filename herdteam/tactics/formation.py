@@ -153,6 +153,20 @@ def assign_greedy(agents: Mapping[str, tuple[int, int]], slots: Sequence[Point])
     return out
 
 
+def way_is_clear(obstacles: npt.NDArray[np.bool_], a: tuple[int, int], b: Point) -> bool:
+    """No known obstacle on the cells of the straight segment from cell ``a`` to point
+    ``b`` (one cell per Chebyshev step, each the segment's point rounded in fixed point)."""
+    w, h = obstacles.shape
+    bx, by = numerics.nearest_int(b[0]), numerics.nearest_int(b[1])
+    n = max(abs(bx - a[0]), abs(by - a[1]))
+    for k in range(1, n + 1):
+        x = numerics.nearest_int(a[0] + (b[0] - a[0]) * k / n)
+        y = numerics.nearest_int(a[1] + (b[1] - a[1]) * k / n)
+        if 0 <= x < w and 0 <= y < h and obstacles[x, y]:
+            return False
+    return True
+
+
 def free_slot(slot: Point, gcm: Point, obstacles: npt.NDArray[np.bool_], search: int = 3) -> Point:
     """``slot``, or, when it falls on a known obstacle or off the grid, the nearest free cell
     within ``search`` (Chebyshev) that lies farthest from the herd's centre ``gcm``: behind
