@@ -24,7 +24,7 @@ from herdteam.cowmodel import SightKernel
 from herdteam.learning import core, decide
 from herdteam.learning.contest import Assignment, ContestLayer
 from herdteam.learning.contestmap import Intent, contest_moves
-from herdteam.learning.herds import Herds, herd_shape
+from herdteam.learning.herds import Herds
 from herdteam.learning.mapper import N_MOVES
 from herdteam.learning.teammap import StepBoard
 from herdteam.learning.teamobs import TeamObservation
@@ -38,6 +38,7 @@ IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 _INDEX = {d: i for i, d in enumerate(ALL_DIRECTIONS)}
+PLAN_MEMORY = 60  # steps a cow seen outside the corral stays in the team's plan
 
 
 class GameBoard:
@@ -92,8 +93,7 @@ class ContestPlay:
         found = layer.entrances(view)
         if found is not None:
             state.entrances.set(0, found)  # the coordinator tells every agent
-        out_keys = np.flatnonzero(f.outside[0])
-        out_cells = obs.cow_xy[0, out_keys]
+        out_keys, out_cells = self._known_cows(f)
         labels = cluster_labels(out_cells, cfg.cluster_threshold)
         ranked = layer.rank_herds(out_keys, out_cells, labels)
         present = np.flatnonzero(f.present)
@@ -117,6 +117,19 @@ class ContestPlay:
         core.remember(state, decided, herds, work, goal)
         return self._moves(view, f, plan, decided, work)
 
+    def _known_cows(self, f: core.StepFacts) -> tuple[IntArray, IntArray]:
+        """The cows the plan works with: those the team sees outside its corral now, and
+        those it saw there in the last ``PLAN_MEMORY`` steps (at their last cells) and
+        has not seen leave: a herd out of sight is still a herd to walk to."""
+        maps = self.state.maps
+        c = self.state.settings.corrals[0]
+        known = maps.remembered(PLAN_MEMORY)[0] & ~f.outside[0]
+        xy = maps.cow_xy[0]
+        inside = (xy[:, 0] >= c.x0) & (xy[:, 0] <= c.x1) & (xy[:, 1] >= c.y0) & (xy[:, 1] <= c.y1)
+        keys = np.flatnonzero(f.outside[0] | (known & ~inside))
+        cells = np.where(f.outside[0][keys, None], f.obs.cow_xy[0, keys], xy[keys])
+        return keys, cells
+
     def _herds(
         self, plan: Mapping[str, Assignment], f: core.StepFacts
     ) -> tuple[Herds, FloatArray, FloatArray]:
@@ -128,6 +141,9 @@ class ContestPlay:
         label = np.full(k, -1, dtype=np.int64)
         goal = np.zeros((k, 2))
         slot = f.pos.astype(np.float64).copy()
+        gcm = np.zeros((k, 2))
+        radius = np.zeros(k)
+        count = np.zeros(k, dtype=np.int64)
         for i, name in enumerate(self.names):
             a = layer.assignments.get(name)
             if a is None or a.herd is None or not a.engaged:
@@ -138,11 +154,12 @@ class ContestPlay:
             label[i] = a.herd
             goal[i] = hp.goal
             slot[i] = a.target
+            # the plan's cells (a remembered cow's last one), not this step's sightings
+            gcm[i], radius[i], count[i] = hp.herd.gcm, hp.herd.radius, hp.herd.size
         has = label >= 0
         same = (label[:, None] == label[None, :]) & has[:, None] & has[None, :]
         leader = np.where(has, np.argmax(same, axis=1), np.arange(k))
         size = np.where(has, same.sum(axis=1), 0)
-        gcm, radius, count = herd_shape(member, f.obs.cow_xy, k)
         return Herds(member, has, label, leader, size, gcm, radius, count), goal, slot
 
     def _progress(self, f: core.StepFacts) -> core.ProgressFn:
