@@ -47,7 +47,7 @@ from herdteam.tactics.geometry import clamp_cell
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
-from herdteam.tactics.push import MAX_GAIN, CodeBoard, CorralPotential
+from herdteam.tactics.push import MAX_GAIN, CodeBoard, CorralPotential, PaddedPotential
 from herdteam.teamview import TeamView
 
 IntArray = npt.NDArray[np.int64]
@@ -61,7 +61,10 @@ WALK_WEIGHT = 1.0  # intent weight of a walking agent (it means to get somewhere
 STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
 BFS_STEPS = 8  # how long it keeps doing so
 BFS_MARGIN = 12  # cells round the agent and its goal in a walker's BFS box
-INTRUDER_MARGIN = 2  # an enemy agent this close (Chebyshev) to our corral is an intruder
+INTRUDER_MARGIN = 0  # an enemy agent inside our corral is an intruder (a thief)
+BLOCKER_REACH = 4  # an enemy agent this close (Chebyshev) to our corral may block it
+BLOCKER_RADIUS = 2  # cells round such an agent that cows should not be pushed onto
+BLOCKER_PENALTY = 3.0  # potential added there: the push predictor steers herds round it
 GUARD_MIN_COWS = 2  # cows of ours in the corral worth guarding
 MAX_GUARDS = 2
 GUARD_OFFSET = 3.0  # cells beyond the cows' centre, away from the intruder
@@ -159,17 +162,37 @@ class ContestLayer:
         self._entrances = found
         return found
 
-    def scene(self, board: CodeBoard) -> PushScene:
+    def scene(self, board: CodeBoard, enemies: Sequence[tuple[int, int]] = ()) -> PushScene:
         due = self.phases.due_key_weights(self.cow_keys, self._step, self.cfg.not_due)
         return PushScene(
             board,
-            self.potential.padded(board.pad),
+            self._blocked_potential(board.pad, enemies),
             self.cow_cells,
             due,
             self.no_go,
             self.weights,
             self.cfg.west_bug,
         )
+
+    def _blocked_potential(
+        self, pad: int, enemies: Sequence[tuple[int, int]]
+    ) -> PaddedPotential:
+        """The corral potential, plus a penalty round enemy agents at our corral: an agent
+        parked in its opening turns arriving cows away, so the push predictor brings
+        herds in beside it rather than onto it."""
+        c, r = self.corral, BLOCKER_REACH
+        near = [
+            e for e in enemies if c.x0 - r <= e[0] <= c.x1 + r and c.y0 - r <= e[1] <= c.y1 + r
+        ]
+        if not near:
+            return self.potential.padded(pad)
+        values = self.potential.values.copy()
+        w, h, b = self.width, self.height, BLOCKER_RADIUS
+        for ex, ey in near:
+            values[max(0, ex - b) : min(w, ex + b + 1), max(0, ey - b) : min(h, ey + b + 1)] += (
+                BLOCKER_PENALTY
+            )
+        return PaddedPotential.of(values, pad)
 
     # --- herds and who works them ---------------------------------------------------------
 

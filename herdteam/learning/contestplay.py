@@ -199,7 +199,7 @@ class ContestPlay:
                 target = layer.assignments[name].target
                 intents[name] = layer.walk_intent(name, pos, target, view)
         board: CodeBoard = GameBoard(state.board, 0)
-        scene = layer.scene(board)
+        scene = layer.scene(board, view.enemies)
         roam = frozenset(n for n in intents if layer.assignments[n].guard)
         chosen = contest_moves(list(intents), positions, intents, scene, roam)
         moves = np.zeros(len(f.pos), dtype=np.int64)
