@@ -22,7 +22,7 @@ import contextlib
 import dataclasses
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,7 @@ import numpy as np
 from fake_massim.config import WorldConfig
 from fake_massim.core import World, simulation_rng
 from fake_massim.pacing import Pacing
-from herdteam.errors import FrameTooLarge, ProtocolError
+from herdteam.errors import ConfigError, FrameTooLarge, ProtocolError
 from herdteam.protocol.codec import decode_agent_message, encode
 from herdteam.protocol.framing import FrameBuffer, frame
 from herdteam.protocol.messages import (
@@ -224,6 +224,11 @@ class _StepState:
 class MatchServer:
     """Serves one match; ``await start()`` then ``await run()``.
 
+    ``config`` gives the accounts, the timing and, by default, the world of each of its
+    ``simulations``; ``worlds`` (a contest match, :func:`fake_massim.matches.match_worlds`)
+    plays simulation k on ``worlds[k]`` instead, on the same connections: every world
+    must have ``config``'s accounts.
+
     ``drops``: the log throttle for bad clients (default: a :class:`DropLog` of 5 lines
     per kind per 10 s on ``time.monotonic``; a test passes one on its own clock)."""
 
@@ -233,8 +238,13 @@ class MatchServer:
         options: ServerOptions | None = None,
         *,
         drops: DropLog | None = None,
+        worlds: Sequence[WorldConfig] | None = None,
     ) -> None:
         self.config = config
+        self.worlds = tuple(worlds) if worlds else (config,) * config.simulations
+        for k, world in enumerate(self.worlds):
+            if [t.accounts for t in world.teams] != [t.accounts for t in config.teams]:
+                raise ConfigError(f"simulation {k + 1} ({world.name}): other accounts")
         self.options = options or ServerOptions()
         self.accounts = {
             acc.username: (t, acc) for t, team in enumerate(config.teams) for acc in team.accounts
@@ -300,8 +310,8 @@ class MatchServer:
         """Wait for the agents, play every simulation, say bye, close."""
         await self._wait_for_agents()
         started = time.perf_counter()
-        for sim in range(self.config.simulations):
-            await self._play_simulation(sim)
+        for sim, world in enumerate(self.worlds):
+            await self._play_simulation(sim, world)
         self.result.seconds = time.perf_counter() - started
         bye = encode(Bye(now_ms()))
         for client in list(self.clients.values()):
@@ -325,8 +335,8 @@ class MatchServer:
 
     # --- one simulation -----------------------------------------------------------------
 
-    async def _play_simulation(self, sim: int) -> None:
-        world = World(self.config, simulation_rng(self.config, sim))
+    async def _play_simulation(self, sim: int, config: WorldConfig) -> None:
+        world = World(config, simulation_rng(config, sim))
         self.world = world
         sim_id = str(self._counter)
         self._sim_start.clear()
@@ -341,7 +351,7 @@ class MatchServer:
             from fake_massim.worldlog import WorldLogWriter
 
             path = self.options.world_log
-            if self.config.simulations > 1:
+            if len(self.worlds) > 1:
                 path = path.with_name(f"{path.stem}.sim{sim}{path.suffix}")
             logger = WorldLogWriter.open(path, world)
             logger.record(world)  # the initial state (played 0), as the format says

@@ -65,7 +65,8 @@ def _cmd_match(args: argparse.Namespace) -> int:
     from herdteam.cli.play import MatchRequest, play_match
 
     req = MatchRequest(
-        config=Path(args.config) if args.config else None,
+        configs=tuple(args.config or ()),
+        simulations=args.simulations,
         steps=args.steps,
         seed=args.seed,
         policy=args.policy or "learning",
@@ -80,6 +81,10 @@ def _cmd_match(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out))
     else:
+        if args.simulations > 1:
+            from herdteam.cli.matches import match_lines
+
+            print("\n".join(match_lines(out)))
         s = out["score"]
         print(
             f"match on {out['config']}: ours ({out['teams']['ours']}, {out['policy']}) "
@@ -124,7 +129,22 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     match = sub.add_parser(
         "match", help="a local match against the bundled fake server and an opponent team"
     )
-    match.add_argument("--config", help="world config (TOML or MASSIM XML); default: the 2008 map")
+    match.add_argument(
+        "--config",
+        action="append",
+        metavar="FILE",
+        help="world config (TOML or MASSIM XML, or a bundled name); default: the 2008 map; "
+        "repeatable with --simulations: simulation k plays the k-th (from the first again "
+        "when fewer; default map2008, contest70, contest100)",
+    )
+    match.add_argument(
+        "--simulations",
+        type=int,
+        default=1,
+        metavar="N",
+        help="a contest match: N simulations back to back against the same opponent on the "
+        "same connections, the learning team learning on through them (default 1)",
+    )
     match.add_argument("--steps", type=int, help="override the number of steps")
     match.add_argument(
         "--opponent",

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from herdteam.errors import ConfigError
 from herdteam.policies import choose_policy
 from herdteam.policy import TeamPolicy
 from herdteam.progress import StatusLine
@@ -186,7 +185,8 @@ async def run_interruptible(runner: TeamRunner) -> TeamStats:
 
 @dataclass(frozen=True, slots=True)
 class MatchRequest:
-    config: Path | str | None = None  # a file or a bundled config's name
+    configs: tuple[Path | str, ...] = ()  # files or bundled configs' names, by simulation
+    simulations: int = 1  # of the match, on the same connections (herdteam.cli.matches)
     steps: int | None = None
     seed: int = 0
     policy: str = "learning"
@@ -216,10 +216,12 @@ async def play_over_tcp(
     timing: TimingOptions | None = None,
     world_log: Path | None = None,
     pacing: str | None = None,
+    worlds: Sequence[WorldConfig] | None = None,
 ) -> tuple[MatchResult, list[TeamStats]]:
     """The bundled server on a free loopback port and one team per config team, each over
     real TCP, in this event loop; Ctrl-C stops all of it (KeyboardInterrupt after).
-    ``pacing``: "real" or a pacing file (fake_massim.pacing), else perceptions go at once."""
+    ``pacing``: "real" or a pacing file (fake_massim.pacing), else perceptions go at once.
+    ``worlds``: a contest match's simulations (MatchServer's), else config's own."""
     from fake_massim.pacing import load_pacing
     from fake_massim.server import MatchServer, ServerOptions
 
@@ -231,7 +233,7 @@ async def play_over_tcp(
         pacing=None if pacing is None else load_pacing(pacing),
         pacing_seed=config.seed,
     )
-    server = MatchServer(config, options_)
+    server = MatchServer(config, options_, worlds=worlds)
     port = await server.start()
     runners = [
         TeamRunner(
@@ -273,15 +275,10 @@ async def play_over_tcp(
 
 
 async def play_match(req: MatchRequest) -> dict[str, Any]:
-    from fake_massim.configs import DEFAULT_MATCH, load_any_config
+    from herdteam.cli.matches import load_match_worlds, match_json
 
-    path = req.config or DEFAULT_MATCH
-    overrides: dict[str, Any] = {"seed": req.seed}
-    if req.steps is not None:
-        overrides["steps"] = req.steps
-    config = load_any_config(path, **overrides)
-    if len(config.teams) != 2:
-        raise ConfigError(f"{path}: a match needs two teams, the config has {len(config.teams)}")
+    names, worlds = load_match_worlds(req.configs, req.simulations, req.seed, req.steps)
+    config = worlds[0]
     ours_cfg, theirs_cfg = config.teams
     record = req.record
     printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
@@ -299,7 +296,8 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     ]
     try:
         result, stats = await play_over_tcp(
-            config, teams, timing=req.timing, world_log=req.world_log, pacing=req.pacing
+            config, teams, timing=req.timing, world_log=req.world_log, pacing=req.pacing,
+            worlds=worlds if len(worlds) > 1 else None,
         )
     finally:
         if printer is not None:
@@ -308,7 +306,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     totals = result.totals
     winner = result.winner
     return {
-        "config": str(path),
+        "config": ", ".join(names),
         "steps": result.steps,
         "simulations": len(result.simulations),
         "teams": {"ours": ours_cfg.name, "theirs": theirs_cfg.name},
@@ -325,6 +323,7 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
         "ours": stats_json(ours),
         "theirs": stats_json(theirs),
         "tables": tables_json(teams[0].policy),
+        **match_json(result, names, ours_cfg.name),
     }
 
 

@@ -15,58 +15,92 @@ import json
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from herdteam.cli.executor import add_executor_arguments, executor_spec
 from herdteam.errors import ConfigError, HerdteamError
 from herdteam.experiments.executor import open_executor
 from herdteam.experiments.jobs import Sink
+from herdteam.experiments.tournament.matches import MatchRecord, match_record
 from herdteam.experiments.tournament.play import GameRecord, Witness, game_record, write_page
 from herdteam.experiments.tournament.spec import DEFAULT_STEPS, Driver, Game
 
+if TYPE_CHECKING:
+    from herdteam.runtime.team import TeamStatus
 
-def play_tcp_game(game: Game, progress: Sink | None = None) -> GameRecord:
-    """One league game over loopback TCP (a job of the job runner: module level)."""
+
+def play_tcp_game(game: Game, progress: Sink | None = None) -> GameRecord | MatchRecord:
+    """One league game (or match) over loopback TCP (a job of the job runner: module
+    level)."""
     return asyncio.run(_play_tcp_game(game, progress))
 
 
-async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord:
+class _Progress:
+    """The first team's status as steps done, over all the match's simulations."""
+
+    def __init__(self, progress: Sink | None) -> None:
+        self.progress = progress
+        self.reported = 0  # steps put into the sink
+        self.done = 0  # steps of the simulations finished before the running one
+        self.sim: str | None = None
+        self.sim_steps = 0
+
+    def __call__(self, s: TeamStatus) -> None:
+        if s.simulation is None:
+            return
+        if s.simulation != self.sim:
+            self.done += self.sim_steps if self.sim is not None else 0
+            self.sim, self.sim_steps = s.simulation, s.steps
+        now = self.done + s.step + 1
+        if self.progress is not None and now - self.reported >= 50:
+            self.progress.put(now - self.reported)
+            self.reported = now
+
+    def finish(self, steps: int) -> None:
+        if self.progress is not None:
+            self.progress.put(max(0, steps - self.reported))
+
+
+async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord | MatchRecord:
     from herdteam.cli.play import TcpTeam, play_over_tcp
-    from herdteam.runtime.team import TeamStatus
 
-    config = game.world()
+    worlds = game.worlds()
     witnesses = [Witness(spec.build()) for spec in game.order]
-    reported = [0]
-
-    def status(s: TeamStatus) -> None:
-        if progress is not None and s.step + 1 - reported[0] >= 50:
-            progress.put(s.step + 1 - reported[0])
-            reported[0] = s.step + 1
-
+    status = _Progress(progress)
     teams = [
         TcpTeam(w, seed, on_status=status if slot == 0 else None)
         for slot, (w, seed) in enumerate(zip(witnesses, game.seeds.teams, strict=True))
     ]
+    match = worlds if game.later else None
     with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
         log = Path(tmp) / "world.jsonl" if game.view is not None else None
         started = time.perf_counter()
-        result, stats = await play_over_tcp(config, teams, world_log=log)
+        result, stats = await play_over_tcp(worlds[0], teams, world_log=log, worlds=match)
         seconds = time.perf_counter() - started
         if log is not None:
-            write_page(game, log)
-    if progress is not None:
-        progress.put(max(0, result.steps - reported[0]))
-    if len(result.simulations) != 1:
-        raise HerdteamError(f"{game.describe()}: the server played no simulation")
-    played = result.simulations[0]
+            # the server writes one log per simulation of a match (world.sim<k>.jsonl)
+            for k in range(game.simulations):
+                write_page(game, log.with_name(f"world.sim{k}.jsonl") if match else log, k)
+    status.finish(result.steps)
+    if len(result.simulations) != game.simulations:
+        raise HerdteamError(
+            f"{game.describe()}: the server played {len(result.simulations)} of "
+            f"{game.simulations} simulations"
+        )
     fallbacks = [s.fallbacks for s in stats]
-    return game_record(game, config, witnesses, played.scores, played.steps, seconds,
+    if match:
+        outcomes = [(s.scores, s.steps) for s in result.simulations]
+        return match_record(game, worlds, witnesses, outcomes, seconds, fallbacks,
+                            result.missed_by_team)
+    played = result.simulations[0]
+    return game_record(game, worlds[0], witnesses, played.scores, played.steps, seconds,
                        fallbacks, result.missed_by_team)
 
 
 def _cmd_tournament(args: argparse.Namespace) -> int:
-    from herdteam.experiments.tournament.league import run_league, tally_league, write_league
+    from herdteam.experiments.tournament.league import run_league, write_league
+    from herdteam.experiments.tournament.matchleague import markdown, tally
     from herdteam.experiments.tournament.play import play_inprocess_game
-    from herdteam.experiments.tournament.report import league_markdown
     from herdteam.experiments.tournament.spec import league_games, league_maps, league_policies
 
     if args.seeds < 1:
@@ -75,15 +109,17 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         raise ConfigError(f"--first-seed {args.first_seed}: seeds are >= 0")
     if args.steps < 1:
         raise ConfigError(f"--steps {args.steps}: a game needs at least one step")
+    if args.simulations < 1:
+        raise ConfigError(f"--simulations {args.simulations}: a match needs at least one")
     where = executor_spec(args)
     policies = league_policies(args.policy)
-    maps = league_maps(args.config, args.steps)
+    maps = league_maps(args.config, args.steps, args.simulations)
     driver = Driver.TCP if args.tcp else Driver.INPROCESS
     out = Path(args.out)
     # absolute: the games write their pages themselves, in a worker's folder
     view = Path(args.view).resolve() if args.view else None
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    games = league_games(policies, maps, seeds, args.steps, driver, view)
+    games = league_games(policies, maps, seeds, args.steps, driver, view, args.simulations)
     play = play_tcp_game if args.tcp else play_inprocess_game
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -91,15 +127,16 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         raise HerdteamError(f"--out {out}: cannot create ({exc.strerror})") from None
     with open_executor(where, len(games)) as executor:
         run = run_league(games, out, play, executor=executor)
-    league = tally_league(policies, maps, games, run.records)
-    markdown = league_markdown(league)
-    json_path, md_path = write_league(out, league, markdown)
+    league = tally(policies, maps, games, run.records)
+    text = markdown(league)
+    json_path, md_path = write_league(out, league, text)
     if args.json:
         print(json.dumps(league))
     else:
-        print(markdown, end="")
+        print(text, end="")
+        what = "games" if args.simulations == 1 else "matches"
         print(
-            f"\n{len(games)} games ({run.played} played now, {len(games) - run.played} "
+            f"\n{len(games)} {what} ({run.played} played now, {len(games) - run.played} "
             f"from earlier runs); written to {md_path} and {json_path}"
         )
     return 0
@@ -132,7 +169,17 @@ def add_tournament_parser(sub: argparse._SubParsersAction[argparse.ArgumentParse
         action="append",
         metavar="FILE",
         help="a map (world config: a bundled name such as map2008, a TOML or a MASSIM XML "
-        "file; a random-map TOML draws a new map per seed); repeatable; default map2008",
+        "file; a random-map TOML draws a new map per seed); repeatable; default map2008; "
+        "with --simulations: the matches' maps, simulation k on the k-th (default map2008, "
+        "contest70, contest100)",
+    )
+    p.add_argument(
+        "--simulations",
+        type=int,
+        default=1,
+        metavar="N",
+        help="every game a contest match of N simulations on the chosen maps, each team "
+        "one policy object through them (default 1: single games)",
     )
     add_executor_arguments(p, jobs_help="processes (default: the cores)")
     p.add_argument(

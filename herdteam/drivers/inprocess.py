@@ -252,6 +252,38 @@ def play_inprocess(
     return result
 
 
+#: Called after every step of a match: the simulation's index, the step's, the world.
+MatchStepHook = Callable[[int, int, World], None]
+
+
+def play_inprocess_match(
+    worlds: Sequence[WorldConfig],
+    policies: Sequence[TeamPolicy],
+    *,
+    seeds: Sequence[int] | None = None,
+    keep_actions: bool = False,
+    on_step: MatchStepHook | None = None,
+) -> list[InProcessResult]:
+    """A match: simulation k on ``worlds[k]``, every team played by the same policy
+    object throughout, its ``end()`` and ``start()`` between the simulations, as over
+    TCP (where one team core lives through the match: the policy's generator for
+    simulation k is ``policy_rng(seeds[t], k)`` either way, and so is the world's)."""
+    results = []
+    for k, config in enumerate(worlds):
+        hook = None if on_step is None else _with_simulation(on_step, k)
+        results.append(
+            play_inprocess(
+                config, policies, seeds=seeds, simulation=k, keep_actions=keep_actions,
+                on_step=hook,
+            )
+        )
+    return results
+
+
+def _with_simulation(on_step: MatchStepHook, simulation: int) -> StepHook:
+    return lambda step, world: on_step(simulation, step, world)
+
+
 def _result(scores: Sequence[int], team: int) -> SimResult:
     others = [s for t, s in enumerate(scores) if t != team]
     if not others or scores[team] > max(others):

@@ -66,6 +66,7 @@ class LearningTeamPolicy:
         self._keys = CowKeys()
         self._sight = 17
         self._contest: ContestPlay | None = None
+        self._kept: set[TableKey] = set()  # state spaces played (and learnt on) here
 
     # --- lifecycle ------------------------------------------------------------------------
 
@@ -169,6 +170,8 @@ class LearningTeamPolicy:
                 self.trained_steps = self.knowledge.trained_steps
         source = self.config.qtables or "in memory"
         found = self.knowledge.lookup(self._key(), source)
+        if self._key() in self._kept:
+            source = "the earlier simulations (in memory)"  # learnt on since the file
         if found is None:
             self.tables_note = f"no tables for {self._key().describe()}: starting empty"
             return False
@@ -188,6 +191,7 @@ class LearningTeamPolicy:
             self.knowledge = Knowledge()
         q, m = self.tables()
         self.knowledge.put(self._key(), TableSet(q, m))
+        self._kept.add(self._key())
         self.knowledge.trained_steps = self.trained_steps
 
     def save(self, path: Path) -> None:

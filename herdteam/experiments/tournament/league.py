@@ -19,6 +19,7 @@ from typing import Any
 from herdteam.errors import HerdteamError
 from herdteam.experiments.executor import SERIAL, Executor
 from herdteam.experiments.jobs import JobProgress, Sink
+from herdteam.experiments.tournament.matches import MatchRecord
 from herdteam.experiments.tournament.play import GameRecord
 from herdteam.experiments.tournament.spec import Game, MapSpec, PolicySpec
 from herdteam.files import atomic_write
@@ -29,7 +30,9 @@ LEAGUE_JSON = "league.json"
 LEAGUE_MD = "league.md"
 KIND = "tournament"
 
-Play = Callable[[Game, Sink], GameRecord]
+#: A finished league game: one simulation, or a match of several.
+Record = GameRecord | MatchRecord
+Play = Callable[[Game, Sink], Record]
 
 
 def game_file(out: Path, game: Game) -> Path:
@@ -43,28 +46,29 @@ def _write(path: Path, text: str) -> None:
         raise HerdteamError(f"cannot write {exc.filename or path}: {exc.strerror}") from None
 
 
-def save_record(out: Path, game: Game, record: GameRecord) -> None:
+def save_record(out: Path, game: Game, record: Record) -> None:
     _write(game_file(out, game), json.dumps(record.to_json(), indent=1) + "\n")
 
 
-def load_record(out: Path, game: Game) -> GameRecord | None:
+def load_record(out: Path, game: Game) -> Record | None:
     """A finished game's record, or None if the game must be played (again): no file, a
     damaged one, other settings, or a page asked for and missing."""
     path = game_file(out, game)
+    kind = MatchRecord if game.later else GameRecord
     try:
-        record = GameRecord.from_json(json.loads(path.read_text(encoding="utf-8")))
+        record: Record = kind.from_json(json.loads(path.read_text(encoding="utf-8")))
     except (OSError, ValueError, KeyError, TypeError, StopIteration):
         return None
     if record.settings != json.loads(json.dumps(game.settings())):
         return None
-    if game.view is not None and not game.view.exists():
+    if not all(page.exists() for page in game.pages()):
         return None
     return record
 
 
 @dataclass(frozen=True, slots=True)
 class LeagueRun:
-    records: list[GameRecord]  # in the games' order
+    records: list[Record]  # in the games' order
     played: int  # games played by this run (the rest came from OUT)
 
 
@@ -80,7 +84,7 @@ def run_league(
     todo = [g for g in games if load_record(out, g) is None]
     if todo:
         progress = JobProgress(
-            sum(g.steps for g in todo),
+            sum(g.steps * g.simulations for g in todo),
             len(games) - len(todo),
             len(games),
             label="league ",
@@ -99,7 +103,7 @@ def run_league(
 # --- tallies ---------------------------------------------------------------------------
 
 
-def _ci_json(ci: MeanCI) -> tuple[float, list[float]]:
+def ci_json(ci: MeanCI) -> tuple[float, list[float]]:
     return round(ci.mean, 3), [round(ci.low, 3), round(ci.high, 3)]
 
 
@@ -131,9 +135,9 @@ class Tally:
         )
 
     def to_json(self) -> dict[str, Any]:
-        a_mean, a_ci = _ci_json(self.a_cows)
-        b_mean, b_ci = _ci_json(self.b_cows)
-        m_mean, m_ci = _ci_json(self.margin)
+        a_mean, a_ci = ci_json(self.a_cows)
+        b_mean, b_ci = ci_json(self.b_cows)
+        m_mean, m_ci = ci_json(self.margin)
         return {
             "simulations": self.simulations,
             "a_wins": self.a_wins,
@@ -169,8 +173,8 @@ def _standing(name: str, records: Sequence[GameRecord]) -> dict[str, Any]:
     mine = [r for r in records if name in (r.teams[0].policy, r.teams[1].policy)]
     winners = [r.winner for r in mine]
     wins, draws = winners.count(name), winners.count(None)
-    cows_mean, cows_ci = _ci_json(mean_ci([float(r.score_of(name)) for r in mine]))
-    conc_mean, conc_ci = _ci_json(mean_ci([float(r.conceded_by(name)) for r in mine]))
+    cows_mean, cows_ci = ci_json(mean_ci([float(r.score_of(name)) for r in mine]))
+    conc_mean, conc_ci = ci_json(mean_ci([float(r.conceded_by(name)) for r in mine]))
     return {
         "policy": name,
         "games": len(mine),
@@ -201,24 +205,29 @@ def _map_json(m: MapSpec, games: Sequence[Game], records: Sequence[GameRecord]) 
     }
 
 
+def policies_json(policies: Sequence[PolicySpec]) -> list[dict[str, Any]]:
+    return [
+        {"name": p.name, "policy": p.policy, "options": p.identity()["options"],
+         "file": p.source or None}
+        for p in policies
+    ]
+
+
 def tally_league(
     policies: Sequence[PolicySpec],
     maps: Sequence[MapSpec],
     games: Sequence[Game],
     records: Sequence[GameRecord],
 ) -> dict[str, Any]:
-    """The league as one JSON object (``league.json``, and ``--json``'s output)."""
+    """The league of single games as one JSON object (``league.json``, and ``--json``'s
+    output; a league of matches: :func:`~.matchleague.tally_matches`)."""
     seeds = sorted({g.seed for g in games})
     names = [p.name for p in policies]
     standings = [_standing(n, records) for n in names]
     standings.sort(key=lambda s: (-s["points"], -(s["cows_mean"] - s["conceded_mean"])))
     return {
         "kind": KIND,
-        "policies": [
-            {"name": p.name, "policy": p.policy, "options": p.identity()["options"],
-             "file": p.source or None}
-            for p in policies
-        ],
+        "policies": policies_json(policies),
         "maps": [_map_json(m, games, records) for m in maps],
         "seeds": seeds,
         "steps": games[0].steps if games else None,

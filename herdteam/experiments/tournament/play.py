@@ -15,7 +15,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,20 +28,29 @@ from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.teamview import TeamView
 
+if TYPE_CHECKING:
+    from herdteam.experiments.tournament.matches import MatchRecord
+
 PROGRESS_EVERY = 50  # steps between progress reports
 
 
 class Witness:
-    """A team's policy, unchanged, plus what the team's sim-start and sim-end said."""
+    """A team's policy, unchanged, plus what the team's sim-starts and sim-ends said (the
+    last, and of a match every simulation's, with the seconds from start to end)."""
 
     def __init__(self, inner: TeamPolicy) -> None:
         self.inner = inner
         self.name = inner.name
         self.corral: tuple[int, int, int, int] | None = None
         self.score: int | None = None
+        self.corrals: list[tuple[int, int, int, int]] = []
+        self.seconds: list[float] = []
+        self._started = 0.0
 
     def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
         self.corral = (sim.corralx0, sim.corraly0, sim.corralx1, sim.corraly1)
+        self.corrals.append(self.corral)
+        self._started = time.perf_counter()
         self.inner.start(sim, agents, rng)
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
@@ -49,6 +58,7 @@ class Witness:
 
     def end(self, score: int | None) -> None:
         self.score = score
+        self.seconds.append(time.perf_counter() - self._started)
         self.inner.end(score)
 
 
@@ -138,32 +148,40 @@ def game_record(
     return GameRecord(game.settings(), (teams[0], teams[1]), steps, seconds)
 
 
-def write_page(game: Game, world_log: Path) -> None:
-    """The game's page (herdteam view), its teams labelled with the policies."""
+def write_page(game: Game, world_log: Path, simulation: int = 0) -> None:
+    """The game's page (herdteam view), its teams labelled with the policies; of a
+    match, the page of its simulation ``simulation`` (from 0)."""
     from herdteam.view.cli import write_game
     from herdteam.view.load import load_game
 
-    assert game.view is not None
     view = load_game(world_log)
     first, second = game.order
+    title = f"league game: {game.describe()}"
+    if game.later:
+        title += f", simulation {simulation + 1} on {game.maps[simulation].label}"
     view = dataclasses.replace(
         view,
-        title=f"league game: {game.describe()}",
+        title=title,
         teams=(f"{first.name} ({view.teams[0]})", f"{second.name} ({view.teams[1]})"),
     )
-    write_game(view, game.view)
+    write_game(view, game.pages()[simulation])
 
 
-def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord:
+def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord | MatchRecord:
     """Play one league game through the team cores' in-process driver (a job of
-    :class:`herdteam.experiments.executor.Executor`)."""
+    :class:`herdteam.experiments.executor.Executor`); a match, if the game is one."""
     from herdteam.drivers.inprocess import play_inprocess
+
+    if game.later:
+        from herdteam.experiments.tournament.matches import play_inprocess_match
+
+        return play_inprocess_match(game, progress)
 
     config = game.world()
     witnesses = [Witness(spec.build()) for spec in game.order]
     with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
         log_path = Path(tmp) / "world.jsonl"
-        log = _open_world_log(config, log_path) if game.view is not None else None
+        log = open_world_log(config, log_path) if game.view is not None else None
         final: list[int] = [0, 0]
 
         def tick(step: int, world: World) -> None:
@@ -189,13 +207,13 @@ def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord:
     return game_record(game, config, witnesses, final, result.steps, seconds)
 
 
-def _open_world_log(config: WorldConfig, path: Path) -> Any:
+def open_world_log(config: WorldConfig, path: Path, simulation: int = 0) -> Any:
     """A world log opened on the game's initial state. The in-process driver builds its
     world inside; a world built from the same config starts the same (the initial
     placement is the config's), so it gives the first line."""
     from fake_massim.worldlog import WorldLogWriter
 
-    start = World(config, simulation_rng(config, 0))
+    start = World(config, simulation_rng(config, simulation))
     log = WorldLogWriter.open(path, start)
     log.record(start)
     return log

@@ -9,18 +9,25 @@ A map is a world config as ``herdteam match --config`` takes it (a bundled name 
 ``map2008``, a TOML file, a real server's XML file). Every league game plays a fresh copy
 of each policy on a world built for that game alone, so no game depends on another: the
 results do not depend on the order the games run in, on ``--jobs`` or on a resume.
+
+With ``--simulations N`` a league game is a contest match: N simulations, each on its own
+map (:mod:`fake_massim.matches`), the same two policy objects playing them all in turn, so
+a learning team learns on from one simulation to the next (and still starts every match
+afresh).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
 from fake_massim.config import WorldConfig
+from fake_massim.matches import match_map_names, match_worlds
 from herdteam.errors import ConfigError, HerdteamError
 from herdteam.policies import PolicySpec, check_name
 from herdteam.policies import policy_spec as registry_spec
@@ -117,14 +124,20 @@ def map_spec(arg: str) -> MapSpec:
     return MapSpec(check_name(path.stem, f"--config {arg}"), arg, path, digest)
 
 
-def league_maps(args: list[str] | None, steps: int) -> list[MapSpec]:
+def league_maps(args: list[str] | None, steps: int, simulations: int = 1) -> list[MapSpec]:
+    """The league's maps; with ``simulations`` > 1, the maps of its matches, simulation
+    k on the k-th (fake_massim.matches.match_map_names), where a map may come twice."""
+    if simulations > 1:
+        args = match_map_names(args or [], simulations, DEFAULT_MAP)
     maps = [map_spec(a) for a in (args or [DEFAULT_MAP])]
     labels = [m.label for m in maps]
     twice = sorted({n for n in labels if labels.count(n) > 1})
-    if twice:
+    if twice and simulations == 1:
         raise ConfigError(f"--config: two maps named {', '.join(twice)} (rename one file)")
     for m in maps:
         m.world(0, steps)  # a bad map fails before any game
+    if simulations > 1:
+        match_worlds([m.world(0, steps) for m in maps])  # and maps a match cannot join
     return maps
 
 
@@ -155,6 +168,18 @@ def game_seeds(map_label: str, seed: int, side: int) -> GameSeeds:
     return GameSeeds(world, teams)
 
 
+def match_world_seeds(map_labels: Sequence[str], seed: int) -> tuple[int, ...]:
+    """The world seeds of a match's simulations on ``map_labels`` with league seed
+    ``seed``: the first is the single game's on that map (:func:`game_seeds`), so a
+    match's first simulation is that game; the others also hash the simulation's index,
+    so a map played twice in a match is two worlds. Like the single game's, they ignore
+    the side."""
+    return tuple(
+        _derive("world", label, seed) if k == 0 else _derive("world", label, seed, "sim", k)
+        for k, label in enumerate(map_labels)
+    )
+
+
 # --- games -----------------------------------------------------------------------------
 
 
@@ -171,6 +196,8 @@ class Game:
     steps: int
     driver: Driver = Driver.INPROCESS
     view: Path | None = None  # the game's page, if one is wanted
+    # a match: the maps of its simulations after the first (on ``map``), same teams
+    later: tuple[MapSpec, ...] = ()
 
     @property
     def order(self) -> tuple[PolicySpec, PolicySpec]:
@@ -179,23 +206,62 @@ class Game:
 
     @property
     def seeds(self) -> GameSeeds:
+        """The (first simulation's) world seed and the teams' seeds, which seed every
+        simulation of a match (the team core's rule: ``policy_rng(seed, k)``)."""
         return game_seeds(self.map.label, self.seed, self.side)
+
+    @property
+    def maps(self) -> tuple[MapSpec, ...]:
+        """The map of each simulation."""
+        return (self.map, *self.later)
+
+    @property
+    def simulations(self) -> int:
+        return 1 + len(self.later)
+
+    @property
+    def label(self) -> str:
+        """The map's label, a match's maps joined by '+' (its games' folder)."""
+        return "+".join(m.label for m in self.maps)
 
     @property
     def stem(self) -> str:
         first = self.order[0].name
-        return f"{self.map.label}/{self.a.name}-vs-{self.b.name}/seed{self.seed}-{first}-first"
+        return f"{self.label}/{self.a.name}-vs-{self.b.name}/seed{self.seed}-{first}-first"
 
     def describe(self) -> str:
         first, second = self.order
-        return f"{first.name} vs {second.name} on {self.map.label}, seed {self.seed}"
+        return f"{first.name} vs {second.name} on {self.label}, seed {self.seed}"
 
     def world(self) -> WorldConfig:
         return self.map.world(self.seeds.world, self.steps)
 
+    def worlds(self) -> tuple[WorldConfig, ...]:
+        """The worlds of the simulations (of a match: with the first one's teams)."""
+        if not self.later:
+            return (self.world(),)
+        seeds = match_world_seeds([m.label for m in self.maps], self.seed)
+        return match_worlds([m.world(s, self.steps) for m, s in zip(self.maps, seeds, strict=True)])
+
+    def pages(self) -> list[Path]:
+        """The pages ``view`` asks for: the game's, or one per simulation of a match."""
+        if self.view is None:
+            return []
+        if not self.later:
+            return [self.view]
+        v = self.view
+        return [v.with_name(f"{v.stem}.sim{k + 1}{v.suffix}") for k in range(self.simulations)]
+
     def settings(self) -> dict[str, Any]:
         """Everything that decides the game's result (its cache key)."""
         s = self.seeds
+        match = {}
+        if self.later:
+            seeds = match_world_seeds([m.label for m in self.maps], self.seed)
+            match["match"] = [
+                {"label": m.label, "digest": m.digest, "world_seed": w}
+                for m, w in zip(self.maps, seeds, strict=True)
+            ]
         return {
             "a": {"name": self.a.name, **self.a.identity()},
             "b": {"name": self.b.name, **self.b.identity()},
@@ -206,6 +272,7 @@ class Game:
             "driver": self.driver.value,
             "world_seed": s.world,
             "team_seeds": list(s.teams),
+            **match,
         }
 
 
@@ -216,16 +283,23 @@ def league_games(
     steps: int,
     driver: Driver = Driver.INPROCESS,
     view: Path | None = None,
+    simulations: int = 1,
 ) -> list[Game]:
     """Every pairing (in command-line order) on every map, every seed, both sides; seed
-    by seed, so an interrupted league has about as many seeds for every pairing."""
+    by seed, so an interrupted league has about as many seeds for every pairing. With
+    ``simulations`` > 1 each game is a match, simulation k on ``maps[k]``."""
     games = []
+    later: tuple[MapSpec, ...] = ()
+    if simulations > 1:
+        if len(maps) != simulations:
+            raise ConfigError(f"{len(maps)} maps for matches of {simulations} simulations")
+        maps, later = maps[:1], tuple(maps[1:])
     for seed in seeds:
         for m in maps:
             for i, a in enumerate(policies):
                 for b in policies[i + 1 :]:
                     for side in (0, 1):
-                        game = Game(a, b, m, seed, side, steps, driver)
+                        game = Game(a, b, m, seed, side, steps, driver, later=later)
                         if view is not None:
                             game = dataclasses.replace(game, view=view / f"{game.stem}.html")
                         games.append(game)
