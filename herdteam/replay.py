@@ -49,6 +49,7 @@ class SimLine:
     corral: str
     result: str | None = None
     score: int | None = None
+    timestamp: int = 0  # the sim-start's: a restarted server repeats the id, not this
 
 
 @dataclass(slots=True)
@@ -131,6 +132,7 @@ def _received(summary: ReplaySummary, frame: Frame, open_steps: dict[str, StepLi
                 steps=msg.steps,
                 grid=f"{msg.gsizex}x{msg.gsizey}",
                 corral=f"x{msg.corralx0}-{msg.corralx1} y{msg.corraly0}-{msg.corraly1}",
+                timestamp=msg.timestamp,
             )
         )
     elif isinstance(msg, SimEnd):
@@ -149,7 +151,7 @@ def _received(summary: ReplaySummary, frame: Frame, open_steps: dict[str, StepLi
 
 def _same_sim(summary: ReplaySummary, msg: SimStart) -> bool:
     last = summary.sims[-1]
-    return last.sim_id == msg.sim_id and last.opponent == msg.opponent
+    return (last.sim_id, last.opponent, last.timestamp) == (msg.sim_id, msg.opponent, msg.timestamp)
 
 
 def _sent(summary: ReplaySummary, frame: Frame, open_steps: dict[str, StepLine]) -> None:

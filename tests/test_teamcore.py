@@ -304,3 +304,92 @@ def test_a_decision_still_running_at_the_sim_end_is_dropped() -> None:
     core.sim_ended("a1", SimEnd(0, SimResult.DRAW))
     core.completed(late, late.run())
     assert core.take_sends() == [] and core.stats.decisions == 0 and not core.busy
+
+
+# --- a server that restarts (issue 22, item 6) -------------------------------------------
+
+
+def play_steps(core: TeamCore, clock: Clock, steps: range, agents: list[str]) -> list[bool]:
+    """Every agent's perception of each step, decided at once; the fallback flags sent."""
+    flags = []
+    for step in steps:
+        for agent in agents:
+            core.perceived(agent, request(step), clock.now)
+        decision = core.take_decision()
+        if decision is not None:
+            core.completed(decision, decision.run())
+        flags += [s.fallback for s in core.take_sends()]
+        clock.now += 0.1
+    return flags
+
+
+def test_a_restarted_server_with_the_same_sim_id_is_a_new_simulation() -> None:
+    clock, policy = Clock(), Scripted()
+    core = TeamCore(AGENTS, policy, seed=3, clock=clock)
+    first = SimStart("0", "bot", 700, 70, 70, 0, 14, 55, 69, 17, timestamp=1_000)
+    for agent in AGENTS:
+        core.agent_connected(agent)
+        core.sim_started(agent, first)
+    assert play_steps(core, clock, range(34), AGENTS) == [False] * 34 * 6
+    for agent in AGENTS:  # the server is stopped: every connection drops
+        core.agent_lost(agent)
+    # the new server's simulation: the same id, its own timestamp, steps from 0 again;
+    # a1's login, sim-start and first perception are read before the others' logins
+    again = SimStart("0", "bot", 700, 70, 70, 0, 14, 55, 69, 17, timestamp=9_000)
+    core.agent_connected("a1")
+    assert core.sim_started("a1", again)
+    core.perceived("a1", request(0), clock.now)
+    assert core.take_decision() is None  # the first step waits for the others
+    for agent in AGENTS[1:]:
+        core.agent_connected(agent)
+        assert not core.sim_started(agent, again)  # they join the new simulation
+    flags = play_steps(core, clock, range(1), AGENTS[1:])
+    flags += play_steps(core, clock, range(1, 100), AGENTS)
+    assert flags == [False] * 100 * 6  # real decisions from step 0, a1's included
+    assert core.stats.fallbacks == 0 and core.stats.late_perceptions == 0
+    # the old simulation ended unseen, the new one started on the next seed
+    assert policy.ends == [None]
+    assert policy.rngs == [float(policy_rng(3, k).random()) for k in (0, 1)]
+    assert len(policy.calls) == 34 + 100 and core.step == 99
+    old, new = core.stats.simulations
+    assert (old.sim_id, old.result, old.score) == ("0", None, None)
+    assert (new.sim_id, new.result) == ("0", None)
+
+
+def test_a_re_sent_sim_start_after_a_reconnect_keeps_the_simulation() -> None:
+    core, policy, clock = started()
+    play_steps(core, clock, range(5), AGENTS)
+    core.agent_lost("a2")
+    core.agent_connected("a2")
+    assert not core.sim_started("a2", SIM)  # the same message again: the same game
+    assert play_steps(core, clock, range(5, 8), AGENTS) == [False] * 18
+    assert policy.ends == [] and len(policy.rngs) == 1 and core.step == 7
+    assert len(core.stats.simulations) == 1
+
+
+def test_a_new_sim_start_on_the_same_connection_ends_the_running_simulation() -> None:
+    core, policy, clock = started()  # sim "0", e.g. of a server whose ids run 0, 202, ...
+    play_steps(core, clock, range(10), AGENTS)
+    later = SimStart("202", "bot", 700, 70, 70, 0, 14, 55, 69, 17)  # its sim-end lost
+    for agent in AGENTS:
+        core.sim_started(agent, later)
+    assert play_steps(core, clock, range(3), AGENTS) == [False] * 18
+    assert policy.ends == [None] and [s.sim_id for s in core.stats.simulations] == ["0", "202"]
+
+
+def test_an_agent_still_down_at_a_new_simulation_is_waited_for_one_gathering_only() -> None:
+    core, policy, clock = started()
+    core.agent_lost("a6")
+    core.sim_ended("a1", SimEnd(0, SimResult.DRAW))
+    later = SimStart("10", "bot", 700, 70, 70, 0, 14, 55, 69, 17)
+    for agent in AGENTS[:5]:
+        core.sim_started(agent, later)
+        core.perceived(agent, request(0), clock.now)
+    assert core.take_decision() is None  # a6 may be reconnecting: step 0 waits for it
+    clock.now += 2.4
+    core.tick()
+    run_decision(core)
+    for agent in AGENTS[:5]:  # then a6 is not waited for until it logs in again
+        core.perceived(agent, request(1), clock.now)
+    run_decision(core)
+    assert core.stats.fallbacks == 0 and len(policy.calls) == 2

@@ -123,9 +123,7 @@ def diff_policy(
             if item.kind == "disconnect":
                 core.agent_lost(agent)
         elif isinstance(item, SimStart):
-            if not core.in_simulation:
-                diff.simulations += 1
-            core.sim_started(agent, item)
+            diff.simulations += core.sim_started(agent, item)
         elif isinstance(item, RequestAction):
             core.perceived(agent, item, when)
         elif isinstance(item, SimEnd):

@@ -173,9 +173,13 @@ class TeamRunner:
             core.perceived(agent, event.request, arrived)
             return  # the busiest path: no status update per perception
         if isinstance(event, SimStarted):
-            new = not core.in_simulation
-            core.sim_started(agent, event.sim)
-            if new:
+            running = self.stats.simulations[-1] if core.in_simulation else None
+            if core.sim_started(agent, event.sim):
+                if running is not None:
+                    self._say(
+                        f"simulation {running.sim_id} ended unseen: a new one started "
+                        "(the server restarted?)"
+                    )
                 sim = event.sim
                 self._say(
                     f"simulation {sim.sim_id} vs {sim.opponent or '(no opponent)'}: "

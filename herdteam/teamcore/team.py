@@ -18,6 +18,11 @@ timeout is deadline minus timestamp, both on the server's clock, so skew does no
   next steps fall back while the policy is still busy;
 - a perception for a step already decided gets its fallback at once.
 
+Simulations: an agent's sim-start begins a new one unless it is the running one's, re-sent
+after a reconnect (the same message, timestamp included). A restarted server repeats the
+ids and starts its steps again at 0; taken for the old simulation, its steps would all
+look like stragglers of steps already decided.
+
 Seeds: the policy's generator for the team's k-th simulation (from 0) is
 ``default_rng([seed, k])`` (:func:`policy_rng`), whatever the driver.
 """
@@ -202,44 +207,58 @@ class TeamCore:
         self.step = -1  # the last decided step
         self.score = 0  # the score the last decided step perceived
         self._next_simulation = first_simulation
-        # each step waits for these: every agent not known to be disconnected
+        # each step waits for these: every agent not known to be disconnected (and all
+        # of them at a simulation's first step)
         self._active: set[str] = set(self.agents)
         self._joining: set[str] = set()  # connected during a step: wait from the next
+        self._lost: set[str] = set()  # connection down (maybe reconnecting)
         self._pending: _Step | None = None
         self._thinking: Decision | None = None
         self._handed_out: Decision | None = None
         self._sends: list[Send] = []
         self._agent_sim: dict[str, int] = {}
+        # the sim-start that began each agent's simulation, until its sim-end
+        self._agent_start: dict[str, SimStart] = {}
         self._last: dict[str, Direction] = {}
 
     # --- inputs --------------------------------------------------------------------------
 
-    def sim_started(self, agent: str, sim: SimStart) -> None:
-        """An agent's sim-start (the first starts the team's simulation)."""
-        if not self.in_simulation:
-            self.in_simulation = True
-            self.view = TeamView(sim)
-            self._pending = None
-            self._last.clear()
-            self.step, self.score = -1, 0
-            self.policy.start(sim, list(self.agents), policy_rng(self.seed, self._next_simulation))
-            self._next_simulation += 1
-            self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
+    def sim_started(self, agent: str, sim: SimStart) -> bool:
+        """An agent's sim-start; True if it began a new team simulation.
+
+        The first sim-start starts the team's simulation and the others join it. A
+        reconnect gets the running simulation's sim-start again, byte for byte: that
+        changes nothing. Any other sim-start for an agent already in the running
+        simulation means that simulation is gone (a restarted server, whose ids and
+        steps start again at 0; a sim-end lost with the connection): it ends, score
+        unknown, and this one starts afresh. Ids alone cannot tell: a restart repeats
+        them, and a real server's are per-account message counters."""
+        if self._agent_start.get(agent) == sim and self._agent_sim.get(agent) == (
+            self._next_simulation
+        ):
+            return False  # re-sent after a reconnect: carry on with the same simulation
+        if self.in_simulation and self._agent_sim.get(agent) == self._next_simulation:
+            log.warning(
+                "%s: a new sim-start (id %s) in the running simulation: it ended unseen",
+                agent,
+                sim.sim_id,
+            )
+            self._end_simulation(None, None)
+        new = not self.in_simulation
+        if new:
+            self._begin_simulation(sim)
         # per agent, which simulation its messages belong to: its sim-end, or a late
         # request, may come after another agent already started the next simulation
         self._agent_sim[agent] = self._next_simulation
+        self._agent_start[agent] = sim
+        return new
 
     def sim_ended(self, agent: str, end: SimEnd) -> None:
         """An agent's sim-end (the first ends the team's simulation)."""
-        if not self.in_simulation or self._agent_sim.get(agent) != self._next_simulation:
-            return
-        self.in_simulation = False
-        self._pending = None
-        if self._thinking is not None:
-            self._thinking.abandoned = True  # its simulation is over: drop its result
-        record = self.stats.simulations[-1]
-        record.result, record.score = end.result.value, end.score
-        self.policy.end(end.score)
+        mine = self._agent_sim.get(agent)
+        self._agent_start.pop(agent, None)  # a sim-start like the last one is a new game
+        if self.in_simulation and mine == self._next_simulation:
+            self._end_simulation(end.result.value, end.score)
 
     def agent_connected(self, agent: str) -> None:
         """The agent is logged in: wait for its perceptions, from the next step on if a
@@ -249,11 +268,13 @@ class TeamCore:
             self._joining.add(agent)
         else:
             self._active.add(agent)
+        self._lost.discard(agent)
 
     def agent_lost(self, agent: str) -> None:
         """The agent's connection is gone: do not wait for its perceptions."""
         self._active.discard(agent)
         self._joining.discard(agent)
+        self._lost.add(agent)
         pending = self._pending
         if pending is not None and not pending.decided and self._all_in(pending):
             self._decide(pending)
@@ -352,6 +373,33 @@ class TeamCore:
 
     # --- the step logic ------------------------------------------------------------------
 
+    def _begin_simulation(self, sim: SimStart) -> None:
+        """A fresh start: the team view, step counters, pending steps and fallbacks."""
+        self.in_simulation = True
+        self.view = TeamView(sim)
+        self._pending = None
+        # The first step waits for every agent, also those whose connection is down: after
+        # a server restart all are reconnecting, and the first one's sim-start and
+        # perception may be read before the others' logins. Those still down when that
+        # step is decided are not waited for again until they log in.
+        self._active = set(self.agents)
+        self._joining.clear()
+        self._last.clear()
+        self.step, self.score = -1, 0
+        self.policy.start(sim, list(self.agents), policy_rng(self.seed, self._next_simulation))
+        self._next_simulation += 1
+        self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
+
+    def _end_simulation(self, result: str | None, score: int | None) -> None:
+        """The team's simulation is over (``score`` None: it ended unseen)."""
+        self.in_simulation = False
+        self._pending = None
+        if self._thinking is not None:
+            self._thinking.abandoned = True  # its simulation is over: drop its result
+        record = self.stats.simulations[-1]
+        record.result, record.score = result, score
+        self.policy.end(score)
+
     def _new_step(self, number: int, request: RequestAction, arrived: float) -> _Step:
         deadline = request.perception.deadline
         timeout_ms = float(deadline - request.timestamp)
@@ -371,6 +419,7 @@ class TeamCore:
 
     def _decide(self, step: _Step) -> None:
         step.decided = True
+        self._active -= self._lost
         view = self.view
         if view is None:
             return
