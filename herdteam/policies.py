@@ -28,6 +28,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib
+import inspect
 import os
 import re
 import sys
@@ -353,11 +354,52 @@ def policy_spec(
     )
 
 
+def option_keys(name: str) -> frozenset[str] | None:
+    """The options policy ``name`` (a shipped or installed name, or an import path) takes;
+    None when it cannot say (it takes ``**options``, or its signature is hidden)."""
+    if name in ("learning", "learning-paper"):
+        from herdteam.learning.config import option_keys as learning_keys
+        from herdteam.learning.shipped import FRESH
+
+        return learning_keys() | {FRESH}
+    if name in POLICIES:
+        return frozenset()  # the other shipped ones take none
+    installed = installed_policies()
+    obj = _load_entry_point(installed[name]) if name in installed else _import(name)
+    try:
+        params = inspect.signature(obj).parameters.values()
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return frozenset(p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+
+
+def fit_table(arg: str, table: Mapping[str, Any]) -> tuple[dict[str, Any], str]:
+    """A team file's ``[policy]`` table for a policy it was not written for (``--policy``
+    names another): the options ``arg`` takes, and a line naming those left out ("" if
+    none). A policy file brings its own options, so it gets none of the table's."""
+    table = dict(table)
+    spec = policy_spec(arg, build=False)
+    if spec.source:
+        keep: dict[str, Any] = {}
+        why = f"policy file {arg} brings its own options"
+    else:
+        keys = option_keys(spec.policy)
+        keep = table if keys is None else {k: v for k, v in table.items() if k in keys}
+        takes = "takes no options" if keys == frozenset() else "has other options"
+        why = f"policy {arg} {takes}"
+    left = sorted(set(table) - set(keep))
+    note = f"{why}; left out the team file's: {', '.join(left)}" if left else ""
+    return keep, note
+
+
 def choose_policy(
     arg: str, table: Mapping[str, Any] | None = None, flags: Mapping[str, Any] | None = None
 ) -> TeamPolicy:
     """The policy ``arg`` names, with ``flags`` (the command line's policy flags) laid over
-    its options: a policy file's, else ``table`` (a team file's ``[policy]`` table)."""
+    its options: a policy file's, else ``table`` (a team file's ``[policy]`` table; see
+    :func:`fit_table` for a table written for another policy)."""
     spec = policy_spec(arg, build=False)
     base = spec.options if spec.source else dict(table or {})
     return make_policy(spec.policy, {**base, **dict(flags or {})})

@@ -10,6 +10,7 @@ import asyncio
 import contextlib
 import signal
 import statistics
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -17,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from herdteam.errors import ConfigError
-from herdteam.policies import choose_policy
+from herdteam.policies import choose_policy, fit_table
 from herdteam.policy import TeamPolicy
 from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
@@ -26,6 +27,7 @@ from herdteam.runtime.team import TeamRunner, TeamStats, TeamStatus, TimingOptio
 if TYPE_CHECKING:
     from fake_massim.config import WorldConfig
     from fake_massim.server import MatchResult
+    from herdteam.runtime.teamfile import TeamFile
 
 
 class StatusPrinter:
@@ -118,12 +120,25 @@ class RunRequest:
     quiet: bool = False
 
 
+def team_policy(team: TeamFile, arg: str | None, flags: dict[str, Any]) -> TeamPolicy:
+    """The team's policy: the team file's with its ``[policy]`` table, or ``arg`` (--policy)
+    with the options of that table it takes (a policy file: its own), and one line on
+    stderr naming those left out. The flags (--gamma ...) are the user's own request: a
+    policy that has no such option refuses them."""
+    table, note = team.policy_options, ""
+    if arg is not None and arg != team.policy:
+        table, note = fit_table(arg, table)
+    policy = choose_policy(arg or team.policy, table, flags)
+    if note:  # after the policy is made: a refused flag is the one line an error gets
+        print(f"herdteam: note: {note}", file=sys.stderr)
+    return policy
+
+
 async def run_team(req: RunRequest) -> TeamStats:
     from herdteam.runtime.teamfile import load_team_file
 
     team = load_team_file(req.team_file)
-    # a policy file given with --policy brings its options, else the team file's [policy]
-    policy = choose_policy(req.policy or team.policy, team.policy_options, dict(req.policy_options))
+    policy = team_policy(team, req.policy, dict(req.policy_options))
     printer = None if req.quiet else StatusPrinter()
     link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
     runner = TeamRunner(

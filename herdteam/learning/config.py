@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from herdteam.errors import ConfigError
-from herdteam.typedconfig import check_ranges, from_table, in_range
+from herdteam.typedconfig import check_ranges, field_names, from_table, in_range
 
 
 class RewardKind(Enum):
@@ -194,6 +194,15 @@ class LearningConfig:
         schedule = _prefixed(table, _EPSILON_PREFIX, EpsilonSchedule, "epsilon")
         contest = _prefixed(table, _CONTEST_PREFIX, ContestConfig, "contest")
         return from_table(cls, table, "policy", epsilon=schedule, contest=contest)
+
+
+def option_keys() -> frozenset[str]:
+    """Every key :meth:`LearningConfig.from_mapping` takes (the schedule's and the
+    contest's flattened with their prefixes)."""
+    own = set(field_names(LearningConfig)) - {"epsilon", "contest"}
+    own |= {_EPSILON_PREFIX + name for name in field_names(EpsilonSchedule)}
+    own |= {_CONTEST_PREFIX + name for name in field_names(ContestConfig)}
+    return frozenset(own)
 
 
 _T = TypeVar("_T")
