@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from herdteam.errors import ConfigError
 from herdteam.policies import choose_policy, fit_table
 from herdteam.policy import TeamPolicy
 from herdteam.progress import StatusLine
