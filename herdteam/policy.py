@@ -12,12 +12,37 @@ produce the same actions for the same seed.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from herdteam.protocol.messages import MOVES, Direction, Perception, SimStart
 from herdteam.teamview import TeamView
+
+
+@dataclass(frozen=True, slots=True)
+class AgentNote:
+    """What one agent was doing at a step, for viewers and logs (all optional): its
+    ``behaviour`` (one of the paper's six in lower case, e.g. ``solo_herding``), its
+    ``role`` in the team (``herding``, ``walking``, ``exploring``, ``guarding``,
+    ``scouting`` ...), the ``target`` cell it heads or drives its herd to, and the ids of
+    the cows of its ``herd``. A policy that can say it has a ``notes()`` method returning
+    one per agent of its last :meth:`TeamPolicy.act` (see :func:`notes_of`)."""
+
+    behaviour: str | None = None
+    role: str | None = None
+    target: tuple[int, int] | None = None
+    herd: tuple[str, ...] = ()
+
+
+def notes_of(policy: object) -> Mapping[str, AgentNote]:
+    """The policy's notes on its last decision, if it writes any (an empty mapping if not)."""
+    method = getattr(policy, "notes", None)
+    if method is None:
+        return {}
+    got: Mapping[str, AgentNote] = method()
+    return got
 
 
 @runtime_checkable

@@ -33,7 +33,13 @@ from herdteam import numerics
 from herdteam.cowmodel import CowWeights
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene
-from herdteam.tactics.corral import Corral, EnemyCorral, Entrance, find_entrances
+from herdteam.tactics.corral import (
+    Corral,
+    EnemyCorral,
+    Entrance,
+    find_entrances,
+    provisional_entrances,
+)
 from herdteam.tactics.explore import (
     CLAIM_RADIUS,
     KEEP_TARGET_STEPS,
@@ -43,7 +49,7 @@ from herdteam.tactics.explore import (
     nearest_unclaimed_cow,
 )
 from herdteam.tactics.formation import arc_slots, detour, free_slot, match_slots, way_is_clear
-from herdteam.tactics.geometry import clamp_cell
+from herdteam.tactics.geometry import clamp_cell, unit
 from herdteam.tactics.herd import Herd
 from herdteam.tactics.navigation import UNREACHED, descend, distance_field, step_down
 from herdteam.tactics.phases import PhaseTracker
@@ -67,7 +73,8 @@ BLOCKER_RADIUS = 2  # cells round such an agent that cows should not be pushed o
 BLOCKER_PENALTY = 3.0  # potential added there: the push predictor steers herds round it
 GUARD_MIN_COWS = 2  # cows of ours in the corral worth guarding
 MAX_GUARDS = 2
-GUARD_OFFSET = 3.0  # cells beyond the cows' centre, away from the intruder
+GUARD_OFFSET = 3.0  # cells from the cows' centre towards the corral's opening
+GUARD_SPREAD = 2.0  # two guards stand this far to either side of that point
 
 
 @dataclass(frozen=True, slots=True)
@@ -242,10 +249,13 @@ class ContestLayer:
     def _guards(
         self, enemies: Sequence[tuple[int, int]], positions: Mapping[str, tuple[int, int]]
     ) -> dict[str, Assignment]:
-        """Guards for the cows in our corral while enemy agents are in it or at it (an
-        opponent that drives cows out of our corral, docs/contest.md): one per intruder,
-        at most ``MAX_GUARDS``, each heading for the point beyond the cows' centre seen from
-        its intruder (where the cows flee to), free to walk anywhere in the corral."""
+        """Guards for the cows in our corral while enemy agents are in it (an opponent that
+        drives cows out of our corral, docs/contest.md): one per intruder, at most
+        ``MAX_GUARDS``, standing between the cows and the opening they would be driven
+        out of: ``GUARD_OFFSET`` cells from the cows' centre towards the nearest entrance,
+        two guards side by side. Cows driven at a guard turn back, and a guard on the
+        opening's side never drives them out itself. Guards may walk anywhere in the
+        corral."""
         c = self.corral
         m = INTRUDER_MARGIN
         intruders = [
@@ -256,15 +266,16 @@ class ContestLayer:
         if not intruders or int(inside.sum()) < GUARD_MIN_COWS:
             return {}
         cx, cy = cells[inside].mean(axis=0).tolist()
-        intruders.sort(key=lambda e: (numerics.fixed_dist(e, (cx, cy)), e))
+        doors = self._entrances or provisional_entrances(c)
+        door = min(doors, key=lambda e: (numerics.fixed_dist(e.position, (cx, cy)), e.position))
+        ux, uy = unit(door.x - cx, door.y - cy)
+        n_guards = min(len(intruders), MAX_GUARDS, len(positions) - 1)
         free = sorted(positions)
         out: dict[str, Assignment] = {}
-        for ex, ey in intruders[: min(MAX_GUARDS, len(positions) - 1)]:
-            vx, vy = cx - ex, cy - ey
-            n = numerics.hypot(vx, vy)
-            vx, vy = (vx / n, vy / n) if n > 1e-9 else (0.0, 0.0)
-            tx = min(max(cx + GUARD_OFFSET * vx, c.x0), c.x1)
-            ty = min(max(cy + GUARD_OFFSET * vy, c.y0), c.y1)
+        for k in range(n_guards):
+            side = 0.0 if n_guards == 1 else (-GUARD_SPREAD if k == 0 else GUARD_SPREAD)
+            tx = min(max(cx + GUARD_OFFSET * ux - side * uy, c.x0), c.x1)
+            ty = min(max(cy + GUARD_OFFSET * uy + side * ux, c.y0), c.y1)
             a = min(free, key=lambda q: (numerics.fixed_dist(positions[q], (tx, ty)), q))
             free.remove(a)
             out[a] = Assignment(None, False, (tx, ty), guard=True)

@@ -38,6 +38,9 @@ IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 _INDEX = {d: i for i, d in enumerate(ALL_DIRECTIONS)}
+import os  # noqa: E402  (experiment switch, temporary)
+
+_SLOT_INTENT = os.environ.get("HERDTEAM_SLOT_INTENT") == "1"
 PLAN_MEMORY = 60  # steps a cow seen outside the corral stays in the team's plan
 
 
@@ -68,6 +71,18 @@ class ContestPlay:
         self.state = state
         self.names = tuple(names)
         self.layer = ContestLayer(s.config, s.corrals[0], s.width, s.height, s.weights, names)
+
+    def role(self, name: str) -> tuple[str, tuple[int, int] | None]:
+        """An agent's role in the last step's plan and the cell it was sent to."""
+        a = self.layer.assignments.get(name)
+        if a is None:
+            return "idle", None
+        target = (numerics.nearest_int(a.target[0]), numerics.nearest_int(a.target[1]))
+        if a.guard:
+            return "guarding", target
+        if a.herd is None:
+            return "exploring", target
+        return ("herding" if a.engaged else "walking"), target
 
     def step(self, view: TeamView, obs: TeamObservation) -> IntArray:
         """One decision: a move (index into ``ALL_DIRECTIONS``) per agent."""
@@ -194,7 +209,10 @@ class ContestPlay:
             pos = (int(f.pos[i, 0]), int(f.pos[i, 1]))
             positions[name] = pos
             if work[i]:
-                intents[name] = Intent((pos[0] + ideal[i, 0], pos[1] + ideal[i, 1]), weight)
+                if _SLOT_INTENT:
+                    intents[name] = Intent(layer.assignments[name].target, weight)
+                else:
+                    intents[name] = Intent((pos[0] + ideal[i, 0], pos[1] + ideal[i, 1]), weight)
             else:
                 target = layer.assignments[name].target
                 intents[name] = layer.walk_intent(name, pos, target, view)

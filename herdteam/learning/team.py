@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from herdteam import numerics
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import QTableFileError
 from herdteam.learning import knowledge as knowledge_io
@@ -35,6 +36,7 @@ from herdteam.learning.knowledge import Knowledge, TableKey, TableSet, key_of
 from herdteam.learning.mapper import N_MOVES
 from herdteam.learning.teamobs import CowKeys, from_perceptions
 from herdteam.learning.teamstate import TeamState, new_team, team_settings
+from herdteam.policy import AgentNote
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral
 from herdteam.teamview import TeamView
@@ -119,6 +121,37 @@ class LearningTeamPolicy:
         }
         if self.record_timing:
             self.decision_seconds.append(time.perf_counter() - t0)
+        return out
+
+    def notes(self) -> dict[str, AgentNote]:
+        """What every agent was doing at the last step (for viewers and logs): its
+        behaviour, its role, its target cell and its herd's cows."""
+        team = self.team
+        if team is None:
+            return {}
+        out: dict[str, AgentNote] = {}
+        for i, name in enumerate(self.agent_names):
+            b = int(team.behaviour[i])
+            behaviour = BEHAVIOURS[b].name.lower() if b >= 0 else None
+            herd: tuple[str, ...] = ()
+            target: tuple[int, int] | None = None
+            if b >= 0:
+                keys = np.flatnonzero(team.pend_member[i]).tolist()
+                herd = tuple(self._keys.ids[k] for k in keys if k < len(self._keys.ids))
+                tx, ty = team.pend_target[i].tolist()
+                target = (numerics.nearest_int(tx), numerics.nearest_int(ty))
+            if self._contest is not None:
+                role, walk_to = self._contest.role(name)
+                target = target if b >= 0 else walk_to
+            elif team.scouting[i]:
+                role = "scouting"
+            elif b >= 0:
+                role = "herding"
+            else:
+                role = "exploring"
+                tx, ty = team.explorers.target[i].tolist()
+                target = (numerics.nearest_int(tx), numerics.nearest_int(ty))
+            out[name] = AgentNote(behaviour, role, target, herd)
         return out
 
     # --- the tables -----------------------------------------------------------------------

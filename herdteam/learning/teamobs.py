@@ -80,6 +80,7 @@ class CowKeys:
 
     def __init__(self) -> None:
         self.index: dict[str, int] = {}
+        self.ids: list[str] = []  # key -> cow id
 
     def __len__(self) -> int:
         return len(self.index)
@@ -88,6 +89,7 @@ class CowKeys:
         k = self.index.get(cow_id)
         if k is None:
             k = self.index[cow_id] = len(self.index)
+            self.ids.append(cow_id)
         return k
 
 
