@@ -93,10 +93,12 @@ class PlayMode(Enum):
 class ContestConfig:
     """The contest mode's knobs (``contest_<field>`` in a ``[policy]`` table).
 
-    intent: weight of the Q-table's relative action in the model-predictive mapper, per
-    cell of distance between a move's cell and the intended one (the cows' predicted
-    progress counts one per cell a due cow walks down the corral potential); 0.6 makes
-    the tables matter (docs/contest.md, "What the Q-tables decide"). not_due:
+    intent: weight of an engaged agent's intent in the model-predictive mapper, per cell of
+    distance between a move's cell and the intended one (the cows' predicted progress
+    counts one per cell a due cow walks down the corral potential). offset: the intent is
+    the agent's slot in its herd's formation moved this many cells in the direction of
+    the Q-table's relative action (skip: the slot itself), docs/contest.md, "What the
+    Q-tables decide". not_due:
     weight of a cow that does not move in the coming step (a cow whose phase is unknown
     counts 1/3, a due one 1). depth_cap: corral depth beyond which a cow counts as safe.
     inner_depth: how deep into the own corral agents may walk. west_bug: predict the real
@@ -109,6 +111,7 @@ class ContestConfig:
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
+    offset: int = field(default=2, metadata=in_range(0))
     not_due: float = field(default=0.3, metadata=in_range(0.0, 1.0))
     depth_cap: int = field(default=6, metadata=in_range(1))
     inner_depth: int = field(default=2, metadata=in_range(0))

@@ -38,9 +38,6 @@ IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 _INDEX = {d: i for i, d in enumerate(ALL_DIRECTIONS)}
-import os  # noqa: E402  (experiment switch, temporary)
-
-_SLOT_INTENT = os.environ.get("HERDTEAM_SLOT_INTENT") == "1"
 PLAN_MEMORY = 60  # steps a cow seen outside the corral stays in the team's plan
 
 
@@ -200,6 +197,7 @@ class ContestPlay:
         """Every agent's move through the model-predictive mapper."""
         layer, state = self.layer, self.state
         weight = state.settings.config.contest.intent
+        offset = state.settings.config.contest.offset
         ideal = decide.world_heading(decided.action, decided.forward, decided.inward)
         intents: dict[str, Intent] = {}
         positions: dict[str, tuple[int, int]] = {}
@@ -209,10 +207,12 @@ class ContestPlay:
             pos = (int(f.pos[i, 0]), int(f.pos[i, 1]))
             positions[name] = pos
             if work[i]:
-                if _SLOT_INTENT:
-                    intents[name] = Intent(layer.assignments[name].target, weight)
-                else:
-                    intents[name] = Intent((pos[0] + ideal[i, 0], pos[1] + ideal[i, 1]), weight)
+                # the slot in the herd's formation, moved by the Q-table's relative
+                # action (skip: the slot itself)
+                sx, sy = layer.assignments[name].target
+                intents[name] = Intent(
+                    (sx + offset * ideal[i, 0], sy + offset * ideal[i, 1]), weight
+                )
             else:
                 target = layer.assignments[name].target
                 intents[name] = layer.walk_intent(name, pos, target, view)
