@@ -101,13 +101,17 @@ def _opponent(name: str) -> Factory:
     return make
 
 
+#: The rule-based opponents' names (herdteam/opponents/registry.py, imported only when one
+#: is made; tests/test_opponents.py checks the two lists agree).
+OPPONENT_NAMES = ("formation", "strombom", "brainbug", "raider", "jason", "contester")
+
 #: The shipped policies.
 POLICIES: dict[str, Factory] = {
     "random": _random,
     "baseline": _baseline,
     "learning": _learning,
     "learning-paper": _learning_paper,
-    **{name: _opponent(name) for name in ("formation", "strombom", "brainbug", "raider")},
+    **{name: _opponent(name) for name in OPPONENT_NAMES},
 }
 
 

@@ -4,9 +4,10 @@ Runs scenario 2 (configs/scenario2.toml: 100x100, 400 cows, 160 obstacles) in pr
 ``--steps`` steps and reports median / p99 of act() for all six agents (wall clock, and
 the thread's CPU time, which other load on the machine distorts far less), of the Q
 store's learning step with its Eq. 5 merge of the touched cells, and of a full
-``merge_count_weighted`` over all six behaviours of six agents for comparison. ``--variant`` picks the learning settings: ``tuned`` (the
-package defaults) or ``paper`` (the experiments' paper variant: team credit, no shaping,
-gamma 0.9); ``--paper`` is kept as a short form of ``--variant paper``.
+``merge_count_weighted`` over all six behaviours of six agents for comparison.
+``--variant`` picks the learning settings: ``tuned`` (the package defaults) or ``paper``
+(the experiments' paper variant: team credit, no shaping, gamma 0.9); ``--paper`` is kept
+as a short form of ``--variant paper``.
 Usage: .venv/bin/python scripts/bench_policy.py [--steps 3000] [--variant paper] [--config PATH]
 """
 

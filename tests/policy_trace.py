@@ -6,9 +6,9 @@ the index into ``ALL_DIRECTIONS``, per agent in account order), the scores every
 coordinator's merged table) and of the world's state after every step so far (agents,
 cows, scores: what a world log records) at the same checkpoints.
 ``tests/test_policy_golden.py`` replays ``tests/data/policy_golden.json``, so a faster
-policy must make exactly the same decisions and learn exactly the same values. When what the team *decides* is meant
-to change (new tactics, a changed bundled world), re-record from the tree that makes the
-new decisions with::
+policy must make exactly the same decisions and learn exactly the same values. When what
+the team *decides* is meant to change (new tactics, a changed bundled world), re-record
+from the tree that makes the new decisions with::
 
     .venv/bin/python -m tests.policy_trace --write
 

@@ -110,6 +110,17 @@ def test_opponents_league_prints_a_table(tmp_path: Path) -> None:
     assert (tmp_path / "league.json").exists()
 
 
+def test_the_opponents_round_robin_prints_standings_pairs_and_details(tmp_path: Path) -> None:
+    argv = ["scripts/opponents_league.py", "--seeds", "1", "--steps", "10", "--no-doc"]
+    pols = ["--policy", "jason", "--policy", "contester", "--policy", "random"]
+    out = _script(*argv, *pols, "--out", str(tmp_path))
+    assert re.search(r"\| jason \| 4 \| \d-\d-\d \| [\d.]+ \|", out), out  # standings
+    assert "| **contester** | " in out  # the cross table
+    assert re.search(r"\| jason \| contester \| 2 \| \d-\d-\d \| \d-\d-\d \|", out), out
+    assert "6 games of 10 steps" in out
+    assert (tmp_path / "league.json").exists()
+
+
 def test_bench_env_prints_rates() -> None:
     pytest.importorskip("pettingzoo", reason="the optional extra 'rl' is not installed")
     out = _script(

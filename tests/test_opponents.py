@@ -17,7 +17,7 @@ from fake_massim.tomlconfig import load_config
 from herdteam.drivers.inprocess import play_inprocess
 from herdteam.errors import ConfigError
 from herdteam.opponents.registry import OPPONENTS
-from herdteam.policies import POLICIES, make_policy
+from herdteam.policies import OPPONENT_NAMES, POLICIES, make_policy
 from herdteam.policy import TeamPolicy
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 from herdteam.teamview import TeamView
@@ -27,7 +27,8 @@ NAMES = sorted(OPPONENTS)
 
 
 def test_every_opponent_is_registered_and_takes_no_options() -> None:
-    assert set(NAMES) == {"formation", "strombom", "brainbug", "raider"}
+    assert set(NAMES) == {"formation", "strombom", "brainbug", "raider", "jason", "contester"}
+    assert set(OPPONENT_NAMES) == set(NAMES)  # the registry and policies.py agree
     for name in NAMES:
         assert name in POLICIES
         policy = make_policy(name)

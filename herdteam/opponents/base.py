@@ -18,9 +18,9 @@ import numpy.typing as npt
 from herdteam import numerics
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral, CorralDepth, CorralField
-from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
+from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow, strips
 from herdteam.tactics.formation import herd_radius
-from herdteam.tactics.geometry import Vec, unit
+from herdteam.tactics.geometry import Vec, clamp_point, perpendicular, unit
 from herdteam.tactics.herd import cluster_labels
 from herdteam.tactics.navigation import IntGrid, Walker
 from herdteam.tactics.occupancy import TeamStep
@@ -95,6 +95,10 @@ class RuleTeam:
         self.blocks = BlockMap(self.width, self.height, self.corral)
         self.skip_corral: Corral | None = None  # cows in there are not herded home
         self._explore: dict[str, tuple[Point, int]] = {}
+        # explorer pairs (the Jason team's): agents 2k and 2k+1, one map strip per pair
+        n_pairs = max(1, len(self.agents) // 2)
+        self.pair_of = {a: i // 2 for i, a in enumerate(self.agents)}
+        self.regions = strips(self.width, self.height, n_pairs)
         self.reset()
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
@@ -212,3 +216,40 @@ class RuleTeam:
             self._explore[name] = (target, view.step)
         taken.append(target)
         return target
+
+    def explore_pairs(
+        self,
+        view: TeamView,
+        free: list[str],
+        pos: dict[str, tuple[int, int]],
+        claimed: list[Point],
+        taken: list[Point],
+        targets: dict[str, Target],
+    ) -> None:
+        """Free agents explore; a free agent whose pair partner is free too scouts beside
+        it, twice the perception distance across its way."""
+        leaders: dict[int, tuple[str, Point]] = {}
+        for a in free:
+            pair = self.pair_of.get(a, 0)
+            region = self.regions[pair % len(self.regions)]
+            if pair not in leaders:
+                goal = self.explore_target(view, a, pos[a], claimed, taken, region)
+                leaders[pair] = (a, goal)
+                targets[a] = goal
+                continue
+            lead, goal = leaders[pair]
+            lx, ly = pos[lead]
+            way = unit(goal[0] - lx, goal[1] - ly)
+            if way == (0.0, 0.0):
+                way = (1.0, 0.0)
+            side = perpendicular(way)
+            off = 2.0 * self.sight
+            spot = clamp_point((lx + off * side[0], ly + off * side[1]), self.width, self.height)
+            # against the map's edge: the other side
+            if numerics.fixed_dist(spot, (lx, ly)) < numerics.fixed(self.sight):
+                spot = clamp_point(
+                    (lx - off * side[0], ly - off * side[1]), self.width, self.height
+                )
+            targets[a] = clamp_point(
+                (spot[0] + 3.0 * way[0], spot[1] + 3.0 * way[1]), self.width, self.height
+            )

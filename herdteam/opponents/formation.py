@@ -26,7 +26,6 @@ from __future__ import annotations
 from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.tactics.assignment import HerdGroups
-from herdteam.tactics.explore import strips
 from herdteam.tactics.formation import (
     assign_greedy,
     detour,
@@ -34,7 +33,7 @@ from herdteam.tactics.formation import (
     reach_along,
     wedge_slots,
 )
-from herdteam.tactics.geometry import clamp_point, perpendicular, rotate, unit
+from herdteam.tactics.geometry import clamp_point, rotate
 from herdteam.tactics.herd import seeded_clusters
 from herdteam.tactics.navigation import BoolGrid, IntGrid
 from herdteam.tactics.occupancy import TeamStep
@@ -69,9 +68,6 @@ class FormationPolicy(RuleTeam):
 
     def reset(self) -> None:
         self.groups: HerdGroups[KnownHerd] = HerdGroups()
-        n_pairs = max(1, len(self.agents) // 2)
-        self.pair_of = {a: i // 2 for i, a in enumerate(self.agents)}
-        self.regions = strips(self.width, self.height, n_pairs)
 
     # --- herds and groups -----------------------------------------------------------------
 
@@ -117,40 +113,3 @@ class FormationPolicy(RuleTeam):
         taken: list[Point] = []
         self.explore_pairs(view, free, pos, claimed, taken, targets)
         return targets
-
-    def explore_pairs(
-        self,
-        view: TeamView,
-        free: list[str],
-        pos: dict[str, tuple[int, int]],
-        claimed: list[Point],
-        taken: list[Point],
-        targets: dict[str, Target],
-    ) -> None:
-        """Free agents explore; a free agent whose pair partner is free too scouts beside
-        it, twice the perception distance across its way."""
-        leaders: dict[int, tuple[str, Point]] = {}
-        for a in free:
-            pair = self.pair_of.get(a, 0)
-            region = self.regions[pair % len(self.regions)]
-            if pair not in leaders:
-                goal = self.explore_target(view, a, pos[a], claimed, taken, region)
-                leaders[pair] = (a, goal)
-                targets[a] = goal
-                continue
-            lead, goal = leaders[pair]
-            lx, ly = pos[lead]
-            way = unit(goal[0] - lx, goal[1] - ly)
-            if way == (0.0, 0.0):
-                way = (1.0, 0.0)
-            side = perpendicular(way)
-            off = 2.0 * self.sight
-            spot = clamp_point((lx + off * side[0], ly + off * side[1]), self.width, self.height)
-            # against the map's edge: the other side
-            if numerics.fixed_dist(spot, (lx, ly)) < numerics.fixed(self.sight):
-                spot = clamp_point(
-                    (lx - off * side[0], ly - off * side[1]), self.width, self.height
-                )
-            targets[a] = clamp_point(
-                (spot[0] + 3.0 * way[0], spot[1] + 3.0 * way[1]), self.width, self.height
-            )

@@ -5,7 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from herdteam.opponents.brainbug import BrainbugPolicy
+from herdteam.opponents.contester import ContesterPolicy
 from herdteam.opponents.formation import FormationPolicy
+from herdteam.opponents.jason import JasonPolicy
 from herdteam.opponents.raider import RaiderPolicy
 from herdteam.opponents.strombom import StrombomPolicy
 from herdteam.policy import TeamPolicy
@@ -15,4 +17,6 @@ OPPONENTS: dict[str, Callable[[], TeamPolicy]] = {
     "strombom": StrombomPolicy,
     "brainbug": BrainbugPolicy,
     "raider": RaiderPolicy,
+    "jason": JasonPolicy,
+    "contester": ContesterPolicy,
 }

@@ -177,3 +177,28 @@ def free_slot(slot: Point, gcm: Point, obstacles: npt.NDArray[np.bool_], search:
         if best is not None:
             return best
     return slot
+
+
+def assign_in_order(
+    agents: Mapping[str, tuple[int, int]], slots: Sequence[Point]
+) -> dict[str, int]:
+    """Slot index per agent, slot by slot in the formation's order: each slot takes the
+    nearest agent left (Chebyshev distance, in fixed point; ties by name), as the Jason
+    team allocated its formation (the middle slot first, then the flanks). Unlike
+    :func:`assign_greedy` the first slots are filled even when a later one has a nearer
+    agent. With fewer agents than slots the last slots stay empty."""
+    left = sorted(agents)
+    out: dict[str, int] = {}
+    for j, (sx, sy) in enumerate(slots):
+        if not left:
+            break
+        best = min(
+            left,
+            key=lambda a: (
+                numerics.fixed(max(abs(agents[a][0] - sx), abs(agents[a][1] - sy))),
+                a,
+            ),
+        )
+        out[best] = j
+        left.remove(best)
+    return out

@@ -164,6 +164,35 @@ def descend(field: IntGrid, start: tuple[int, int], steps: int) -> tuple[int, in
     return x, y
 
 
+
+def descend_towards(
+    field: IntGrid, start: tuple[int, int], steps: int, goal: tuple[int, int]
+) -> tuple[int, int]:
+    """Follow ``field`` downhill from ``start`` for up to ``steps`` cells, like
+    :func:`descend`, but of the neighbours equally far down take the one nearest ``goal``
+    (squared distance, in integers; then ``MOVES`` order): on an 8-connected grid many
+    shortest paths lead to a far goal, and the first-in-order one zig-zags (45 degrees off
+    the straight line until it meets it), this one keeps close to the line."""
+    w, h = field.shape
+    x, y = start
+    gx, gy = goal
+    for _ in range(steps):
+        here = int(field[x, y])
+        if here == 0:
+            break
+        best, bx, by, bd = here, x, y, 0
+        for dx, dy in _OFFSETS:
+            nx = min(max(x + dx, 0), w - 1)
+            ny = min(max(y + dy, 0), h - 1)
+            v = int(field[nx, ny])
+            d = (nx - gx) * (nx - gx) + (ny - gy) * (ny - gy)
+            if v < best or (v == best and v < here and d < bd):
+                best, bx, by, bd = v, nx, ny, d
+        if best >= here:
+            break
+        x, y = bx, by
+    return x, y
+
 class Walker:
     """Moves agents towards targets: greedy while that makes progress, else a BFS step on
     the known map (a box round the agent and its target), for a few steps once greedy got
