@@ -23,7 +23,7 @@ literally where they are specific (docs/opponents.md says how it differs from
   herder redefined its formation every 3 cycles).
 - **Stall rotation** (peer-teams.md: "if the herd does not move for a while, rotate the
   formation by an angle"): when the herd's mean moved less than 1.5 cells in 15 steps with
-  every herder within the cows' fear range of it, the formation turns 45 degrees towards
+  every herder within 5 cells of one of its cows, the formation turns 45 degrees towards
   the side the path bends to further on (where the herd has to go next), then 90, then
   45 and 90 to the other side, round again; it straightens once the herd moves.
 - **Explorers** (peer-teams.md): pairs, one of three map strips per pair, the scout twice

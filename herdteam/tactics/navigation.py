@@ -171,8 +171,9 @@ def descend_towards(
     """Follow ``field`` downhill from ``start`` for up to ``steps`` cells, like
     :func:`descend`, but of the neighbours equally far down take the one nearest ``goal``
     (squared distance, in integers; then ``MOVES`` order): on an 8-connected grid many
-    shortest paths lead to a far goal, and the first-in-order one zig-zags (45 degrees off
-    the straight line until it meets it), this one keeps close to the line."""
+    shortest paths lead to a far goal, and the first-in-order one leaves the straight line
+    by up to 90 degrees (north or east first) until it has to turn; this one keeps close
+    to the line."""
     w, h = field.shape
     x, y = start
     gx, gy = goal
