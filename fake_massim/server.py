@@ -25,13 +25,16 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fake_massim.config import WorldConfig
 from fake_massim.core import World, simulation_rng
 from fake_massim.pacing import Pacing
+
+if TYPE_CHECKING:
+    from fake_massim.worldlog import WorldLogWriter
 from herdteam.errors import ConfigError, FrameTooLarge, ProtocolError
 from herdteam.protocol.codec import decode_agent_message, encode
 from herdteam.protocol.framing import FrameBuffer, frame
@@ -261,6 +264,7 @@ class MatchServer:
         self._pacing_rng = np.random.default_rng([self.options.pacing_seed, 0x9ACE])
         self.drops = drops if drops is not None else DropLog()
         self.world: World | None = None
+        self._world_log: WorldLogWriter | None = None  # the running simulation's
 
     @property
     def timeout_ms(self) -> int:
@@ -304,6 +308,27 @@ class MatchServer:
         if client is None:
             return False
         client.close()
+        return True
+
+    def annotate(
+        self,
+        agent: str,
+        step: int,
+        behaviour: str | None = None,
+        role: str | None = None,
+        target: tuple[int, int] | None = None,
+        herd: Sequence[str] = (),
+    ) -> bool:
+        """Put a team's note on what ``agent`` does from ``step`` on into the world log
+        (``ServerOptions.world_log``), for a team in this process (``herdteam match
+        --view``). Only for the step being played: a late note may belong to a step or
+        simulation the log has moved past. False if nothing was written."""
+        logger, world = self._world_log, self.world
+        if logger is None or world is None or self._step is None:
+            return False
+        if step != world.step_index or agent not in self.accounts:
+            return False
+        logger.annotate(agent, step, behaviour, role, target, herd)
         return True
 
     async def run(self) -> MatchResult:
@@ -355,6 +380,7 @@ class MatchServer:
                 path = path.with_name(f"{path.stem}.sim{sim}{path.suffix}")
             logger = WorldLogWriter.open(path, world)
             logger.record(world)  # the initial state (played 0), as the format says
+        self._world_log = logger
         try:
             while not world.finished:
                 self._counter += 1
@@ -362,6 +388,7 @@ class MatchServer:
                 if logger is not None:
                     logger.record(world)
         finally:
+            self._world_log = None
             if logger is not None:
                 logger.close()
         self._counter += 1

@@ -11,12 +11,24 @@ For viewing and statistics, not for replaying the dynamics. The first line is a 
             log.record(world)
     header, snapshots = read_world_log(path)
     series = herded_series(header, snapshots)   # fraction of cows herded per team per step
+
+A log may also hold annotation records (optional, for viewers: what a team's policy said
+an agent was doing, see :meth:`WorldLogWriter.annotate`), one whenever the agent's note
+changes; each holds until the agent's next, and one with only ``agent`` and ``step``
+clears it::
+
+    {"annotate": 1, "agent": "participant3", "step": 12, "behaviour": "group_herding",
+     "role": "herding", "target": [14, 60], "herd": ["3", "17"]}
+
+``step`` is the perception step the agent decided on (the snapshot with ``played`` equal
+to it is what the agent perceived). The format's version stays 1: a log without
+annotations is what it always was; readers before these records reject a log with one.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -28,6 +40,7 @@ from herdteam.errors import RecordingError
 
 FORMAT = "fake_massim.worldlog"
 VERSION = 1
+ANNOTATION_VERSION = 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,6 +64,18 @@ class WorldSnapshot:
     scores: tuple[int, int]
     in_corral: tuple[int, int]  # live cows standing in each corral
     removed: tuple[int, int]  # cows removed into each corral so far
+
+
+@dataclass(frozen=True, slots=True)
+class WorldAnnotation:
+    """An agent's note from ``step`` on (all but ``agent`` and ``step`` optional)."""
+
+    agent: str  # the username, as the header lists it
+    step: int
+    behaviour: str | None = None
+    role: str | None = None
+    target: Cell | None = None
+    herd: tuple[str, ...] = ()
 
 
 def header_of(world: World) -> WorldLogHeader:
@@ -106,6 +131,19 @@ def _snapshot_json(s: WorldSnapshot) -> dict[str, Any]:
     }
 
 
+def _annotation_json(a: WorldAnnotation) -> dict[str, Any]:
+    rec: dict[str, Any] = {"annotate": ANNOTATION_VERSION, "agent": a.agent, "step": a.step}
+    if a.behaviour is not None:
+        rec["behaviour"] = a.behaviour
+    if a.role is not None:
+        rec["role"] = a.role
+    if a.target is not None:
+        rec["target"] = list(a.target)
+    if a.herd:
+        rec["herd"] = list(a.herd)
+    return rec
+
+
 class WorldLogWriter:
     """Appends one JSON line per :meth:`record`; flushes each line so readers can follow."""
 
@@ -126,6 +164,39 @@ class WorldLogWriter:
         snap = snapshot_of(world)
         self._write(_snapshot_json(snap))
         return snap
+
+    def annotate(
+        self,
+        agent: str | int,
+        step: int,
+        behaviour: str | None = None,
+        role: str | None = None,
+        target: tuple[int, int] | None = None,
+        herd: Sequence[str] = (),
+    ) -> WorldAnnotation:
+        """An annotation record: what agent ``agent`` (its username, or its index in the
+        header's agent order) was doing from ``step`` on (see the module docstring)."""
+        name = self._agent_name(agent)
+        note = WorldAnnotation(
+            name,
+            int(step),
+            behaviour,
+            role,
+            None if target is None else (int(target[0]), int(target[1])),
+            tuple(str(c) for c in herd),
+        )
+        self._write(_annotation_json(note))
+        return note
+
+    def _agent_name(self, agent: str | int) -> str:
+        names = [u for _, users in self.header.teams for u in users]
+        if isinstance(agent, int):
+            if not 0 <= agent < len(names):
+                raise ValueError(f"no agent {agent} (the log has {len(names)})")
+            return names[agent]
+        if agent not in names:
+            raise ValueError(f"no agent {agent!r} in the log's teams")
+        return agent
 
     def close(self) -> None:
         self._stream.close()
@@ -176,18 +247,59 @@ def _parse_snapshot(obj: Any) -> WorldSnapshot:
     )
 
 
-def iter_world_log(path: str | Path) -> Iterator[WorldLogHeader | WorldSnapshot]:
-    """The header, then every snapshot. A cut-off last line (a writer still running or
-    killed mid-line) is skipped; any other unreadable line raises RecordingError."""
+def _parse_annotation(obj: dict[str, Any], header: WorldLogHeader | None) -> WorldAnnotation:
+    agent = obj["agent"]
+    if isinstance(agent, int) and not isinstance(agent, bool) and header is not None:
+        names = [u for _, users in header.teams for u in users]
+        agent = names[agent]
+    if not isinstance(agent, str):
+        raise TypeError("'agent' must be a username or an agent index")
+    step = obj["step"]
+    if isinstance(step, bool) or not isinstance(step, int):
+        raise TypeError("'step' must be an integer")
+    behaviour, role, target = obj.get("behaviour"), obj.get("role"), obj.get("target")
+    herd = obj.get("herd", [])
+    if not isinstance(herd, list):
+        raise TypeError("'herd' must be a list of cow ids")
+    return WorldAnnotation(
+        agent,
+        step,
+        None if behaviour is None else str(behaviour),
+        None if role is None else str(role),
+        None if target is None else _pair(target),
+        tuple(str(c) for c in herd),
+    )
+
+
+WorldLogItem = WorldLogHeader | WorldSnapshot | WorldAnnotation
+
+
+def iter_world_log(path: str | Path) -> Iterator[WorldLogItem]:
+    """The header, then every snapshot and annotation in file order. An annotation of a
+    newer version than this reader's is skipped. A cut-off last line (a writer still
+    running or killed mid-line) is skipped; any other unreadable line raises
+    RecordingError."""
     text = Path(path).read_text(encoding="utf-8")
     lines = text.split("\n")
     complete = text.endswith("\n")
+    header: WorldLogHeader | None = None
     for n, line in enumerate(lines, start=1):
         if not line:
             continue
         try:
             obj = json.loads(line)
-            yield _parse_header(obj) if n == 1 else _parse_snapshot(obj)
+            if n == 1:
+                header = _parse_header(obj)
+                yield header
+            elif isinstance(obj, dict) and "annotate" in obj:
+                version = obj["annotate"]
+                if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+                    raise TypeError("'annotate' must be a version number")
+                if version > ANNOTATION_VERSION:
+                    continue  # a newer writer's record: tolerated, not understood
+                yield _parse_annotation(obj, header)
+            else:
+                yield _parse_snapshot(obj)
         except (ValueError, KeyError, TypeError, IndexError) as exc:
             if n == len(lines) and not complete:
                 return
@@ -195,6 +307,7 @@ def iter_world_log(path: str | Path) -> Iterator[WorldLogHeader | WorldSnapshot]
 
 
 def read_world_log(path: str | Path) -> tuple[WorldLogHeader, list[WorldSnapshot]]:
+    """The header and the snapshots (annotations left out: :func:`iter_world_log`)."""
     items = list(iter_world_log(path))
     if not items or not isinstance(items[0], WorldLogHeader):
         raise RecordingError(f"{path}: empty world log")
@@ -220,6 +333,7 @@ def herded_series(
 
 
 __all__ = [
+    "WorldAnnotation",
     "WorldLogHeader",
     "WorldLogWriter",
     "WorldSnapshot",

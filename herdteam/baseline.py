@@ -21,6 +21,10 @@ No learning; every step, for the whole team:
 4. **Everyone else explores**: towards the nearest remembered cow nobody herds, else the
    least recently seen block of the map (the learning team's explorer).
 
+Its notes (:meth:`BaselinePolicy.notes`, for viewers) give each agent's role: ``herding``
+(behaviour ``solo_herding`` or ``group_herding`` by how many agents the herd got, target
+the herd's local goal, herd its cows) or ``exploring`` (target where it explores).
+
 Moves are greedy towards the target while that makes progress, with a BFS step on the
 known map (cropped box) when greedy is stuck against an obstacle; agents never walk deep
 into their own corral (that would scare the cows out again).
@@ -35,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam import numerics
+from herdteam.policy import AgentNote
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.tactics.corral import Corral, CorralField, corral_inside
 from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow
@@ -58,6 +63,7 @@ class TeamHerd:
     gcm: tuple[float, float]
     goal: tuple[float, float]
     distance: int  # field distance of the centre to the corral
+    ids: tuple[str, ...] = ()  # the cows' ids, in the order of ``positions``
 
 
 def formation_slots(
@@ -87,6 +93,7 @@ class BaselinePolicy:
         self._no_go = corral_inside(c, self.width, self.height)
         self._corral_field = CorralField(c, self.width, self.height)
         self._walker = Walker(self._no_go)
+        self._notes: dict[str, AgentNote] = {}
 
     # --- one step -----------------------------------------------------------------------
 
@@ -97,21 +104,8 @@ class BaselinePolicy:
         herds = self._herds(field, seen)
         names, pos = now.names, now.positions
         targets: dict[str, tuple[float, float]] = {}
-        free = list(names)
-        for herd in herds:
-            if not free:
-                break
-            n = len(herd.positions)
-            want = 1 if n <= 2 else (2 if n <= 6 else self.max_per_herd)
-            want = min(want, len(free))
-            gx, gy = herd.gcm
-            free.sort(key=lambda a: (numerics.fixed_dist(pos[a], (gx, gy)), a))
-            team = free[:want]
-            free = free[want:]
-            slots = formation_slots(herd.positions, herd.gcm, herd.goal, want)
-            radius = float(numerics.hypot_np(*(herd.positions - np.asarray(herd.gcm)).T).max())
-            for a, slot in zip(match_slots(team, slots, pos, herd.gcm), slots, strict=True):
-                targets[a] = detour(pos[a], herd.gcm, radius, slot)
+        self._notes = {}
+        free = self._assign_herds(herds, list(names), pos, targets)
         claimed = [(round(hd.gcm[0]), round(hd.gcm[1])) for hd in herds]
         taken: list[tuple[float, float]] = []
         for a in free:
@@ -124,11 +118,50 @@ class BaselinePolicy:
                 self._explore[a] = t
             taken.append((t[0], t[1]))
             targets[a] = (t[0], t[1])
+            self._notes[a] = AgentNote(role="exploring", target=self._cell(t[:2]))
         walk = self._walker.step
         return {
             a: walk(a, pos[a], targets[a], view.obstacles, view.step, blocked, self._rng)
             for a in names
         }
+
+    def notes(self) -> dict[str, AgentNote]:
+        """What every agent was doing at the last step (module docstring)."""
+        return dict(self._notes)
+
+    def _assign_herds(
+        self,
+        herds: Sequence[TeamHerd],
+        free: list[str],
+        pos: Mapping[str, tuple[int, int]],
+        targets: dict[str, tuple[float, float]],
+    ) -> list[str]:
+        """Give each herd, best first, its agents and their formation slots (into
+        ``targets``, and their notes); the agents left free."""
+        for herd in herds:
+            if not free:
+                break
+            n = len(herd.positions)
+            want = 1 if n <= 2 else (2 if n <= 6 else self.max_per_herd)
+            want = min(want, len(free))
+            gx, gy = herd.gcm
+            free.sort(key=lambda a: (numerics.fixed_dist(pos[a], (gx, gy)), a))
+            team = free[:want]
+            free = free[want:]
+            slots = formation_slots(herd.positions, herd.gcm, herd.goal, want)
+            radius = float(numerics.hypot_np(*(herd.positions - np.asarray(herd.gcm)).T).max())
+            behaviour = "solo_herding" if want == 1 else "group_herding"
+            note = AgentNote(behaviour, "herding", self._cell(herd.goal), herd.ids)
+            for a, slot in zip(match_slots(team, slots, pos, herd.gcm), slots, strict=True):
+                targets[a] = detour(pos[a], herd.gcm, radius, slot)
+                self._notes[a] = note
+        return free
+
+    def _cell(self, point: Sequence[float]) -> tuple[int, int]:
+        """The grid cell nearest a point (for the notes)."""
+        x = min(max(numerics.nearest_int(point[0]), 0), self.width - 1)
+        y = min(max(numerics.nearest_int(point[1]), 0), self.height - 1)
+        return (x, y)
 
     def _explore_target(
         self,
@@ -147,20 +180,21 @@ class BaselinePolicy:
 
     def _herds(self, field: IntGrid, seen: Mapping[str, tuple[int, int]]) -> list[TeamHerd]:
         c = self.corral
-        cows = [xy for _, xy in sorted(seen.items()) if not c.contains(*xy)]
-        if not cows:
+        outside = [(cow, xy) for cow, xy in sorted(seen.items()) if not c.contains(*xy)]
+        if not outside:
             return []
-        arr = np.asarray(cows, dtype=np.int64)
+        arr = np.asarray([xy for _, xy in outside], dtype=np.int64)
         labels = cluster_labels(arr, self.cluster_threshold)
         herds = []
         for lab in np.unique(labels).tolist():
             members = arr[labels == lab]
+            ids = tuple(cow for (cow, _), got in zip(outside, labels == lab, strict=True) if got)
             mean = members.mean(axis=0)
             gcm = (float(mean[0]), float(mean[1]))
             gx = min(max(round(gcm[0]), 0), self.width - 1)
             gy = min(max(round(gcm[1]), 0), self.height - 1)
             goal = self._corral_field.herd_goal(field, gcm)
-            herds.append(TeamHerd(members, gcm, goal, int(field[gx, gy])))
+            herds.append(TeamHerd(members, gcm, goal, int(field[gx, gy]), ids))
         # Big herds near the corral first.
         herds.sort(key=lambda hd: (-len(hd.positions) / (hd.distance + 15.0), hd.gcm))
         return herds

@@ -12,7 +12,7 @@ then one object per frame or event::
     {"t": ..., "dir": "sent", "conn": 1, "b64": "..."}    # a frame that is not UTF-8
     {"t": ..., "event": "connect", "conn": 2, "detail": "127.0.0.1:12300"}
     {"t": ..., "annotate": 1, "step": 12, "behaviour": "group_herding",
-     "target": [14, 60], "herd": ["3", "17"]}               # optional, see Annotation
+     "role": "herding", "target": [14, 60], "herd": ["3", "17"]}  # optional, see Annotation
 
 ``t`` is wall-clock epoch milliseconds (null when unknown, e.g. imported ``.sent``
 frames). A recording may be gzip-compressed (``.session.jsonl.gz``); the reader
@@ -85,10 +85,12 @@ class Annotation:
 
     A line ``{"annotate": 1, "step": N, ...}`` in the agent's own recording. Every field
     but ``step`` may be missing: ``behaviour`` (one of :data:`BEHAVIOUR_NAMES`, or any
-    other name a policy uses), ``target`` (the cell it drives the herd to, e.g. its
-    corral entrance) and ``herd`` (ids of the cows it works on). It holds until the
-    agent's next annotation. ``position`` is the number of entries read before it, which
-    places it among the frames (and so in its simulation).
+    other name a policy uses), ``role`` (its part in the team: ``herding``, ``walking``,
+    ``exploring``, ``guarding``, ``scouting`` or another name), ``target`` (the cell it
+    heads or drives the herd to, e.g. its corral entrance) and ``herd`` (ids of the cows
+    it works on). It holds until the agent's next annotation. ``position`` is the number
+    of entries read before it, which places it among the frames (and so in its
+    simulation).
     """
 
     step: int
@@ -97,6 +99,7 @@ class Annotation:
     herd: tuple[str, ...] = ()
     time_ms: float | None = None
     position: int = 0
+    role: str | None = None
 
 
 @dataclass(slots=True)
@@ -155,11 +158,15 @@ class SessionWriter:
         target: tuple[int, int] | None = None,
         herd: Sequence[str] = (),
         time_ms: float | None = None,
+        *,
+        role: str | None = None,
     ) -> None:
         """Record what the policy was doing at ``step`` (see :class:`Annotation`)."""
         rec: dict[str, Any] = {"t": _now(time_ms), "annotate": ANNOTATION_VERSION, "step": step}
         if behaviour is not None:
             rec["behaviour"] = behaviour
+        if role is not None:
+            rec["role"] = role
         if target is not None:
             rec["target"] = [int(target[0]), int(target[1])]
         if herd:
@@ -231,6 +238,7 @@ def _annotation(session: Session, where: str, rec: dict[str, Any]) -> None:
         if isinstance(step, bool) or not isinstance(step, int):
             raise TypeError("'step' must be an integer")
         behaviour = rec.get("behaviour")
+        role = rec.get("role")
         target = rec.get("target")
         herd = rec.get("herd", [])
         if not isinstance(herd, list):
@@ -244,6 +252,7 @@ def _annotation(session: Session, where: str, rec: dict[str, Any]) -> None:
                 herd=tuple(str(c) for c in herd),
                 time_ms=float(t) if isinstance(t, int | float) else None,
                 position=len(session.entries),
+                role=None if role is None else str(role),
             )
         )
     except (KeyError, TypeError, ValueError, IndexError) as exc:

@@ -207,7 +207,7 @@ def test_team_recordings_page_greys_the_unseen_and_draws_annotations(
         if agents.count(cell) == 1:
             assert _centre(browser, cell, size) == palette.TEAM[0], cell
     # each agent's target: a thick ring in its behaviour's colour (a corner pixel, which
-    # no agent disc reaches), and its behaviour in the table
+    # no agent disc reaches), and its behaviour and role in the table
     rows = browser.find_elements("css selector", "#agents tbody tr")
     for i, account in enumerate(recorded.accounts):
         note = notes[account]
@@ -217,7 +217,8 @@ def test_team_recordings_page_greys_the_unseen_and_draws_annotations(
         cells = rows[i].find_elements("tag name", "td")
         assert cells[0].text == account
         assert cells[2].text == note.behaviour.replace("_", " ")
-        assert cells[3].text == f"{tx},{ty}"
+        assert cells[3].text == note.role
+        assert cells[4].text == f"{tx},{ty}"
     _keep_screenshot(browser, "team-recordings.png", capsys)
     # one step back with the keyboard: the notes of step 15 still hold at 16
     browser.find_element("id", "slider").send_keys(Keys.ARROW_LEFT)
@@ -225,4 +226,33 @@ def test_team_recordings_page_greys_the_unseen_and_draws_annotations(
     first = recorded.notes[recorded.accounts[0]]
     expected = [n for n in first if n.step <= step - 1][-1].behaviour.replace("_", " ")
     assert rows[0].find_elements("tag name", "td")[2].text == expected
+    assert _severe(browser) == []
+
+
+def test_annotated_world_log_page_draws_the_notes_like_the_png(
+    browser: Any, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A world log with annotation records (as the tournament and `match --view` write):
+    target rings where the PNG has them, behaviour and role in the table, for both the
+    noted agents and not the others."""
+    rec = play_and_record(tmp_path / "game", world_notes=True)
+    page = _page(rec.world_log, tmp_path / "noted.html", capsys)
+    size = _open(browser, page)["cell"]
+    step = 22  # notes of step 20 in force
+    _go_to(browser, step)
+    board = render_board(load_game(rec.world_log), step)
+    rows = browser.find_elements("css selector", "#agents tbody tr")
+    for i, account in enumerate(rec.accounts):
+        note = [n for n in rec.notes[account] if n.step <= step][-1]
+        tx, ty = note.target
+        colour = palette.behaviour_colour(note.behaviour)
+        corner = (tx * size + 1, ty * size + 1)
+        assert _pixel(browser, *corner) == colour == tuple(int(v) for v in board[corner[::-1]])
+        cells = rows[i].find_elements("tag name", "td")
+        assert [c.text for c in cells[2:5]] == [
+            note.behaviour.replace("_", " "), note.role, f"{tx},{ty}",
+        ]
+    for row in rows[len(rec.accounts) :]:  # the other team wrote no notes
+        assert [c.text for c in row.find_elements("tag name", "td")[2:6]] == ["", "", "", ""]
+    _keep_screenshot(browser, "world-log-notes.png", capsys)
     assert _severe(browser) == []

@@ -121,3 +121,49 @@ def test_real_trace_frame(tmp_path: Path) -> None:
     inside = [c for c in cows if 55 <= c[0] <= 69 and c[1] <= 14 and c not in agents]
     assert len(inside) >= 30  # the bot team's 32 points at the end
     assert all(_at(img, c, size) == palette.COW for c in inside)
+
+
+def test_png_of_an_annotated_world_log_draws_the_rings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The same game with and without annotation records in its world log: the frame
+    differs exactly by the notes' drawing (target rings, herd rings, lines, labels)."""
+    from herdteam.cli import main
+    from herdteam.view.cli import png_path
+
+    annotated = play_and_record(tmp_path / "notes", world_notes=True)
+    plain = play_and_record(tmp_path / "plain")
+    step = 17  # the notes of step 15 are in force
+    images = []
+    for rec in (annotated, plain):
+        page = rec.world_log.with_suffix(".html")
+        assert main(["view", str(rec.world_log), "-o", str(page), "--png", str(step)]) == 0
+        assert "annotation changes" in capsys.readouterr().out
+        images.append(_read_png(png_path(page, step).read_bytes())[CAPTION_HEIGHT:])
+    with_notes, without = images
+    assert annotated.agents == plain.agents  # one game, twice
+    size = palette.cell_size(24, 20)
+    notes = {a: [n for n in annotated.notes[a] if n.step <= step][-1] for a in annotated.accounts}
+    colours = {palette.behaviour_colour(n.behaviour) for n in notes.values()}
+    for note in notes.values():
+        tx, ty = note.target  # a thick ring: its corner pixel, which no agent disc reaches
+        corner = (ty * size + 1, tx * size + 1)
+        assert tuple(int(v) for v in with_notes[corner]) in colours
+        assert tuple(int(v) for v in without[corner]) not in colours
+    targets = {n.target for n in notes.values()}
+    cows = annotated.cows[step]
+    herd_cells = {cows[c] for n in notes.values() for c in n.herd if c in cows} - targets
+    assert herd_cells, "no herd cow to look at"
+    for x, y in herd_cells:  # a thin ring around the cow's cell
+        border = np.concatenate([
+            with_notes[y * size, x * size : (x + 1) * size],
+            with_notes[(y + 1) * size - 1, x * size : (x + 1) * size],
+        ])
+        ringed = sum(tuple(int(v) for v in px) in colours for px in border)
+        assert ringed >= len(border) // 2, (x, y)
+        plain_border = without[y * size, x * size : (x + 1) * size]
+        assert not any(tuple(int(v) for v in px) in colours for px in plain_border)
+    # nothing else changed: every pixel that differs has a note's colour
+    differs = (with_notes != without).any(axis=2)
+    assert differs.any()
+    assert all(tuple(int(v) for v in px) in colours for px in with_notes[differs])

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gzip
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -109,22 +110,42 @@ def test_annotations_become_notes_that_hold_until_the_next(recorded: RecordedGam
             want = [n for n in recorded.notes[account] if n.step <= t][-1]
             got = current[slot]
             assert game.behaviours[got.behaviour] == want.behaviour
+            assert game.roles[got.role] == want.role
             assert got.target == want.target
             assert tuple(game.cow_ids[c] for c in got.herd) == want.herd
+
+
+def test_world_log_annotations_become_the_same_notes_as_the_recordings(tmp_path: Path) -> None:
+    rec = play_and_record(tmp_path, world_notes=True)
+    world, team = load_game(rec.world_log), load_game(rec.sessions)
+    assert len(world.notes) == len(team.notes) == 3 * 16
+
+    def described(game: Any, t: int) -> dict[str, tuple[Any, ...]]:
+        return {
+            game.agents[slot].name: (
+                game.behaviours[n.behaviour], game.roles[n.role], n.target,
+                tuple(game.cow_ids[c] for c in n.herd),
+            )
+            for slot, n in game.notes_at(t).items()
+        }
+
+    for t in (0, 4, 5, 17, 79):
+        assert described(world, t) == described(team, t)
+        assert set(described(world, t)) == set(rec.accounts)
 
 
 def test_annotation_lines_are_optional_versioned_and_tolerated(tmp_path: Path) -> None:
     path = tmp_path / "a.session.jsonl"
     with SessionWriter(path, "a") as w:
-        w.annotation(3, "group_herding", (4, 5), ["7", "9"], time_ms=1.0)
+        w.annotation(3, "group_herding", (4, 5), ["7", "9"], time_ms=1.0, role="herding")
         w.annotation(4)  # nothing known: a bare step
     with path.open("a") as fh:
         fh.write(json.dumps({"annotate": 2, "step": 5, "new": "thing"}) + "\n")
     session = read_session(path)
     assert session.entries == []  # not frames, so replay and the rest never see them
-    assert [(a.step, a.behaviour, a.target, a.herd) for a in session.annotations] == [
-        (3, "group_herding", (4, 5), ("7", "9")),
-        (4, None, None, ()),
+    assert [(a.step, a.behaviour, a.role, a.target, a.herd) for a in session.annotations] == [
+        (3, "group_herding", "herding", (4, 5), ("7", "9")),
+        (4, None, None, None, ()),
     ]
     assert session.skipped == 1 and summarise(session).errors == 0
     with path.open("a") as fh:

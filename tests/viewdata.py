@@ -1,7 +1,8 @@
 """Games for the viewer's tests, played in-process and recorded as the real code records:
 the server's world log (``WorldLogWriter``) and our team's session recordings
-(``SessionWriter``: the frames the agents would receive and send, plus annotation lines),
-with the ground truth kept beside them to check what the viewer shows."""
+(``SessionWriter``: the frames the agents would receive and send, plus annotation lines;
+optionally the same annotations in the world log), with the ground truth kept beside them
+to check what the viewer shows."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from herdteam.protocol.messages import ALL_DIRECTIONS, Action, Content, RequestA
 from herdteam.recording import BEHAVIOUR_NAMES, SessionWriter, Way
 
 Cell = tuple[int, int]
+ROLES = ("herding", "walking", "exploring", "guarding", "scouting")
 
 
 def view_config(steps: int = 80, seed: int = 5) -> WorldConfig:
@@ -48,6 +50,7 @@ class Note:
     behaviour: str
     target: Cell
     herd: tuple[str, ...]
+    role: str
 
 
 @dataclass
@@ -75,14 +78,20 @@ def note_for(step: int, agent: int, config: WorldConfig, visible: list[str]) -> 
         BEHAVIOUR_NAMES[(step // 5 + agent) % len(BEHAVIOUR_NAMES)],
         (corral.x1, corral.y0 - agent),  # a cell beside the corral, one per agent
         tuple(visible[:3]),
+        ROLES[(step // 5 + 2 * agent) % len(ROLES)],
     )
 
 
 def play_and_record(
-    folder: Path, config: WorldConfig | None = None, *, annotate_every: int = 5, seed: int = 1
+    folder: Path,
+    config: WorldConfig | None = None,
+    *,
+    annotate_every: int = 5,
+    seed: int = 1,
+    world_notes: bool = False,
 ) -> RecordedGame:
     """Random moves for both teams; team 0 recorded, annotated every ``annotate_every``
-    steps (0: never)."""
+    steps (0: never), in its recordings and, with ``world_notes``, in the world log."""
     config = config or view_config()
     world = World(config, simulation_rng(config))
     ours = [a for a in world.agents if a.team == 0]
@@ -121,8 +130,14 @@ def play_and_record(
                 visible.update({cow_id: (x, y) for cow_id, x, y in p.cows})
                 if annotate_every and step % annotate_every == 0:
                     note = note_for(step, a.number, config, mine)
-                    w.annotation(step, note.behaviour, note.target, note.herd, clock)
+                    w.annotation(
+                        step, note.behaviour, note.target, note.herd, clock, role=note.role
+                    )
                     game.notes.setdefault(a.username, []).append(note)
+                    if world_notes:
+                        log.annotate(
+                            a.username, step, note.behaviour, note.role, note.target, note.herd
+                        )
             seen |= now
             game.seen_cows.append(visible)
             game.seen.append(set(seen))

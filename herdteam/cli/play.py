@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from herdteam.policies import choose_policy, fit_table
-from herdteam.policy import TeamPolicy
+from herdteam.policy import AgentNote, TeamPolicy
 from herdteam.progress import StatusLine
 from herdteam.runtime.connection import LinkOptions
 from herdteam.runtime.team import TeamRunner, TeamStats, TeamStatus, TimingOptions
@@ -250,6 +250,10 @@ async def play_over_tcp(
     )
     server = MatchServer(config, options_, worlds=worlds)
     port = await server.start()
+
+    def to_world_log(agent: str, step: int, note: AgentNote) -> None:
+        server.annotate(agent, step, note.behaviour, note.role, note.target, note.herd)
+
     runners = [
         TeamRunner(
             [(a.username, a.password) for a in team_cfg.accounts],
@@ -259,6 +263,8 @@ async def play_over_tcp(
             seed=team.seed,
             record_dir=team.record_dir,
             on_status=team.on_status,
+            # the policies' notes go into the world log too, for the page (--view)
+            on_note=to_world_log if world_log is not None else None,
         )
         for team_cfg, team in zip(config.teams, teams, strict=True)
     ]

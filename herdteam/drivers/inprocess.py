@@ -12,6 +12,10 @@ loopback TCP act and score the same (``tests/test_inprocess_equivalence.py``).
 as :mod:`herdteam.env` does), and ``think_time`` puts the cores on a manual clock on
 which each decision takes that long, so the team core's budget and fallbacks act as they
 would live (``herdteam.testing.check_policy`` uses it for its slow policy).
+
+The policies' notes (what each agent was doing) come with the cores' actions
+(``Send.note``, changes only); ``on_note`` hands them to the caller after each step, e.g.
+to write them into a world log (``WorldLogWriter.annotate``).
 """
 
 from __future__ import annotations
@@ -24,9 +28,16 @@ import numpy.typing as npt
 
 from fake_massim.config import WorldConfig
 from fake_massim.core import StepReport, World, simulation_rng
-from herdteam.policy import TeamPolicy
+from herdteam.policy import AgentNote, TeamPolicy
 from herdteam.protocol.messages import Direction, RequestAction, SimEnd, SimResult
-from herdteam.teamcore.team import Decision, Outcome, Send, TeamCore, TimingOptions
+from herdteam.teamcore.team import (
+    Decision,
+    NoteHook,
+    Outcome,
+    Send,
+    TeamCore,
+    TimingOptions,
+)
 
 
 @dataclass(slots=True)
@@ -204,6 +215,17 @@ class InProcessGame:
         t = self.teams[team]
         return list(t.sends) if t is not None else []
 
+    def notes(self) -> list[tuple[str, int, AgentNote]]:
+        """The notes the cores handed out in the last step, every team's: (agent, the
+        step it was decided on, note), only where an agent's note changed."""
+        return [
+            (ts.send.agent, ts.send.step, ts.send.note)
+            for team in self.teams
+            if team is not None
+            for ts in team.sends
+            if ts.send.note is not None
+        ]
+
     def finish(self) -> tuple[int, ...]:
         """Tell the cores the simulation ended (their sim-ends); the final scores."""
         n = len(self.teams)
@@ -226,11 +248,13 @@ def play_inprocess(
     simulation: int = 0,
     keep_actions: bool = False,
     on_step: StepHook | None = None,
+    on_note: NoteHook | None = None,
 ) -> InProcessResult:
     """Play simulation ``simulation`` of ``config`` with one policy per team (in order).
 
     ``seeds[t]`` seeds team t's policy exactly as ``TeamRunner(seed=...)`` does in the
-    match's simulation of that index.
+    match's simulation of that index. After each step, ``on_note`` gets the notes the
+    cores handed out (:meth:`InProcessGame.notes`), then ``on_step`` the world.
     """
     game = InProcessGame(config, policies, seeds=seeds, simulation=simulation)
     world = game.world
@@ -246,6 +270,9 @@ def play_inprocess(
                  for ts in game.sends(t)}
             )
             result.scores.append(tuple(world.scores[: len(policies)]))
+        if on_note is not None:
+            for agent, at, note in game.notes():
+                on_note(agent, at, note)
         if on_step is not None:
             on_step(step, world)
     game.finish()
@@ -254,6 +281,8 @@ def play_inprocess(
 
 #: Called after every step of a match: the simulation's index, the step's, the world.
 MatchStepHook = Callable[[int, int, World], None]
+#: A note handed out in a match: the simulation's index, then as :data:`NoteHook`.
+MatchNoteHook = Callable[[int, str, int, AgentNote], None]
 
 
 def play_inprocess_match(
@@ -263,6 +292,7 @@ def play_inprocess_match(
     seeds: Sequence[int] | None = None,
     keep_actions: bool = False,
     on_step: MatchStepHook | None = None,
+    on_note: MatchNoteHook | None = None,
 ) -> list[InProcessResult]:
     """A match: simulation k on ``worlds[k]``, every team played by the same policy
     object throughout, its ``end()`` and ``start()`` between the simulations, as over
@@ -271,10 +301,11 @@ def play_inprocess_match(
     results = []
     for k, config in enumerate(worlds):
         hook = None if on_step is None else _with_simulation(on_step, k)
+        notes = None if on_note is None else _notes_with_simulation(on_note, k)
         results.append(
             play_inprocess(
                 config, policies, seeds=seeds, simulation=k, keep_actions=keep_actions,
-                on_step=hook,
+                on_step=hook, on_note=notes,
             )
         )
     return results
@@ -282,6 +313,10 @@ def play_inprocess_match(
 
 def _with_simulation(on_step: MatchStepHook, simulation: int) -> StepHook:
     return lambda step, world: on_step(simulation, step, world)
+
+
+def _notes_with_simulation(on_note: MatchNoteHook, simulation: int) -> NoteHook:
+    return lambda agent, step, note: on_note(simulation, agent, step, note)
 
 
 def _result(scores: Sequence[int], team: int) -> SimResult:

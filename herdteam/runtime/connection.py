@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from herdteam.errors import FrameTooLarge
+from herdteam.policy import AgentNote
 from herdteam.protocol.codec import decode_server_message, encode
 from herdteam.protocol.framing import DEFAULT_MAX_FRAME
 from herdteam.protocol.messages import Content, Direction, Perception, RequestAction
@@ -166,6 +167,14 @@ class AgentLink:
         self._record(Way.SENT, data[:-1])
         return True
 
+    def annotate(self, step: int, note: AgentNote) -> None:
+        """Record the policy's note on this agent's decision at ``step`` (an annotation
+        line; nothing without a recording, or once the link is closed)."""
+        if self.recorder is not None:
+            self.recorder.annotation(
+                step, note.behaviour, note.target, note.herd, role=note.role
+            )
+
     def stop(self) -> None:
         """End the link now, whatever it is doing (connected, connecting, backing off)."""
         self._stop = True
@@ -203,6 +212,7 @@ class AgentLink:
             self._emit(LinkClosed(reason))
             if self.recorder is not None:
                 self.recorder.close()
+                self.recorder = None  # a late decision's note has nowhere to go
 
     async def _sleep(self, seconds: float) -> None:
         """A back-off pause that :meth:`stop` ends at once."""

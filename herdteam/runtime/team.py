@@ -4,7 +4,8 @@ Everything the team decides is decided by :class:`~herdteam.teamcore.team.TeamCo
 this module only moves things: link events into the core, the core's decisions into a
 worker thread (always a thread, even for a fast policy: run inline, a policy that is
 suddenly slow would block the loop past the deadline and keep the next request unread),
-the outcomes back, the core's actions out through the links, and a timer for the
+the outcomes back, the core's actions out through the links (and the policy's notes on
+them into the agents' recordings, as annotation lines), and a timer for the
 core's next deadline. Nothing here waits with ``asyncio.wait_for``, whose cancellation
 can be lost on Python 3.11: :meth:`TeamRunner.stop` is a flag and a wake-up, so a stop
 (Ctrl-C) always ends :meth:`TeamRunner.run` within the links' closing time.
@@ -43,6 +44,7 @@ from herdteam.teamcore.session import (
 )
 from herdteam.teamcore.team import (
     Decision,
+    NoteHook,
     Outcome,
     SimulationRecord,
     TeamCore,
@@ -88,7 +90,10 @@ class TeamRunner:
         record_dir: Path | None = None,
         on_status: StatusFn | None = None,
         clock: Callable[[], float] = time.monotonic,
+        on_note: NoteHook | None = None,
     ) -> None:
+        """``on_note``: called with every note the core hands out (agent, step, note),
+        after it went into the agent's recording (e.g. to write it into a world log)."""
         self.agents = [name for name, _ in accounts]
         self.clock = clock
         self.core = TeamCore(self.agents, policy, timing=timing, seed=seed, clock=clock)
@@ -105,6 +110,7 @@ class TeamRunner:
             for name, password in accounts
         }
         self.on_status = on_status
+        self.on_note = on_note
         self.interrupted = False
         self._open = set(self.agents)
         self._connected: set[str] = set()
@@ -220,10 +226,16 @@ class TeamRunner:
             pass
 
     def _flush(self) -> None:
-        """Send the core's actions, start its decision, arm its next timer."""
+        """Send the core's actions (recording their notes), start its decision, arm its
+        next timer."""
         core = self.core
         for send in core.take_sends():
-            self.links[send.agent].send_action(send.request_id, send.direction)
+            link = self.links[send.agent]
+            link.send_action(send.request_id, send.direction)
+            if send.note is not None:
+                link.annotate(send.step, send.note)
+                if self.on_note is not None:
+                    self.on_note(send.agent, send.step, send.note)
         decision = core.take_decision()
         if decision is not None and self._worker is not None:
             self._worker.submit(decision)

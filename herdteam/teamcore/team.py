@@ -25,6 +25,14 @@ look like stragglers of steps already decided.
 
 Seeds: the policy's generator for the team's k-th simulation (from 0) is
 ``default_rng([seed, k])`` (:func:`policy_rng`), whatever the driver.
+
+Notes: after each ``act`` the decision collects the policy's notes on it
+(:func:`herdteam.policy.notes_of`: each agent's behaviour, role, target and herd), and
+each of the step's actions carries its agent's note when it differs from the last one
+handed out for that agent in this simulation (``Send.note``; None: unchanged, a fallback,
+or a policy that writes none). A policy with notes that leaves an agent out clears that
+agent's note (an empty :class:`~herdteam.policy.AgentNote`). The drivers write the notes
+where they record (session annotation lines, world log annotation records).
 """
 
 from __future__ import annotations
@@ -37,7 +45,7 @@ from enum import Enum
 
 import numpy as np
 
-from herdteam.policy import TeamPolicy
+from herdteam.policy import AgentNote, TeamPolicy, notes_of
 from herdteam.protocol.messages import Direction, Perception, RequestAction, SimEnd, SimStart
 from herdteam.teamview import TeamView
 from herdteam.typedconfig import check_ranges, in_range
@@ -45,6 +53,9 @@ from herdteam.typedconfig import check_ranges, in_range
 log = logging.getLogger("herdteam.team")
 
 Clock = Callable[[], float]
+#: A note handed out: the agent, the step it was decided on, the note (see ``Send.note``).
+NoteHook = Callable[[str, int, AgentNote], None]
+NO_NOTE = AgentNote()  # nothing known: what an agent's note is before its first one
 DEFAULT_TIMEOUT_MS = 1000.0  # when a request carries no usable deadline
 
 
@@ -83,6 +94,8 @@ class Send:
     direction: Direction
     fallback: bool = False
     step: int = -1  # the step it answers
+    # the agent's note on this decision if it changed since its last one (module docstring)
+    note: AgentNote | None = None
 
 
 @dataclass(slots=True)
@@ -124,6 +137,7 @@ class Outcome:
     view_seconds: float
     policy_seconds: float
     view_cpu_seconds: float
+    notes: Mapping[str, AgentNote] = field(default_factory=dict)  # notes_of(policy) after act
 
 
 class Decision:
@@ -168,7 +182,13 @@ class Decision:
         self.view.update(self.perceptions)
         t1, c1 = time.perf_counter(), time.thread_time()
         actions = self.policy.act(self.view, self.perceptions)
-        return Outcome(actions, t1 - t0, time.perf_counter() - t1, c1 - c0)
+        t2 = time.perf_counter()
+        try:
+            notes = notes_of(self.policy)
+        except Exception:  # an aid for viewers: never worth the step's actions
+            log.exception("step %d: the policy's notes() failed", self.step.number)
+            notes = {}
+        return Outcome(actions, t1 - t0, t2 - t1, c1 - c0, notes)
 
 
 @dataclass(slots=True)
@@ -220,6 +240,7 @@ class TeamCore:
         # the sim-start that began each agent's simulation, until its sim-end
         self._agent_start: dict[str, SimStart] = {}
         self._last: dict[str, Direction] = {}
+        self._notes: dict[str, AgentNote] = {}  # the last note handed out per agent
 
     # --- inputs --------------------------------------------------------------------------
 
@@ -330,9 +351,11 @@ class TeamCore:
             return
         stats = self.stats
         stats.decisions += 1
+        notes = outcome.notes
         for agent, (request, arrived) in step.requests.items():
             direction = outcome.actions.get(agent, Direction.SKIP)
-            self._send(agent, request, arrived, direction, fallback=False)
+            note = self._changed_note(agent, notes) if notes else None
+            self._send(agent, request, arrived, direction, fallback=False, note=note)
         now = self.clock()
         stats.policy_seconds.append(outcome.policy_seconds)
         stats.view_seconds.append(outcome.view_seconds)
@@ -385,6 +408,7 @@ class TeamCore:
         self._active = set(self.agents)
         self._joining.clear()
         self._last.clear()
+        self._notes.clear()  # the viewers' notes start afresh in each simulation
         self.step, self.score = -1, 0
         self.policy.start(sim, list(self.agents), policy_rng(self.seed, self._next_simulation))
         self._next_simulation += 1
@@ -448,13 +472,22 @@ class TeamCore:
         direction: Direction,
         *,
         fallback: bool,
+        note: AgentNote | None = None,
     ) -> None:
         p = request.perception
-        self._sends.append(Send(agent, p.request_id, direction, fallback, p.step))
+        self._sends.append(Send(agent, p.request_id, direction, fallback, p.step, note))
         self._last[agent] = direction
         timeout_ms = p.deadline - request.timestamp
         if timeout_ms > 0 and (self.clock() - arrived) * 1000.0 > timeout_ms:
             self.stats.missed_deadlines += 1
+
+    def _changed_note(self, agent: str, notes: Mapping[str, AgentNote]) -> AgentNote | None:
+        """The agent's note if it differs from the last one handed out (and remember it)."""
+        note = notes.get(agent, NO_NOTE)
+        if note == self._notes.get(agent, NO_NOTE):
+            return None
+        self._notes[agent] = note
+        return note
 
     def _fallback(self, agent: str, request: RequestAction, arrived: float) -> None:
         self.stats.fallbacks += 1

@@ -191,7 +191,10 @@ def game_json(game: Game) -> dict[str, Any]:
         "scores": _score_changes(game.scores),
         "seen": seen,
         "behaviours": list(game.behaviours),
+        "roles": list(game.roles),
+        # [step, slot, behaviour, target x, target y, herd, role]; -1: none
         "notes": [
-            [n.step, n.slot, n.behaviour, *(n.target or (-1, -1)), list(n.herd)] for n in game.notes
+            [n.step, n.slot, n.behaviour, *(n.target or (-1, -1)), list(n.herd), n.role]
+            for n in game.notes
         ],
     }

@@ -8,6 +8,7 @@ traces: the state after ``t`` steps; 0 is the initial placement).
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -16,6 +17,7 @@ import numpy.typing as npt
 
 from fake_massim.config import Rect
 from herdteam.errors import RecordingError
+from herdteam.recording import BEHAVIOUR_NAMES
 
 Cell = tuple[int, int]
 PosArray = npt.NDArray[np.int16]  # (frames, entities, 2); -1 where not shown
@@ -51,14 +53,64 @@ class AgentSlot:
 @dataclass(frozen=True, slots=True)
 class AgentNote:
     """An annotation change: from ``step`` on (until the slot's next note) the agent at
-    ``slot`` does ``behaviour`` (index into Game.behaviours, -1 none) towards ``target``
-    on the cows ``herd`` (indices into Game.cow_ids)."""
+    ``slot`` does ``behaviour`` (index into Game.behaviours, -1 none) in the ``role``
+    (index into Game.roles, -1 none) towards ``target`` on the cows ``herd`` (indices
+    into Game.cow_ids)."""
 
     step: int
     slot: int
     behaviour: int
     target: Cell | None
     herd: tuple[int, ...]
+    role: int = -1
+
+
+class NoteTable:
+    """A game's notes built from annotations (a recording's or a world log's): behaviour
+    and role names become indices, cow ids the game's cow indices (cows it never shows
+    are left out), a target off the grid is dropped."""
+
+    def __init__(self, width: int, height: int, cow_index: Mapping[str, int]) -> None:
+        self.width, self.height = width, height
+        self.cow_index = cow_index  # read when a note is added (it may still grow before)
+        self.behaviours = list(BEHAVIOUR_NAMES)
+        self.roles: list[str] = []
+        self.notes: list[AgentNote] = []
+
+    def add(
+        self,
+        slot: int,
+        step: int,
+        behaviour: str | None,
+        role: str | None,
+        target: Cell | None,
+        herd: Iterable[str],
+    ) -> None:
+        on_grid = target is not None and (
+            0 <= target[0] < self.width and 0 <= target[1] < self.height
+        )
+        self.notes.append(
+            AgentNote(
+                step,
+                slot,
+                _index(self.behaviours, behaviour),
+                target if on_grid else None,
+                tuple(self.cow_index[c] for c in herd if c in self.cow_index),
+                _index(self.roles, role),
+            )
+        )
+
+    def sorted_notes(self) -> list[AgentNote]:
+        """By step, then slot; an agent's notes of one step keep their order."""
+        return sorted(self.notes, key=lambda n: (n.step, n.slot))
+
+
+def _index(names: list[str], name: str | None) -> int:
+    if name is None:
+        return -1
+    if name not in names:
+        names.append(name)
+    return names.index(name)
 
 
 @dataclass(slots=True)
@@ -79,6 +131,7 @@ class Game:
     first_seen: npt.NDArray[np.int32] | None = None
     behaviours: tuple[str, ...] = ()
     notes: list[AgentNote] = field(default_factory=list)
+    roles: tuple[str, ...] = ()
     simulations: int = 1  # how many the input held (this is one of them)
     warnings: list[str] = field(default_factory=list)  # e.g. a truncated recording
 

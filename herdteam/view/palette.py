@@ -32,8 +32,31 @@ BEHAVIOUR_LABEL: dict[str, str] = {
 }
 
 
+#: Short labels of the roles (``herdteam.policy.AgentNote.role``); others: their first
+#: two letters.
+ROLE_LABEL: dict[str, str] = {
+    "herding": "HE",
+    "walking": "WA",
+    "exploring": "EX",
+    "guarding": "GU",
+    "scouting": "SC",
+}
+
+
 def behaviour_colour(name: str) -> RGB:
     return BEHAVIOUR.get(name, OTHER_BEHAVIOUR)
+
+
+def note_label(behaviour: str, role: str) -> str:
+    """The label beside an agent: its behaviour's, then its role's unless the behaviour
+    says it ("herding"), as ``GH``, ``ST/SC``, ``EX`` ("" for neither; the page's
+    script does the same)."""
+    parts = []
+    if behaviour:
+        parts.append(BEHAVIOUR_LABEL.get(behaviour, behaviour[:2].upper()))
+    if role and not (behaviour and role == "herding"):
+        parts.append(ROLE_LABEL.get(role, role[:2].upper()))
+    return "/".join(parts)
 
 
 def cell_size(width: int, height: int, board_px: int = 760) -> int:
@@ -62,4 +85,5 @@ def palette_json() -> dict[str, object]:
         "behaviour": {k: hex_colour(v) for k, v in BEHAVIOUR.items()},
         "other_behaviour": hex_colour(OTHER_BEHAVIOUR),
         "label": BEHAVIOUR_LABEL,
+        "role_label": ROLE_LABEL,
     }

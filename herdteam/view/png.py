@@ -25,7 +25,12 @@ _FONT: dict[str, tuple[int, ...]] = {
     "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ":": (0, 2, 0, 2, 0), "?": (6, 1, 2, 0, 2),
     "-": (0, 0, 7, 0, 0), " ": (0, 0, 0, 0, 0), "S": (7, 4, 7, 1, 7), "T": (7, 2, 2, 2, 2),
     "E": (7, 4, 6, 4, 7), "P": (7, 5, 7, 4, 4), "H": (5, 5, 7, 5, 5), "G": (7, 4, 5, 5, 7),
-    "F": (7, 4, 6, 4, 4),
+    "F": (7, 4, 6, 4, 4), "A": (2, 5, 7, 5, 5), "B": (6, 5, 6, 5, 6), "C": (3, 4, 4, 4, 3),
+    "D": (6, 5, 5, 5, 6), "I": (7, 2, 2, 2, 7), "J": (1, 1, 1, 5, 2), "K": (5, 5, 6, 5, 5),
+    "L": (4, 4, 4, 4, 7), "M": (5, 7, 7, 5, 5), "N": (6, 5, 5, 5, 5), "O": (2, 5, 5, 5, 2),
+    "Q": (2, 5, 5, 6, 3), "R": (6, 5, 6, 5, 5), "U": (5, 5, 5, 5, 7), "V": (5, 5, 5, 5, 2),
+    "W": (5, 5, 7, 7, 5), "X": (5, 5, 2, 5, 5), "Y": (5, 5, 2, 2, 2), "Z": (7, 1, 2, 4, 7),
+    "/": (1, 1, 2, 4, 4),
 }  # fmt: skip
 CAPTION_SCALE = 2
 CAPTION_HEIGHT = 5 * CAPTION_SCALE + 8
@@ -126,10 +131,12 @@ def render_board(game: Game, t: int, cell: int | None = None) -> Image:
     if cs >= 8:
         for slot, note in notes.items():
             x, y = agents[slot].tolist()
-            if x != ABSENT and note.behaviour >= 0:
-                name = game.behaviours[note.behaviour]
-                label = palette.BEHAVIOUR_LABEL.get(name, name[:2])
-                _text(img, (x + 1) * cs, y * cs - 4, label, palette.behaviour_colour(name), 1)
+            behaviour = game.behaviours[note.behaviour] if note.behaviour >= 0 else ""
+            role = game.roles[note.role] if note.role >= 0 else ""
+            label = palette.note_label(behaviour, role)
+            if x != ABSENT and label:
+                colour = palette.behaviour_colour(behaviour)
+                _text(img, (x + 1) * cs, y * cs - 4, label, colour, 1)
     return img
 
 

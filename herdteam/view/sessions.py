@@ -20,14 +20,14 @@ from fake_massim.config import MAX_GRID, Rect
 from herdteam.errors import HerdteamError, RecordingError
 from herdteam.protocol.codec import decode_server_message
 from herdteam.protocol.messages import Content, Perception, RequestAction, SimStart
-from herdteam.recording import BEHAVIOUR_NAMES, Annotation, Frame, Session, Way
+from herdteam.recording import Annotation, Frame, Session, Way
 from herdteam.view.game import (
     ABSENT,
     UNKNOWN_SCORE,
-    AgentNote,
     AgentSlot,
     Cell,
     Game,
+    NoteTable,
     SourceKind,
     carry_forward,
     check_frames,
@@ -139,8 +139,7 @@ class _TeamSight:
         self.first_seen = np.full((self.h, self.w), -1, dtype=np.int32)
         self.obstacle = np.zeros((self.h, self.w), dtype=np.bool_)
         self.enemy_corral = np.zeros((self.h, self.w), dtype=np.bool_)
-        self.notes: list[AgentNote] = []
-        self.behaviours = list(BEHAVIOUR_NAMES)
+        self.notes = NoteTable(self.w, self.h, self.cow_index)
 
     def add_frame(self, t: int, views: list[tuple[int, Perception | None]]) -> None:
         seen = [(a, p) for a, p in views if p is not None]
@@ -173,18 +172,7 @@ class _TeamSight:
 
     def add_notes(self, slot: int, notes: list[Annotation]) -> None:
         for n in sorted(notes, key=lambda n: n.step):
-            if n.behaviour is None:
-                b = -1
-            else:
-                if n.behaviour not in self.behaviours:
-                    self.behaviours.append(n.behaviour)
-                b = self.behaviours.index(n.behaviour)
-            target = n.target if n.target and self._on_grid(n.target) else None
-            herd = tuple(self.cow_index[c] for c in n.herd if c in self.cow_index)
-            self.notes.append(AgentNote(n.step, slot, b, target, herd))
-
-    def _on_grid(self, cell: Cell) -> bool:
-        return 0 <= cell[0] < self.w and 0 <= cell[1] < self.h
+            self.notes.add(slot, n.step, n.behaviour, n.role, n.target, n.herd)
 
     def game(self, kind: SourceKind, simulations: int) -> Game:
         carry_forward(self.ours, self.ours_known)
@@ -204,7 +192,6 @@ class _TeamSight:
         )
         s = self.start
         scores = np.stack([self.score, np.full(self.frames, UNKNOWN_SCORE, np.int32)], axis=1)
-        self.notes.sort(key=lambda n: (n.step, n.slot))
         return Game(
             title=f"simulation {s.sim_id}: {names[0]} vs {names[1]}, as {names[0]} saw it",
             kind=kind,
@@ -222,8 +209,9 @@ class _TeamSight:
             cow_pos=cows,
             scores=scores,
             first_seen=self.first_seen,
-            behaviours=tuple(self.behaviours),
-            notes=self.notes,
+            behaviours=tuple(self.notes.behaviours),
+            notes=self.notes.sorted_notes(),
+            roles=tuple(self.notes.roles),
             simulations=simulations,
         )
 

@@ -11,12 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from fake_massim.worldlog import WorldLogHeader, WorldSnapshot, iter_world_log
+from fake_massim.worldlog import WorldAnnotation, WorldLogHeader, WorldSnapshot, iter_world_log
 from herdteam.errors import RecordingError
 from herdteam.view.game import (
     ABSENT,
     AgentSlot,
     Game,
+    NoteTable,
     SourceKind,
     check_frames,
     check_grid,
@@ -27,9 +28,12 @@ from herdteam.view.game import (
 def game_from_world_log(path: Path) -> Game:
     header: WorldLogHeader | None = None
     snaps: list[WorldSnapshot] = []
+    annotations: list[WorldAnnotation] = []
     for item in iter_world_log(path):
         if isinstance(item, WorldLogHeader):
             header = item
+        elif isinstance(item, WorldAnnotation):
+            annotations.append(item)
         else:
             snaps.append(item)
     if header is None:
@@ -57,6 +61,7 @@ def game_from_world_log(path: Path) -> Game:
     for arr in (agents, cows, scores):
         arr[:first] = arr[first]  # a log without the initial state: show the first one
     _carry_frames(known, agents, cows, scores)
+    notes = _notes(path, header, slots, annotations)
     names = [*(n for n, _ in header.teams), "", ""]
     return Game(
         title=f"{header.name}: {names[0]} vs {names[1]}",
@@ -71,8 +76,27 @@ def game_from_world_log(path: Path) -> Game:
         agent_pos=agents,
         cow_pos=cows,
         scores=scores,
+        behaviours=tuple(notes.behaviours),
+        notes=notes.sorted_notes(),
+        roles=tuple(notes.roles),
         warnings=[f"{path}: the log starts at step {first}"] if first else [],
     )
+
+
+def _notes(
+    path: Path,
+    header: WorldLogHeader,
+    slots: tuple[AgentSlot, ...],
+    annotations: list[WorldAnnotation],
+) -> NoteTable:
+    """The log's annotation records as the game's notes (agents by username)."""
+    slot_of = {s.name: i for i, s in enumerate(slots)}
+    table = NoteTable(header.width, header.height, {c: i for i, c in enumerate(header.cow_ids)})
+    for a in annotations:
+        if a.agent not in slot_of:
+            raise RecordingError(f"{path}: an annotation of {a.agent!r}, not an agent of the log")
+        table.add(slot_of[a.agent], a.step, a.behaviour, a.role, a.target, a.herd)
+    return table
 
 
 def _carry_frames(known: np.ndarray, *arrays: np.ndarray) -> None:

@@ -27,10 +27,12 @@ from herdteam.experiments.tournament.play import (
     GameRecord,
     TeamRecord,
     Witness,
+    annotator,
     open_world_log,
     write_page,
 )
 from herdteam.experiments.tournament.spec import Game
+from herdteam.policy import AgentNote
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,9 +148,17 @@ def play_inprocess_match(game: Game, progress: Sink | None = None) -> MatchRecor
             if progress is not None and (step + 1) % PROGRESS_EVERY == 0:
                 progress.put(PROGRESS_EVERY)
 
+        annotators = [annotator(log) for log in logs]
+
+        def note(sim: int, agent: str, step: int, note: AgentNote) -> None:
+            annotators[sim](agent, step, note)
+
         started = time.perf_counter()
         try:
-            results = play(worlds, witnesses, seeds=list(game.seeds.teams), on_step=tick)
+            results = play(
+                worlds, witnesses, seeds=list(game.seeds.teams), on_step=tick,
+                on_note=note if logs else None,
+            )
         finally:
             for log in logs:
                 log.close()

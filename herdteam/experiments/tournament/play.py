@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,7 +24,7 @@ from fake_massim.core import World, simulation_rng
 from herdteam.errors import HerdteamError
 from herdteam.experiments.jobs import Sink
 from herdteam.experiments.tournament.spec import Game
-from herdteam.policy import TeamPolicy
+from herdteam.policy import AgentNote, TeamPolicy, notes_of
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.teamview import TeamView
 
@@ -55,6 +55,10 @@ class Witness:
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
         return self.inner.act(view, perceptions)
+
+    def notes(self) -> Mapping[str, AgentNote]:
+        """The inner policy's notes (none if it writes none), for the game's page."""
+        return notes_of(self.inner)
 
     def end(self, score: int | None) -> None:
         self.score = score
@@ -194,7 +198,8 @@ def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord 
         started = time.perf_counter()
         try:
             result = play_inprocess(
-                config, witnesses, seeds=list(game.seeds.teams), on_step=tick
+                config, witnesses, seeds=list(game.seeds.teams), on_step=tick,
+                on_note=None if log is None else annotator(log),
             )
         finally:
             if log is not None:
@@ -205,6 +210,15 @@ def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord 
         if game.view is not None:
             write_page(game, log_path)
     return game_record(game, config, witnesses, final, result.steps, seconds)
+
+
+def annotator(log: Any) -> Callable[[str, int, AgentNote], None]:
+    """A note hook that writes each note into ``log`` (a fake_massim ``WorldLogWriter``)."""
+
+    def annotate(agent: str, step: int, note: AgentNote) -> None:
+        log.annotate(agent, step, note.behaviour, note.role, note.target, note.herd)
+
+    return annotate
 
 
 def open_world_log(config: WorldConfig, path: Path, simulation: int = 0) -> Any:

@@ -100,7 +100,7 @@
   const notesBySlot = new Map(); // slot -> notes sorted by step
   for (const n of D.notes) {
     if (!notesBySlot.has(n[1])) notesBySlot.set(n[1], []);
-    notesBySlot.get(n[1]).push({ step: n[0], behaviour: n[2], tx: n[3], ty: n[4], herd: n[5] });
+    notesBySlot.get(n[1]).push({ step: n[0], behaviour: n[2], tx: n[3], ty: n[4], herd: n[5], role: n[6] });
   }
   function noteAt(slot, s) {
     const list = notesBySlot.get(slot);
@@ -114,6 +114,14 @@
   }
   function behaviourName(b) { return b >= 0 ? D.behaviours[b] : ""; }
   function behaviourColour(b) { return P.behaviour[behaviourName(b)] || P.other_behaviour; }
+  function roleName(r) { return r >= 0 ? D.roles[r] : ""; }
+  // as palette.note_label: the behaviour's label, then the role's unless it is "herding"
+  function noteLabel(n) {
+    const b = behaviourName(n.behaviour), r = roleName(n.role), parts = [];
+    if (b) parts.push(P.label[b] || b.slice(0, 2).toUpperCase());
+    if (r && !(b && r === "herding")) parts.push(P.role_label[r] || r.slice(0, 2).toUpperCase());
+    return parts.join("/");
+  }
 
   // --- the board ------------------------------------------------------------------------
   const CELL = D.cell; // pixels per cell, chosen in Python (palette.cell_size) like the PNGs
@@ -164,7 +172,7 @@
     const active = [];
     for (let a = 0; a < A; a++) {
       const n = noteAt(a, s);
-      if (n && (n.behaviour >= 0 || n.tx >= 0 || n.herd.length)) active.push([a, n]);
+      if (n && (n.behaviour >= 0 || n.role >= 0 || n.tx >= 0 || n.herd.length)) active.push([a, n]);
     }
     const thick = Math.max(1, Math.floor(CELL / 5));
     for (const [a, n] of active) {
@@ -204,11 +212,10 @@
       ctx.font = "bold 9px system-ui, sans-serif";
       ctx.textBaseline = "bottom";
       for (const [a, n] of active) {
-        const x = pos[2 * a], y = pos[2 * a + 1];
-        if (x < 0 || n.behaviour < 0) continue;
+        const x = pos[2 * a], y = pos[2 * a + 1], label = noteLabel(n);
+        if (x < 0 || !label) continue;
         ctx.fillStyle = behaviourColour(n.behaviour);
-        ctx.fillText(P.label[behaviourName(n.behaviour)] || behaviourName(n.behaviour).slice(0, 3),
-          (x + 1) * CELL, y * CELL + 2);
+        ctx.fillText(label, (x + 1) * CELL, y * CELL + 2);
       }
     }
   }
@@ -286,7 +293,7 @@
   const rows = [];
   for (let a = 0; a < A; a++) {
     const tr = document.createElement("tr");
-    for (let i = 0; i < 5; i++) tr.appendChild(document.createElement("td"));
+    for (let i = 0; i < 6; i++) tr.appendChild(document.createElement("td"));
     tr.cells[0].textContent = D.agents[a].name;
     tr.cells[0].className = "swatch";
     tr.cells[0].style.color = P.team[D.agents[a].team];
@@ -295,7 +302,7 @@
   }
   if (!notesBySlot.size) {
     // no annotations in this recording: hide the columns that would stay empty
-    for (const tr of $("agents").rows) for (let i = 4; i >= 2; i--) tr.cells[i].hidden = true;
+    for (const tr of $("agents").rows) for (let i = 5; i >= 2; i--) tr.cells[i].hidden = true;
   }
   function drawSide(s) {
     $("score").textContent = D.teams[0] + " " + scoreText(0, s) + " : " + scoreText(1, s) + " " + D.teams[1];
@@ -307,8 +314,9 @@
       const n = noteAt(a, s);
       cells[2].textContent = n ? behaviourName(n.behaviour).replace("_", " ") : "";
       cells[2].style.color = n ? behaviourColour(n.behaviour) : "";
-      cells[3].textContent = n && n.tx >= 0 ? n.tx + "," + n.ty : "";
-      cells[4].textContent = n && n.herd.length ? n.herd.length + " cows" : "";
+      cells[3].textContent = n ? roleName(n.role) : "";
+      cells[4].textContent = n && n.tx >= 0 ? n.tx + "," + n.ty : "";
+      cells[5].textContent = n && n.herd.length ? n.herd.length + " cows" : "";
     }
   }
 
