@@ -110,7 +110,9 @@ def test_guards_stand_between_an_intruder_and_the_opening_only_while_one_is_in()
     got = layer._guards([(4, 39)], agents)  # behind our cows, south of them
     assert list(got) == ["c"] and got["c"].guard  # the nearest agent to the guard point
     tx, ty = got["c"].target
-    assert ty < 35.7 and abs(tx - 4.3) < 0.5  # north of the cows: where they flee to
+    # between the cows' centre (4.3, 35.7) and the nearest way out: the east side's
+    # entrance (9, 34), not the south side's midpoint on the map's edge
+    assert 6.5 < tx < 8.0 and 34.0 < ty < 35.5
     layer.cow_cells = layer.cow_cells[:1]  # one cow is not worth a guard
     assert layer._guards([(4, 39)], agents) == {}
 

@@ -266,7 +266,15 @@ class ContestLayer:
         if not intruders or int(inside.sum()) < GUARD_MIN_COWS:
             return {}
         cx, cy = cells[inside].mean(axis=0).tolist()
-        doors = self._entrances or provisional_entrances(c)
+        # a provisional entrance on the map's edge is no way out (a corral in a corner)
+        doors = [
+            e
+            for e in self._entrances or provisional_entrances(c)
+            if all(
+                0 <= e.x + s.value[0] < self.width and 0 <= e.y + s.value[1] < self.height
+                for s in e.sides
+            )
+        ] or list(provisional_entrances(c))
         door = min(doors, key=lambda e: (numerics.fixed_dist(e.position, (cx, cy)), e.position))
         ux, uy = unit(door.x - cx, door.y - cy)
         n_guards = min(len(intruders), MAX_GUARDS, len(positions) - 1)
