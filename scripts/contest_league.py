@@ -6,9 +6,10 @@ written into docs/tournament.md (the ``contest-league`` block).
 
 Each pairing is one ``herdteam tournament --policy POLICY --policy OPPONENT`` league (in
 ``OUT/<map>-<opponent>``, resumable: a rerun plays only what is missing): on the 2008 map
-against the baseline, random movers and the four rule-based opponents of docs/opponents.md,
-and on ``contest100`` (generated 100x100 maps with the contest's densities, a new map per
-league seed, none of them seen in training) against the baseline and random movers.
+against the baseline, random movers and the rule-based opponents of docs/opponents.md (the
+two held out of training, ``jason`` and ``contester``, included), and on ``contest100``
+(generated 100x100 maps with the contest's densities, a new map per league seed, none of
+them seen in training) against the baseline and random movers.
 """
 
 from __future__ import annotations
@@ -31,7 +32,9 @@ ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "tournament.md"
 PAIRINGS = [
     ("map2008", "2008 map", opponent)
-    for opponent in ("baseline", "random", "formation", "strombom", "brainbug", "raider")
+    for opponent in (
+        "baseline", "random", "formation", "strombom", "brainbug", "raider", "jason", "contester"
+    )
 ] + [("contest100", "contest100 (100x100, 200 cows)", o) for o in ("baseline", "random")]
 
 
