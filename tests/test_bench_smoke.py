@@ -94,7 +94,9 @@ def test_bench_game_prints_a_game_and_a_table_estimate() -> None:
     assert re.search(r"s1-ss2-transfer-heur, variant paper: 40 steps in [\d.]+ s wall", out)
     out = _script("scripts/bench_game.py", "--table3", "20", "--seeds", "2")
     assert out.count(" 20 steps: ") == 10, out
-    assert re.search(r"at 2 seeds \(20 games of 50000 steps\): \d+ core-seconds", out), out
+    assert re.search(r"at 2 seeds \(20 games of 50000 steps, batches of 1\): \d+ core-s", out), out
+    out = _script("scripts/bench_game.py", "--steps", "30", "--scenario", "1", "--batch", "3")
+    assert re.search(r"a batch of 3: 30 steps in [\d.]+ s wall, [\d.]+ s CPU: [\d.]+ s CPU a", out)
 
 
 def test_bench_opponents_prints_act_times() -> None:
