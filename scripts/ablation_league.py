@@ -6,13 +6,13 @@ written into docs/tournament.md (the ``ablation`` block).
 
 Every variant (default: ``learning``, the shipped tables; ``learning-fresh``, empty tables;
 ``learning-frozen``, the shipped tables without updates; ``learning-notransfer``, the
-shipped tables without the Eq. 5 merge) plays ``herdteam tournament --policy VARIANT
---policy baseline`` on the same seeds, both sides (a league per variant, in
-``OUT/<variant>``, resumable: a rerun plays only what is missing). The games' seeds depend
-only on the map, the league seed and the side, so every variant meets the same worlds and
-the same baseline: the script also gives each variant's cows a game minus the first
-variant's, paired game by game, with a 95 % CI (a difference whose interval excludes 0 is
-one the league resolves).
+shipped tables without the Eq. 5 merge; ``learning-blank``, empty tables frozen) plays
+``herdteam tournament --policy VARIANT --policy baseline`` on the same seeds, both sides
+(a league per variant, in ``OUT/<variant>``, resumable: a rerun plays only what is
+missing). The games' seeds depend only on the map, the league seed and the side, so every
+variant meets the same worlds and the same baseline: the script also gives each variant's
+cows a game minus the first variant's, paired game by game, with a 95 % CI (a difference
+whose interval excludes 0 is one the league resolves), overall and per corral.
 """
 
 from __future__ import annotations
@@ -99,23 +99,33 @@ def _table(names: list[str], scores: dict[str, dict[tuple[str, int, int], tuple[
 
 def _sides(names: list[str], scores: dict[str, dict[tuple[str, int, int], tuple[int, int]]]
            ) -> str:
-    rows = ["| team | first (south-west) corral: W-D-L, cows | second (north-east): W-D-L, cows |",
-            "|---|---|---|"]
+    """W-D-L and cows per corral, and each variant's cows minus the first's, paired game by
+    game on the same corral (does a variant differ from one corral and not the other?)."""
+    ref = names[0]
+    rows = ["| team | first (south-west) corral: W-D-L, cows | minus "
+            f"{ref}'s, paired | second (north-east): W-D-L, cows | minus {ref}'s, paired |",
+            "|---|---|---|---|---|"]
     for name in names:
         cells = []
         for side in (0, 1):
-            games = [v for k, v in scores[name].items() if k[2] == side]
+            keys = [k for k in scores[name] if k[2] == side]
+            games = [scores[name][k] for k in keys]
             wins = sum(o > t for o, t in games)
             draws = sum(o == t for o, t in games)
             cows = mean_ci([float(o) for o, _ in games])
             cells.append(f"{wins}-{draws}-{len(games) - wins - draws}, {_ci(cows)}")
-        rows.append(f"| `{name}` | {cells[0]} | {cells[1]} |")
+            common = [k for k in keys if k in scores[ref]]
+            cells.append(
+                "-" if name == ref else
+                _ci(mean_ci([float(scores[name][k][0] - scores[ref][k][0]) for k in common]))
+            )
+        rows.append(f"| `{name}` | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--variant", action="append", help="default: the four of the issue")
+    p.add_argument("--variant", action="append", help="default: all five of VARIANTS")
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--steps", type=int, default=700)
     p.add_argument("--config", default="map2008")
@@ -124,7 +134,7 @@ def main() -> int:
     p.add_argument("--doc", type=Path, default=DOC)
     p.add_argument("--no-doc", action="store_true", help="print the block, change no file")
     args = p.parse_args()
-    names = args.variant or list(VARIANTS)[:4]
+    names = args.variant or list(VARIANTS)
     exe = Path(sys.executable).parent / "herdteam"
     load_before = _load()
     started = time.monotonic()
