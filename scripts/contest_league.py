@@ -30,6 +30,7 @@ from tournament_league import _commit, _load
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "tournament.md"
+CONTEST_DOC = ROOT / "docs" / "contest.md"
 PAIRINGS = [
     ("map2008", "2008 map", opponent)
     for opponent in (
@@ -104,10 +105,11 @@ def main() -> int:
     if args.no_doc:
         print(body)
         return 0
-    doc = args.doc.read_text(encoding="utf-8")
-    args.doc.write_text(replace_block(doc, "contest-league", body, str(args.doc)),
-                        encoding="utf-8")
-    print(f"wrote the 'contest-league' block of {args.doc}")
+    # docs/contest.md shows the same block beside the contest team's description
+    for path in [args.doc, *([CONTEST_DOC] if args.doc == DOC else [])]:
+        doc = path.read_text(encoding="utf-8")
+        path.write_text(replace_block(doc, "contest-league", body, str(path)), encoding="utf-8")
+        print(f"wrote the 'contest-league' block of {path}")
     return 0
 
 
