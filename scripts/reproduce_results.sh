@@ -3,13 +3,14 @@
 #
 #   scripts/reproduce_results.sh [SEEDS] [STEPS]
 #
-# Defaults: 10 seeds of 50,000 steps per herding condition (Table 3's eight conditions and
+# Each worker plays up to 16 games at once (--batch, the default; a game's results do not
+# depend on it). Defaults: 10 seeds of 50,000 steps per herding condition (Table 3's eight conditions and
 # the two extra ones of Fig. 14), under the real server's scoring (massim2011) and under
 # the protocol documents' (protocol2008); the transfer study (configs/transfer-study.toml,
 # docs/transfer.md); and the goal-search study (scripts/run_goalsearch.sh: 40 trials per
 # method and sweep point, docs/goalsearch.md).
 # Every run is resumable: run the script again after an interruption and it goes on.
-# On a 2-core machine the herding part takes hours at 10 seeds; see docs/results.md.
+# On a 2-core machine each 100-game herding table takes about 16 min (docs/benchmarks.md).
 # HERDTEAM_SWEEP holds executor options for every sweep, e.g. to run them on a Ray
 # cluster: HERDTEAM_SWEEP="--executor ray --address HEAD:6379" (docs/commands.md, "Sweeps on a cluster").
 set -euo pipefail
@@ -34,6 +35,9 @@ read -r -a SWEEP <<< "${HERDTEAM_SWEEP:-}"
 # ... and with the learning team's corral north-east (docs/results.md, Section 1.6.1)
 "$BIN/herdteam" experiment herding --preset table3 --scoring protocol2008 --corral ne \
     --steps "$STEPS" --seeds "$SEEDS" --out runs/table3-ne "${SWEEP[@]}"
+# ... and north-east under the real server's scoring
+"$BIN/herdteam" experiment herding --preset table3 --corral ne \
+    --steps "$STEPS" --seeds "$SEEDS" --out runs/table3-ne-massim2011 "${SWEEP[@]}"
 # The package's tuned learning defaults (docs/learning.md), 3 seeds, scenarios 1 and 2
 "$BIN/herdteam" experiment herding --scenario 1 2 --state-space 2 --variant tuned \
     --steps "$STEPS" --seeds 3 --out runs/tuned "${SWEEP[@]}"
@@ -60,4 +64,4 @@ fi
 
 "$BIN/python" scripts/make_results_md.py --herding runs/protocol2008 --goalsearch runs/goalsearch \
     --table herding-tuned=runs/tuned --table herding-massim2011="$OUT" \
-    --table herding-ne=runs/table3-ne
+    --table herding-ne=runs/table3-ne --table herding-ne-massim2011=runs/table3-ne-massim2011
