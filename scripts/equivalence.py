@@ -12,7 +12,10 @@ them condition by condition:
   Welch's t-test.
 
 Prints a Markdown table (``--out FILE`` writes it too) and exits 1 when some condition's
-curves are not inside each other's intervals (0 otherwise), so it can gate a change::
+curves are not inside each other's intervals (0 otherwise), so it can gate a change.
+``--control`` adds each code against itself (the first half of its seeds against the
+second), the yardstick for how often two sets of seeds of one code leave each other's
+intervals by chance::
 
     python scripts/equivalence.py --old runs/equiv-old --new runs/equiv-new --out eq.md
 """
@@ -54,8 +57,32 @@ def _band(
     )
 
 
-def compare(old: Path, new: Path, every: int) -> tuple[str, bool]:
-    a, b = _runs(old), _runs(new)
+Curves = dict[str, dict[int, np.ndarray]]  # condition -> seed -> success curve
+
+
+def _curves(folder: Path) -> Curves:
+    return {
+        cond: {seed: load_curve(folder, cond, seed) for seed in seeds}
+        for cond, seeds in _runs(folder).items()
+    }
+
+
+def _halves(curves: Curves) -> tuple[Curves, Curves]:
+    """Each condition's seeds split in two (the first half, the second): the same code
+    against itself, the control for how far two sets of seeds differ by chance."""
+    first: Curves = {}
+    second: Curves = {}
+    for cond, by_seed in curves.items():
+        seeds = sorted(by_seed)
+        k = len(seeds) // 2
+        first[cond] = {i: by_seed[s] for i, s in enumerate(seeds[:k])}
+        second[cond] = {i: by_seed[s] for i, s in enumerate(seeds[k : 2 * k])}
+    return first, second
+
+
+def compare_curves(a: Curves, b: Curves, every: int) -> tuple[str, bool]:
+    """The table of conditions present in both, on the seeds both have; and whether every
+    condition's curves are inside each other's intervals."""
     lines = [
         "| condition | seeds | final success (old / new, 95 % CI) | Welch p | "
         "AUC (old / new) | Welch p | curves inside each other's 95 % CI |",
@@ -66,14 +93,14 @@ def compare(old: Path, new: Path, every: int) -> tuple[str, bool]:
         seeds = sorted(set(a[cond]) & set(b[cond]))
         if len(seeds) < 2:
             continue
-        ca = [load_curve(old, cond, s) for s in seeds]
-        cb = [load_curve(new, cond, s) for s in seeds]
+        ca = [a[cond][s] for s in seeds]
+        cb = [b[cond][s] for s in seeds]
         n = min(len(c) for c in ca + cb)
         points = np.arange(every - 1, n, every)
         ma, la, ha = _band(ca, points)
         mb, lb, hb = _band(cb, points)
-        inside = bool(((ma >= lb) & (ma <= hb) & (mb >= la) & (mb <= ha)).all())
-        outside = int((~((ma >= lb) & (ma <= hb) & (mb >= la) & (mb <= ha))).sum())
+        each = (ma >= lb) & (ma <= hb) & (mb >= la) & (mb <= ha)
+        inside = bool(each.all())
         ok &= inside
         fa = [curve_metrics(c[:n]).final for c in ca]
         fb = [curve_metrics(c[:n]).final for c in cb]
@@ -84,10 +111,24 @@ def compare(old: Path, new: Path, every: int) -> tuple[str, bool]:
             f"| {cond} | {len(seeds)} | {fa_ci.mean:.1f} [{fa_ci.low:.1f}, {fa_ci.high:.1f}] / "
             f"{fb_ci.mean:.1f} [{fb_ci.low:.1f}, {fb_ci.high:.1f}] | {welch_t(fa, fb).p:.2f} | "
             f"{np.mean(ua):.1f} / {np.mean(ub):.1f} | {welch_t(ua, ub).p:.2f} | "
-            + ("yes" if inside else f"no ({outside} of {len(points)} checkpoints)")
+            + ("yes" if inside else f"no ({int((~each).sum())} of {len(points)} checkpoints)")
             + " |"
         )
     return "\n".join(lines) + "\n", ok
+
+
+def compare(old: Path, new: Path, every: int) -> tuple[str, bool]:
+    return compare_curves(_curves(old), _curves(new), every)
+
+
+def controls(old: Path, new: Path, every: int) -> str:
+    """Each code against itself: its first half of the seeds ("old" columns) against its
+    second half ("new" columns)."""
+    out = []
+    for label, folder in (("old", old), ("new", new)):
+        text, _ = compare_curves(*_halves(_curves(folder)), every)
+        out.append(f"The {label} code, seeds of its first half against its second half:\n\n{text}")
+    return "\n".join(out)
 
 
 def main() -> int:
@@ -96,12 +137,18 @@ def main() -> int:
     ap.add_argument("--new", type=Path, required=True, help="results of the code after")
     ap.add_argument("--every", type=int, default=1000, help="checkpoint spacing in steps")
     ap.add_argument("--out", type=Path, help="also write the table here")
+    ap.add_argument(
+        "--control", action="store_true",
+        help="also each code against itself (half its seeds against the other half)",
+    )
     args = ap.parse_args()
     for folder in (args.old, args.new):
         if not folder.is_dir():
             print(f"equivalence: {folder}: no such results folder", file=sys.stderr)
             return 2
     text, ok = compare(args.old, args.new, args.every)
+    if args.control:
+        text += "\n" + controls(args.old, args.new, args.every)
     print(text, end="")
     if args.out is not None:
         args.out.write_text(text)
