@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 from herdteam import numerics
 from herdteam.protocol.messages import Direction, Perception, SimStart
-from herdteam.tactics.corral import Corral, CorralDepth, CorralField
+from herdteam.tactics.corral import Corral, CorralDepth, CorralField, EnemyCorral
 from herdteam.tactics.explore import KEEP_TARGET_STEPS, BlockMap, nearest_unclaimed_cow, strips
 from herdteam.tactics.formation import herd_radius
 from herdteam.tactics.geometry import Vec, clamp_point, perpendicular, unit
@@ -131,6 +131,23 @@ class RuleTeam:
 
     def plan(self, view: TeamView, now: TeamStep, field: IntGrid) -> dict[str, Target]:
         raise NotImplementedError
+
+    def watch_enemy_corral(self) -> None:
+        """Start guessing the opponent's corral (``self.enemy``) and its field; its cows are
+        not herded (``skip_corral``). For the teams that play against it."""
+        self.enemy = EnemyCorral(self.corral, self.width, self.height)
+        self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
+        self.skip_corral = self.enemy.rect
+
+    def enemy_corral_field(self, view: TeamView, now: TeamStep) -> IntGrid:
+        """This step's field into the opponent's corral, its guess updated from what the
+        team sees. One full-map field a step: not the opponent's when ours was just
+        recomputed."""
+        if self.enemy.update(now.perceptions):
+            self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
+            self.skip_corral = self.enemy.rect
+        own_fresh = self.corral_field.refreshed_at == view.step
+        return self.enemy_field.field(view.obstacles, view.step, refresh=not own_fresh)
 
     def known_cows(
         self, view: TeamView, max_age: int = HERD_MAX_AGE, skip: Corral | None = None

@@ -31,7 +31,6 @@ from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.opponents.brainbug import drive_line
 from herdteam.tactics.assignment import HerdGroups
 from herdteam.tactics.contest import UNREACHED_FROM, CowTrail, advance, escorted
-from herdteam.tactics.corral import CorralField, EnemyCorral
 from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots, reach_along
 from herdteam.tactics.geometry import Vec, clamp_point, perpendicular, unit
 from herdteam.tactics.navigation import IntGrid, descend
@@ -78,20 +77,13 @@ class ContesterPolicy(RuleTeam):
     def reset(self) -> None:
         self.groups: HerdGroups[KnownHerd] = HerdGroups()
         self.contests: HerdGroups[KnownHerd] = HerdGroups()
-        self.enemy = EnemyCorral(self.corral, self.width, self.height)
-        self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
-        self.skip_corral = self.enemy.rect
+        self.watch_enemy_corral()
         self.trail = CowTrail(LAG)
         self.marked: dict[str, int] = {}  # cow id -> the last step it counts as contested
         self.watchers: list[str] = []
 
     def plan(self, view: TeamView, now: TeamStep, field: IntGrid) -> dict[str, Target]:
-        if self.enemy.update(now.perceptions):
-            self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
-            self.skip_corral = self.enemy.rect
-        # One full-map field a step: not the enemy's when ours was just recomputed.
-        own_fresh = self.corral_field.refreshed_at == view.step
-        efield = self.enemy_field.field(view.obstacles, view.step, refresh=not own_fresh)
+        efield = self.enemy_corral_field(view, now)
         self.trail.record(view.step, now.cows)
         herds = self.component_herds(view, field, LINK, LOOKAHEAD)
         contested = self.contested(view, herds, efield)

@@ -23,7 +23,6 @@ import numpy.typing as npt
 from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, Target
 from herdteam.opponents.brainbug import BrainbugPolicy
-from herdteam.tactics.corral import CorralField, EnemyCorral
 from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots, reach_along
 from herdteam.tactics.geometry import clamp_point, perpendicular, unit
 from herdteam.tactics.herd import cluster_labels
@@ -56,21 +55,14 @@ class RaiderPolicy(BrainbugPolicy):
 
     def reset(self) -> None:
         super().reset()
-        self.enemy = EnemyCorral(self.corral, self.width, self.height)
-        self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
-        self.skip_corral = self.enemy.rect
+        self.watch_enemy_corral()
         herders, blockers, _ = roles(len(self.agents))
         self.herders = self.agents[:herders]
         self.blockers = self.agents[herders : herders + blockers]
         self.thieves = self.agents[herders + blockers :]
 
     def plan(self, view: TeamView, now: TeamStep, field: IntGrid) -> dict[str, Target]:
-        if self.enemy.update(now.perceptions):
-            self.enemy_field = CorralField(self.enemy.rect, self.width, self.height)
-            self.skip_corral = self.enemy.rect
-        # One full-map field a step: not the opponent's when ours was just recomputed.
-        own_fresh = self.corral_field.refreshed_at == view.step
-        efield = self.enemy_field.field(view.obstacles, view.step, refresh=not own_fresh)
+        efield = self.enemy_corral_field(view, now)
         pos = now.positions
         herds = self.clusters(view, field)
         targets: dict[str, Target] = {}
