@@ -90,7 +90,7 @@ def world_pad(config: WorldConfig) -> int:
     return max(B.DEFAULT_PAD, config.weights.radius, 1)
 
 
-def _shape(cfg: WorldConfig) -> dict[str, object]:
+def batch_shape(cfg: WorldConfig) -> dict[str, object]:
     """What must be equal across the games of a batch (everything else is map content)."""
     return {
         "width": cfg.width,
@@ -115,9 +115,9 @@ def check_same_shape(configs: Sequence[WorldConfig]) -> None:
     """ConfigError (one line) unless every config has the first one's shape."""
     if not configs:
         raise ConfigError("world batch: needs at least one game")
-    first = _shape(configs[0])
+    first = batch_shape(configs[0])
     for i, cfg in enumerate(configs[1:], start=1):
-        for key, value in _shape(cfg).items():
+        for key, value in batch_shape(cfg).items():
             if value != first[key]:
                 raise ConfigError(
                     f"world batch: game {i} ({cfg.name}) has {key} {_shown(value)}, game 0 "

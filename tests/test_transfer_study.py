@@ -194,3 +194,20 @@ def test_extension_design_keeps_the_first_studys_base_point() -> None:
     corral = load_design(root / "transfer-corral.toml")
     assert corral.base.corral is Corral.NE
     assert dataclasses.replace(corral.base, corral=Corral.SW, steps=first.base.steps) == first.base
+
+
+@pytest.mark.parametrize(
+    "name", ["transfer-study.toml", "transfer-extension.toml", "transfer-corral.toml"]
+)
+def test_every_batch_of_a_bundled_design_has_one_world_shape(name: str) -> None:
+    """--batch groups a study's games by the world batch's own shape rule: the bundled
+    study once mixed its 3-agent and 6-agent games in one batch and stopped."""
+    from fake_massim.batch import check_same_shape
+    from herdteam.experiments.herding import batches
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    jobs = games(load_design(root / name))
+    grouped = batches(jobs, 16)
+    assert sum(len(b.jobs) for b in grouped) == len(jobs)
+    for b in grouped:
+        check_same_shape([j.game()[0] for j in b.jobs])

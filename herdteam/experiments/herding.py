@@ -268,8 +268,11 @@ def run_batch(batch: GameBatch[Any], progress: Sink | None = None) -> list[dict[
 
 def batch_key(job: GameJob) -> str:
     """Jobs of one key may share a batch: the same policy table and world shape."""
+    from fake_massim.batch import batch_shape
+
     config, table, _ = job.game()
-    shape = (config.width, config.height, len(config.cows), config.steps, config.scoring.value)
+    # the world batch's own rule (team sizes, cows, rules, ...): a key never mixes shapes
+    shape = {k: str(v) for k, v in batch_shape(config).items()}
     return json.dumps([table, shape], sort_keys=True, default=str)
 
 
