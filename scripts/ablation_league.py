@@ -57,10 +57,11 @@ def _scores(out: Path, name: str) -> dict[tuple[str, int, int], tuple[int, int]]
     for path in sorted((out / "games").rglob("*.json")):
         game = json.loads(path.read_text(encoding="utf-8"))
         s = game["settings"]
-        by_policy = {t["policy"]: t["score"] for t in game["teams"]}
-        scores[(s["map"]["label"], int(s["seed"]), int(s["side"]))] = (
-            by_policy[name], by_policy[AGAINST]
-        )
+        # the variant is the team that is not the baseline (a policy file's team is
+        # named after the file's `name`, not the variant's argument)
+        ours = next(t["score"] for t in game["teams"] if t["policy"] != AGAINST)
+        theirs = next(t["score"] for t in game["teams"] if t["policy"] == AGAINST)
+        scores[(s["map"]["label"], int(s["seed"]), int(s["side"]))] = (ours, theirs)
     return scores
 
 
@@ -140,7 +141,8 @@ def main() -> int:
     started = time.monotonic()
     scores, commands = {}, []
     for name in names:
-        out = args.out / name
+        # a policy file's league goes into a folder named after the file
+        out = args.out / (Path(name).stem if name.endswith(".toml") else name)
         cmd = ["herdteam", "tournament", "--policy", _policy_arg(name), "--policy", AGAINST,
                "--seeds", str(args.seeds), "--steps", str(args.steps), "--config", args.config,
                "--jobs", str(args.jobs), "--out", str(out)]

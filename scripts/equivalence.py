@@ -8,11 +8,18 @@ them condition by condition:
 - the success curves: at every checkpoint (every ``--every`` steps) each code's mean over
   the seeds with its 95 % interval (Student t); the curves are *inside each other's
   interval* when at every checkpoint each mean lies in the other code's interval;
+- whether the two intervals overlap at every checkpoint;
+- one test of the whole curves: the largest Welch t over the checkpoints, against the
+  same statistic with the seeds' code labels permuted (``--permutations``, a fixed seed):
+  a family-wise p-value for "the curves differ at some checkpoint", which the pointwise
+  columns are not (at 50 checkpoints some leave an interval by chance);
 - the final success and the AUC (mean success over the game): means, 95 % intervals,
   Welch's t-test.
 
-Prints a Markdown table (``--out FILE`` writes it too) and exits 1 when some condition's
-curves are not inside each other's intervals (0 otherwise), so it can gate a change.
+Prints a Markdown table (``--out FILE`` writes it too) and exits 1 when some condition
+fails the gate (0 otherwise), so it can gate a change: ``--gate permutation`` (the
+default: the whole-curve test's p below 0.05), ``overlap`` or ``inside`` (the pointwise
+columns at every checkpoint).
 ``--control`` adds each code against itself (the first half of its seeds against the
 second), the yardstick for how often two sets of seeds of one code leave each other's
 intervals by chance::
@@ -58,6 +65,30 @@ def _band(
 
 
 Curves = dict[str, dict[int, np.ndarray]]  # condition -> seed -> success curve
+GATES = ("permutation", "overlap", "inside")
+ALPHA = 0.05
+
+
+def _max_t(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest |Welch t| over the checkpoints (columns) of two (seeds, checkpoints)
+    samples; a checkpoint where both samples are constant counts 0."""
+    se = np.sqrt(a.var(axis=0, ddof=1) / len(a) + b.var(axis=0, ddof=1) / len(b))
+    diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
+    t = np.where(se > 0, diff / np.where(se > 0, se, 1.0), np.where(diff > 0, np.inf, 0.0))
+    return float(t.max()) if t.size else 0.0
+
+
+def permutation_p(a: np.ndarray, b: np.ndarray, permutations: int, seed: int = 21) -> float:
+    """The whole-curve test's p: the share of code-label permutations of the pooled seeds
+    whose largest |Welch t| is at least the observed one (the observed labelling counts)."""
+    observed = _max_t(a, b)
+    pooled = np.concatenate([a, b])
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for _ in range(permutations):
+        order = rng.permutation(len(pooled))
+        hits += _max_t(pooled[order[: len(a)]], pooled[order[len(a) :]]) >= observed
+    return (1 + hits) / (1 + permutations)
 
 
 def _curves(folder: Path) -> Curves:
@@ -80,13 +111,16 @@ def _halves(curves: Curves) -> tuple[Curves, Curves]:
     return first, second
 
 
-def compare_curves(a: Curves, b: Curves, every: int) -> tuple[str, bool]:
+def compare_curves(
+    a: Curves, b: Curves, every: int, gate: str = "permutation", permutations: int = 2000
+) -> tuple[str, bool]:
     """The table of conditions present in both, on the seeds both have; and whether every
-    condition's curves are inside each other's intervals."""
+    condition passes ``gate``."""
     lines = [
         "| condition | seeds | final success (old / new, 95 % CI) | Welch p | "
-        "AUC (old / new) | Welch p | curves inside each other's 95 % CI |",
-        "|---|---|---|---|---|---|---|",
+        "AUC (old / new) | Welch p | curves inside each other's 95 % CI | "
+        "95 % CIs overlap | whole-curve permutation p (max t) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     ok = True
     for cond in sorted(set(a) & set(b)):
@@ -101,7 +135,13 @@ def compare_curves(a: Curves, b: Curves, every: int) -> tuple[str, bool]:
         mb, lb, hb = _band(cb, points)
         each = (ma >= lb) & (ma <= hb) & (mb >= la) & (mb <= ha)
         inside = bool(each.all())
-        ok &= inside
+        meet = (la <= hb) & (lb <= ha)
+        p_curve = permutation_p(
+            np.stack([c[points] for c in ca]), np.stack([c[points] for c in cb]), permutations
+        )
+        ok &= {"inside": inside, "overlap": bool(meet.all()), "permutation": p_curve >= ALPHA}[
+            gate
+        ]
         fa = [curve_metrics(c[:n]).final for c in ca]
         fb = [curve_metrics(c[:n]).final for c in cb]
         ua = [float(c[:n].mean()) for c in ca]
@@ -112,21 +152,25 @@ def compare_curves(a: Curves, b: Curves, every: int) -> tuple[str, bool]:
             f"{fb_ci.mean:.1f} [{fb_ci.low:.1f}, {fb_ci.high:.1f}] | {welch_t(fa, fb).p:.2f} | "
             f"{np.mean(ua):.1f} / {np.mean(ub):.1f} | {welch_t(ua, ub).p:.2f} | "
             + ("yes" if inside else f"no ({int((~each).sum())} of {len(points)} checkpoints)")
-            + " |"
+            + " | "
+            + ("yes" if meet.all() else f"no ({int((~meet).sum())} of {len(points)})")
+            + f" | {p_curve:.3f} |"
         )
     return "\n".join(lines) + "\n", ok
 
 
-def compare(old: Path, new: Path, every: int) -> tuple[str, bool]:
-    return compare_curves(_curves(old), _curves(new), every)
+def compare(
+    old: Path, new: Path, every: int, gate: str = "permutation", permutations: int = 2000
+) -> tuple[str, bool]:
+    return compare_curves(_curves(old), _curves(new), every, gate, permutations)
 
 
-def controls(old: Path, new: Path, every: int) -> str:
+def controls(old: Path, new: Path, every: int, permutations: int = 2000) -> str:
     """Each code against itself: its first half of the seeds ("old" columns) against its
     second half ("new" columns)."""
     out = []
     for label, folder in (("old", old), ("new", new)):
-        text, _ = compare_curves(*_halves(_curves(folder)), every)
+        text, _ = compare_curves(*_halves(_curves(folder)), every, permutations=permutations)
         out.append(f"The {label} code, seeds of its first half against its second half:\n\n{text}")
     return "\n".join(out)
 
@@ -141,14 +185,24 @@ def main() -> int:
         "--control", action="store_true",
         help="also each code against itself (half its seeds against the other half)",
     )
+    ap.add_argument(
+        "--gate", choices=GATES, default="permutation",
+        help="what fails a condition (default: the whole-curve permutation p < 0.05)",
+    )
+    ap.add_argument(
+        "--permutations", type=int, default=2000, help="label permutations of the curve test"
+    )
     args = ap.parse_args()
+    if args.permutations < 1:
+        print("equivalence: --permutations must be at least 1", file=sys.stderr)
+        return 2
     for folder in (args.old, args.new):
         if not folder.is_dir():
             print(f"equivalence: {folder}: no such results folder", file=sys.stderr)
             return 2
-    text, ok = compare(args.old, args.new, args.every)
+    text, ok = compare(args.old, args.new, args.every, args.gate, args.permutations)
     if args.control:
-        text += "\n" + controls(args.old, args.new, args.every)
+        text += "\n" + controls(args.old, args.new, args.every, args.permutations)
     print(text, end="")
     if args.out is not None:
         args.out.write_text(text)

@@ -67,3 +67,26 @@ def test_the_control_compares_each_code_s_halves(tmp_path: Path) -> None:
 def test_a_missing_folder_is_a_clear_error(tmp_path: Path) -> None:
     done = _run("--old", str(tmp_path / "nope"), "--new", str(tmp_path))
     assert done.returncode == 2 and "no such results folder" in done.stderr
+
+
+def test_the_whole_curve_test_finds_a_shift_at_a_few_checkpoints_only(tmp_path: Path) -> None:
+    """Two samples of one code pass the permutation gate; a shift confined to a stretch of
+    the curve (what the pointwise columns cannot tell from chance) fails it."""
+    old = _folder(tmp_path / "old", _curves(4))
+    twin = _folder(tmp_path / "twin", _curves(5))
+    done = _run("--old", str(old), "--new", str(twin), "--permutations", "300")
+    assert done.returncode == 0, done.stdout
+    p = float(done.stdout.splitlines()[2].rstrip(" |").rsplit("|", 1)[1])
+    assert 0.05 <= p <= 1.0
+    bumped = _curves(5)
+    for c in bumped:
+        c[100:200] += 25.0
+    moved = _folder(tmp_path / "moved", bumped)
+    done = _run("--old", str(old), "--new", str(moved), "--permutations", "300")
+    assert done.returncode == 1
+    p = float(done.stdout.splitlines()[2].rstrip(" |").rsplit("|", 1)[1])
+    assert p < 0.05
+    # the pointwise gates can be chosen instead, and a bad count is a clear error
+    assert _run("--old", str(old), "--new", str(twin), "--gate", "overlap").returncode in (0, 1)
+    bad = _run("--old", str(old), "--new", str(twin), "--permutations", "0")
+    assert bad.returncode == 2 and "--permutations" in bad.stderr
