@@ -122,3 +122,45 @@ def test_a_guard_may_walk_deep_into_the_corral_others_may_not() -> None:
     scene = _scene(deep, [])
     got = contest_moves(["c"], deep, {"c": Intent((5.0, 39.0), 1.0)}, scene, frozenset({"c"}))
     assert got["c"] is Direction.SOUTH
+
+
+def _settle(cfg: LearningConfig, corral: Corral, obstacles: np.ndarray | None = None) -> int:
+    layer = ContestLayer(cfg, corral, SIZE, SIZE, W, ["a"])
+    grid = np.zeros((SIZE, SIZE), dtype=bool) if obstacles is None else obstacles
+    layer.potential.update(grid, 0)
+    layer.update_settle(grid, np.ones((SIZE, SIZE), dtype=bool))
+    unseen = layer.settle_depth
+    layer.update_settle(grid, np.zeros((SIZE, SIZE), dtype=bool))
+    assert layer.settle_depth == 0  # nothing seen round the corral: no settling yet
+    layer.update_settle(grid, np.ones((SIZE, SIZE), dtype=bool))
+    assert layer.settle_depth == unseen
+    return layer.settle_depth
+
+
+def test_a_corral_that_leaks_settles_its_shallow_cows_one_that_holds_does_not() -> None:
+    """settle_depth applies where the corral leaks: seen open along most of its edge and, under
+    the real server's misspelt westward escapes, in the map's west half (anywhere without
+    them); a herd of corral cows near the edge gets a goal deeper in."""
+    cfg = LearningConfig.from_mapping({"mode": "contest", "contest_settle_depth": 4})
+    ne = Corral(30, 0, 39, 9)
+    assert (_settle(cfg, CORRAL), _settle(cfg, ne)) == (4, 0)
+    no_bug = LearningConfig.from_mapping(
+        {"mode": "contest", "contest_settle_depth": 4, "contest_west_bug": False}
+    )
+    assert _settle(no_bug, ne) == 4
+    off = LearningConfig.from_mapping({"mode": "contest", "contest_settle_depth": 0})
+    assert _settle(off, CORRAL) == 0
+    # a fence along the corral's east side, open only in its north-east corner: it holds
+    fenced = np.zeros((SIZE, SIZE), dtype=bool)
+    fenced[10, 34:40] = True
+    fenced[10:12, 34] = True
+    fenced[0:5, 29] = True
+    assert _settle(cfg, CORRAL, fenced) == 0
+    layer = ContestLayer(cfg, CORRAL, SIZE, SIZE, W, ["a"])
+    layer.potential.update(np.zeros((SIZE, SIZE), dtype=bool), 0)
+    cells = np.array([(8, 31), (9, 31), (8, 32)], dtype=np.int64)  # inside, by the corner
+    assert all(int(layer.potential.depth[x, y]) < 4 for x, y in cells.tolist())
+    ((herd, goal, dist),) = layer.rank_herds(np.arange(3), cells, np.zeros(3, dtype=np.int64))
+    assert dist == 0 and herd.size == 3
+    gx, gy = (round(v) for v in goal)
+    assert int(layer.potential.depth[gx, gy]) > int(layer.potential.depth[8, 31])

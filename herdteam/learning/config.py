@@ -107,7 +107,10 @@ class ContestConfig:
     part on its herd within this many cells (Chebyshev) of the herd's nearest cow; farther
     out the team layer walks it to its place behind the herd. slot_shaping: the weight of
     the potential-based positioning term (minus the distance to the agent's slot in its
-    herd's formation) in place of ``shaping_weight``'s push point.
+    herd's formation) in place of ``shaping_weight``'s push point. settle_depth: cows the
+    team sees in its own corral less than this deep (corral depth, as ``depth_cap``) still
+    belong to the herds it works, so agents push them deeper before leaving them (an open
+    corral leaks at its edge: docs/contest.md, "Settling"; 0: corral cows are left alone).
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
@@ -119,6 +122,7 @@ class ContestConfig:
     lookahead: int = field(default=6, metadata=in_range(1))
     engage: int = field(default=8, metadata=in_range(0))
     slot_shaping: float = field(default=4.0, metadata=in_range(0.0))
+    settle_depth: int = field(default=4, metadata=in_range(0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

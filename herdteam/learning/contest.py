@@ -75,6 +75,8 @@ GUARD_MIN_COWS = 2  # cows of ours in the corral worth guarding
 MAX_GUARDS = 2
 GUARD_OFFSET = 3.0  # cells from the cows' centre towards the corral's opening
 GUARD_SPREAD = 2.0  # two guards stand this far to either side of that point
+OPEN_EDGE = 0.75  # share of free cells among those seen round a corral: an open one
+RING_SEEN = 0.25  # share of the cells round the corral seen before it is judged
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,6 +123,15 @@ class ContestLayer:
         self.potential = CorralPotential(corral, width, height, self.cfg.depth_cap)
         self.enemy = EnemyCorral(corral, width, height)
         self.potential.set_enemy(self.enemy.rect)
+        # Cows pressed into a corral in the map's east half can escape only westwards,
+        # which the real server's misspelt draws never do (docs/fidelity.md): such a
+        # corral holds its cows. One in the west half leaks east and north, so the team
+        # settles its shallow cows deeper (ContestConfig.settle_depth) where the corral
+        # is open along most of its edge (a fenced one holds them at its fence).
+        east_half = corral.x0 + corral.x1 >= width - 1
+        self._settle = 0 if (self.cfg.west_bug and east_half) else self.cfg.settle_depth
+        self._ring = _ring_cells(corral, width, height)
+        self.settle_depth = 0
         self.no_go = np.zeros((width, height), dtype=np.bool_)
         self.explorers = {n: Explorer() for n in names}
         self.blocks = BlockMap(width, height, corral)
@@ -152,9 +163,25 @@ class ContestLayer:
         if self.enemy.update_cells(*enemy_corral):
             pot.set_enemy(self.enemy.rect)
         pot.update(view.obstacles, view.step)
+        if view.step % ENTRANCE_REFRESH == 0:
+            self.update_settle(view.obstacles, view.last_seen >= 0)
         self.no_go = pot.inside & (pot.depth > self.cfg.inner_depth)
         self.cow_keys = keys
         self.cow_cells = cells
+
+    def update_settle(self, obstacles: npt.NDArray[np.bool_], seen: npt.NDArray[np.bool_]) -> None:
+        """``settle_depth`` for the team's map (see ``__init__``): settling while the
+        cells round the corral that the team has seen are at least ``OPEN_EDGE`` free,
+        once it has seen ``RING_SEEN`` of them (a fenced corral is not taken for an open
+        one before the team has looked at it)."""
+        if self._settle <= 0:
+            return
+        looked = self._ring & seen
+        if int(looked.sum()) < RING_SEEN * int(self._ring.sum()):
+            self.settle_depth = 0
+            return
+        free = int((looked & ~obstacles).sum())
+        self.settle_depth = self._settle if free >= OPEN_EDGE * int(looked.sum()) else 0
 
     def entrances(self, view: TeamView) -> tuple[Entrance, ...] | None:
         """New entrances read off the team's map (every ``ENTRANCE_REFRESH`` steps), or
@@ -439,6 +466,24 @@ class _WalkState:
     best: int  # fixed point
     best_step: int
     bfs_until: int
+
+
+def _dilate(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """The cells of ``mask`` and their 8 neighbours."""
+    w, h = mask.shape
+    pad = np.pad(mask, 1, constant_values=False)
+    out = np.zeros_like(mask)
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            out |= pad[1 + dx : 1 + dx + w, 1 + dy : 1 + dy + h]
+    return out
+
+
+def _ring_cells(corral: Corral, width: int, height: int) -> npt.NDArray[np.bool_]:
+    """The map's cells outside the corral next to it (8-connected)."""
+    inside = np.zeros((width, height), dtype=np.bool_)
+    inside[corral.x0 : corral.x1 + 1, corral.y0 : corral.y1 + 1] = True
+    return _dilate(inside) & ~inside
 
 
 def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:

@@ -132,15 +132,35 @@ class ContestPlay:
     def _known_cows(self, f: core.StepFacts) -> tuple[IntArray, IntArray]:
         """The cows the plan works with: those the team sees outside its corral now, and
         those it saw there in the last ``PLAN_MEMORY`` steps (at their last cells) and
-        has not seen leave: a herd out of sight is still a herd to walk to."""
+        has not seen leave: a herd out of sight is still a herd to walk to. Where the
+        corral leaks (the layer's ``settle_depth``), its shallow cows too, seen now or
+        remembered there: left alone they walk out."""
         maps = self.state.maps
         c = self.state.settings.corrals[0]
-        known = maps.remembered(PLAN_MEMORY)[0] & ~f.outside[0]
+        seen_now = f.obs.team_cows()[0]
+        known = maps.remembered(PLAN_MEMORY)[0] & ~seen_now
         xy = maps.cow_xy[0]
         inside = (xy[:, 0] >= c.x0) & (xy[:, 0] <= c.x1) & (xy[:, 1] >= c.y0) & (xy[:, 1] <= c.y1)
-        keys = np.flatnonzero(f.outside[0] | (known & ~inside))
-        cells = np.where(f.outside[0][keys, None], f.obs.cow_xy[0, keys], xy[keys])
+        shallow_now = self._shallow(f.obs.cow_xy[0], seen_now & ~f.outside[0])
+        shallow_then = self._shallow(xy, known & inside)
+        keys = np.flatnonzero(
+            f.outside[0] | (known & ~inside) | shallow_now | shallow_then
+        )
+        now = f.outside[0] | shallow_now
+        cells = np.where(now[keys, None], f.obs.cow_xy[0, keys], xy[keys])
         return keys, cells
+
+    def _shallow(self, xy: IntArray, cows: BoolArray) -> BoolArray:
+        """Which of ``cows`` (at cells ``xy``) stand in the own corral less than the
+        layer's settle depth deep (``ContestConfig.settle_depth`` where the corral leaks,
+        else 0)."""
+        settle = self.layer.settle_depth
+        if settle <= 0 or not cows.any():
+            return np.zeros_like(cows)
+        pot = self.layer.potential
+        w, h = pot.inside.shape
+        x, y = np.clip(xy[:, 0], 0, w - 1), np.clip(xy[:, 1], 0, h - 1)
+        return cows & pot.inside[x, y] & (pot.depth[x, y] < settle)
 
     def _herds(
         self, plan: Mapping[str, Assignment], f: core.StepFacts
