@@ -179,7 +179,8 @@ def test_extension_design_keeps_the_first_studys_base_point() -> None:
     first = load_design(root / "transfer-study.toml")
     ext = load_design(root / "transfer-extension.toml")
     assert ext.base == first.base
-    assert (ext.seeds, ext.gate, ext.arms) == (first.seeds, first.gate, first.arms)
+    # the extension's seeds are the first study's first ones (seeds 0 .. ext.seeds - 1)
+    assert ext.seeds <= first.seeds and (ext.gate, ext.arms) == (first.gate, first.arms)
     assert ext.epsilons["default"] == first.epsilons["default"]
     keys = [c.key for c in ext.cells()]
     assert {"steps=5000", "steps=10000", "steps=20000", "scenario=2", "scenario=3"} <= set(keys)
@@ -188,7 +189,7 @@ def test_extension_design_keeps_the_first_studys_base_point() -> None:
     # the 50,000-step line replays the extension's scenario-1 games as its prefixes
     paper = load_design(root / "transfer-50k.toml")
     assert paper.base == first.base and paper.epsilons == ext.epsilons
-    assert (paper.seeds, paper.gate, paper.arms) == (first.seeds, first.gate, first.arms)
+    assert (paper.seeds, paper.gate, paper.arms) == (ext.seeds, ext.gate, ext.arms)
     assert {g.setting.steps for g in games(paper)} == {50000}
     # the corral design: the same base point but for the corral (the same seeds and maps)
     corral = load_design(root / "transfer-corral.toml")
