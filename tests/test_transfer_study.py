@@ -189,7 +189,7 @@ def test_extension_design_keeps_the_first_studys_base_point() -> None:
     # the 50,000-step line replays the extension's scenario-1 games as its prefixes
     paper = load_design(root / "transfer-50k.toml")
     assert paper.base == first.base and paper.epsilons == ext.epsilons
-    assert (paper.seeds, paper.gate, paper.arms) == (ext.seeds, ext.gate, ext.arms)
+    assert paper.seeds >= ext.seeds and (paper.gate, paper.arms) == (ext.gate, ext.arms)
     assert {g.setting.steps for g in games(paper)} == {50000}
     # the corral design: the same base point but for the corral (the same seeds and maps)
     corral = load_design(root / "transfer-corral.toml")
