@@ -27,8 +27,10 @@ sys.path.insert(0, str(ROOT))
 
 from _machine import machine  # noqa: E402
 
+from fake_massim.configs import resolve  # noqa: E402
 from fake_massim.tomlconfig import parse_config  # noqa: E402
 from herdteam.drivers.inprocess import play_inprocess  # noqa: E402
+from herdteam.errors import ConfigError  # noqa: E402
 from herdteam.policies import make_policy  # noqa: E402
 from herdteam.policy import TeamPolicy  # noqa: E402
 from herdteam.protocol.messages import Direction, Perception  # noqa: E402
@@ -66,10 +68,16 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--steps", type=int, default=700)
-    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "map2008.toml")
+    ap.add_argument(
+        "--config", default="map2008", help="a bundled name (map2008, contest100, ...) or a TOML"
+    )
     ap.add_argument("--against", default="baseline")
     ap.add_argument("--qtables", type=Path, default=None, help="tables to play (not saved)")
     args = ap.parse_args()
+    try:
+        args.config = resolve(args.config)
+    except ConfigError as exc:
+        raise SystemExit(f"bench_contest: {exc}") from None
     load_before = os.getloadavg()
     cpu: list[float] = []
     wall: list[float] = []
