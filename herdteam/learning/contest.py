@@ -37,6 +37,7 @@ from herdteam.tactics.corral import (
     Corral,
     EnemyCorral,
     Entrance,
+    corral_cells,
     find_entrances,
     provisional_entrances,
 )
@@ -131,6 +132,7 @@ class ContestLayer:
         east_half = corral.x0 + corral.x1 >= width - 1
         self._settle = 0 if (self.cfg.west_bug and east_half) else self.cfg.settle_depth
         self._ring = _ring_cells(corral, width, height)
+        self._ring_size = int(self._ring.sum())
         self.settle_depth = 0
         self.no_go = np.zeros((width, height), dtype=np.bool_)
         self.explorers = {n: Explorer() for n in names}
@@ -177,11 +179,12 @@ class ContestLayer:
         if self._settle <= 0:
             return
         looked = self._ring & seen
-        if int(looked.sum()) < RING_SEEN * int(self._ring.sum()):
+        n_looked = int(looked.sum())
+        if n_looked < RING_SEEN * self._ring_size:
             self.settle_depth = 0
             return
         free = int((looked & ~obstacles).sum())
-        self.settle_depth = self._settle if free >= OPEN_EDGE * int(looked.sum()) else 0
+        self.settle_depth = self._settle if free >= OPEN_EDGE * n_looked else 0
 
     def entrances(self, view: TeamView) -> tuple[Entrance, ...] | None:
         """New entrances read off the team's map (every ``ENTRANCE_REFRESH`` steps), or
@@ -468,22 +471,14 @@ class _WalkState:
     bfs_until: int
 
 
-def _dilate(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    """The cells of ``mask`` and their 8 neighbours."""
-    w, h = mask.shape
-    pad = np.pad(mask, 1, constant_values=False)
-    out = np.zeros_like(mask)
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            out |= pad[1 + dx : 1 + dx + w, 1 + dy : 1 + dy + h]
-    return out
-
-
 def _ring_cells(corral: Corral, width: int, height: int) -> npt.NDArray[np.bool_]:
-    """The map's cells outside the corral next to it (8-connected)."""
-    inside = np.zeros((width, height), dtype=np.bool_)
-    inside[corral.x0 : corral.x1 + 1, corral.y0 : corral.y1 + 1] = True
-    return _dilate(inside) & ~inside
+    """The map's cells outside the corral next to it (8-connected): the corral grown by
+    one cell on every side, clipped to the map, without the corral."""
+    grown = Corral(
+        max(corral.x0 - 1, 0), max(corral.y0 - 1, 0),
+        min(corral.x1 + 1, width - 1), min(corral.y1 + 1, height - 1),
+    )
+    return corral_cells(grown, width, height) & ~corral_cells(corral, width, height)
 
 
 def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
