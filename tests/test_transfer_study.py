@@ -212,3 +212,12 @@ def test_every_batch_of_a_bundled_design_has_one_world_shape(name: str) -> None:
     assert sum(len(b.jobs) for b in grouped) == len(jobs)
     for b in grouped:
         check_same_shape([j.game()[0] for j in b.jobs])
+
+
+def test_the_configs_design_is_the_packaged_one() -> None:
+    """configs/transfer-study.toml links to the design the package ships (what the CLI
+    plays without --design, also from an installed wheel): editing one edits both."""
+    from herdteam.experiments.transfer.design import bundled_design
+
+    local = Path(__file__).resolve().parents[1] / "configs" / "transfer-study.toml"
+    assert local.read_bytes() == bundled_design().read_bytes()
