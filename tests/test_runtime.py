@@ -413,3 +413,18 @@ def test_ctrl_c_while_the_policy_returns_stops_the_team_at_once(step: int) -> No
     assert "Traceback" not in proc.stderr
     played = int(proc.stdout.split("steps")[1])
     assert step + 1 <= played <= step + 3  # stopped right there, not 100,000 steps later
+
+
+def test_the_heap_is_frozen_once_a_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
+    """After each simulation's first decision the worker collects and freezes the heap
+    (so a full collection never walks the world and the tables inside a decision); not
+    after the others."""
+    frozen: list[int] = []
+    monkeypatch.setattr(
+        "herdteam.runtime.team.freeze_heap", lambda: frozen.append(threading.get_ident())
+    )
+    config = small_config(steps=12, team_size=2, teams=1, simulations=2)
+    result, (stats,) = asyncio.run(play(config, lambda port: [runner_for(config, 0, port)]))
+    assert len(result.simulations) == 2 and stats.decisions == 24
+    assert len(frozen) == 2
+    assert threading.get_ident() not in frozen  # in the worker, not the event loop

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import queue
 import threading
@@ -323,6 +324,7 @@ class _PolicyThread:
         self._jobs.put(None)
 
     def _serve(self) -> None:
+        last_step = -1
         while (decision := self._jobs.get()) is not None:
             outcome: Outcome | BaseException
             try:
@@ -331,3 +333,16 @@ class _PolicyThread:
                 outcome = exc
             with contextlib.suppress(RuntimeError):  # the loop is closed: nobody waits
                 self._loop.call_soon_threadsafe(self._on_done, decision, outcome)
+            if decision.step.number <= last_step or last_step < 0:
+                freeze_heap()  # a simulation's first decision: its state now exists
+            last_step = decision.step.number
+
+
+def freeze_heap() -> None:
+    """Collect once, then move every object alive into the collector's permanent
+    generation (``gc.freeze``). A full collection walks the whole heap: on contest100 one
+    that fell inside a decision took 36-49 ms (the rest take a few). Frozen, the world, the
+    tables and the modules are no longer walked; only what the game adds is. Run between
+    decisions, after the one that built a simulation's state."""
+    gc.collect()
+    gc.freeze()
