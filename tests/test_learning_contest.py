@@ -164,3 +164,29 @@ def test_a_corral_that_leaks_settles_its_shallow_cows_one_that_holds_does_not() 
     assert dist == 0 and herd.size == 3
     gx, gy = (round(v) for v in goal)
     assert int(layer.potential.depth[gx, gy]) > int(layer.potential.depth[8, 31])
+
+
+def test_yield_to_ranks_a_herd_enemy_agents_work_after_a_free_one() -> None:
+    """Two herds of four cows, the contested one nearer the corral: without yield_to it
+    comes first (size over distance); with yield_to = 1 and three enemy agents round it,
+    the free herd does. Enemy agents far from a herd do not count."""
+    cells = np.array(
+        [(14, 25), (15, 25), (14, 26), (15, 26), (30, 10), (31, 10), (30, 11), (31, 11)],
+        dtype=np.int64,
+    )
+    labels = np.array([0, 0, 0, 0, 1, 1, 1, 1], dtype=np.int64)
+    near = [(13, 24), (17, 27), (16, 23)]
+
+    def first(yield_to: int, enemies: list[tuple[int, int]]) -> tuple[float, float]:
+        cfg = LearningConfig.from_mapping({"mode": "contest", "contest_yield_to": yield_to})
+        layer = ContestLayer(cfg, CORRAL, SIZE, SIZE, W, ["a"])
+        layer.potential.update(np.zeros((SIZE, SIZE), dtype=bool), 0)
+        ranked = layer.rank_herds(np.arange(8), cells, labels, enemies)
+        assert len(ranked) == 2
+        return ranked[0][0].gcm
+
+    assert first(0, near) == (14.5, 25.5)
+    assert first(1, near) == (30.5, 10.5)
+    assert first(1, [(2, 2), (38, 38)]) == (14.5, 25.5)
+    with pytest.raises(ConfigError):
+        LearningConfig.from_mapping({"mode": "contest", "contest_yield_to": -1})

@@ -111,6 +111,10 @@ class ContestConfig:
     team sees in its own corral less than this deep (corral depth, as ``depth_cap``) still
     belong to the herds it works, so agents push them deeper before leaving them (an open
     corral leaks at its edge: docs/contest.md, "Settling"; 0: corral cows are left alone).
+    yield_to: a herd's distance in the ranking is multiplied by 1 + ``yield_to`` x the
+    enemy agents working it (within its radius plus ``CONTESTED_REACH`` cells of its
+    centre), so the team takes free herds before contested ones: a tug of war of three
+    agents against three over one herd stalls both teams for hundreds of steps (0: off).
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
@@ -123,6 +127,7 @@ class ContestConfig:
     engage: int = field(default=8, metadata=in_range(0))
     slot_shaping: float = field(default=4.0, metadata=in_range(0.0))
     settle_depth: int = field(default=4, metadata=in_range(0))
+    yield_to: int = field(default=1, metadata=in_range(0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

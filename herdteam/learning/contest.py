@@ -69,6 +69,7 @@ STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
 BFS_STEPS = 8  # how long it keeps doing so
 BFS_MARGIN = 12  # cells round the agent and its goal in a walker's BFS box
 INTRUDER_MARGIN = 0  # an enemy agent inside our corral is an intruder (a thief)
+CONTESTED_REACH = 3  # enemy agents this far beyond a herd's radius work it (yield_to)
 BLOCKER_REACH = 4  # an enemy agent this close (Chebyshev) to our corral may block it
 BLOCKER_RADIUS = 2  # cells round such an agent that cows should not be pushed onto
 BLOCKER_PENALTY = 3.0  # potential added there: the push predictor steers herds round it
@@ -320,7 +321,11 @@ class ContestLayer:
         return out
 
     def rank_herds(
-        self, keys: IntArray, cells: IntArray, labels: IntArray
+        self,
+        keys: IntArray,
+        cells: IntArray,
+        labels: IntArray,
+        enemies: Sequence[tuple[int, int]] = (),
     ) -> list[tuple[Herd, Point, int]]:
         """The clusters (``labels``) of the cows in sight outside the own corral (``keys``
         at ``cells``), without those in the opponent's corral (not worth the walk: see
@@ -331,7 +336,7 @@ class ContestLayer:
         px, py = cells[:, 0], cells[:, 1]
         theirs = (e.x0 <= px) & (px <= e.x1) & (e.y0 <= py) & (py <= e.y1)
         dist_grid = self.potential.distance
-        out: list[tuple[Herd, Point, int]] = []
+        ranked: list[tuple[float, Point, Herd, Point, int]] = []
         for lab in np.unique(labels).tolist():
             rows = np.flatnonzero((labels == lab) & ~theirs)
             if not len(rows):
@@ -340,8 +345,12 @@ class ContestLayer:
             herd = Herd.of([str(c) for c in k.tolist()], cells[rows], k)
             cell = clamp_cell(herd.gcm, self.width, self.height)
             dist = int(dist_grid[cell])
-            out.append((herd, self._goal(cell), dist))
-        out.sort(key=lambda h: (-h[0].size / (h[2] + RANK_OFFSET), h[0].gcm))
+            # whole numbers times 15.0: exact products, one IEEE division: the same on any machine
+            rivals = _rivals_at(herd, enemies) if self.cfg.yield_to else 0
+            cost = (dist + RANK_OFFSET) * (1 + self.cfg.yield_to * rivals)
+            ranked.append((-herd.size / cost, herd.gcm, herd, self._goal(cell), dist))
+        ranked.sort(key=lambda r: (r[0], r[1]))
+        out = [(herd, goal, dist) for _, _, herd, goal, dist in ranked]
         return out
 
     def _goal(self, cell: tuple[int, int]) -> Point:
@@ -485,3 +494,16 @@ def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
     """``n`` points on an arc behind the herd (opposite ``goal``), ``PUSH_GAP`` cells
     beyond its outermost cow in each direction (the baseline's formation)."""
     return arc_slots(herd.positions, herd.gcm, goal, n, PUSH_GAP)
+
+
+def _rivals_at(herd: Herd, enemies: Sequence[tuple[int, int]]) -> int:
+    """Enemy agents working ``herd``: within its radius plus ``CONTESTED_REACH`` cells
+    (Chebyshev) of its centre."""
+    if not enemies:
+        return 0
+    gx, gy = herd.gcm
+    reach = numerics.fixed(herd.radius + CONTESTED_REACH)
+    return sum(
+        1 for ex, ey in enemies
+        if max(abs(numerics.fixed(ex - gx)), abs(numerics.fixed(ey - gy))) <= reach
+    )

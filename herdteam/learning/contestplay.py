@@ -107,7 +107,7 @@ class ContestPlay:
             state.entrances.set(0, found)  # the coordinator tells every agent
         out_keys, out_cells = self._known_cows(f)
         labels = cluster_labels(out_cells, cfg.cluster_threshold)
-        ranked = layer.rank_herds(out_keys, out_cells, labels)
+        ranked = layer.rank_herds(out_keys, out_cells, labels, view.enemies)
         present = np.flatnonzero(f.present)
         positions = {self.names[i]: (int(f.pos[i, 0]), int(f.pos[i, 1])) for i in present}
         plan = layer.assign(view, ranked, positions)
