@@ -9,7 +9,7 @@ Each pairing is one ``herdteam tournament --policy POLICY --policy OPPONENT`` le
 against the baseline, random movers and the rule-based opponents of docs/opponents.md (the
 two held out of training, ``jason`` and ``contester``, included), and on ``contest100``
 (generated 100x100 maps with the contest's densities, a new map per league seed, none of
-them seen in training) against the baseline and random movers.
+them seen in training) against the same opponents.
 """
 
 from __future__ import annotations
@@ -31,12 +31,11 @@ from tournament_league import _commit, _load
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "tournament.md"
 CONTEST_DOC = ROOT / "docs" / "contest.md"
-PAIRINGS = [
-    ("map2008", "2008 map", opponent)
-    for opponent in (
-        "baseline", "random", "formation", "strombom", "brainbug", "raider", "jason", "contester"
-    )
-] + [("contest100", "contest100 (100x100, 200 cows)", o) for o in ("baseline", "random")]
+OPPONENTS = (
+    "baseline", "random", "formation", "strombom", "brainbug", "raider", "jason", "contester"
+)
+MAPS = (("map2008", "2008 map"), ("contest100", "contest100 (100x100, 200 cows)"))
+PAIRINGS = [(config, label, opponent) for config, label in MAPS for opponent in OPPONENTS]
 
 
 def _ci(mean: float, ci: list[float], sign: bool = False) -> str:
