@@ -2,7 +2,7 @@
 written into docs/tournament.md (the ``ablation`` block).
 
     python scripts/ablation_league.py [--seeds 20] [--steps 700] [--config map2008]
-        [--jobs 1] [--variant POLICY ...] [--out runs/ablation] [--no-doc]
+        [--jobs 1] [--variant POLICY ...] [--out runs/ablation] [--block ablation] [--no-doc]
 
 Every variant (default: ``learning``, the shipped tables; ``learning-fresh``, empty tables;
 ``learning-frozen``, the shipped tables without updates; ``learning-notransfer``, the
@@ -134,6 +134,8 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=Path("runs/ablation"))
     p.add_argument("--doc", type=Path, default=DOC)
     p.add_argument("--no-doc", action="store_true", help="print the block, change no file")
+    p.add_argument("--block", default="ablation",
+                   help="the doc's block to replace (one per map: ablation, ablation-contest100)")
     args = p.parse_args()
     names = args.variant or list(VARIANTS)
     exe = Path(sys.executable).parent / "herdteam"
@@ -167,8 +169,8 @@ def main() -> int:
         print(body)
         return 0
     doc = args.doc.read_text(encoding="utf-8")
-    args.doc.write_text(replace_block(doc, "ablation", body, str(args.doc)), encoding="utf-8")
-    print(f"wrote the 'ablation' block of {args.doc}")
+    args.doc.write_text(replace_block(doc, args.block, body, str(args.doc)), encoding="utf-8")
+    print(f"wrote the '{args.block}' block of {args.doc}")
     return 0
 
 
