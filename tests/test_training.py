@@ -15,6 +15,7 @@ import pytest
 from herdteam.cli import main
 from herdteam.errors import ConfigError, ResultsError
 from herdteam.experiments.training import report
+from herdteam.experiments.training.games import draw_games
 from herdteam.experiments.training.merge import merge_tables
 from herdteam.experiments.training.plan import Plan, load_plan
 from herdteam.experiments.training.state import CHECKPOINT, load_checkpoint
@@ -127,6 +128,7 @@ def _same_learner(digest: str, a: Path, b: Path) -> None:
         (("end = 0.1", "end = 0.9"), "epsilon.end: must not exceed epsilon.start"),
         (('opponents = ["random"]', 'opponents = "random"'), "evaluation.opponents: must be a"),
         (("steps = 40", "steps = [40"), "not valid TOML"),
+        (("seed = 11", 'seed = 11\ncorral = "west"'), "corral: 'west' is not one of both"),
     ],
 )
 def test_bad_plan_is_one_line_naming_the_key(
@@ -148,6 +150,19 @@ def test_bad_command_line_values_are_one_line(
     assert "--games: 3 is not a multiple of learners (2)" in capsys.readouterr().err
     assert main(["train", "--plan", plan, "--jobs", "0"]) == 1
     assert "--jobs 0: at least one" in capsys.readouterr().err
+
+
+def test_a_plan_s_corral_keeps_the_learner_on_one_side(tmp_path: Path) -> None:
+    """``corral = "second"``: every game from the map's second corral; the default
+    alternates, and leaves the plan's identity (its checkpoints, its tables' provenance)
+    as it was before the key."""
+    both = load_plan(_plan(tmp_path))
+    text = TINY.replace("seed = 11", 'seed = 11\ncorral = "second"')
+    second = load_plan(_plan(tmp_path, text, "second.toml"))
+    rng = np.random.default_rng(0)
+    assert [g.side for g in draw_games(both, rng, 0, 4, 0)] == [0, 1, 0, 1]
+    assert [g.side for g in draw_games(second, rng, 0, 4, 0)] == [1, 1, 1, 1]
+    assert "corral" not in both.identity()["plan"] and second.digest() != both.digest()
 
 
 def test_the_bundled_plan_loads_and_names_its_maps() -> None:
@@ -379,3 +394,4 @@ def test_a_round_of_learners_is_merged_by_the_visits_each_added() -> None:
     assert merged.q[1, 0, 0, 0] == 1.0  # nobody's: as the games left it
     with pytest.raises(ValueError, match="lost visits"):
         merge_tables(a, [start, b])
+

@@ -3,7 +3,8 @@
 A training game's map, opponent, snapshot and seeds come from the trainer's one
 ``numpy.random.Generator`` (seeded by the plan, its state checkpointed), three uniforms and
 three integers per game whatever is drawn, so the stream never depends on the pool's size
-or on earlier results. The learner alternates corral sides game by game. Training worlds
+or on earlier results. The learner alternates corral sides game by game (or keeps
+the one the plan's ``corral`` names). Training worlds
 take seeds below :data:`HELD_OUT` and evaluation worlds seeds from it up, so no evaluation
 world (a generated map, its cows' dynamics) is ever trained on.
 """
@@ -19,7 +20,7 @@ import numpy as np
 
 from fake_massim.config import WorldConfig
 from herdteam.experiments.tournament.spec import MapSpec, PolicySpec
-from herdteam.experiments.training.plan import Opponent, Plan
+from herdteam.experiments.training.plan import CORRALS, Opponent, Plan
 
 HELD_OUT = 2**30
 T = TypeVar("T")
@@ -81,6 +82,7 @@ def draw_games(
     """Games ``first`` .. ``first + n - 1`` (``pool``: snapshots to choose from)."""
     games = []
     weights = [o.weight for o in plan.opponents]
+    sides = CORRALS[plan.doc.corral]
     for index in range(first, first + n):
         u = rng.random(3)
         seeds = rng.integers(0, HELD_OUT, size=3)
@@ -88,7 +90,7 @@ def draw_games(
             TrainGame(
                 index=index,
                 map=_pick(plan.maps, plan.map_weights, float(u[0])),
-                side=index % 2,
+                side=sides[index % len(sides)],
                 opponent=_pick(plan.opponents, weights, float(u[1])),
                 snapshot=min(int(u[2] * pool), max(0, pool - 1)),
                 world_seed=int(seeds[0]),

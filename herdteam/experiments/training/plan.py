@@ -8,6 +8,9 @@
     learners = 2             # games per round, played from the same tables, merged (Eq. 5)
     checkpoint_every = 4     # games between checkpoints
     start_tables = ""        # a Q-table file to start from ("": empty tables)
+    corral = "both"          # the learner's side: "both" in turn, or only "first" or
+                             # "second" (the map's first corral: south-west on the
+                             # bundled maps)
 
     [epsilon]                # the learner's exploration schedule over its steps
     start = 0.3
@@ -54,6 +57,8 @@ from herdteam.learning.shipped import team_options
 from herdteam.typedconfig import check_ranges, from_table, in_range, load_toml
 
 SNAPSHOT = "snapshot"  # the opponent that is an earlier frozen copy of the learner
+#: the plan's ``corral``: the learner's sides, by team slot (0: the map's first corral)
+CORRALS = {"both": (0, 1), "first": (0,), "second": (1,)}
 #: keys of the learning team's options the trainer sets itself
 _MANAGED = ("qtables", "save_qtables", "fresh", "epsilon")
 
@@ -111,6 +116,7 @@ class PlanFile:
     learners: int = field(default=1, metadata=in_range(1))
     checkpoint_every: int = field(default=4, metadata=in_range(1))
     start_tables: str = ""
+    corral: str = "both"
     epsilon: EpsilonPlan = field(default_factory=EpsilonPlan)
     learner: dict[str, Any] = field(default_factory=dict)
     snapshots: SnapshotPlan = field(default_factory=SnapshotPlan)
@@ -118,6 +124,8 @@ class PlanFile:
 
     def __post_init__(self) -> None:
         check_ranges(self)
+        if self.corral not in CORRALS:
+            raise ConfigError(f"corral: {self.corral!r} is not one of {', '.join(CORRALS)}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,6 +170,8 @@ class Plan:
         run can be extended with ``--games``): a checkpoint resumes only the same plan."""
         doc = asdict(self.doc)
         doc.pop("games")
+        if doc["corral"] == "both":
+            doc.pop("corral")  # plans before the key keep their identity
         return {
             "plan": doc,
             "maps": {m.label: m.digest for m in (*self.maps, *self.eval_maps)},
