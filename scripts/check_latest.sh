@@ -9,7 +9,7 @@
 #   scripts/check_latest.sh --keep    the same, keeping the scratch venv (its path is printed)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-EXTRAS="test,dev,plot,rl,cluster"
+EXTRAS="test,dev,plot,rl,cluster,fast"
 keep=0
 case "${1:-}" in
     "") ;;

@@ -3,14 +3,14 @@
 # installs (the project's dependencies and all its extras, pip and the build backend
 # included), at the newest versions pyproject.toml allows today, resolved in a scratch
 # venv. Users' installs stay unpinned: the lock is for CI (.ci/run installs with it) and
-# for developers (`pip install -c constraints.txt -e '.[test,dev,plot,rl,cluster]'`).
+# for developers (`pip install -c constraints.txt -e '.[test,dev,plot,rl,cluster,fast]'`).
 #
 #   scripts/lock.sh                 resolve afresh in a scratch venv, write constraints.txt
 #   scripts/lock.sh --from-venv V   write the lock from the packages of venv V
 #                                   (scripts/check_latest.sh does so once its checks pass)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-EXTRAS="test,dev,plot,rl,cluster"
+EXTRAS="test,dev,plot,rl,cluster,fast"
 LOCK=constraints.txt
 
 write_lock() {  # $1: a venv holding the resolved set

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
-from herdteam import numerics
+from herdteam import kernels, numerics
 from herdteam.protocol.messages import ALL_DIRECTIONS, MOVES, Direction
 from herdteam.tactics.geometry import clamp_cell
 
@@ -95,8 +95,28 @@ def multi_source_field(
 ) -> IntGrid:
     """8-connected BFS step counts from every ``sources`` cell over ``passable`` cells.
 
-    Sources count as passable; ``stop_at`` as in :func:`distance_field`.
+    Sources count as passable; ``stop_at`` as in :func:`distance_field`. With the ``fast``
+    extra the compiled queue search of :mod:`herdteam.kernels` gives the same counts.
     """
+    w, h = passable.shape
+    if kernels.layered_bfs is not None and (
+        stop_at is None or (0 <= stop_at[0] < w and 0 <= stop_at[1] < h)
+    ):
+        sx, sy = stop_at if stop_at is not None else (-1, -1)
+        return kernels.layered_bfs(
+            np.ascontiguousarray(passable, dtype=np.bool_),
+            np.ascontiguousarray(sources, dtype=np.bool_),
+            int(sx),
+            int(sy),
+            UNREACHED,
+        )
+    return dilation_field(passable, sources, stop_at)
+
+
+def dilation_field(
+    passable: BoolGrid, sources: BoolGrid, stop_at: tuple[int, int] | None = None
+) -> IntGrid:
+    """:func:`multi_source_field` in numpy: one whole-array dilation per BFS layer."""
     dist = np.full(passable.shape, UNREACHED, dtype=np.int32)
     frontier = sources.copy()
     dist[frontier] = 0
