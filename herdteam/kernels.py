@@ -16,6 +16,7 @@ from numba's cache next to this file, or in ``NUMBA_CACHE_DIR``, in about 0.3 s)
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -77,14 +78,24 @@ def _layered_bfs(
     return dist
 
 
-_jit = _numba_jit()
+def _compiled() -> Callable[..., npt.NDArray[np.int32]] | None:
+    """The compiled :func:`_layered_bfs`, compiled (or read from the cache) now, at import,
+    before any game: not inside the first decision of a live game, whose budget it would
+    take. A numba that cannot compile it (a version that does not fit the numpy) leaves
+    the numpy path, with a warning."""
+    jit = _numba_jit()
+    if jit is None:
+        return None
+    try:
+        bfs: Callable[..., npt.NDArray[np.int32]] = jit(_layered_bfs)
+        bfs(np.ones((2, 2), dtype=np.bool_), np.eye(2, dtype=np.bool_), -1, -1, 0)
+    except Exception as exc:  # numba's errors have no common base class of their own
+        warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
+        return None
+    return bfs
+
+
 #: the compiled :func:`_layered_bfs`, or None (no numba, or switched off)
-layered_bfs: Callable[..., npt.NDArray[np.int32]] | None = (
-    _jit(_layered_bfs) if _jit is not None else None
-)
-if layered_bfs is not None:
-    # compiled (or read from the cache) now, at import, before any game: not inside the
-    # first decision of a live game, whose budget it would take
-    layered_bfs(np.ones((2, 2), dtype=np.bool_), np.eye(2, dtype=np.bool_), -1, -1, 0)
+layered_bfs = _compiled()
 
 __all__ = ["SWITCH", "layered_bfs"]

@@ -62,3 +62,14 @@ def test_the_switch_turns_the_kernels_off() -> None:
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == "True"
+
+
+def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def broken_jit(fn: object) -> object:
+        raise RuntimeError("this numba does not fit this numpy")
+
+    monkeypatch.setattr(kernels, "_numba_jit", lambda: broken_jit)
+    with pytest.warns(UserWarning, match="numba kernels off, numpy path instead"):
+        assert kernels._compiled() is None
