@@ -29,6 +29,7 @@ from _machine import machine  # noqa: E402
 
 from fake_massim.configs import resolve  # noqa: E402
 from fake_massim.tomlconfig import parse_config  # noqa: E402
+from herdteam import kernels  # noqa: E402
 from herdteam.drivers.inprocess import play_inprocess  # noqa: E402
 from herdteam.errors import ConfigError  # noqa: E402
 from herdteam.policies import make_policy  # noqa: E402
@@ -100,7 +101,8 @@ def main() -> None:
     print(
         f"\n{args.seeds} seed(s) x 2 sides x {args.steps} steps on {args.config.name} against "
         f"{args.against}; load average {load_before[0]:.2f} before, "
-        f"{os.getloadavg()[0]:.2f} after; {machine()}."
+        f"{os.getloadavg()[0]:.2f} after; {machine()}; compiled kernels "
+        f"{'on' if kernels.layered_bfs is not None else 'off'} (herdteam/kernels.py)."
     )
 
 
