@@ -580,6 +580,19 @@ def blocked_draw_ways(free: npt.ArrayLike, west_bug: bool) -> tuple[IntArray, In
     return _WAYS[bool(west_bug)][codes], _TOTALS[codes]
 
 
+def blocked_draw_tables(west_bug: bool) -> tuple[IntArray, IntArray]:
+    """:func:`blocked_draw_ways` as its tables, for a compiled caller: ``ways`` (256, 9)
+    and ``total`` (256,) by the free-neighbour code (bit k: neighbour k + 1 free)."""
+    return _WAYS[bool(west_bug)], _TOTALS
+
+
+def server_sector_tables() -> tuple[FloatArray, IntArray]:
+    """The server's sector rule (:func:`direction_indices`) as its constants, for a
+    compiled caller: (sin 22.5, sin 67.5, the smallest positive float, ``MIN_LENGTH``)
+    and the sector per code (east + 2 north + 8 - 8 along x - 4 along y)."""
+    return np.array([_SIN_LOW, _SIN_HIGH, _TINY, MIN_LENGTH]), _SERVER_TABLE
+
+
 def blocked_draw_probabilities(free: npt.ArrayLike, west_bug: bool) -> FloatArray:
     """(..., 9) probabilities of a blocked cow's moves (column 0: it stays), from the
     free-neighbour mask (..., 8) and the server's west bug: ``ways * (1 / total)`` of

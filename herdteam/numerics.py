@@ -109,6 +109,12 @@ def other_rounding(seed: int) -> Iterator[None]:
 _MIX = 0x9E3779B97F4A7C15  # 2^64 / golden ratio: a multiplicative hash
 
 
+def perturbed() -> bool:
+    """Inside :func:`other_rounding` (a compiled kernel, which cannot follow it, steps
+    aside)."""
+    return _OTHER is not None
+
+
 def _shift(r: float) -> float:
     if r == 0.0 or not math.isfinite(r) or _OTHER is None:
         return r

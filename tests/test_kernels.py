@@ -11,8 +11,12 @@ import numpy as np
 import pytest
 
 from herdteam import kernels
-from herdteam.tactics import navigation
+from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, blocked_draw_ways
+from herdteam.learning.actionmap import CowBoard
+from herdteam.tactics import navigation, push
+from herdteam.tactics.corral import Corral
 from herdteam.tactics.navigation import UNREACHED, dilation_field, distance_field
+from herdteam.tactics.push import CorralPotential, push_gains
 
 needs_numba = pytest.mark.skipif(
     kernels.layered_bfs is None,
@@ -73,3 +77,50 @@ def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(
     monkeypatch.setattr(kernels, "_numba_jit", lambda: broken_jit)
     with pytest.warns(UserWarning, match="numba kernels off, numpy path instead"):
         assert kernels._compiled() is None
+
+
+@pytest.mark.skipif(kernels.push_gains is None, reason="numba is not installed (the 'fast' extra)")
+@pytest.mark.parametrize("seed", range(16))
+def test_the_compiled_push_gains_are_the_numpy_path_s_bit_for_bit(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Random crowded boards (cows, agents, obstacles, blocked cows, the opponent's corral
+    on the potential), due weights of 1, 0.3 and 1/3, both west rules: the kernel's gains
+    equal the numpy path's exactly."""
+    rng = np.random.default_rng(seed)
+    size = 30
+    obstacles = rng.random((size, size)) < 0.08
+    cells = rng.permutation([c for c in range(size * size) if 2 <= c // size < size - 2])
+    cows = [(int(c // size), int(c % size)) for c in cells[:200]]
+    # our agent beside the first cow, so cows are within its reach
+    here = (cows[0][0] + 1, cows[0][1])
+    others = [(int(c // size), int(c % size)) for c in cells[200:205]]
+    agents = [here] + [a for a in others if a != here]
+    cows = [c for c in cows if c != here]
+    obstacles[tuple(np.array(cows + agents).T)] = False
+    weights = CowWeights()
+    board = CowBoard.of(weights, obstacles, cows, agents)
+    pot = CorralPotential(Corral(0, 22, 7, 29), size, size, depth_cap=4)
+    pot.set_enemy(Corral(22, 0, 29, 7))
+    pot.update(obstacles, 0)
+    padded = pot.padded(board.pad)
+    cands = np.array([(here[0] + dx, here[1] + dy) for dx, dy in DIRECTION_OFFSETS])
+    cands = np.clip(cands, 0, size - 1)
+    near = [c for c in cows if max(abs(c[0] - here[0]), abs(c[1] - here[1])) <= weights.radius + 1]
+    assert near
+    due = rng.choice([1.0, 0.3, 1.0 / 3.0], size=len(near))
+    cow_xy = np.array(near, dtype=np.int64)
+    draws: list[int] = []
+
+    def counted(free: np.ndarray, west_bug: bool) -> tuple[np.ndarray, np.ndarray]:
+        draws.append(int(np.asarray(free).shape[0]))
+        return blocked_draw_ways(free, west_bug)
+
+    for west in (False, True):
+        fast = push_gains(board, padded, cow_xy, due, here, cands, weights, west)
+        monkeypatch.setattr(kernels, "push_gains", None)
+        monkeypatch.setattr(push, "blocked_draw_ways", counted)
+        slow = push_gains(board, padded, cow_xy, due, here, cands, weights, west)
+        monkeypatch.undo()
+        assert fast.tobytes() == slow.tobytes(), (west, fast, slow)
+    assert draws  # some cow's wanted cell was taken: the blocked draw was compared too

@@ -28,6 +28,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import kernels, numerics
 from herdteam.cowmodel import (
     CODE_AGENT,
     CODE_COW,
@@ -36,9 +37,11 @@ from herdteam.cowmodel import (
     DIRECTION_OFFSETS,
     CowWeights,
     SightKernel,
+    blocked_draw_tables,
     blocked_draw_ways,
     direction_indices,
     pull_coefficients,
+    server_sector_tables,
 )
 from herdteam.tactics.corral import Corral, fill_unreached
 from herdteam.tactics.navigation import BoolGrid, multi_source_field
@@ -46,6 +49,7 @@ from herdteam.tactics.navigation import BoolGrid, multi_source_field
 FloatArray = npt.NDArray[np.float64]
 FloatGrid = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
 
 BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
 #: A cow's progress per move is clipped to this many cells (unreachable cells carry
@@ -179,6 +183,8 @@ def push_gains(
     offk = cand[None, :, :] - cows[:, None, :] + reach
     c = (base - pull[off0[:, 0], off0[:, 1]])[:, None, :] + pull[offk[..., 0], offk[..., 1]]
     stay = (cand == here).all(axis=1)
+    if kernels.push_gains is not None and not numerics.perturbed():
+        return _compiled_gains(board, potential, c, stay, base, cows, here, cand, due, west_bug)
     c[:, stay] = base[:, None, :]
     v = kernel.combine(c.reshape(-1, c.shape[2]))
     n = len(cows)
@@ -208,5 +214,34 @@ def push_gains(
     # Summed over the cows in their order (a fixed-order reduction, not a BLAS product).
     out: FloatArray = (np.asarray(due, dtype=np.float64)[:, None] * gain).sum(axis=0)
     return out
+
+
+def _compiled_gains(
+    board: CodeBoard,
+    potential: PaddedPotential,
+    c: FloatArray,
+    stay: BoolArray,
+    base: FloatArray,
+    cows: IntArray,
+    here: IntArray,
+    cand: IntArray,
+    due: FloatArray,
+    west_bug: bool,
+) -> FloatArray:
+    """The rest of :func:`push_gains` in the compiled kernel (the same bits)."""
+    assert kernels.push_gains is not None
+    rows, pad = potential.rows, potential.pad
+    steps = (DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]).astype(np.int64)
+    f_cow = (cows[:, 0] + pad) * rows + cows[:, 1] + pad
+    f_cand = (cand[:, 0] + pad) * rows + cand[:, 1] + pad
+    sector, table = server_sector_tables()
+    ways, totals = blocked_draw_tables(west_bug)
+    return kernels.push_gains(
+        np.ascontiguousarray(c), stay, np.ascontiguousarray(base),
+        np.ascontiguousarray(board.kernel.scales), sector, table, steps, f_cow,
+        int((here[0] + pad) * rows + here[1] + pad), f_cand, board.codes.ravel(),
+        int(BLOCKING), potential.values, MAX_GAIN, ways, totals,
+        np.ascontiguousarray(due, dtype=np.float64),
+    )
 
 
