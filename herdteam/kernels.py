@@ -3,9 +3,11 @@ results.
 
 Only where a benchmark shows the array code is not enough (docs/benchmarks.md, "Compiled
 kernels"): a breadth-first search over a whole 100x100 map costs one whole-array numpy pass
-per layer, 140 layers deep, a few milliseconds; the queue of a compiled search visits each
-cell once. Every kernel here works in integers, so its results are the numpy path's bit for
-bit (tests/test_kernels.py compares them on random grids).
+per layer, 140 layers deep, a few milliseconds, where the queue of a compiled search visits
+each cell once; the contest mapper's push gains are some forty small numpy calls per agent
+and step. The search counts in integers; the push gains repeat the numpy path's float
+operations in its order (no fast-math: no reordering, no fused multiply-add), so both give
+the numpy path's results bit for bit (tests/test_kernels.py compares them).
 
 Without numba, or with ``HERDTEAM_NUMBA=0`` in the environment, every kernel is ``None``
 and the callers take their numpy path. The kernels compile when this module is imported
