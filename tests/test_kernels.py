@@ -10,9 +10,13 @@ import sys
 import numpy as np
 import pytest
 
+from fake_massim.configs import resolve
+from fake_massim.tomlconfig import load_config
 from herdteam import kernels
 from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, blocked_draw_ways
+from herdteam.drivers.inprocess import play_inprocess
 from herdteam.learning.actionmap import CowBoard
+from herdteam.policies import make_policy
 from herdteam.tactics import navigation, push
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.navigation import UNREACHED, dilation_field, distance_field
@@ -124,3 +128,16 @@ def test_the_compiled_push_gains_are_the_numpy_path_s_bit_for_bit(
         monkeypatch.undo()
         assert fast.tobytes() == slow.tobytes(), (west, fast, slow)
     assert draws  # some cow's wanted cell was taken: the blocked draw was compared too
+
+
+@pytest.mark.skipif(kernels.push_gains is None, reason="numba is not installed (the 'fast' extra)")
+def test_a_game_compiles_nothing_after_import() -> None:
+    """The kernels are compiled at import for the argument types a game gives them: a
+    contest game on a generated 100x100 map adds no specialisation (which would compile
+    inside a live decision, for about a second)."""
+    assert kernels.push_gains is not None and kernels.layered_bfs is not None
+    before = (len(kernels.push_gains.signatures), len(kernels.layered_bfs.signatures))  # type: ignore[attr-defined]
+    cfg = load_config(resolve("contest100"))
+    play_inprocess(cfg, [make_policy("learning"), make_policy("baseline")], seeds=[1, 2], steps=60)
+    after = (len(kernels.push_gains.signatures), len(kernels.layered_bfs.signatures))  # type: ignore[attr-defined]
+    assert after == before == (1, 1)

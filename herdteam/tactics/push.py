@@ -49,7 +49,6 @@ from herdteam.tactics.navigation import BoolGrid, multi_source_field
 FloatArray = npt.NDArray[np.float64]
 FloatGrid = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
 
 BLOCKING = np.uint8(CODE_OBSTACLE | CODE_COW | CODE_AGENT | CODE_OFFGRID)
 #: A cow's progress per move is clipped to this many cells (unreachable cells carry
@@ -183,19 +182,28 @@ def push_gains(
     offk = cand[None, :, :] - cows[:, None, :] + reach
     c = (base - pull[off0[:, 0], off0[:, 1]])[:, None, :] + pull[offk[..., 0], offk[..., 1]]
     stay = (cand == here).all(axis=1)
-    if kernels.push_gains is not None and not numerics.perturbed():
-        return _compiled_gains(board, potential, c, stay, base, cows, here, cand, due, west_bug)
-    c[:, stay] = base[:, None, :]
-    v = kernel.combine(c.reshape(-1, c.shape[2]))
-    n = len(cows)
-    idx = direction_indices(v).reshape(n, k)
+    # cells as flat indices into the padded board and potential
     rows, pad = potential.rows, potential.pad
-    steps = DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]
+    steps = (DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]).astype(np.int64)
     f_cow = (cows[:, 0] + pad) * rows + cows[:, 1] + pad
     f_here = int((here[0] + pad) * rows + here[1] + pad)
     f_cand = (cand[:, 0] + pad) * rows + cand[:, 1] + pad
     codes = board.codes.ravel()
     pot = potential.values
+    if kernels.push_gains is not None and not numerics.perturbed():
+        sector, table = server_sector_tables()
+        ways, totals = blocked_draw_tables(west_bug)
+        out_fast: FloatArray = kernels.push_gains(
+            np.ascontiguousarray(c), stay, np.ascontiguousarray(base),
+            np.ascontiguousarray(kernel.scales), sector, table, steps, f_cow, f_here, f_cand,
+            codes, int(BLOCKING), pot, MAX_GAIN, ways, totals,
+            np.ascontiguousarray(due, dtype=np.float64),
+        )  # fmt: skip
+        return out_fast
+    c[:, stay] = base[:, None, :]
+    v = kernel.combine(c.reshape(-1, c.shape[2]))
+    n = len(cows)
+    idx = direction_indices(v).reshape(n, k)
     target = f_cow[:, None] + steps[idx]  # (n, k) flat
     taken = ((codes[target] & BLOCKING) != 0) & (target != f_here) | (target == f_cand[None, :])
     blocked = (idx != 0) & taken
@@ -214,34 +222,3 @@ def push_gains(
     # Summed over the cows in their order (a fixed-order reduction, not a BLAS product).
     out: FloatArray = (np.asarray(due, dtype=np.float64)[:, None] * gain).sum(axis=0)
     return out
-
-
-def _compiled_gains(
-    board: CodeBoard,
-    potential: PaddedPotential,
-    c: FloatArray,
-    stay: BoolArray,
-    base: FloatArray,
-    cows: IntArray,
-    here: IntArray,
-    cand: IntArray,
-    due: FloatArray,
-    west_bug: bool,
-) -> FloatArray:
-    """The rest of :func:`push_gains` in the compiled kernel (the same bits)."""
-    assert kernels.push_gains is not None
-    rows, pad = potential.rows, potential.pad
-    steps = (DIRECTION_OFFSETS[:, 0] * rows + DIRECTION_OFFSETS[:, 1]).astype(np.int64)
-    f_cow = (cows[:, 0] + pad) * rows + cows[:, 1] + pad
-    f_cand = (cand[:, 0] + pad) * rows + cand[:, 1] + pad
-    sector, table = server_sector_tables()
-    ways, totals = blocked_draw_tables(west_bug)
-    return kernels.push_gains(
-        np.ascontiguousarray(c), stay, np.ascontiguousarray(base),
-        np.ascontiguousarray(board.kernel.scales), sector, table, steps, f_cow,
-        int((here[0] + pad) * rows + here[1] + pad), f_cand, board.codes.ravel(),
-        int(BLOCKING), potential.values, MAX_GAIN, ways, totals,
-        np.ascontiguousarray(due, dtype=np.float64),
-    )
-
-
