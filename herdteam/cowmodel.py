@@ -448,6 +448,9 @@ _E, _NE, _N, _NW, _W, _SW, _S, _SE = range(1, 9)
 # along x (sin <= sin 22.5), 1 along y (sin >= sin 67.5), 2 diagonal (also sin NaN).
 _TINY = float(np.finfo(np.float64).smallest_subnormal)
 _SERVER_TABLE = np.array([_W, _E, _W, _E, _S, _S, _N, _N, _SW, _SE, _NW, _NE], dtype=np.intp)
+_SECTOR_CONSTANTS = np.array([_SIN_LOW, _SIN_HIGH, _TINY, MIN_LENGTH])
+for _table in (_SERVER_TABLE, _SECTOR_CONSTANTS):
+    _table.flags.writeable = False
 
 
 def _server_sectors(v: FloatArray, hyp: FloatArray | None = None) -> IntArray:
@@ -589,8 +592,8 @@ def blocked_draw_tables(west_bug: bool) -> tuple[IntArray, IntArray]:
 def server_sector_tables() -> tuple[FloatArray, IntArray]:
     """The server's sector rule (:func:`direction_indices`) as its constants, for a
     compiled caller: (sin 22.5, sin 67.5, the smallest positive float, ``MIN_LENGTH``)
-    and the sector per code (east + 2 north + 8 - 8 along x - 4 along y)."""
-    return np.array([_SIN_LOW, _SIN_HIGH, _TINY, MIN_LENGTH]), _SERVER_TABLE
+    and the sector per code (east + 2 north + 8 - 8 along x - 4 along y); both read-only."""
+    return _SECTOR_CONSTANTS, _SERVER_TABLE
 
 
 def blocked_draw_probabilities(free: npt.ArrayLike, west_bug: bool) -> FloatArray:

@@ -163,13 +163,13 @@ def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
 
 def _warm_push_gains(fn: Callable[..., Any]) -> None:
     """One call with the argument types of ``herdteam.tactics.push.push_gains``, read-only
-    where its arrays are (the sight kernel's scales, the blocked-draw tables): numba
+    where its arrays are (the sight kernel's scales, the cow model's tables): numba
     compiles once per set of types and flags, and a second set would compile inside a
     game's first decision (tests/test_kernels.py plays a game and counts them)."""
     f, i = np.zeros, np.int64
-    fn(f((1, 2, 2)), np.zeros(2, dtype=np.bool_), f((1, 2)), _frozen(np.ones(1)), np.ones(4),
-       np.zeros(12, dtype=np.intp), np.zeros(9, dtype=i), np.zeros(1, dtype=i), 0,
-       np.zeros(2, dtype=i), np.zeros(1, dtype=np.uint8), 1, f(1), 3.0,
+    fn(f((1, 2, 2)), np.zeros(2, dtype=np.bool_), f((1, 2)), _frozen(np.ones(1)),
+       _frozen(np.ones(4)), _frozen(np.zeros(12, dtype=np.intp)), np.zeros(9, dtype=i),
+       np.zeros(1, dtype=i), 0, np.zeros(2, dtype=i), np.zeros(1, dtype=np.uint8), 1, f(1), 3.0,
        _frozen(np.zeros((256, 9), dtype=np.intp)), _frozen(np.ones(256, dtype=np.intp)),
        np.ones(1))
 
