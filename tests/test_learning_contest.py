@@ -190,3 +190,23 @@ def test_yield_to_ranks_a_herd_enemy_agents_work_after_a_free_one() -> None:
     assert first(1, [(2, 2), (38, 38)]) == (14.5, 25.5)
     with pytest.raises(ConfigError):
         LearningConfig.from_mapping({"mode": "contest", "contest_yield_to": -1})
+
+
+def test_a_herd_whose_centre_is_a_wall_is_ranked_from_its_cows() -> None:
+    """A ring of eight cows round an obstacle has its centre on the obstacle, which the
+    corral field puts 10,000 cells away: ranked from there, the nearer and bigger herd
+    came last and went unworked. It is ranked from its cow nearest the centre (ties to
+    the smallest cell), and a lone cow farther out comes after it."""
+    ring = [(x, y) for x in (19, 20, 21) for y in (19, 20, 21) if (x, y) != (20, 20)]
+    cells = np.array([*ring, (30, 15)], dtype=np.int64)
+    labels = np.array([0] * 8 + [1], dtype=np.int64)
+    obstacles = np.zeros((SIZE, SIZE), dtype=bool)
+    obstacles[20, 20] = True
+    cfg = LearningConfig.from_mapping({"mode": "contest"})
+    layer = ContestLayer(cfg, CORRAL, SIZE, SIZE, W, ["a"])
+    layer.potential.update(obstacles, 0)
+    assert int(layer.potential.distance[20, 20]) >= 10_000
+    ranked = layer.rank_herds(np.arange(9), cells, labels)
+    (herd, _, dist), (lone, _, far) = ranked
+    assert herd.gcm == (20.0, 20.0) and lone.size == 1
+    assert dist == int(layer.potential.distance[19, 20]) < far < 10_000

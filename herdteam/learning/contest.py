@@ -79,6 +79,7 @@ GUARD_OFFSET = 3.0  # cells from the cows' centre towards the corral's opening
 GUARD_SPREAD = 2.0  # two guards stand this far to either side of that point
 OPEN_EDGE = 0.75  # share of free cells among those seen round a corral: an open one
 RING_SEEN = 0.25  # share of the cells round the corral seen before it is judged
+FAR = 10_000  # the corral field's distance of walls and of cells it cannot reach
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,7 +194,7 @@ class ContestLayer:
         if view.step - self._entrance_step < ENTRANCE_REFRESH:
             return None
         self._entrance_step = view.step
-        reachable = self.potential.distance < 10_000
+        reachable = self.potential.distance < FAR
         found = find_entrances(self.corral, view.obstacles, view.last_seen >= 0, reachable)
         if not found or found == self._entrances:
             return None
@@ -343,7 +344,7 @@ class ContestLayer:
                 continue
             k = keys[rows]
             herd = Herd.of([str(c) for c in k.tolist()], cells[rows], k)
-            cell = clamp_cell(herd.gcm, self.width, self.height)
+            cell = herd_cell(herd, dist_grid)
             dist = int(dist_grid[cell])
             # whole numbers times 15.0: exact products, one IEEE division: the same on any machine
             rivals = _rivals_at(herd, enemies) if self.cfg.yield_to else 0
@@ -494,6 +495,24 @@ def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
     """``n`` points on an arc behind the herd (opposite ``goal``), ``PUSH_GAP`` cells
     beyond its outermost cow in each direction (the baseline's formation)."""
     return arc_slots(herd.positions, herd.gcm, goal, n, PUSH_GAP)
+
+
+def herd_cell(herd: Herd, field: npt.NDArray[np.int32]) -> tuple[int, int]:
+    """The cell a herd is ranked and steered from: its centre's, unless the corral
+    ``field`` puts that at ``FAR`` or more (a wall, or cut off), as when the centre of a
+    herd round an obstacle falls on it; then its cow nearest the centre (cows stand on
+    free cells). Ranked from a wall, a herd counts as 10,000 cells away and is left
+    unworked, and while nobody sees it its remembered centre stays on the wall."""
+    w, h = field.shape
+    cell = clamp_cell(herd.gcm, w, h)
+    if int(field[cell]) < FAR:
+        return cell
+    pos = herd.positions
+    # squared distance to the centre times n^2, in integers: exact on any machine
+    off = pos * len(pos) - pos.sum(axis=0)
+    d2 = off[:, 0] * off[:, 0] + off[:, 1] * off[:, 1]
+    k = int(np.lexsort((pos[:, 1], pos[:, 0], d2))[0])
+    return (int(pos[k, 0]), int(pos[k, 1]))
 
 
 def _rivals_at(herd: Herd, enemies: Sequence[tuple[int, int]]) -> int:
