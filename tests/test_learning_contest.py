@@ -124,6 +124,22 @@ def test_a_guard_may_walk_deep_into_the_corral_others_may_not() -> None:
     assert got["c"] is Direction.SOUTH
 
 
+def test_an_agent_left_deep_in_the_corral_walks_out() -> None:
+    """A guard whose intruders left stands on no-go cells with no-go cells all round it:
+    kept off them, it skipped for the rest of the game (two agents stood in our corral
+    for 250 steps of a contest100 game). Standing on one, an agent roams until it is
+    out; elsewhere only guards do."""
+    layer = _layer()
+    layer.no_go = layer.potential.inside & (layer.potential.depth > 2)
+    deep, out = (5, 33), (15, 20)
+    assert layer.roams("c", deep) and not layer.roams("c", out)
+    agents = {"c": deep}
+    walk = {"c": Intent((20.0, 20.0), 1.0)}
+    assert contest_moves(["c"], agents, walk, _scene(agents, []))["c"] is Direction.SKIP
+    roam = frozenset(n for n in agents if layer.roams(n, agents[n]))
+    assert contest_moves(["c"], agents, walk, _scene(agents, []), roam)["c"] is Direction.NORTHEAST
+
+
 def _settle(cfg: LearningConfig, corral: Corral, obstacles: np.ndarray | None = None) -> int:
     layer = ContestLayer(cfg, corral, SIZE, SIZE, W, ["a"])
     grid = np.zeros((SIZE, SIZE), dtype=bool) if obstacles is None else obstacles

@@ -447,11 +447,17 @@ class ContestLayer:
         # BFS steps while stuck, and whenever a known wall stands on the straight way (a
         # greedy walk would only press against it, and oscillate round its end)
         if step <= w.bfs_until or not way_is_clear(view.obstacles, pos, target):
-            guard = name in self.assignments and self.assignments[name].guard
-            nxt = self._bfs_cell(pos, cell, view, guard)
+            nxt = self._bfs_cell(pos, cell, view, self.roams(name, pos))
             if nxt is not None:
                 return Intent((float(nxt[0]), float(nxt[1])), WALK_WEIGHT)
         return Intent(target, WALK_WEIGHT)
+
+    def roams(self, name: str, pos: tuple[int, int]) -> bool:
+        """Whether the agent may walk on the corral's no-go cells: a guard, and an agent
+        standing on one (a guard whose intruders left): every cell round it is no-go,
+        so keeping it off them would hold it there for the rest of the game."""
+        a = self.assignments.get(name)
+        return (a is not None and a.guard) or bool(self.no_go[pos])
 
     def _bfs_cell(
         self, pos: tuple[int, int], goal: tuple[int, int], view: TeamView, roam: bool

@@ -238,7 +238,7 @@ class ContestPlay:
                 intents[name] = layer.walk_intent(name, pos, target, view)
         board: CodeBoard = GameBoard(state.board, 0)
         scene = layer.scene(board, view.enemies)
-        roam = frozenset(n for n in intents if layer.assignments[n].guard)
+        roam = frozenset(n for n in intents if layer.roams(n, positions[n]))
         chosen = contest_moves(list(intents), positions, intents, scene, roam)
         moves = np.zeros(len(f.pos), dtype=np.int64)
         for i, name in enumerate(self.names):
