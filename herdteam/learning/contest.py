@@ -34,6 +34,7 @@ from herdteam.cowmodel import CowWeights
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene
 from herdteam.tactics.corral import (
+    UNREACHED_FROM,
     Corral,
     EnemyCorral,
     Entrance,
@@ -79,7 +80,6 @@ GUARD_OFFSET = 3.0  # cells from the cows' centre towards the corral's opening
 GUARD_SPREAD = 2.0  # two guards stand this far to either side of that point
 OPEN_EDGE = 0.75  # share of free cells among those seen round a corral: an open one
 RING_SEEN = 0.25  # share of the cells round the corral seen before it is judged
-FAR = 10_000  # the corral field's distance of walls and of cells it cannot reach
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,7 +194,7 @@ class ContestLayer:
         if view.step - self._entrance_step < ENTRANCE_REFRESH:
             return None
         self._entrance_step = view.step
-        reachable = self.potential.distance < FAR
+        reachable = self.potential.distance < UNREACHED_FROM
         found = find_entrances(self.corral, view.obstacles, view.last_seen >= 0, reachable)
         if not found or found == self._entrances:
             return None
@@ -505,13 +505,13 @@ def formation_slots(herd: Herd, goal: Point, n: int) -> list[Point]:
 
 def herd_cell(herd: Herd, field: npt.NDArray[np.int32]) -> tuple[int, int]:
     """The cell a herd is ranked and steered from: its centre's, unless the corral
-    ``field`` puts that at ``FAR`` or more (a wall, or cut off), as when the centre of a
-    herd round an obstacle falls on it; then its cow nearest the centre (cows stand on
-    free cells). Ranked from a wall, a herd counts as 10,000 cells away and is left
-    unworked, and while nobody sees it its remembered centre stays on the wall."""
+    ``field`` puts that at ``UNREACHED_FROM`` or more (a wall, or cut off), as when the
+    centre of a herd round an obstacle falls on it; then its cow nearest the centre (cows
+    stand on free cells). Ranked from a wall, a herd would count as 10,000 cells away and
+    be left unworked, and while nobody saw it its remembered centre would stay there."""
     w, h = field.shape
     cell = clamp_cell(herd.gcm, w, h)
-    if int(field[cell]) < FAR:
+    if int(field[cell]) < UNREACHED_FROM:
         return cell
     pos = herd.positions
     # squared distance to the centre times n^2, in integers: exact on any machine

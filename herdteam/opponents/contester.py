@@ -30,7 +30,8 @@ from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, RuleTeam, Target
 from herdteam.opponents.brainbug import drive_line
 from herdteam.tactics.assignment import HerdGroups
-from herdteam.tactics.contest import UNREACHED_FROM, CowTrail, advance, escorted
+from herdteam.tactics.contest import CowTrail, advance, escorted
+from herdteam.tactics.corral import UNREACHED_FROM
 from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots, reach_along
 from herdteam.tactics.geometry import Vec, clamp_point, perpendicular, unit
 from herdteam.tactics.navigation import IntGrid, descend

@@ -16,11 +16,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from herdteam.tactics.corral import UNREACHED_FROM
 from herdteam.tactics.navigation import IntGrid
 
 Cell = tuple[int, int]
-#: Field values at or above this are cells no known path reaches (fill_unreached).
-UNREACHED_FROM = 10_000
 
 
 class CowTrail:

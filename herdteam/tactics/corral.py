@@ -38,6 +38,9 @@ from herdteam.tactics.navigation import (
     step_down,
 )
 
+#: Field values at or above this are walls and cells no known path reaches (fill_unreached).
+UNREACHED_FROM = 10_000
+
 
 class Side(Enum):
     """A corral side, valued by its outward normal (dx, dy); y grows south."""
@@ -351,8 +354,9 @@ def corral_inside(corral: Corral, width: int, height: int) -> BoolGrid:
 
 
 def fill_unreached(field: IntGrid, corral: Corral) -> IntGrid:
-    """``field`` with every cell no path reaches set to 10,000 plus its Chebyshev distance
-    to ``corral``: walled-in cells still slope towards the corral, far above any real way."""
+    """``field`` with every cell no path reaches set to ``UNREACHED_FROM`` plus its
+    Chebyshev distance to ``corral``: walled-in cells still slope towards the corral, far
+    above any real way."""
     if not (field == UNREACHED).any():
         return field
     w, h = field.shape
@@ -360,7 +364,7 @@ def fill_unreached(field: IntGrid, corral: Corral) -> IntGrid:
     ys = np.arange(h)[None, :]
     dx = np.maximum(np.maximum(corral.x0 - xs, xs - corral.x1), 0)
     dy = np.maximum(np.maximum(corral.y0 - ys, ys - corral.y1), 0)
-    cheb = np.maximum(dx, dy).astype(np.int32) + 10_000
+    cheb = np.maximum(dx, dy).astype(np.int32) + UNREACHED_FROM
     return np.where(field == UNREACHED, cheb, field).astype(np.int32)
 
 
