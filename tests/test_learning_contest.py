@@ -126,9 +126,9 @@ def test_a_guard_may_walk_deep_into_the_corral_others_may_not() -> None:
 
 def test_an_agent_left_deep_in_the_corral_walks_out() -> None:
     """A guard whose intruders left stands on no-go cells with no-go cells all round it:
-    kept off them, it skipped for the rest of the game (two agents stood in our corral
-    for 250 steps of a contest100 game). Standing on one, an agent roams until it is
-    out; elsewhere only guards do."""
+    kept off them, it could only skip (in a trial of a corral keeper two former keepers
+    stood so for about 300 steps of a contest100 game). Standing on one, an agent roams
+    until it is out; elsewhere only guards do."""
     layer = _layer()
     layer.no_go = layer.potential.inside & (layer.potential.depth > 2)
     deep, out = (5, 33), (15, 20)

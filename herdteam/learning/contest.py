@@ -455,7 +455,7 @@ class ContestLayer:
     def roams(self, name: str, pos: tuple[int, int]) -> bool:
         """Whether the agent may walk on the corral's no-go cells: a guard, and an agent
         standing on one (a guard whose intruders left): every cell round it is no-go,
-        so keeping it off them would hold it there for the rest of the game."""
+        so keeping it off them would hold it where it stands."""
         a = self.assignments.get(name)
         return (a is not None and a.guard) or bool(self.no_go[pos])
 
