@@ -128,7 +128,10 @@ def _same_learner(digest: str, a: Path, b: Path) -> None:
         (("end = 0.1", "end = 0.9"), "epsilon.end: must not exceed epsilon.start"),
         (('opponents = ["random"]', 'opponents = "random"'), "evaluation.opponents: must be a"),
         (("steps = 40", "steps = [40"), "not valid TOML"),
-        (("seed = 11", 'seed = 11\ncorral = "west"'), "corral: 'west' is not one of both"),
+        (
+            ("seed = 11", 'seed = 11\ncorral = "west"'),
+            "corral: must be one of 'both', 'first', 'second', got 'west'",
+        ),
     ],
 )
 def test_bad_plan_is_one_line_naming_the_key(

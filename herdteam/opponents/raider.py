@@ -23,10 +23,11 @@ import numpy.typing as npt
 from herdteam import numerics
 from herdteam.opponents.base import KnownHerd, Point, Target
 from herdteam.opponents.brainbug import BrainbugPolicy
+from herdteam.tactics.corral import UNREACHED_FROM
 from herdteam.tactics.formation import assign_greedy, detour, free_slot, line_slots, reach_along
 from herdteam.tactics.geometry import clamp_point, perpendicular, unit
 from herdteam.tactics.herd import cluster_labels
-from herdteam.tactics.navigation import UNREACHED, IntGrid, descend
+from herdteam.tactics.navigation import IntGrid, descend
 from herdteam.tactics.occupancy import TeamStep
 from herdteam.teamview import TeamView
 
@@ -90,7 +91,7 @@ class RaiderPolicy(BrainbugPolicy):
             min(max(round(point[1]), 0), self.height - 1),
         )
         dist = int(efield[cell])
-        if dist >= 10_000 or dist == UNREACHED:
+        if dist >= UNREACHED_FROM:  # UNREACHED itself is larger
             return self.enemy.rect.center
         x, y = descend(efield, cell, dist)
         return (float(x), float(y))

@@ -20,7 +20,7 @@ import numpy as np
 
 from fake_massim.config import WorldConfig
 from herdteam.experiments.tournament.spec import MapSpec, PolicySpec
-from herdteam.experiments.training.plan import CORRALS, Opponent, Plan
+from herdteam.experiments.training.plan import Opponent, Plan
 
 HELD_OUT = 2**30
 T = TypeVar("T")
@@ -82,7 +82,7 @@ def draw_games(
     """Games ``first`` .. ``first + n - 1`` (``pool``: snapshots to choose from)."""
     games = []
     weights = [o.weight for o in plan.opponents]
-    sides = CORRALS[plan.doc.corral]
+    sides = plan.doc.corral.sides
     for index in range(first, first + n):
         u = rng.random(3)
         seeds = rng.integers(0, HELD_OUT, size=3)

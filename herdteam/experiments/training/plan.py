@@ -47,6 +47,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field, replace
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -57,8 +58,20 @@ from herdteam.learning.shipped import team_options
 from herdteam.typedconfig import check_ranges, from_table, in_range, load_toml
 
 SNAPSHOT = "snapshot"  # the opponent that is an earlier frozen copy of the learner
-#: the plan's ``corral``: the learner's sides, by team slot (0: the map's first corral)
-CORRALS = {"both": (0, 1), "first": (0,), "second": (1,)}
+
+
+class LearnerCorral(Enum):
+    """The plan's ``corral``: which of the map's corrals the learner plays from."""
+
+    BOTH = "both"
+    FIRST = "first"
+    SECOND = "second"
+
+    @property
+    def sides(self) -> tuple[int, ...]:
+        """The learner's team slots in turn (0: the map's first corral)."""
+        return {"both": (0, 1), "first": (0,), "second": (1,)}[self.value]
+
 #: keys of the learning team's options the trainer sets itself
 _MANAGED = ("qtables", "save_qtables", "fresh", "epsilon")
 
@@ -116,7 +129,7 @@ class PlanFile:
     learners: int = field(default=1, metadata=in_range(1))
     checkpoint_every: int = field(default=4, metadata=in_range(1))
     start_tables: str = ""
-    corral: str = "both"
+    corral: LearnerCorral = LearnerCorral.BOTH
     epsilon: EpsilonPlan = field(default_factory=EpsilonPlan)
     learner: dict[str, Any] = field(default_factory=dict)
     snapshots: SnapshotPlan = field(default_factory=SnapshotPlan)
@@ -124,8 +137,6 @@ class PlanFile:
 
     def __post_init__(self) -> None:
         check_ranges(self)
-        if self.corral not in CORRALS:
-            raise ConfigError(f"corral: {self.corral!r} is not one of {', '.join(CORRALS)}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,8 +181,10 @@ class Plan:
         run can be extended with ``--games``): a checkpoint resumes only the same plan."""
         doc = asdict(self.doc)
         doc.pop("games")
-        if doc["corral"] == "both":
+        if self.doc.corral is LearnerCorral.BOTH:
             doc.pop("corral")  # plans before the key keep their identity
+        else:
+            doc["corral"] = self.doc.corral.value
         return {
             "plan": doc,
             "maps": {m.label: m.digest for m in (*self.maps, *self.eval_maps)},
