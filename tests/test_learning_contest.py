@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -138,6 +140,47 @@ def test_an_agent_left_deep_in_the_corral_walks_out() -> None:
     assert contest_moves(["c"], agents, walk, _scene(agents, []))["c"] is Direction.SKIP
     roam = frozenset(n for n in agents if layer.roams(n, agents[n]))
     assert contest_moves(["c"], agents, walk, _scene(agents, []), roam)["c"] is Direction.NORTHEAST
+
+
+def _walk(
+    layer: ContestLayer, start: tuple[int, int], target_at, steps: int, obstacles: np.ndarray
+) -> list[tuple[int, int]]:
+    """The cells a walker's intents take it to, one a step (no cows, nobody else)."""
+    pos, cells = start, [start]
+    for step in range(steps):
+        view = SimpleNamespace(step=step, obstacles=obstacles)  # what walk_intent reads
+        intent = layer.walk_intent("a", pos, target_at(step, pos), view)
+        x, y = intent.point
+        pos = (pos[0] + int(np.sign(round(x) - pos[0])), pos[1] + int(np.sign(round(y) - pos[1])))
+        assert not obstacles[pos]
+        cells.append(pos)
+    return cells
+
+
+def test_a_walker_whose_target_flips_across_a_fence_keeps_one_goal() -> None:
+    """On the 2008 map an agent stood beside a fence for 85 steps: its target (a detour
+    point, a slot swapped with another agent) flipped every step between a point best
+    reached round the fence's west end and one round its east end, so it stepped one way
+    and back. A target that flips back within two steps keeps the goal it had."""
+    fence = np.zeros((SIZE, SIZE), dtype=bool)
+    fence[15:30, 20] = True  # y = 20, x 15-29
+    west, east = (22.0, 22.0), (31.0, 22.0)  # both south of it
+
+    def flipping(step: int, pos: tuple[int, int]) -> tuple[float, float]:
+        return west if step % 2 == 0 else east
+
+    cells = _walk(_layer(), (20, 19), flipping, 20, fence)
+    assert max(abs(cells[-1][0] - 31), abs(cells[-1][1] - 22)) <= 1  # got round to one of them
+    # a target that moves on for good is followed at once
+    layer = _layer()
+    cells = _walk(layer, (20, 15), lambda step, pos: (20.0, 5.0) if step < 3 else (35.0, 15.0), 8,
+                  fence)  # fmt: skip
+    assert cells[3][1] < 15 and cells[-1][0] == 25
+    # a target that jitters by a cell keeps the goal cell (and the walk's progress)
+    layer = _layer()
+    jitter = [(10.2, 5.0), (10.6, 5.0), (9.6, 5.4)]
+    _walk(layer, (10, 15), lambda step, pos: jitter[step % 3], 3, fence)
+    assert layer._walks["a"].goal == (10, 5) and layer._walks["a"].started == 0
 
 
 def _settle(cfg: LearningConfig, corral: Corral, obstacles: np.ndarray | None = None) -> int:

@@ -69,6 +69,9 @@ WALK_WEIGHT = 1.0  # intent weight of a walking agent (it means to get somewhere
 STUCK_AFTER = 4  # steps without progress before a walker takes BFS steps
 BFS_STEPS = 8  # how long it keeps doing so
 BFS_MARGIN = 12  # cells round the agent and its goal in a walker's BFS box
+GOAL_SLACK = 1  # cells a walker's target may move before its goal cell follows
+FLIP_WINDOW = 2  # steps within which a target's return to the goal before is a flip
+FLIP_HOLD = 20  # steps a walker then keeps its goal against the flips
 INTRUDER_MARGIN = 0  # an enemy agent inside our corral is an intruder (a thief)
 CONTESTED_REACH = 3  # enemy agents this far beyond a herd's radius work it (yield_to)
 BLOCKER_REACH = 4  # an enemy agent this close (Chebyshev) to our corral may block it
@@ -432,25 +435,28 @@ class ContestLayer:
 
     def walk_intent(self, name: str, pos: tuple[int, int], target: Point, view: TeamView) -> Intent:
         """Greedy towards ``target`` while that makes progress, BFS steps round walls
-        for a while when it does not."""
-        w = self._walks.get(name)
-        cell = clamp_cell(target, self.width, self.height)
-        # distances in fixed point (numerics.fixed): the same progress on every machine
-        d = numerics.fixed_dist(target, pos)
+        for a while when it does not (the goal cell kept as :func:`_walk_goal` says)."""
         step = view.step
-        if w is None or w.goal != cell:
-            w = self._walks[name] = _WalkState(cell, d, step, -1)
+        w = self._walks[name] = _walk_goal(self._walks.get(name), target, step, view.obstacles)
+        # the target itself unless the goal is held against a flip (a guard's point moves
+        # by a cell with the cows it guards, and a cell off is a gap in the opening)
+        cell = clamp_cell(target, self.width, self.height)
+        point = target if _near(w.goal, cell, GOAL_SLACK) else w.goal
+        # distances in fixed point (numerics.fixed): the same progress on every machine
+        d = numerics.fixed_dist(point, pos)
+        if w.best < 0:
+            w.best = d
         elif d < w.best - numerics.fixed(0.5):
             w.best, w.best_step = d, step
         elif step - w.best_step > STUCK_AFTER and d > numerics.fixed(2.0):
             w.bfs_until, w.best, w.best_step = step + BFS_STEPS, d, step
         # BFS steps while stuck, and whenever a known wall stands on the straight way (a
         # greedy walk would only press against it, and oscillate round its end)
-        if step <= w.bfs_until or not way_is_clear(view.obstacles, pos, target):
-            nxt = self._bfs_cell(pos, cell, view, self.roams(name, pos))
+        if step <= w.bfs_until or not way_is_clear(view.obstacles, pos, point):
+            nxt = self._bfs_cell(pos, w.goal, view, self.roams(name, pos))
             if nxt is not None:
                 return Intent((float(nxt[0]), float(nxt[1])), WALK_WEIGHT)
-        return Intent(target, WALK_WEIGHT)
+        return Intent((float(point[0]), float(point[1])), WALK_WEIGHT)
 
     def roams(self, name: str, pos: tuple[int, int]) -> bool:
         """Whether the agent may walk on the corral's no-go cells: a guard, and an agent
@@ -479,12 +485,45 @@ class ContestLayer:
         return (pos[0] + move.dx, pos[1] + move.dy)
 
 
+def _walk_goal(
+    w: _WalkState | None, target: Point, step: int, obstacles: npt.NDArray[np.bool_]
+) -> _WalkState:
+    """A walker's goal cell this step: the target's, but a target that jitters by a cell
+    (a herd's slot or detour point moves with the herd) leaves the goal where it is, and a
+    target that flips back to the goal before within ``FLIP_WINDOW`` steps (a slot swapped
+    between two agents, a detour round the other side) leaves it for ``FLIP_HOLD`` steps,
+    while a target neither here nor there is followed at once; never a known obstacle.
+    Without either, an agent beside a fence walked one way for one goal and back for the
+    other, and stood still (85 steps on the 2008 map), its progress never checked: the
+    walk started anew every step."""
+    w_, h_ = obstacles.shape
+    cell = clamp_cell(target, w_, h_)
+    if w is None:
+        return _WalkState(cell, -1, step, -1, step, None, -1)
+    if not bool(obstacles[w.goal]):
+        if _near(w.goal, cell, GOAL_SLACK):
+            return w
+        back = w.before is not None and _near(w.before, cell, GOAL_SLACK)
+        if back and (step <= w.hold_until or step - w.started <= FLIP_WINDOW):
+            if w.hold_until < step:
+                w.hold_until = step + FLIP_HOLD
+            return w
+    return _WalkState(cell, -1, step, -1, step, w.goal, -1)
+
+
+def _near(a: tuple[int, int], b: tuple[int, int], cells: int) -> bool:
+    return max(abs(a[0] - b[0]), abs(a[1] - b[1])) <= cells
+
+
 @dataclass(slots=True)
 class _WalkState:
     goal: tuple[int, int]
-    best: int  # fixed point
+    best: int  # fixed point, -1 until the first step
     best_step: int
     bfs_until: int
+    started: int  # the step the goal was set
+    before: tuple[int, int] | None  # the goal before it
+    hold_until: int  # kept against a flip back until then
 
 
 def _ring_cells(corral: Corral, width: int, height: int) -> npt.NDArray[np.bool_]:
