@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -98,6 +99,8 @@ def _lines(path: Path) -> Iterator[tuple[int, Any]]:
                     raise RecordingError(f"{path}:{number}: not JSON: {exc.msg}") from None
     except OSError as exc:  # missing file, or not gzip (gzip.BadGzipFile is an OSError)
         raise RecordingError(f"{path}: cannot read: {exc}") from None
+    except (EOFError, zlib.error) as exc:  # a .gz cut short or damaged inside
+        raise RecordingError(f"{path}: truncated or damaged gzip file ({exc})") from None
     except UnicodeDecodeError:
         raise RecordingError(f"{path}: not UTF-8 text") from None
 
@@ -179,8 +182,8 @@ def load_trace(path: str | Path) -> WorldTrace:
             head = _header(line)
         if line.get("step", int) != len(rows):
             raise line.fail(f"expected step {len(rows)}, got {obj.get('step')!r}")
-        agents = line.get("agents", list)
-        cows = line.get("cows", list)
+        agents = _objects(line, "agents")
+        cows = _objects(line, "cows")
         if not names:
             names = tuple(str(a.get("name")) for a in agents)
         if tuple(str(a.get("name")) for a in agents) != names:
@@ -191,6 +194,14 @@ def load_trace(path: str | Path) -> WorldTrace:
     if head is None:
         raise RecordingError(f"{path}: empty trace")
     return _assemble(path, head, names, rows, final)
+
+
+def _objects(line: _Line, key: str) -> list[dict[str, Any]]:
+    items = line.get(key, list)
+    for item in items:
+        if not isinstance(item, dict):
+            raise line.fail(f"{key!r} must hold JSON objects, got {item!r}")
+    return items
 
 
 def _row(
@@ -226,6 +237,10 @@ def _assemble(
             msg = f"{path}: lines differ in their number of agents or cows"
             raise RecordingError(msg) from None
 
+    if head["width"] < 1 or head["height"] < 1:
+        raise RecordingError(f"{path}: grid {head['width']}x{head['height']} is empty")
+    for k, what in ((0, "an agent"), (1, "an agent's old position"), (4, "a cow")):
+        _check_inside(path, stack(k, np.intp), what, head["width"], head["height"])
     team_of = {t: i for i, t in enumerate(head["teams"])}
     agent_team = np.array([_team_of(path, n, team_of) for n in names], dtype=np.intp)
     cow_pos = stack(4, np.intp)
@@ -253,6 +268,19 @@ def _assemble(
         scores=stack(6, np.intp),
         final=final,
     )
+
+
+def _check_inside(path: Path, pos: IntArray, what: str, width: int, height: int) -> None:
+    """Positions (T, N, 2) on the grid: the replay indexes the board with them."""
+    if pos.size == 0:
+        return
+    off = (pos[..., 0] < 0) | (pos[..., 0] >= width) | (pos[..., 1] < 0) | (pos[..., 1] >= height)
+    if off.any():
+        t, n = (int(v) for v in np.argwhere(off)[0])
+        x, y = (int(v) for v in pos[t, n])
+        raise RecordingError(
+            f"{path}: step {t}: {what} at ({x}, {y}) is off the {width}x{height} grid"
+        )
 
 
 def _team_of(path: Path, name: str, team_of: dict[str, int]) -> int:

@@ -162,6 +162,51 @@ def test_bad_trace_files_are_one_line_errors(tmp_path: Path, capsys: Any) -> Non
         load_trace(path)
 
 
+def _rewrite(path: Path, change: Any) -> Path:
+    with gzip.open(path, "rt") as f:
+        lines = [json.loads(x) for x in f]
+    change(lines)
+    with gzip.open(path, "wt") as out:
+        out.writelines(json.dumps(line) + "\n" for line in lines)
+    return path
+
+
+def _non_object_agent(lines: list[Any]) -> None:
+    lines[3]["agents"][0] = 5
+
+
+def _agent_off_the_grid(lines: list[Any]) -> None:
+    lines[3]["agents"][0]["x"] = 9999
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        ("truncated", r"truncated or damaged gzip file"),
+        (_non_object_agent, r"w.jsonl.gz:4: 'agents' must hold JSON objects, got 5"),
+        (_agent_off_the_grid, r"step 3: an agent at \(9999, \d+\) is off the 20x20 grid"),
+    ],
+)
+def test_damaged_traces_are_one_line_errors_in_fidelity_and_view(
+    tmp_path: Path, capsys: Any, damage: Any, message: str
+) -> None:
+    from herdteam.cli import main as herdteam_main
+
+    path = write_trace(tmp_path / "w.jsonl.gz", _world(4), 4)
+    if damage == "truncated":
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+    else:
+        _rewrite(path, damage)
+    with pytest.raises(RecordingError, match=message):
+        load_trace(path)
+    assert fake_massim_main(["fidelity", str(path)]) == 1
+    assert herdteam_main(["view", str(path), "-o", str(tmp_path / "w.html")]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and err[0].startswith("fake-massim fidelity: error:"), err
+    assert err[1].startswith("herdteam: error:") and not (tmp_path / "w.html").exists()
+
+
 # --- the real server's traces ---------------------------------------------------------------
 
 

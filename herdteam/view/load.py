@@ -139,4 +139,6 @@ def _guard(path: Path, read: Callable[[], Game]) -> Game:
         raise
     except (OSError, ValueError, KeyError, TypeError, IndexError, OverflowError) as exc:
         raise RecordingError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from None
+    except (EOFError, zlib.error) as exc:  # a .gz file cut short or damaged inside
+        raise RecordingError(f"{path}: truncated or damaged gzip file ({exc})") from None
     return game
