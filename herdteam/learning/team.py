@@ -197,9 +197,10 @@ class LearningTeamPolicy:
         assert team is not None
         if self.knowledge is None:
             path = self.config.qtables
-            self.knowledge = Knowledge()
+            # a file that fails to load leaves no knowledge: the next start fails too,
+            # never playing on empty tables as if the file had been read
+            self.knowledge = Knowledge() if path is None else knowledge_io.load(path)
             if path is not None:
-                self.knowledge = knowledge_io.load(path)
                 self.trained_steps = self.knowledge.trained_steps
         source = self.config.qtables or "in memory"
         found = self.knowledge.lookup(self._key(), source)
@@ -234,4 +235,9 @@ class LearningTeamPolicy:
         assert self.knowledge is not None
         if self.knowledge.provenance:
             self.knowledge.provenance[knowledge_io.PLAYED_TO] = self.trained_steps
-        knowledge_io.save(Path(path), self.knowledge)
+        try:
+            knowledge_io.save(Path(path), self.knowledge)
+        except OSError as exc:  # one line (the CLI checked the path before the game)
+            raise QTableFileError(
+                f"cannot write Q-table file {exc.filename or path}: {exc.strerror or exc}"
+            ) from None

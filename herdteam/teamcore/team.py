@@ -397,8 +397,11 @@ class TeamCore:
     # --- the step logic ------------------------------------------------------------------
 
     def _begin_simulation(self, sim: SimStart) -> None:
-        """A fresh start: the team view, step counters, pending steps and fallbacks."""
-        self.in_simulation = True
+        """A fresh start: the team view, step counters, pending steps and fallbacks.
+
+        The simulation counts as running only once the policy has started: a policy that
+        cannot (a Q-table file that does not fit, a sim-start it cannot play) leaves no
+        running simulation without its record for the other agents' sim-starts to find."""
         self.view = TeamView(sim)
         self._pending = None
         # The first step waits for every agent, also those whose connection is down: after
@@ -413,6 +416,7 @@ class TeamCore:
         self.policy.start(sim, list(self.agents), policy_rng(self.seed, self._next_simulation))
         self._next_simulation += 1
         self.stats.simulations.append(SimulationRecord(sim.sim_id, sim.opponent, sim.steps))
+        self.in_simulation = True
 
     def _end_simulation(self, result: str | None, score: int | None) -> None:
         """The team's simulation is over (``score`` None: it ended unseen)."""
