@@ -48,6 +48,13 @@ PRECISIONS = {"float64": np.float64, "float32": np.float32}
 #: provenance key: the epsilon clock when the team saved the tables after playing on
 PLAYED_TO = "learned_in_play_to_step"
 
+#: Other files of ours in the same .npz layout, by their header's kind (herdteam train's
+#: checkpoint is experiments.training.state.KIND, a layer above this one)
+_KINDS = {
+    "herdteam-train-checkpoint": "a training checkpoint (herdteam train; its tables are "
+    "qtables.npz beside it)",
+}
+
 FloatArray = npt.NDArray[np.float64]
 CountArray = npt.NDArray[np.int64]
 
@@ -222,6 +229,7 @@ def from_arrays(
             shape = (key.agents, len(key.behaviours), key.n_states, key.n_actions)
             if distinct.shape[1:] != shape[1:] or which.shape != (key.agents,):
                 raise QTableFileError(f"{source}: entry {i} does not fit its state space")
+            _check_entry(source, i, distinct, which, arrays[name + "m_at"], shape)
             q = distinct[which]
             m = np.zeros(shape, dtype=np.int64)
             at = np.asarray(arrays[name + "m_at"], dtype=np.int64)
@@ -235,6 +243,21 @@ def from_arrays(
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise QTableFileError(f"{source}: Q-table file content is unreadable ({exc})") from None
     return knowledge
+
+
+def _check_entry(
+    source: object, i: int, q: FloatArray, which: Any, at: Any, shape: tuple[int, ...]
+) -> None:
+    """Values a table may hold: finite Q-values, and indices into the entry's tables
+    and cells (numpy would take a negative index from the end, silently)."""
+    if not np.isfinite(q).all():
+        raise QTableFileError(f"{source}: entry {i} holds NaN or infinite Q-values")
+    which = np.asarray(which)
+    if which.size and (which.min() < 0 or which.max() >= len(q)):
+        raise QTableFileError(f"{source}: entry {i}: agents' table indices out of range")
+    at = np.asarray(at)
+    if at.size and (at.min() < 0 or at.max() >= int(np.prod(shape))):
+        raise QTableFileError(f"{source}: entry {i}: visit-count indices out of range")
 
 
 def _sort_key(key: TableKey) -> tuple[Any, ...]:
@@ -300,8 +323,17 @@ def _header(path: Path, raw: Any) -> dict[str, Any]:
     return header
 
 
+def _check_npz(path: Path) -> None:
+    """A file that is no zip archive at all is no Q-table file (np.load would take it
+    for pickled data and suggest loading it unsafely)."""
+    with _reading(path):
+        if Path(path).is_file() and not zipfile.is_zipfile(path):
+            raise QTableFileError(f"{path}: not a Q-table file (not an .npz archive)")
+
+
 def read_npz(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The header ({} if none) and every other array of an ``.npz`` file."""
+    _check_npz(path)
     with _reading(path), np.load(Path(path), allow_pickle=False) as z:
         arrays = {name: z[name] for name in z.files}
     raw = arrays.pop(HEADER, None)
@@ -319,6 +351,9 @@ def load(path: Path) -> Knowledge:
     header, arrays = read_npz(path)
     if not header and "meta" in arrays:
         return _from_v1(qtable_io.load(path))
+    if "kind" in header:  # a Q-table file's header has no kind; a train checkpoint's has
+        what = _KINDS.get(header["kind"], f"a {header['kind']!r} file")
+        raise QTableFileError(f"{path}: {what}, not a Q-table file")
     if header.get("version") != FORMAT_VERSION:
         raise QTableFileError(
             f"Q-table file {path}: format version {header.get('version')}, "
@@ -329,6 +364,7 @@ def load(path: Path) -> Knowledge:
 
 def read_header(path: Path) -> dict[str, Any]:
     """A knowledge file's header alone (the contest epsilon, provenance, entries)."""
+    _check_npz(path)
     with _reading(path), np.load(Path(path), allow_pickle=False) as z:
         if HEADER in z.files:
             return _header(path, z[HEADER])

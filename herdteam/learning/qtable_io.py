@@ -94,6 +94,8 @@ def load(path: Path) -> QTableFile:
         raise QTableFileError(f"Q-table file {path}: arrays of shape {q.shape} do not fit meta")
     if (m < 0).any():
         raise QTableFileError(f"Q-table file {path}: negative visit counts")
+    if not np.isfinite(q).all():
+        raise QTableFileError(f"Q-table file {path}: NaN or infinite Q-values")
     return QTableFile(meta, q, m)
 
 
