@@ -8,6 +8,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
+from herdteam.errors import ResultsError
+
 
 def atomic_write(path: Path, data: bytes | str | Callable[[IO[bytes]], None]) -> None:
     """Write ``data`` (bytes, text as UTF-8, or a function writing to a binary file) to
@@ -30,3 +32,27 @@ def atomic_write(path: Path, data: bytes | str | Callable[[IO[bytes]], None]) ->
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def check_writable(path: Path, what: str, *, folder: bool = False) -> None:
+    """Raise a one-line ResultsError now if ``path`` (a file, or with ``folder`` a folder
+    to write files into) could not be written: a command that writes only at the end of
+    long work checks first, so the work is not lost to a typo in a path.
+
+    The check is a probe file made and removed in the folder that will hold ``path`` (or
+    in its nearest existing ancestor, for folders still to be made); nothing else is
+    created, and nothing existing is touched."""
+    path = Path(path)
+    try:
+        if not folder and path.is_dir():
+            raise ResultsError(f"cannot write {what} {path}: it is a folder")
+        base = path if folder else path.parent
+        while not base.exists():  # atomic_write and mkdir(parents=True) make the rest
+            base = base.parent
+        if not base.is_dir():
+            raise ResultsError(f"cannot write {what} {path}: {base} is not a folder")
+        fd, probe = tempfile.mkstemp(prefix=".herdteam-probe-", dir=base)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ResultsError(f"cannot write {what} {path}: {exc.strerror or exc}") from None

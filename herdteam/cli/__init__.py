@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from herdteam import __version__
-from herdteam.errors import HerdteamError, RecordingError
+from herdteam.errors import ConfigError, HerdteamError, RecordingError
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -26,6 +26,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from herdteam.replay import format_text, summarise
 
     path = Path(args.path)
+    if args.seed < 0:  # numpy's seeds are >= 0; `match --seed -1` is refused the same way
+        raise ConfigError(f"--seed {args.seed}: seeds are >= 0")
     if args.policy:
         from herdteam.drivers.replay import diff_policy, format_diff, team_order
         from herdteam.policies import choose_policy

@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -79,8 +78,9 @@ def _methods(names: list[str] | None) -> list[Method]:
 
 def _run_goal_search(args: argparse.Namespace) -> int:
     if args.episodes < 1 or args.trials < 1 or (args.jobs is not None and args.jobs < 1):
-        print("error: --episodes, --trials and --jobs must be >= 1", file=sys.stderr)
-        return 2
+        raise ConfigError("--episodes, --trials and --jobs must be >= 1")
+    if args.seed < 0:  # numpy's seeds are >= 0: fail before any trial runs
+        raise ConfigError(f"--seed {args.seed}: seeds are >= 0")
     where = executor_spec(args, local_jobs=1)
     cfg = load_config(*args.config)
     folders = _folders(args, cfg)

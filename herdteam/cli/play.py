@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from herdteam.errors import ConfigError, ResultsError
+from herdteam.files import check_writable
 from herdteam.policies import choose_policy, fit_table
 from herdteam.policy import AgentNote, TeamPolicy
 from herdteam.progress import StatusLine
@@ -100,8 +102,26 @@ def record_dir_for(base: Path | None, label: str) -> Path | None:
         return None
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = base / f"{stamp}-{label}"
-    path.mkdir(parents=True, exist_ok=True)
+    try:  # before the game: a folder that cannot be made fails now, as one line
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ResultsError(
+            f"--record-dir {base}: cannot make {exc.filename or path}: {exc.strerror}"
+        ) from None
     return path
+
+
+def check_outputs(policy: TeamPolicy) -> None:
+    """A learning policy saves its tables (--save-qtables) only once a simulation is over:
+    a path it could not write fails now, not after the game with the tables lost."""
+    path = getattr(getattr(policy, "config", None), "save_qtables", None)
+    if path is not None:
+        check_writable(Path(path), "the Q-table file")
+
+
+def check_port(port: int | None) -> None:
+    if port is not None and not 1 <= port <= 65535:
+        raise ConfigError(f"--port {port}: a server's port is 1-65535")
 
 
 # --- herdteam run ----------------------------------------------------------------------
@@ -136,10 +156,16 @@ def team_policy(team: TeamFile, arg: str | None, flags: dict[str, Any]) -> TeamP
 async def run_team(req: RunRequest) -> TeamStats:
     from herdteam.runtime.teamfile import load_team_file
 
+    check_port(req.port)
+    if req.seed < 0:  # numpy's seeds are >= 0 (match refuses -1 through the world's seed)
+        raise ConfigError(f"--seed {req.seed}: seeds are >= 0")
     team = load_team_file(req.team_file)
     policy = team_policy(team, req.policy, dict(req.policy_options))
+    check_outputs(policy)
     printer = None if req.quiet else StatusPrinter()
-    link = LinkOptions(host=req.host or team.host, port=req.port or team.port)
+    # `is None`, not `or`: --port 0 is refused above, never taken for "not given"
+    port = team.port if req.port is None else req.port
+    link = LinkOptions(host=req.host or team.host, port=port)
     runner = TeamRunner(
         team.accounts,
         policy,
@@ -302,17 +328,21 @@ async def play_match(req: MatchRequest) -> dict[str, Any]:
     config = worlds[0]
     ours_cfg, theirs_cfg = config.teams
     record = req.record
+    policies = [choose_policy(req.policy, {}, dict(req.policy_options)),
+                choose_policy(req.opponent, {}, {})]
+    for policy in policies:
+        check_outputs(policy)
     printer = None if req.quiet else StatusPrinter(f"[{ours_cfg.name}] ")
     teams = [
         TcpTeam(
-            choose_policy(name, {}, opts),
+            policy,
             seed,
             record_dir_for(record, team.name) if record else None,
             printer if team is ours_cfg else None,
         )
-        for team, name, opts, seed in (
-            (ours_cfg, req.policy, dict(req.policy_options), req.seed),
-            (theirs_cfg, req.opponent, {}, req.seed + 1),
+        for team, policy, seed in (
+            (ours_cfg, policies[0], req.seed),
+            (theirs_cfg, policies[1], req.seed + 1),
         )
     ]
     try:

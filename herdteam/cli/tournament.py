@@ -24,6 +24,7 @@ from herdteam.experiments.jobs import Sink
 from herdteam.experiments.tournament.matches import MatchRecord, match_record
 from herdteam.experiments.tournament.play import GameRecord, Witness, game_record, write_page
 from herdteam.experiments.tournament.spec import DEFAULT_STEPS, Driver, Game
+from herdteam.files import check_writable
 
 if TYPE_CHECKING:
     from herdteam.runtime.team import TeamStatus
@@ -118,6 +119,8 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
     out = Path(args.out)
     # absolute: the games write their pages themselves, in a worker's folder
     view = Path(args.view).resolve() if args.view else None
+    if view is not None:  # the pages are written after the games: check before
+        check_writable(view, "the --view folder", folder=True)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     games = league_games(policies, maps, seeds, args.steps, driver, view, args.simulations)
     play = play_tcp_game if args.tcp else play_inprocess_game

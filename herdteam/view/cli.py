@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from herdteam.errors import ConfigError, ResultsError
+from herdteam.files import check_writable
 
 if TYPE_CHECKING:
     from herdteam.view.game import Game
@@ -107,6 +108,7 @@ def match_with_view(args: argparse.Namespace, play: Callable[[argparse.Namespace
     from herdteam.view.load import load_game
 
     page = Path(args.view)
+    check_writable(page, "the page")  # before the game, which may be long
     with tempfile.TemporaryDirectory(prefix="herdteam-view-") as tmp:
         log = Path(tmp) / "world.jsonl"
         code = play(argparse.Namespace(**{**vars(args), "view": None, "world_log": log}))
@@ -121,7 +123,17 @@ def match_with_view(args: argparse.Namespace, play: Callable[[argparse.Namespace
     return code
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """The same file, also through a symlink or another spelling of its path."""
+    try:
+        return a.exists() and b.exists() and a.samefile(b)
+    except OSError:
+        return False
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
+    if _same_file(Path(args.recording), Path(args.output)):  # the page would replace it
+        raise ConfigError(f"-o {args.output}: that is the recording itself; give another page")
     steps = parse_steps(args.png) if args.png is not None else []
     result = view_recording(Path(args.recording), Path(args.output), steps, args.sim)
     for w in result.game.warnings:
