@@ -40,7 +40,7 @@ from typing import Any
 
 from herdteam.errors import ConfigError
 from herdteam.policy import RandomPolicy, TeamPolicy
-from herdteam.typedconfig import from_table, load_toml
+from herdteam.typedconfig import check_name, from_table, load_toml
 
 Factory = Callable[[dict[str, Any]], TeamPolicy]
 #: The entry-point group where installed packages register policy names.
@@ -243,10 +243,6 @@ def _external(obj: Any, label: str) -> Factory:
 
 # --- policy files and specs ----------------------------------------------------------------
 
-#: Names that are safe as file names and unambiguous in a table.
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
-
-
 @dataclass(frozen=True, slots=True)
 class PolicyFile:
     """The document of a policy file (read by :mod:`herdteam.typedconfig`)."""
@@ -296,14 +292,6 @@ def _plain(value: Any) -> Any:
     if isinstance(value, bool | int | float | str) or value is None:
         return value
     return str(value)
-
-
-def check_name(name: str, where: str) -> str:
-    if not _NAME.fullmatch(name):
-        raise ConfigError(
-            f"{where}: the name {name!r} must be letters, digits and _ . + - (no spaces)"
-        )
-    return name
 
 
 def _file_relative(options: dict[str, Any], base: Path) -> dict[str, Any]:

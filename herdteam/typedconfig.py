@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import types
 import typing
@@ -41,6 +42,20 @@ def in_range(
 ) -> dict[str, Any]:
     """Field metadata: the value must lie in the range (``None``: unbounded)."""
     return {"range": (lo, hi, lo_open, hi_open)}
+
+
+#: Names that are safe as file names and unambiguous in a table.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+
+
+def check_name(name: str, where: str) -> str:
+    """``name`` if it is a safe file name (a league's policies and maps, a team's
+    recordings folder); else a ConfigError naming ``where``."""
+    if not _NAME.fullmatch(name):
+        raise ConfigError(
+            f"{where}: the name {name!r} must be letters, digits and _ . + - (no spaces)"
+        )
+    return name
 
 
 def load_toml(path: Path | str) -> dict[str, Any]:

@@ -5,7 +5,8 @@ host = "127.0.0.1"
 port = 12300
 
 [team]
-name = "participant"     # informative (default: the first account without its digits)
+name = "participant"     # names the recordings (letters, digits, _ . + -; default: the
+                         # first account without its digits)
 policy = "learning"      # any --policy: a name, module:Name, or a policy file
 accounts = [
   { username = "participant1", password = "1" },
@@ -31,7 +32,7 @@ from typing import Any
 
 from herdteam.errors import ConfigError
 from herdteam.teamcore.team import TimingOptions
-from herdteam.typedconfig import from_table, in_range, load_toml
+from herdteam.typedconfig import check_name, from_table, in_range, load_toml
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,6 +70,8 @@ class TeamSection:
         names = [a.username for a in self.accounts]
         if len(set(names)) != len(names):
             raise ConfigError("team.accounts: usernames must be distinct")
+        if self.name:  # it names the recordings' folder: no "/", "..", spaces
+            check_name(self.name, "team.name")
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,6 +111,15 @@ def load_team_file(path: Path) -> TeamFile:
         raise ConfigError(f"{path}: {exc}") from None
 
 
+def _default_name(username: str) -> str:
+    """The first account without its digits, if that is a safe folder name."""
+    name = username.rstrip("0123456789")
+    try:
+        return check_name(name, "team.name")
+    except ConfigError:
+        return "team"
+
+
 def parse_team(data: dict[str, Any]) -> TeamFile:
     if "team" not in data:
         raise ConfigError("[team] with its accounts is required")
@@ -115,7 +127,7 @@ def parse_team(data: dict[str, Any]) -> TeamFile:
     team = doc.team
     pairs = tuple((a.username, a.password) for a in team.accounts)
     return TeamFile(
-        name=team.name or pairs[0][0].rstrip("0123456789") or "team",
+        name=team.name or _default_name(pairs[0][0]),
         accounts=pairs,
         policy=team.policy,
         policy_options=doc.policy,
