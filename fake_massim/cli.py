@@ -17,6 +17,7 @@ import argparse
 import asyncio
 import json
 import logging
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,6 +29,7 @@ from fake_massim.pacing import load_pacing
 from fake_massim.rules import RulesProfile
 from fake_massim.server import MatchResult, MatchServer, ServerOptions
 from herdteam.errors import ConfigError, HerdteamError
+from herdteam.files import check_writable
 
 
 def only_team(config: WorldConfig, name: str) -> WorldConfig:
@@ -150,6 +152,20 @@ async def _serve(config: WorldConfig, options: ServerOptions) -> MatchResult:
         await server.close()
 
 
+def check_options(args: argparse.Namespace) -> None:
+    """The options argparse cannot check, before the server starts (and, for the world
+    log, before a game is played into a file that cannot be written)."""
+    if not 0 <= args.port <= 65535:
+        raise ConfigError(f"--port {args.port}: a port is 0-65535 (0: any free one)")
+    wait = args.start_wait
+    if wait is not None and not (math.isfinite(wait) and wait >= 0):
+        raise ConfigError(f"--start-wait {wait}: must be a number of seconds >= 0")
+    if args.timeout_ms is not None and args.timeout_ms < 1:
+        raise ConfigError(f"--timeout-ms {args.timeout_ms}: must be at least 1")
+    if args.world_log is not None:
+        check_writable(args.world_log, "the world log")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["fidelity"]:
@@ -167,6 +183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.rules is not None:
         overrides["rules"] = RulesProfile(args.rules)
     try:
+        check_options(args)
         config = load_any_config(args.config, **overrides)
         if args.only_team:
             config = only_team(config, args.only_team)
