@@ -8,6 +8,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
+from herdteam.errors import ResultsError
+
 
 def atomic_write(path: Path, data: bytes | str | Callable[[IO[bytes]], None]) -> None:
     """Write ``data`` (bytes, text as UTF-8, or a function writing to a binary file) to
@@ -30,3 +32,18 @@ def atomic_write(path: Path, data: bytes | str | Callable[[IO[bytes]], None]) ->
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def make_out_folder(path: Path, flag: str = "--out") -> None:
+    """Create the output folder ``path`` (and its parents) and make sure files can be
+    written in it, before any long work; a ResultsError naming ``flag`` says why not."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ResultsError(f"{flag} {path}: not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        # a folder that exists may still refuse files (read-only, /proc): try one
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ResultsError(f"{flag} {path}: cannot write there ({exc.strerror})") from None

@@ -27,7 +27,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import logging
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -104,13 +104,9 @@ class _Observed:
         if not self.started:
             raise self.fail("act came before start (a driver's bug)")
         actions = _call(self, "act", view, perceptions)
-        if not isinstance(actions, Mapping):
-            raise self.fail(f"act returned a {type(actions).__name__}, not a mapping")
-        for agent, action in actions.items():
-            if agent not in self.agents:
-                raise self.fail(f"an action for {agent!r}, which is not one of the team's")
-            if not isinstance(action, Direction):
-                raise self.fail(f"{agent}: {action!r} is not a Direction")
+        problem = action_problem(actions, self.agents)
+        if problem is not None:
+            raise self.fail(problem)
         missing = [a for a in perceptions if a not in actions]
         if missing:
             raise self.fail(f"no action for {', '.join(missing)}")
@@ -126,14 +122,33 @@ class _Observed:
             raise self.fail("end returned a value; it returns None")
 
 
+def action_problem(actions: object, agents: Collection[str]) -> str | None:
+    """What is wrong with what a policy's ``act`` returned, None if nothing: the runtime
+    needs a mapping from the team's agents (some or all) to Directions. Also the league's
+    check (:class:`herdteam.experiments.tournament.play.Witness`)."""
+    if not isinstance(actions, Mapping):
+        return f"act returned a {type(actions).__name__}, not a mapping"
+    for agent, action in actions.items():
+        if agent not in agents:
+            return f"an action for {agent!r}, which is not one of the team's"
+        if not isinstance(action, Direction):
+            return f"{agent}: {action!r} is not a Direction"
+    return None
+
+
+def raised(method: str, exc: BaseException) -> str:
+    """A policy method's exception in one line."""
+    text = " ".join(str(exc).split())
+    return f"{method} raised {type(exc).__name__}: {text}"
+
+
 def _call(observed: _Observed, method: str, *args: Any) -> Any:
     try:
         return getattr(observed.inner, method)(*args)
     except PolicyCheckError:
         raise
     except Exception as exc:
-        text = " ".join(str(exc).split())
-        raise observed.fail(f"{method} raised {type(exc).__name__}: {text}") from exc
+        raise observed.fail(raised(method, exc)) from exc
 
 
 def _maker(policy: PolicyLike) -> Callable[[], TeamPolicy]:

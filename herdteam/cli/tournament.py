@@ -22,8 +22,15 @@ from herdteam.errors import ConfigError, HerdteamError
 from herdteam.experiments.executor import open_executor
 from herdteam.experiments.jobs import Sink
 from herdteam.experiments.tournament.matches import MatchRecord, match_record
-from herdteam.experiments.tournament.play import GameRecord, Witness, game_record, write_page
+from herdteam.experiments.tournament.play import (
+    GameRecord,
+    game_record,
+    raise_failure,
+    witnesses,
+    write_page,
+)
 from herdteam.experiments.tournament.spec import DEFAULT_STEPS, Driver, Game
+from herdteam.files import make_out_folder
 
 if TYPE_CHECKING:
     from herdteam.runtime.team import TeamStatus
@@ -65,11 +72,11 @@ async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord | Matc
     from herdteam.cli.play import TcpTeam, play_over_tcp
 
     worlds = game.worlds()
-    witnesses = [Witness(spec.build()) for spec in game.order]
+    witnessed = witnesses(game)
     status = _Progress(progress)
     teams = [
         TcpTeam(w, seed, on_status=status if slot == 0 else None)
-        for slot, (w, seed) in enumerate(zip(witnesses, game.seeds.teams, strict=True))
+        for slot, (w, seed) in enumerate(zip(witnessed, game.seeds.teams, strict=True))
     ]
     match = worlds if game.later else None
     with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
@@ -82,6 +89,7 @@ async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord | Matc
             for k in range(game.simulations):
                 write_page(game, log.with_name(f"world.sim{k}.jsonl") if match else log, k)
     status.finish(result.steps)
+    raise_failure(witnessed)  # the team core sent fallbacks: the score is not the policy's
     if len(result.simulations) != game.simulations:
         raise HerdteamError(
             f"{game.describe()}: the server played {len(result.simulations)} of "
@@ -90,10 +98,10 @@ async def _play_tcp_game(game: Game, progress: Sink | None) -> GameRecord | Matc
     fallbacks = [s.fallbacks for s in stats]
     if match:
         outcomes = [(s.scores, s.steps) for s in result.simulations]
-        return match_record(game, worlds, witnesses, outcomes, seconds, fallbacks,
+        return match_record(game, worlds, witnessed, outcomes, seconds, fallbacks,
                             result.missed_by_team)
     played = result.simulations[0]
-    return game_record(game, worlds[0], witnesses, played.scores, played.steps, seconds,
+    return game_record(game, worlds[0], witnessed, played.scores, played.steps, seconds,
                        fallbacks, result.missed_by_team)
 
 
@@ -121,10 +129,7 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     games = league_games(policies, maps, seeds, args.steps, driver, view, args.simulations)
     play = play_tcp_game if args.tcp else play_inprocess_game
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HerdteamError(f"--out {out}: cannot create ({exc.strerror})") from None
+    make_out_folder(out)
     with open_executor(where, len(games)) as executor:
         run = run_league(games, out, play, executor=executor)
     league = tally(policies, maps, games, run.records)

@@ -29,6 +29,7 @@ from herdteam.experiments.tournament.play import (
     Witness,
     annotator,
     open_world_log,
+    witnesses,
     write_page,
 )
 from herdteam.experiments.tournament.spec import Game
@@ -131,7 +132,7 @@ def play_inprocess_match(game: Game, progress: Sink | None = None) -> MatchRecor
     from herdteam.drivers.inprocess import play_inprocess_match as play
 
     worlds = game.worlds()
-    witnesses = [Witness(spec.build()) for spec in game.order]
+    witnessed = witnesses(game)
     finals = [[0, 0] for _ in worlds]
     with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
         paths = [Path(tmp) / f"world.sim{k}.jsonl" for k in range(len(worlds))]
@@ -156,7 +157,7 @@ def play_inprocess_match(game: Game, progress: Sink | None = None) -> MatchRecor
         started = time.perf_counter()
         try:
             results = play(
-                worlds, witnesses, seeds=list(game.seeds.teams), on_step=tick,
+                worlds, witnessed, seeds=list(game.seeds.teams), on_step=tick,
                 on_note=note if logs else None,
             )
         finally:
@@ -168,7 +169,7 @@ def play_inprocess_match(game: Game, progress: Sink | None = None) -> MatchRecor
         for k, path in enumerate(paths if logs else []):
             write_page(game, path, k)
     outcomes = [(f, r.steps) for f, r in zip(finals, results, strict=True)]
-    return match_record(game, worlds, witnesses, outcomes, seconds)
+    return match_record(game, worlds, witnessed, outcomes, seconds)
 
 
 __all__ = ["MatchRecord", "match_record", "play_inprocess_match"]

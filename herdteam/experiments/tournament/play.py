@@ -27,6 +27,7 @@ from herdteam.experiments.tournament.spec import Game
 from herdteam.policy import AgentNote, TeamPolicy, notes_of
 from herdteam.protocol.messages import Direction, Perception, SimStart
 from herdteam.teamview import TeamView
+from herdteam.testing import PolicyCheckError, action_problem, raised
 
 if TYPE_CHECKING:
     from herdteam.experiments.tournament.matches import MatchRecord
@@ -36,25 +37,41 @@ PROGRESS_EVERY = 50  # steps between progress reports
 
 class Witness:
     """A team's policy, unchanged, plus what the team's sim-starts and sim-ends said (the
-    last, and of a match every simulation's, with the seconds from start to end)."""
+    last, and of a match every simulation's, with the seconds from start to end).
 
-    def __init__(self, inner: TeamPolicy) -> None:
+    It also stops a broken policy (one whose method raises, or whose ``act`` returns no
+    mapping of the team's agents to Directions, :func:`herdteam.testing.action_problem`)
+    with a :class:`PolicyCheckError` naming the policy, ``label``, and what it did: in
+    process the error ends the league; over TCP the team core sends fallbacks instead,
+    so the error is kept in ``failure`` and raised after the game."""
+
+    def __init__(self, inner: TeamPolicy, label: str | None = None) -> None:
         self.inner = inner
         self.name = inner.name
+        self.label = label or inner.name
+        self.failure: PolicyCheckError | None = None  # the first
         self.corral: tuple[int, int, int, int] | None = None
         self.score: int | None = None
         self.corrals: list[tuple[int, int, int, int]] = []
         self.seconds: list[float] = []
         self._started = 0.0
+        self._agents: tuple[str, ...] = ()
+        self._acts = 0
 
     def start(self, sim: SimStart, agents: Sequence[str], rng: np.random.Generator) -> None:
         self.corral = (sim.corralx0, sim.corraly0, sim.corralx1, sim.corraly1)
         self.corrals.append(self.corral)
         self._started = time.perf_counter()
-        self.inner.start(sim, agents, rng)
+        self._agents = tuple(agents)
+        self._call("start", sim, agents, rng)
 
     def act(self, view: TeamView, perceptions: Mapping[str, Perception]) -> dict[str, Direction]:
-        return self.inner.act(view, perceptions)
+        self._acts += 1
+        actions = self._call("act", view, perceptions)
+        problem = action_problem(actions, self._agents)
+        if problem is not None:
+            raise self._broken(problem)
+        return actions  # checked just above
 
     def notes(self) -> Mapping[str, AgentNote]:
         """The inner policy's notes (none if it writes none), for the game's page."""
@@ -63,7 +80,32 @@ class Witness:
     def end(self, score: int | None) -> None:
         self.score = score
         self.seconds.append(time.perf_counter() - self._started)
-        self.inner.end(score)
+        self._call("end", score)
+
+    def _call(self, method: str, *args: Any) -> Any:
+        try:
+            return getattr(self.inner, method)(*args)
+        except Exception as exc:
+            raise self._broken(raised(method, exc)) from exc
+
+    def _broken(self, what: str) -> PolicyCheckError:
+        error = PolicyCheckError(f"policy {self.label}, decision {self._acts}: {what}")
+        if self.failure is None:
+            self.failure = error
+        return error
+
+
+def witnesses(game: Game) -> list[Witness]:
+    """Fresh policies for the game's teams, each in its witness (labelled with the game)."""
+    return [Witness(spec.build(), f"{spec.name} in {game.describe()}") for spec in game.order]
+
+
+def raise_failure(witnessed: Sequence[Witness]) -> None:
+    """The first broken policy's error, if a witness stopped one (over TCP, after the game:
+    the team core answered with fallbacks, and the game's result means nothing)."""
+    for w in witnessed:
+        if w.failure is not None:
+            raise w.failure
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,7 +224,7 @@ def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord 
         return play_inprocess_match(game, progress)
 
     config = game.world()
-    witnesses = [Witness(spec.build()) for spec in game.order]
+    witnessed = witnesses(game)
     with tempfile.TemporaryDirectory(prefix="herdteam-league-") as tmp:
         log_path = Path(tmp) / "world.jsonl"
         log = open_world_log(config, log_path) if game.view is not None else None
@@ -198,7 +240,7 @@ def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord 
         started = time.perf_counter()
         try:
             result = play_inprocess(
-                config, witnesses, seeds=list(game.seeds.teams), on_step=tick,
+                config, witnessed, seeds=list(game.seeds.teams), on_step=tick,
                 on_note=None if log is None else annotator(log),
             )
         finally:
@@ -209,7 +251,7 @@ def play_inprocess_game(game: Game, progress: Sink | None = None) -> GameRecord 
             progress.put(result.steps % PROGRESS_EVERY)
         if game.view is not None:
             write_page(game, log_path)
-    return game_record(game, config, witnesses, final, result.steps, seconds)
+    return game_record(game, config, witnessed, final, result.steps, seconds)
 
 
 def annotator(log: Any) -> Callable[[str, int, AgentNote], None]:
