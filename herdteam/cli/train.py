@@ -8,6 +8,7 @@ tables (``--plan``, ``--games``), not those that do not (``--out``, ``--jobs``,
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from herdteam.errors import ConfigError
@@ -28,6 +29,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from herdteam import __version__
     from herdteam.experiments.provenance import code_version
     from herdteam.experiments.training.plan import load_plan
+    from herdteam.experiments.training.state import CHECKPOINT
     from herdteam.experiments.training.trainer import TrainOptions, train
 
     if args.jobs is not None and args.jobs < 1:
@@ -38,6 +40,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.games is not None:
         plan = plan.with_games(args.games)
     out = Path(args.out or f"runs/train-{Path(str(args.plan)).stem}")
+    if args.resume and not (out / CHECKPOINT).exists():
+        print(f"herdteam: note: {out}: no checkpoint to resume; training from the start",
+              file=sys.stderr)
     version = code_version()
     options = TrainOptions(
         out=out,

@@ -130,7 +130,7 @@ def load_checkpoint(path: Path, plan_digest: str, commit: str | None = None) -> 
             (int(s["games"]), knowledge_io.from_arrays(s["tables"], arrays, f"snap{i}/", path))
             for i, s in enumerate(header["snapshots"])
         ]
-        return TrainState(
+        state = TrainState(
             games_done=int(header["games_done"]),
             rng=rng,
             knowledge=knowledge_io.from_arrays(header["learner"], arrays, "learner/", path),
@@ -138,8 +138,17 @@ def load_checkpoint(path: Path, plan_digest: str, commit: str | None = None) -> 
             train_rows=[TrainRow(**r) for r in header["train"]],
             eval_rows=[EvalRow(**r) for r in header["eval"]],
         )
-    except (KeyError, TypeError, ValueError, QTableFileError) as exc:
+    # OverflowError: a generator state out of its integers' range
+    except (KeyError, TypeError, ValueError, OverflowError, QTableFileError) as exc:
         raise ResultsError(f"{path}: damaged training checkpoint ({exc})") from None
+    # every game played is a row: a count that disagrees was edited, and would misnumber
+    # the games still to draw
+    if state.games_done != len(state.train_rows):
+        raise ResultsError(
+            f"{path}: damaged training checkpoint (games_done {state.games_done}, but "
+            f"{len(state.train_rows)} training games recorded)"
+        )
+    return state
 
 
 def remove_stale_temporaries(folder: Path) -> int:

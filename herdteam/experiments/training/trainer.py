@@ -43,6 +43,7 @@ from herdteam.experiments.training.state import (
     save_checkpoint,
     shallow,
 )
+from herdteam.files import make_out_folder
 from herdteam.learning import knowledge as knowledge_io
 from herdteam.learning.knowledge import Knowledge
 from herdteam.progress import StatusLine
@@ -116,7 +117,13 @@ def _start_state(plan: Plan, options: TrainOptions) -> TrainState:
                 f"{options.out} holds a training checkpoint: --resume to continue it, or "
                 "train into another --out"
             )
-        return load_checkpoint(path, plan.digest(), options.commit)
+        state = load_checkpoint(path, plan.digest(), options.commit)
+        if state.games_done > plan.doc.games:
+            raise ResultsError(
+                f"{path}: {state.games_done} games done, more than the plan's "
+                f"{plan.doc.games}; --games {state.games_done} or more to go on from it"
+            )
+        return state
     start = knowledge_io.load(plan.start_tables) if plan.start_tables else Knowledge()
     return TrainState.new(plan.doc.seed, start, plan.snapshots_used)
 
@@ -235,10 +242,7 @@ def train(plan: Plan, options: TrainOptions, line: StatusLine | None = None) -> 
     """Train (or go on training) per ``plan`` into ``options.out``."""
     out = options.out
     line = line or StatusLine()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ResultsError(f"--out {out}: cannot create ({exc.strerror})") from None
+    make_out_folder(out)
     remove_stale_temporaries(out)
     state = _start_state(plan, options)
     status = _Status(plan, state, line, options.show_progress)
