@@ -187,6 +187,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 
 def _cmd_herding(args: argparse.Namespace) -> int:
     from herdteam.cli.executor import executor_spec
+    from herdteam.errors import ConfigError
+    from herdteam.experiments.batchplay import MAX_STEPS
     from herdteam.experiments.executor import open_executor
     from herdteam.experiments.herding import (
         FIG14,
@@ -194,10 +196,16 @@ def _cmd_herding(args: argparse.Namespace) -> int:
         Condition,
         Job,
         aggregate,
+        claim_results_folder,
         run_all,
         write_results,
     )
+    from herdteam.files import make_out_folder
 
+    if args.seeds < 1:
+        raise ConfigError(f"--seeds {args.seeds}: at least one game per condition")
+    if not 1 <= args.steps <= MAX_STEPS:
+        raise ConfigError(f"--steps {args.steps}: from 1 to {MAX_STEPS:,} steps a game")
     transfers = [args.transfer] if args.transfer is not None else [True, False]
     heuristics = [args.heuristics] if args.heuristics is not None else [True]
     if args.preset == "table3":
@@ -219,7 +227,8 @@ def _cmd_herding(args: argparse.Namespace) -> int:
     ]
     spec = executor_spec(args)  # before any file is written: a bad option fails fast
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    claim_results_folder(out, args.steps, args.scoring, args.variant, args.corral)
+    make_out_folder(out)
 
     def refresh(_job: Job | None = None) -> None:
         write_results(
@@ -306,8 +315,10 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="table3: Table 3's eight conditions plus Fig. 14's two without "
         "heuristics (overrides --scenario/--state-space/--transfer/--heuristics)",
     )
-    h.add_argument("--steps", type=int, default=50000, help="steps per game (paper: 50,000)")
-    h.add_argument("--seeds", type=int, default=10, help="games (seeds) per condition")
+    h.add_argument(
+        "--steps", type=int, default=50000, help="steps per game (paper: 50,000; at most 1,000,000)"
+    )
+    h.add_argument("--seeds", type=int, default=10, help="games (seeds) per condition (>= 1)")
     h.add_argument("--first-seed", type=int, default=0)
     h.add_argument(
         "--scoring",
@@ -332,7 +343,12 @@ def _add_experiment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     add_executor_arguments(h, jobs_help="processes (default: the cores)")
     add_batch_argument(h)
-    h.add_argument("--out", required=True, help="results folder (resumable)")
+    h.add_argument(
+        "--out",
+        required=True,
+        help="results folder (resumable; refused if it holds another kind of run or herding "
+        "results of other --steps, --variant, --corral or --scoring)",
+    )
     h.set_defaults(func=_cmd_herding)
     c = kinds.add_parser("compare", help="Table 3, jumpstart and transfer rate (Eq. 6)")
     c.add_argument("dir", help="a herding --out folder")

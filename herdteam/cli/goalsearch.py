@@ -14,11 +14,13 @@ from typing import Any
 from herdteam.cli.executor import add_executor_arguments, executor_spec
 from herdteam.errors import ConfigError
 from herdteam.experiments.executor import open_executor
+from herdteam.experiments.folders import GOAL_SEARCH, GOAL_SEARCH_SWEEP, claim_folder
 from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.configfile import load_config
 from herdteam.experiments.goalsearch.methods import Method
 from herdteam.experiments.goalsearch.runner import RunSpec, run_experiment
 from herdteam.experiments.goalsearch.sweep import load_sweep, write_sweep_marker
+from herdteam.files import make_out_folder
 
 __all__ = ["add_goal_search_parser"]
 
@@ -100,7 +102,9 @@ def _folders(
     if args.sweep is None:
         if args.point:
             raise ConfigError("--point needs --sweep")
+        _check_out(args.out, GOAL_SEARCH)
         return [(args.out, cfg)]
+    _check_out(args.out, GOAL_SEARCH_SWEEP)
     sweep = load_sweep(args.sweep)
     points = sweep.points(cfg)
     names = [p.name for p in points]
@@ -110,3 +114,9 @@ def _folders(
     write_sweep_marker(args.out, sweep, points)
     chosen = [p for p in points if not args.point or p.name in args.point]
     return [(args.out / p.name, p.config) for p in chosen]
+
+
+def _check_out(out: Path, kind: str) -> None:
+    """Before any worker starts: ``out`` is writable and holds no other kind of run."""
+    claim_folder(out, kind)
+    make_out_folder(out)

@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from herdteam.cli.executor import add_batch_argument, add_executor_arguments, executor_spec
 from herdteam.errors import ConfigError
+
+if TYPE_CHECKING:
+    from herdteam.experiments.transfer.design import Design
 
 __all__ = ["add_transfer_study_parser"]
 
@@ -55,6 +58,7 @@ def add_transfer_study_parser(experiment_subparsers: Any) -> argparse.ArgumentPa
 
 
 def _cmd_transfer_study(args: argparse.Namespace) -> int:
+    from herdteam.experiments.batchplay import MAX_STEPS
     from herdteam.experiments.executor import open_executor
     from herdteam.experiments.transfer.design import load_design
     from herdteam.experiments.transfer.report import plot_study, study_markdown
@@ -70,15 +74,15 @@ def _cmd_transfer_study(args: argparse.Namespace) -> int:
 
     if args.seeds is not None and args.seeds < 2:
         raise ConfigError(f"--seeds {args.seeds}: at least 2 (a t-test needs two per arm)")
-    if args.steps is not None and args.steps < 10:
-        raise ConfigError(f"--steps {args.steps}: at least 10")
-    design = load_design(args.design).with_overrides(args.seeds, args.steps)
-    spec = executor_spec(args)  # before any file is written: a bad option fails fast
+    if args.steps is not None and not 10 <= args.steps <= MAX_STEPS:
+        raise ConfigError(f"--steps {args.steps}: from 10 to {MAX_STEPS:,}")
     out: Path = args.out
     if args.report_only:
-        if not (out / MARKER).exists():
-            raise ConfigError(f"{out}: no transfer study here to report on")
+        design = _saved_design(out, args)
     else:
+        design = load_design(args.design).with_overrides(args.seeds, args.steps)
+    spec = executor_spec(args)  # before any file is written: a bad option fails fast
+    if not args.report_only:
         _claim(out, design.to_json(), args.resume)
     todo = [] if args.report_only else games(design)
 
@@ -93,18 +97,51 @@ def _cmd_transfer_study(args: argparse.Namespace) -> int:
     atomic_write(out / "transfer.md", study_markdown(results).encode())
     atomic_write(out / "timing.json", json.dumps(timing(design, out), indent=1).encode())
     written = [] if args.no_plots else plot_study(results, out)
-    print(f"{len(todo)} games in the design; results in {out / 'results.json'} and transfer.md")
+    played = "" if todo else " (report only: none played now)"
+    print(
+        f"{len(games(design))} games in the design{played}; results in "
+        f"{out / 'results.json'} and transfer.md"
+    )
     for path in written:
         print(path)
     return 0
 
 
+def _saved_design(out: Path, args: argparse.Namespace) -> Design:
+    """--report-only: the design the study in ``out`` was played for (its design.json),
+    with --seeds if given; a --design or --steps that gives another one is refused (its
+    report would be of games never played)."""
+    from herdteam.experiments.transfer.design import design_from_json, load_design
+
+    marker = out / MARKER
+    if not marker.exists():
+        raise ConfigError(f"{out}: no transfer study here to report on")
+    try:
+        data = json.loads(marker.read_text())
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{marker}: unreadable ({exc})") from None
+    saved = design_from_json(data, str(marker))
+    if args.design is not None or args.steps is not None:
+        asked = load_design(args.design) if args.design is not None else saved
+        _same_design(out, data, asked.with_overrides(args.seeds, args.steps).to_json())
+    return saved.with_overrides(args.seeds)
+
+
+def _same_design(out: Path, old: Any, design: dict[str, Any]) -> None:
+    """More or fewer seeds are the same design: a game's files do not depend on how many
+    there are."""
+    if not isinstance(old, dict) or {**old, "seeds": 0} != {**design, "seeds": 0}:
+        raise ConfigError(f"{out}: holds a study of another design (or --steps); use another --out")
+
+
 def _claim(out: Path, design: dict[str, Any], resume: bool) -> None:
     """Mark ``out`` as this design's folder; an existing study continues only with
-    --resume, and only the same design (more or fewer seeds are fine: a game's files do
-    not depend on how many there are)."""
-    from herdteam.files import atomic_write
+    --resume, and only the same design. A folder of another kind of run, or one not
+    empty without a study, is refused, with --resume too."""
+    from herdteam.experiments.folders import TRANSFER_STUDY, claim_folder
+    from herdteam.files import atomic_write, make_out_folder
 
+    claim_folder(out, TRANSFER_STUDY)
     marker = out / MARKER
     if marker.exists():
         if not resume:
@@ -113,13 +150,10 @@ def _claim(out: Path, design: dict[str, Any], resume: bool) -> None:
             old = json.loads(marker.read_text())
         except (OSError, ValueError):
             old = None
-        if not isinstance(old, dict) or {**old, "seeds": 0} != {**design, "seeds": 0}:
-            raise ConfigError(
-                f"{out}: holds a study of another design (or --steps); use another --out"
-            )
+        _same_design(out, old, design)
         atomic_write(marker, json.dumps(design, indent=1).encode())
         return
-    if out.exists() and any(out.iterdir()) and not resume:
-        raise ConfigError(f"{out}: not empty; use a new folder or --resume")
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_folder(out)
+    if any(out.iterdir()):
+        raise ConfigError(f"{out}: not empty and holds no transfer study; use a new folder")
     atomic_write(marker, json.dumps(design, indent=1).encode())

@@ -23,6 +23,7 @@ from fake_massim.batch import WorldBatch
 from fake_massim.config import WorldConfig
 from fake_massim.core import simulation_rng
 from fake_massim.perceive import BatchObservation
+from herdteam.errors import ConfigError
 from herdteam.learning.config import LearningConfig, PlayMode
 from herdteam.learning.core import paper_step
 from herdteam.learning.teamobs import TeamObservation
@@ -33,6 +34,11 @@ from herdteam.teamcore.team import policy_rng
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float64]
+
+#: Steps a game may have at most: the run keeps every step's herded cows in memory (8
+#: bytes a step and game) and writes a line a step to the game's curve file (about 15
+#: bytes); a million is 20 times the paper's 50,000 and still a few MB a game.
+MAX_STEPS = 1_000_000
 
 
 class FirstSightKeys:
@@ -105,6 +111,8 @@ def play_learning_batch(
         raise ValueError("the batch runner plays the paper's mode (the contest team: G = 1)")
     if len(configs) != len(seeds):
         raise ValueError(f"{len(seeds)} seeds for {len(configs)} games")
+    if configs[0].steps > MAX_STEPS:
+        raise ConfigError(f"steps {configs[0].steps}: at most {MAX_STEPS:,} a game")
     world = WorldBatch([(cfg, simulation_rng(cfg, 0)) for cfg in configs])
     first = configs[0]
     agents = len(first.teams[0].accounts)

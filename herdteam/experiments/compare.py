@@ -34,9 +34,48 @@ def load_results(out: Path) -> dict[str, Any]:
         raise ResultsError(f"{path}: not found; run 'herdteam experiment herding' first") from None
     except (OSError, ValueError) as exc:
         raise ResultsError(f"{path}: unreadable ({exc})") from None
-    if data.get("kind") != "herding":
+    if not isinstance(data, dict) or data.get("kind") != "herding":
         raise ResultsError(f"{path}: not herding experiment results")
+    problem = _damage(data)
+    if problem is not None:
+        raise ResultsError(f"{path}: damaged herding results ({problem})")
     return data
+
+
+_ESTIMATES = ("final_success", "convergence_iteration", "auc", "jumpstart")
+
+
+def _damage(data: dict[str, Any]) -> str | None:
+    """What is wrong with the parts of results.json the tables and figures read, if any
+    (a file edited by hand, or cut short by a full disk)."""
+    if not isinstance(data.get("steps"), int):
+        return "no steps"
+    conds = data.get("conditions")
+    if not isinstance(conds, dict):
+        return "no conditions"
+    for key, entry in conds.items():
+        try:
+            Condition.from_key(key)
+        except ResultsError:
+            return f"{key!r} is not a condition"
+        if not isinstance(entry, dict) or not isinstance(entry.get("label"), str):
+            return f"{key}: not a condition's results"
+        seeds = entry.get("seeds")
+        if not isinstance(seeds, list) or not all(type(s) is int for s in seeds):
+            return f"{key}: seeds is not a list of seeds"
+        for name in _ESTIMATES:
+            est = entry.get(name)
+            if not isinstance(est, dict) or not all(
+                _number_or_none(est.get(k)) for k in ("mean", "ci95")
+            ):
+                return f"{key}: {name} is not an estimate"
+        if any(entry[name]["mean"] is None for name in ("auc", "jumpstart")):
+            return f"{key}: no mean AUC or jumpstart"
+    return None
+
+
+def _number_or_none(value: Any) -> bool:
+    return value is None or (isinstance(value, int | float) and not isinstance(value, bool))
 
 
 def _fmt(est: dict[str, Any] | None, digits: int = 2) -> str:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import time
 import tomllib
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -334,9 +335,13 @@ def load_curve(out: Path, condition: Condition | str, seed: int) -> npt.NDArray[
     folder = condition.key if isinstance(condition, Condition) else condition
     path = out / folder / f"seed{seed}.csv"
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty file: refused just below instead
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError) as exc:
         raise ResultsError(f"{path}: unreadable success curve ({exc})") from None
+    if data.ndim != 2 or data.shape[0] == 0 or data.shape[1] != 2:
+        raise ResultsError(f"{path}: damaged success curve (not lines of step,success)")
     return np.asarray(data[:, 1], dtype=np.float64)
 
 
@@ -417,6 +422,35 @@ def aggregate(
         "corral": corral,
         "conditions": table,
     }
+
+
+def run_words(steps: int, scoring: str | None, variant: str, corral: str) -> str:
+    """A herding run's settings as the flags that give them."""
+    words = f"--steps {steps} --variant {variant} --corral {corral}"
+    return words + (f" --scoring {scoring}" if scoring is not None else "")
+
+
+def claim_results_folder(
+    out: Path, steps: int, scoring: str | None, variant: str, corral: str
+) -> None:
+    """Refuse ``out`` if it holds another kind of run, or herding results of other
+    settings: their games have the same file names (a condition's seed<k>) and would be
+    replaced one by one."""
+    from herdteam.experiments.folders import HERDING, claim_folder
+
+    claim_folder(out, HERDING)  # reads results.json, if any: unreadable is refused there
+    path = out / RESULTS
+    if not path.exists():
+        return
+    old = json.loads(path.read_text())
+    theirs = run_words(
+        old.get("steps"), old.get("scoring"), old.get("variant", "paper"), old.get("corral", "sw")
+    )
+    mine = run_words(steps, scoring, variant, corral)
+    if theirs != mine:
+        raise ResultsError(
+            f"--out {out}: holds herding results of {theirs}, not {mine}; use another --out"
+        )
 
 
 def write_results(out: Path, results: dict[str, Any]) -> Path:

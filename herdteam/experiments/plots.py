@@ -83,7 +83,7 @@ def plot_herding(out: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
         for cond, label in present:
             seeds = conds[cond.key]["seeds"]
-            curves = [load_curve(out, cond, s) for s in seeds]
+            curves = [_curve(out, cond, s, data["steps"]) for s in seeds]
             steps, mean, half = mean_band(curves)
             line = ax.plot(steps, mean, label=f"{label} (n={len(seeds)})")[0]
             ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
@@ -101,3 +101,12 @@ def plot_herding(out: Path) -> list[Path]:
     if not written:
         raise ResultsError(f"{out}: no condition with results to plot")
     return written
+
+
+def _curve(out: Path, cond: Condition, seed: int, steps: int) -> Any:
+    """A game's success curve, as long as results.json says its games are."""
+    curve = load_curve(out, cond, seed)
+    if len(curve) != steps:
+        path = out / cond.key / f"seed{seed}.csv"
+        raise ResultsError(f"{path}: {len(curve)} steps, the results' games have {steps}")
+    return curve

@@ -26,11 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from herdteam.errors import ResultsError
 from herdteam.experiments.executor import SERIAL, Executor
+from herdteam.experiments.folders import GOAL_SEARCH, claim_folder
 from herdteam.experiments.goalsearch.config import GoalSearchConfig
 from herdteam.experiments.goalsearch.methods import Method, run_method_trial
 from herdteam.experiments.jobs import JobProgress, Sink
-from herdteam.files import atomic_write
+from herdteam.files import atomic_write, make_out_folder
 
 MARKER = "goalsearch.json"
 KIND = "goal-search"
@@ -74,7 +76,7 @@ def load_trial(out: Path, spec: RunSpec, trial: int) -> list[list[int]] | None:
     except (OSError, ValueError):
         return None
     header = spec.trial_header(trial)
-    if any(data.get(k) != v for k, v in header.items()):
+    if not isinstance(data, dict) or any(data.get(k) != v for k, v in header.items()):
         return None
     steps = data.get("steps")
     n_agents = len(spec.config.env.starts)
@@ -105,7 +107,8 @@ def run_experiment(
     spec: RunSpec, out: Path, executor: Executor = SERIAL, progress: bool = True
 ) -> Path:
     """Run (or resume) every trial of ``spec`` into ``out``; returns the CSV path."""
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, GOAL_SEARCH)
+    make_out_folder(out)
     write_json_atomic(out / MARKER, {"kind": KIND, "format": 1})
     runs: dict[int, list[list[int]]] = {}
     missing = []
@@ -180,17 +183,48 @@ def write_summary(out: Path, spec: RunSpec, trials: list[list[list[int]]]) -> Pa
 
 
 def load_summaries(out: Path) -> dict[Method, dict[str, Any]]:
-    """Every method's summary JSON found in ``out``, in Method order."""
+    """Every method's summary JSON found in ``out``, in Method order; a ResultsError
+    names a file that is unreadable or not a summary."""
     found: dict[Method, dict[str, Any]] = {}
     for m in Method:
         path = out / f"{m.value}-steps.json"
         if path.exists():
-            found[m] = json.loads(path.read_text())
+            found[m] = _load_summary(path)
     return found
 
 
-def is_goal_search_dir(path: Path) -> bool:
+def _load_summary(path: Path) -> dict[str, Any]:
     try:
-        return bool(json.loads((path / MARKER).read_text()).get("kind") == KIND)
-    except (OSError, ValueError, AttributeError):
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ResultsError(f"{path}: unreadable ({exc})") from None
+    if not _is_summary(data):
+        raise ResultsError(f"{path}: damaged goal-search summary (not one this code wrote)")
+    return dict(data)
+
+
+def _is_summary(data: Any) -> bool:
+    """Has what the tables and figures read (a hand-edited file may not)."""
+    if not isinstance(data, dict) or data.get("kind") != KIND:
         return False
+    config, means = data.get("config"), data.get("mean_steps")
+    if not isinstance(config, dict) or not isinstance(config.get("env"), dict):
+        return False
+    if not isinstance(data.get("trials"), int) or not isinstance(means, list) or not means:
+        return False
+    return all(isinstance(row, list) and row for row in means)
+
+
+def is_goal_search_dir(path: Path) -> bool:
+    """Whether ``path`` holds goal-search results (its marker); a marker that is there
+    but damaged is a ResultsError, not another kind of folder."""
+    marker = path / MARKER
+    if not marker.exists():
+        return False
+    try:
+        data = json.loads(marker.read_text())
+    except (OSError, ValueError) as exc:
+        raise ResultsError(f"{marker}: unreadable ({exc})") from None
+    if not isinstance(data, dict) or data.get("kind") != KIND:
+        raise ResultsError(f"{marker}: damaged goal-search marker (no kind {KIND!r})")
+    return True

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from herdteam.errors import ConfigError
+from herdteam.experiments.batchplay import MAX_STEPS
 from herdteam.learning.config import EpsilonSchedule
 from herdteam.typedconfig import from_table, in_range, load_toml
 
@@ -96,7 +97,7 @@ class Setting:
     variant: Variant = Variant.PAPER
     epsilon: str = "default"
     scoring: Scoring = Scoring.MASSIM2011
-    steps: int = field(default=5000, metadata=in_range(10))
+    steps: int = field(default=5000, metadata=in_range(10, MAX_STEPS))
     rules: Rules | None = None  # None: the scenario file's (massim2011, the real server's)
     corral: Corral = Corral.SW
 
@@ -221,6 +222,16 @@ def load_design(path: Path | None = None) -> Design:
     """The design in ``path`` (None: the bundled one); ConfigError naming what is wrong."""
     path = path or bundled_design()
     return parse_design(load_toml(path), str(path))
+
+
+def design_from_json(data: Any, where: str) -> Design:
+    """The design :meth:`Design.to_json` wrote (a study folder's design.json); a
+    ConfigError naming ``where`` if it is not one."""
+    if not isinstance(data, dict) or not isinstance(data.get("base"), dict):
+        raise ConfigError(f"{where}: not a transfer-study design")
+    # JSON's null is TOML's absent key (rules: the scenario file's)
+    base = {k: v for k, v in data["base"].items() if v is not None}
+    return parse_design({**data, "base": base}, where)
 
 
 def parse_design(data: dict[str, Any], where: str) -> Design:
