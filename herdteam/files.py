@@ -56,3 +56,18 @@ def check_writable(path: Path, what: str, *, folder: bool = False) -> None:
         os.unlink(probe)
     except OSError as exc:
         raise ResultsError(f"cannot write {what} {path}: {exc.strerror or exc}") from None
+
+
+def make_out_folder(path: Path, flag: str = "--out") -> None:
+    """Create the output folder ``path`` (and its parents) and make sure files can be
+    written in it, before any long work; a ResultsError naming ``flag`` says why not."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ResultsError(f"{flag} {path}: not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        # a folder that exists may still refuse files (read-only, /proc): try one
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ResultsError(f"{flag} {path}: cannot write there ({exc.strerror})") from None
