@@ -4,10 +4,13 @@
 #
 #   scripts/train_contest.sh [--check] [herdteam train options, e.g. --jobs 2]
 #
-# --check trains into a scratch folder and compares with the shipped file (cmp), changing
-# nothing. The bytes depend on the code: to get the shipped file's, run at the commit it
-# records, with a clean tree (`herdteam tables` prints both; the script warns when HEAD
-# differs). --jobs does not change the result. The run is resumable: after an interruption
+# --check trains into a scratch folder and compares with the shipped file, changing
+# nothing: the same bytes, or at another commit the same tables (every Q-value and count;
+# the header's provenance, which names the commit, aside). The tables depend on the code:
+# to get the shipped file's, run at the commit it records or at one whose play is the
+# same (the golden traces say so), with a clean tree (`herdteam tables` prints the
+# commit; the script warns when HEAD differs). --jobs does not change the result. The run
+# is resumable: after an interruption
 # run the script again and it goes on from its last checkpoint.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -38,8 +41,21 @@ fi
 export HERDTEAM_PROGRESS=${HERDTEAM_PROGRESS:-1}
 "$BIN/herdteam" train --plan "$PLAN" --out "$OUT" --resume "$@"
 if [ "$CHECK" = 1 ]; then
-    if cmp "$OUT/qtables.npz" "$SHIPPED"; then
+    if cmp -s "$OUT/qtables.npz" "$SHIPPED"; then
         echo "train_contest: $OUT/qtables.npz is byte for byte $SHIPPED"
+    elif "$BIN/python" - "$OUT/qtables.npz" "$SHIPPED" <<'PY'
+# The header records the commit the tables were trained at, so a check at a later commit
+# differs in those bytes even when the code plays the same: then compare the tables.
+import sys
+import numpy as np
+from herdteam.learning.knowledge import read_npz
+(_, a), (_, b) = read_npz(sys.argv[1]), read_npz(sys.argv[2])
+same = a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+sys.exit(0 if same else 1)
+PY
+    then
+        echo "train_contest: $OUT/qtables.npz holds the same tables as $SHIPPED" \
+            "(every Q-value and count; only the header's provenance differs)"
     else
         echo "train_contest: $OUT/qtables.npz differs from $SHIPPED" >&2
         exit 1
