@@ -341,9 +341,15 @@ def read_npz(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
 
 
 def save(path: Path, knowledge: Knowledge, precision: str = "float64") -> None:
-    """Write ``knowledge`` to ``path`` atomically (float32 Q-values for a shipped file)."""
+    """Write ``knowledge`` to ``path`` atomically (float32 Q-values for a shipped file);
+    a file that cannot be written is a one-line QTableFileError."""
     header, arrays = to_arrays(knowledge, precision=precision)
-    atomic_write(Path(path), lambda fh: write_npz(fh, header, arrays))
+    try:
+        atomic_write(Path(path), lambda fh: write_npz(fh, header, arrays))
+    except OSError as exc:
+        raise QTableFileError(
+            f"cannot write Q-table file {exc.filename or path}: {exc.strerror or exc}"
+        ) from None
 
 
 def load(path: Path) -> Knowledge:

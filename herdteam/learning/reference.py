@@ -214,12 +214,7 @@ class ReferenceTeamPolicy:
         assert self.knowledge is not None
         if self.knowledge.provenance:
             self.knowledge.provenance[knowledge_io.PLAYED_TO] = self.trained_steps
-        try:
-            knowledge_io.save(Path(path), self.knowledge)
-        except OSError as exc:  # one line (the CLI checked the path before the game)
-            raise QTableFileError(
-                f"cannot write Q-table file {exc.filename or path}: {exc.strerror or exc}"
-            ) from None
+        knowledge_io.save(Path(path), self.knowledge)  # the CLI checked the path before the game
 
     # --- one step ---------------------------------------------------------------------------
 
