@@ -115,6 +115,10 @@ class ContestConfig:
     enemy agents working it (within its radius plus ``CONTESTED_REACH`` cells of its
     centre), so the team takes free herds before contested ones: a tug of war of three
     agents against three over one herd stalls both teams for hundreds of steps (0: off).
+    endgame_pace: steps a herd is taken to need per cell of corral-field distance; a herd
+    farther than the steps left allow is not worked (0: every herd is worked to the end).
+    keep_steps: in the simulation's last this many steps, agents without a herd that can
+    arrive keep the cows in our corral instead of exploring (0: off).
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
@@ -128,6 +132,8 @@ class ContestConfig:
     slot_shaping: float = field(default=4.0, metadata=in_range(0.0))
     settle_depth: int = field(default=4, metadata=in_range(0))
     yield_to: int = field(default=1, metadata=in_range(0))
+    endgame_pace: int = field(default=0, metadata=in_range(0))
+    keep_steps: int = field(default=0, metadata=in_range(0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

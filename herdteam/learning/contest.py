@@ -118,8 +118,10 @@ class ContestLayer:
         height: int,
         weights: CowWeights,
         names: Sequence[str],
+        total_steps: int = 0,
     ) -> None:
         self.config = config
+        self.total_steps = total_steps  # 0: unknown (no end game)
         self.cfg = config.contest
         self.corral = corral
         self.width, self.height = width, height
@@ -243,9 +245,13 @@ class ContestLayer:
         view: TeamView,
         herds: list[tuple[Herd, Point, int]],
         positions: Mapping[str, tuple[int, int]],
+        held: IntArray | None = None,
     ) -> dict[str, Assignment]:
-        """This step's herds (:meth:`rank_herds`) and every present agent's assignment."""
+        """This step's herds (:meth:`rank_herds`) and every present agent's assignment;
+        ``held``: the cells of our cows in the corral, seen now or remembered there (the
+        end game's keepers, :meth:`_keepers`)."""
         out = self._guards(view.enemies, positions)
+        herds = self._arriving(herds, view.step)
         free = sorted(set(positions) - set(out))
         plans: list[HerdPlan] = []
         sight = self.cfg.engage
@@ -272,6 +278,9 @@ class ContestLayer:
                 # into the wall, so it walks round (docs/contest.md).
                 engaged = int(gap) <= sight and way_is_clear(view.obstacles, positions[a], slot)
                 out[a] = Assignment(k, engaged, detour(positions[a], herd.gcm, herd.radius, slot))
+        keep = self._keepers(free, positions, held, view.step, MAX_GUARDS - len(out))
+        out.update(keep)
+        free = [a for a in free if a not in keep]
         claimed: list[Point] = [p.herd.gcm for p in plans]
         for a in free:
             t = self._explore_target(view, a, positions[a], claimed)
@@ -286,11 +295,8 @@ class ContestLayer:
     ) -> dict[str, Assignment]:
         """Guards for the cows in our corral while enemy agents are in it (an opponent that
         drives cows out of our corral, docs/contest.md): one per intruder, at most
-        ``MAX_GUARDS``, standing between the cows and the opening they would be driven
-        out of: ``GUARD_OFFSET`` cells from the cows' centre towards the nearest entrance,
-        two guards side by side. Cows driven at a guard turn back, and a guard on the
-        opening's side never drives them out itself. Guards may walk anywhere in the
-        corral."""
+        ``MAX_GUARDS``, at :meth:`_guard_points`. Cows driven at a guard turn back, and a
+        guard on the opening's side never drives them out itself."""
         c = self.corral
         m = INTRUDER_MARGIN
         intruders = [
@@ -300,7 +306,51 @@ class ContestLayer:
         inside = self.potential.inside[cells[:, 0], cells[:, 1]] if len(cells) else cells[:0, 0]
         if not intruders or int(inside.sum()) < GUARD_MIN_COWS:
             return {}
-        cx, cy = cells[inside].mean(axis=0).tolist()
+        n_guards = min(len(intruders), MAX_GUARDS, len(positions) - 1)
+        points = self._guard_points(cells[inside], n_guards)
+        return self._posted(points, sorted(positions), positions)
+
+    def _arriving(
+        self, herds: list[tuple[Herd, Point, int]], step: int
+    ) -> list[tuple[Herd, Point, int]]:
+        """The herds that can still reach the corral before the simulation ends: a herd
+        takes about ``endgame_pace`` steps per cell of field distance or more (the
+        median in world logs of contest100 games is 5-6, the lower quartile 4), and
+        agents on one that cannot arrive herd nothing that counts."""
+        pace = self.cfg.endgame_pace
+        if not pace or not self.total_steps:
+            return herds
+        left = self.total_steps - step
+        return [h for h in herds if h[2] * pace <= left]
+
+    def _keepers(
+        self,
+        free: Sequence[str],
+        positions: Mapping[str, tuple[int, int]],
+        held: IntArray | None,
+        step: int,
+        room: int,
+    ) -> dict[str, Assignment]:
+        """The end game's keepers: in the last ``keep_steps`` steps, agents with no herd
+        that can arrive (they would explore for one) stand guard over our corral's cows
+        (at least ``GUARD_MIN_COWS`` of them, seen or remembered there), ``room`` at most.
+        Nobody near, an open corral loses its cows by the end (a contest100 game lost all
+        17 in its last 100 steps), and only cows in the corral at the end count. All game
+        long, a keeper cost more herding than it kept (docs/contest.md)."""
+        keep = self.cfg.keep_steps
+        if not keep or not self.total_steps or self.total_steps - step > keep:
+            return {}
+        n = min(len(free), room)
+        if held is None or n <= 0 or len(held) < GUARD_MIN_COWS:
+            return {}
+        return self._posted(self._guard_points(held, n), list(free), positions)
+
+    def _guard_points(self, cows: IntArray, n: int) -> list[Point]:
+        """``n`` (1 or 2) points between our corral's ``cows`` and the opening they would
+        leave by: ``GUARD_OFFSET`` cells from their centre towards the nearest entrance,
+        two points ``GUARD_SPREAD`` to either side; inside the corral."""
+        c = self.corral
+        cx, cy = cows.mean(axis=0).tolist()
         # a provisional entrance on the map's edge is no way out (a corral in a corner)
         doors = [
             e
@@ -312,15 +362,24 @@ class ContestLayer:
         ] or list(provisional_entrances(c))
         door = min(doors, key=lambda e: (numerics.fixed_dist(e.position, (cx, cy)), e.position))
         ux, uy = unit(door.x - cx, door.y - cy)
-        n_guards = min(len(intruders), MAX_GUARDS, len(positions) - 1)
-        free = sorted(positions)
-        out: dict[str, Assignment] = {}
-        for k in range(n_guards):
-            side = 0.0 if n_guards == 1 else (-GUARD_SPREAD if k == 0 else GUARD_SPREAD)
+        points: list[Point] = []
+        for k in range(n):
+            side = 0.0 if n == 1 else (-GUARD_SPREAD if k == 0 else GUARD_SPREAD)
             tx = min(max(cx + GUARD_OFFSET * ux - side * uy, c.x0), c.x1)
             ty = min(max(cy + GUARD_OFFSET * uy + side * ux, c.y0), c.y1)
-            a = min(free, key=lambda q: (numerics.fixed_dist(positions[q], (tx, ty)), q))
-            free.remove(a)
+            points.append((tx, ty))
+        return points
+
+    @staticmethod
+    def _posted(
+        points: Sequence[Point], pool: list[str], positions: Mapping[str, tuple[int, int]]
+    ) -> dict[str, Assignment]:
+        """Each point's guard: the nearest agent of ``pool`` left (ties by name)."""
+        pool = sorted(pool)
+        out: dict[str, Assignment] = {}
+        for tx, ty in points:
+            a = min(pool, key=lambda q: (numerics.fixed_dist(positions[q], (tx, ty)), q))
+            pool.remove(a)
             out[a] = Assignment(None, False, (tx, ty), guard=True)
         return out
 

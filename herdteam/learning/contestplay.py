@@ -67,7 +67,9 @@ class ContestPlay:
         s = state.settings
         self.state = state
         self.names = tuple(names)
-        self.layer = ContestLayer(s.config, s.corrals[0], s.width, s.height, s.weights, names)
+        self.layer = ContestLayer(
+            s.config, s.corrals[0], s.width, s.height, s.weights, names, s.total_steps
+        )
 
     def role(self, name: str) -> tuple[str, tuple[int, int] | None]:
         """An agent's role in the last step's plan and the cell it was sent to."""
@@ -110,7 +112,7 @@ class ContestPlay:
         ranked = layer.rank_herds(out_keys, out_cells, labels, view.enemies)
         present = np.flatnonzero(f.present)
         positions = {self.names[i]: (int(f.pos[i, 0]), int(f.pos[i, 1])) for i in present}
-        plan = layer.assign(view, ranked, positions)
+        plan = layer.assign(view, ranked, positions, self._held_cows())
         herds, goal, slot = self._herds(plan, f)
         work = herds.has & f.present
         _, zone_b = core.targets(state, f.game, herds.gcm)
@@ -149,6 +151,15 @@ class ContestPlay:
         now = f.outside[0] | shallow_now
         cells = np.where(now[keys, None], f.obs.cow_xy[0, keys], xy[keys])
         return keys, cells
+
+    def _held_cows(self) -> IntArray:
+        """The cells of the cows the team sees in its corral now or last saw there (and
+        has not seen leave), however long ago."""
+        maps = self.state.maps
+        c = self.state.settings.corrals[0]
+        xy = maps.cow_xy[0]
+        inside = (xy[:, 0] >= c.x0) & (xy[:, 0] <= c.x1) & (xy[:, 1] >= c.y0) & (xy[:, 1] <= c.y1)
+        return xy[(maps.cow_step[0] >= 0) & inside]
 
     def _shallow(self, xy: IntArray, cows: BoolArray) -> BoolArray:
         """Which of ``cows`` (at cells ``xy``) stand in the own corral less than the
