@@ -10,12 +10,13 @@ import pytest
 from herdteam.cowmodel import CowWeights
 from herdteam.errors import ConfigError
 from herdteam.learning.actionmap import CowBoard
-from herdteam.learning.config import LearningConfig, PlayMode
+from herdteam.learning.config import ContestConfig, LearningConfig, PlayMode
 from herdteam.learning.contest import ContestLayer
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
 from herdteam.policies import make_policy
 from herdteam.protocol.messages import Direction
 from herdteam.tactics.corral import Corral
+from herdteam.tactics.herd import Herd
 from herdteam.tactics.push import CorralPotential
 
 W = CowWeights()
@@ -269,3 +270,44 @@ def test_a_herd_whose_centre_is_a_wall_is_ranked_from_its_cows() -> None:
     (herd, _, dist), (lone, _, far) = ranked
     assert herd.gcm == (20.0, 20.0) and lone.size == 1
     assert dist == int(layer.potential.distance[19, 20]) < far < 10_000
+
+
+def _end_layer(pace: int, keep: int) -> ContestLayer:
+    cfg = LearningConfig(
+        mode=PlayMode.CONTEST,
+        contest=ContestConfig(endgame_pace=pace, keep_steps=keep),
+    )
+    layer = ContestLayer(cfg, CORRAL, SIZE, SIZE, W, ["a", "b", "c"], total_steps=700)
+    layer.potential.update(np.zeros((SIZE, SIZE), dtype=bool), 0)
+    return layer
+
+
+def test_in_the_end_game_herds_that_cannot_arrive_are_left() -> None:
+    near = Herd.of(["1"], np.array([(12, 28)]), np.array([1]))
+    far = Herd.of(["2"], np.array([(35, 5)]), np.array([2]))
+    herds = [(far, (30.0, 10.0), 30), (near, (9.0, 30.0), 3)]
+    layer = _end_layer(pace=4, keep=0)
+    assert layer._arriving(herds, 500) == herds  # 200 steps left: 30 cells x 4 fit
+    assert layer._arriving(herds, 600) == [herds[1]]  # 100 steps left: they do not
+    assert _end_layer(pace=0, keep=0)._arriving(herds, 690) == herds  # off
+
+
+def test_in_the_end_game_free_agents_keep_the_corrals_cows() -> None:
+    layer = _end_layer(pace=4, keep=100)
+    held = np.array([(4, 36), (5, 36), (4, 35)], dtype=np.int64)
+    agents = {"a": (12, 25), "b": (30, 5), "c": (3, 28)}
+    assert layer._keepers(["a", "b"], agents, held, 550, 2) == {}  # not yet the end game
+    got = layer._keepers(["a", "b"], agents, held, 650, 2)
+    assert sorted(got) == ["a", "b"] and all(k.guard for k in got.values())
+    for k in got.values():  # between the cows and the way out east of them, in the corral
+        tx, ty = k.target
+        assert 5.5 < tx <= 9.0 and 30.0 <= ty <= 39.0
+    assert len(layer._keepers(["a", "b"], agents, held, 650, 1)) == 1  # one guard is posted
+    assert layer._keepers(["a", "b"], agents, held[:1], 650, 2) == {}  # one cow: nobody
+    assert _end_layer(pace=4, keep=0)._keepers(["a"], agents, held, 690, 2) == {}  # off
+    # through the plan: the agent whose herd cannot arrive keeps, none explores
+    far = Herd.of(["2"], np.array([(35, 5)]), np.array([2]))
+    view = SimpleNamespace(enemies=[], obstacles=np.zeros((SIZE, SIZE), bool), step=650)
+    layer.cow_cells = np.zeros((0, 2), dtype=np.int64)
+    plan = layer.assign(view, [(far, (30.0, 10.0), 30)], {"b": (30, 5)}, held)  # type: ignore[arg-type]
+    assert plan["b"].guard and layer.herds == []

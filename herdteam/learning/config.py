@@ -132,8 +132,8 @@ class ContestConfig:
     slot_shaping: float = field(default=4.0, metadata=in_range(0.0))
     settle_depth: int = field(default=4, metadata=in_range(0))
     yield_to: int = field(default=1, metadata=in_range(0))
-    endgame_pace: int = field(default=0, metadata=in_range(0))
-    keep_steps: int = field(default=0, metadata=in_range(0))
+    endgame_pace: int = field(default=4, metadata=in_range(0))
+    keep_steps: int = field(default=100, metadata=in_range(0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")
