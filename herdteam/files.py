@@ -51,11 +51,17 @@ def check_writable(path: Path, what: str, *, folder: bool = False) -> None:
             base = base.parent
         if not base.is_dir():
             raise ResultsError(f"cannot write {what} {path}: {base} is not a folder")
-        fd, probe = tempfile.mkstemp(prefix=".herdteam-probe-", dir=base)
-        os.close(fd)
-        os.unlink(probe)
+        _probe(base)
     except OSError as exc:
         raise ResultsError(f"cannot write {what} {path}: {exc.strerror or exc}") from None
+
+
+def _probe(folder: Path) -> None:
+    """Make and remove a file in ``folder`` (an OSError if it refuses one): a folder that
+    exists may still refuse files (read-only, /proc)."""
+    fd, probe = tempfile.mkstemp(prefix=".herdteam-probe-", dir=folder)
+    os.close(fd)
+    os.unlink(probe)
 
 
 def make_out_folder(path: Path, flag: str = "--out") -> None:
@@ -66,8 +72,6 @@ def make_out_folder(path: Path, flag: str = "--out") -> None:
         raise ResultsError(f"{flag} {path}: not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
-        # a folder that exists may still refuse files (read-only, /proc): try one
-        with tempfile.TemporaryFile(dir=path):
-            pass
+        _probe(path)
     except OSError as exc:
         raise ResultsError(f"{flag} {path}: cannot write there ({exc.strerror})") from None

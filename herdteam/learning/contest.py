@@ -496,10 +496,10 @@ class ContestLayer:
         """Greedy towards ``target`` while that makes progress, BFS steps round walls
         for a while when it does not (the goal cell kept as :func:`_walk_goal` says)."""
         step = view.step
-        w = self._walks[name] = _walk_goal(self._walks.get(name), target, step, view.obstacles)
+        cell = clamp_cell(target, self.width, self.height)
+        w = self._walks[name] = _walk_goal(self._walks.get(name), cell, step, view.obstacles)
         # the target itself unless the goal is held against a flip (a guard's point moves
         # by a cell with the cows it guards, and a cell off is a gap in the opening)
-        cell = clamp_cell(target, self.width, self.height)
         point = target if _near(w.goal, cell, GOAL_SLACK) else w.goal
         # distances in fixed point (numerics.fixed): the same progress on every machine
         d = numerics.fixed_dist(point, pos)
@@ -545,9 +545,9 @@ class ContestLayer:
 
 
 def _walk_goal(
-    w: _WalkState | None, target: Point, step: int, obstacles: npt.NDArray[np.bool_]
+    w: _WalkState | None, cell: tuple[int, int], step: int, obstacles: npt.NDArray[np.bool_]
 ) -> _WalkState:
-    """A walker's goal cell this step: the target's, but a target that jitters by a cell
+    """A walker's goal cell this step: its target's ``cell``, but a target that jitters by a cell
     (a herd's slot or detour point moves with the herd) leaves the goal where it is, and a
     target that flips back to the goal before within ``FLIP_WINDOW`` steps (a slot swapped
     between two agents, a detour round the other side) leaves it for ``FLIP_HOLD`` steps,
@@ -555,8 +555,6 @@ def _walk_goal(
     Without either, an agent beside a fence walked one way for one goal and back for the
     other, and stood still (85 steps on the 2008 map), its progress never checked: the
     walk started anew every step."""
-    w_, h_ = obstacles.shape
-    cell = clamp_cell(target, w_, h_)
     if w is None:
         return _WalkState(cell, -1, step, -1, step, None, -1)
     if not bool(obstacles[w.goal]):
