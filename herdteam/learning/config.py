@@ -118,8 +118,7 @@ class ContestConfig:
     endgame_pace: steps a herd is taken to need per cell of corral-field distance; a herd
     farther than the steps left allow is not worked (0: every herd is worked to the end).
     keep_steps: in the simulation's last this many steps, agents without a herd that can
-    arrive keep the cows in our corral instead of exploring (0: off). settle_agents: at most
-    this many agents on a herd all of whose cows stand in our corral (settling them).
+    arrive keep the cows in our corral instead of exploring (0: off).
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
@@ -135,7 +134,6 @@ class ContestConfig:
     yield_to: int = field(default=1, metadata=in_range(0))
     endgame_pace: int = field(default=4, metadata=in_range(0))
     keep_steps: int = field(default=100, metadata=in_range(0))
-    settle_agents: int = field(default=3, metadata=in_range(1))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

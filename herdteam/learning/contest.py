@@ -260,8 +260,6 @@ class ContestLayer:
                 break
             n = herd.size
             want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(free))
-            if self._settled(herd):
-                want = min(want, self.cfg.settle_agents)
             gx, gy = herd.gcm
             free.sort(key=lambda a: (numerics.fixed_dist(positions[a], (gx, gy)), a))
             team, free = free[:want], free[want:]
@@ -291,12 +289,6 @@ class ContestLayer:
         self.herds = plans
         self.assignments = out
         return out
-
-    def _settled(self, herd: Herd) -> bool:
-        """Whether every cow of ``herd`` stands in our corral (shallow cows the team
-        settles deeper, ``ContestConfig.settle_depth``)."""
-        pos = herd.positions
-        return bool(self.potential.inside[pos[:, 0], pos[:, 1]].all())
 
     def _guards(
         self, enemies: Sequence[tuple[int, int]], positions: Mapping[str, tuple[int, int]]
