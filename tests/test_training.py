@@ -301,6 +301,23 @@ def test_a_checkpoint_killed_mid_write_leaves_the_previous_one(
 
 
 @pytest.mark.slow
+def test_a_run_resumed_between_evaluations_adds_none(tmp_path: Path) -> None:
+    """Killed after the checkpoint of game 2 with evaluations due at 0 and 4 only, the
+    resumed run's curve is the uninterrupted run's: no evaluation at the resume point."""
+    plan = _plan(tmp_path, TINY.replace("every = 2\nseeds", "every = 4\nseeds"))
+    out, whole = tmp_path / "out", tmp_path / "whole"
+    args = ["train", "--plan", str(plan), "--jobs", "1", "--quiet"]
+    assert _cli(*args, "--out", str(out), code=_KILL_MID_WRITE).returncode == -signal.SIGKILL
+    assert load_checkpoint(out / CHECKPOINT, load_plan(plan).digest()).games_done == 2
+    assert _cli(*args, "--out", str(out), "--resume").returncode == 0
+    assert _cli(*args, "--out", str(whole)).returncode == 0
+    for name in ("evaluation.csv", "curve.csv", "training.csv"):
+        assert (out / name).read_text() == (whole / name).read_text(), name
+    games = {line.split(",")[0] for line in (out / "evaluation.csv").read_text().splitlines()[1:]}
+    assert games == {"0", "4"}
+
+
+@pytest.mark.slow
 def test_killed_at_random_moments_the_checkpoint_is_whole_or_absent(tmp_path: Path) -> None:
     longer = TINY.replace("games = 4", "games = 8").replace("every = 2\nseeds", "every = 4\nseeds")
     plan = _plan(tmp_path, longer)

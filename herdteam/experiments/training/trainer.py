@@ -24,7 +24,7 @@ from herdteam.experiments.jobs import JobProgress, WorkerPool, run_jobs
 from herdteam.experiments.training import report
 from herdteam.experiments.training.games import HELD_OUT, draw_games, eval_games
 from herdteam.experiments.training.merge import merge_round
-from herdteam.experiments.training.plan import Plan
+from herdteam.experiments.training.plan import Plan, PlanFile
 from herdteam.experiments.training.play import (
     EvalJob,
     Outcome,
@@ -251,13 +251,16 @@ def train(plan: Plan, options: TrainOptions, line: StatusLine | None = None) -> 
     show = options.show_progress
     try:
         with WorkerPool(options.jobs) as pool:
-            if doc.evaluation.seeds and not state.evaluated_at(state.games_done):
+            # the first evaluation, or one a killed run did not get to (resumed between
+            # two, a run evaluates at neither end: its curve is the uninterrupted run's)
+            due = _evaluation_due(doc, state.games_done)
+            if due and doc.evaluation.seeds and not state.evaluated_at(state.games_done):
                 _evaluate(plan, state, pool, line, show)
                 _note_evaluation(status, state)
             while state.games_done < doc.games:
                 _round(plan, state, pool)
                 done = state.games_done
-                evaluate = done % doc.evaluation.every == 0 or done == doc.games
+                evaluate = _evaluation_due(doc, done)
                 if evaluate and doc.evaluation.seeds:
                     _evaluate(plan, state, pool, line, show)
                     _note_evaluation(status, state)
@@ -273,6 +276,12 @@ def train(plan: Plan, options: TrainOptions, line: StatusLine | None = None) -> 
     note = report.plot_curve(out, points, f"herdteam train: {plan.source}")
     return TrainSummary(state.games_done, state.games_done - first, tables,
                         report.latest(points), note)
+
+
+def _evaluation_due(doc: PlanFile, games: int) -> bool:
+    """Whether the plan evaluates after ``games`` games: every ``evaluation.every`` games
+    (game 0 included) and after its last."""
+    return games % doc.evaluation.every == 0 or games == doc.games
 
 
 def _note_evaluation(status: _Status, state: TrainState) -> None:
