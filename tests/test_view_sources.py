@@ -256,6 +256,7 @@ def test_view_command_writes_the_page_and_says_its_size(
         assert png.read_bytes().startswith(b"\x89PNG") and f"wrote {png}" in text
 
 
+# (gzip without a timestamp: the ids must be the same in every pytest-xdist worker)
 @pytest.mark.parametrize(
     ("content", "words"),
     [
@@ -266,9 +267,9 @@ def test_view_command_writes_the_page_and_says_its_size(
         (b'{"step": 0, "grid": [5, 5], "teams": [], "agents": [], "cows": 3}\n', "missing key"),
         (b'{"format": "herdteam-session", "version": 1, "account": "a"}\n', "no simulation"),
         (b"<?xml version='1.0'?><message type='bye'/>\x00", "no simulation"),
-        (gzip.compress(b"\x00" * 100), "not a recording"),
+        (gzip.compress(b"\x00" * 100, mtime=0), "not a recording"),
         (b"\x1f\x8b garbage", "gzip"),
-        (gzip.compress(b'{"format": "fake_massim.worldlog", "version": 1}\n'), "gunzip"),
+        (gzip.compress(b'{"format": "fake_massim.worldlog", "version": 1}\n', mtime=0), "gunzip"),
     ],
 )
 def test_bad_input_is_one_line(
