@@ -138,11 +138,10 @@ class ContestPlay:
         corral leaks (the layer's ``settle_depth``), its shallow cows too, seen now or
         remembered there: left alone they walk out."""
         maps = self.state.maps
-        c = self.state.settings.corrals[0]
         seen_now = f.obs.team_cows()[0]
         known = maps.remembered(PLAN_MEMORY)[0] & ~seen_now
         xy = maps.cow_xy[0]
-        inside = (xy[:, 0] >= c.x0) & (xy[:, 0] <= c.x1) & (xy[:, 1] >= c.y0) & (xy[:, 1] <= c.y1)
+        inside = self._in_corral(xy)
         shallow_now = self._shallow(f.obs.cow_xy[0], seen_now & ~f.outside[0])
         shallow_then = self._shallow(xy, known & inside)
         keys = np.flatnonzero(
@@ -156,10 +155,15 @@ class ContestPlay:
         """The cells of the cows the team sees in its corral now or last saw there (and
         has not seen leave), however long ago."""
         maps = self.state.maps
-        c = self.state.settings.corrals[0]
         xy = maps.cow_xy[0]
-        inside = (xy[:, 0] >= c.x0) & (xy[:, 0] <= c.x1) & (xy[:, 1] >= c.y0) & (xy[:, 1] <= c.y1)
-        return xy[(maps.cow_step[0] >= 0) & inside]
+        return xy[(maps.cow_step[0] >= 0) & self._in_corral(xy)]
+
+    def _in_corral(self, xy: IntArray) -> BoolArray:
+        """Which of the cells ``xy`` lie in our corral."""
+        c = self.state.settings.corrals[0]
+        x, y = xy[:, 0], xy[:, 1]
+        inside: BoolArray = (x >= c.x0) & (x <= c.x1) & (y >= c.y0) & (y <= c.y1)
+        return inside
 
     def _shallow(self, xy: IntArray, cows: BoolArray) -> BoolArray:
         """Which of ``cows`` (at cells ``xy``) stand in the own corral less than the
