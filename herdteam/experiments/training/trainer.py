@@ -251,8 +251,8 @@ def train(plan: Plan, options: TrainOptions, line: StatusLine | None = None) -> 
     show = options.show_progress
     try:
         with WorkerPool(options.jobs) as pool:
-            # the first evaluation, or one a killed run did not get to (resumed between
-            # two, a run evaluates at neither end: its curve is the uninterrupted run's)
+            # the first evaluation, or a due one a killed run did not finish; resumed
+            # between two evaluations, none here (its curve is the uninterrupted run's)
             due = _evaluation_due(doc, state.games_done)
             if due and doc.evaluation.seeds and not state.evaluated_at(state.games_done):
                 _evaluate(plan, state, pool, line, show)
