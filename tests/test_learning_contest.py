@@ -311,3 +311,17 @@ def test_in_the_end_game_free_agents_keep_the_corrals_cows() -> None:
     layer.cow_cells = np.zeros((0, 2), dtype=np.int64)
     plan = layer.assign(view, [(far, (30.0, 10.0), 30)], {"b": (30, 5)}, held)  # type: ignore[arg-type]
     assert plan["b"].guard and layer.herds == []
+
+
+def test_the_keepers_room_counts_the_guards_not_the_herd_agents() -> None:
+    """Two agents on a herd that can still arrive leave the third free to keep: the
+    corral's room (MAX_GUARDS) is for guards and keepers, not for the herd's agents."""
+    layer = _end_layer(pace=4, keep=100)
+    held = np.array([(4, 36), (5, 36), (4, 35)], dtype=np.int64)
+    near = Herd.of(["1", "2", "3"], np.array([(12, 28), (13, 28), (12, 29)]), np.array([1, 2, 3]))
+    view = SimpleNamespace(enemies=[], obstacles=np.zeros((SIZE, SIZE), bool), step=650)
+    layer.cow_cells = np.zeros((0, 2), dtype=np.int64)
+    agents = {"a": (14, 27), "b": (14, 30), "c": (30, 5)}
+    plan = layer.assign(view, [(near, (9.0, 30.0), 3)], agents, held)  # type: ignore[arg-type]
+    assert [p.agents for p in layer.herds] == [("a", "b")]
+    assert plan["c"].guard and not plan["a"].guard and not plan["b"].guard

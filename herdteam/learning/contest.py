@@ -250,7 +250,8 @@ class ContestLayer:
         """This step's herds (:meth:`rank_herds`) and every present agent's assignment;
         ``held``: the cells of our cows in the corral, seen now or remembered there (the
         end game's keepers, :meth:`_keepers`)."""
-        out = self._guards(view.enemies, positions)
+        guards = self._guards(view.enemies, positions)
+        out = dict(guards)
         herds = self._arriving(herds, view.step)
         free = sorted(set(positions) - set(out))
         plans: list[HerdPlan] = []
@@ -278,7 +279,8 @@ class ContestLayer:
                 # into the wall, so it walks round (docs/contest.md).
                 engaged = int(gap) <= sight and way_is_clear(view.obstacles, positions[a], slot)
                 out[a] = Assignment(k, engaged, detour(positions[a], herd.gcm, herd.radius, slot))
-        keep = self._keepers(free, positions, held, view.step, MAX_GUARDS - len(out))
+        # at most MAX_GUARDS in the corral: the keepers share the room with the guards
+        keep = self._keepers(free, positions, held, view.step, MAX_GUARDS - len(guards))
         out.update(keep)
         free = [a for a in free if a not in keep]
         claimed: list[Point] = [p.herd.gcm for p in plans]
