@@ -325,3 +325,42 @@ def test_the_keepers_room_counts_the_guards_not_the_herd_agents() -> None:
     plan = layer.assign(view, [(near, (9.0, 30.0), 3)], agents, held)  # type: ignore[arg-type]
     assert [p.agents for p in layer.herds] == [("a", "b")]
     assert plan["c"].guard and not plan["a"].guard and not plan["b"].guard
+
+
+def _scout_layer(age: int) -> ContestLayer:
+    cfg = LearningConfig(mode=PlayMode.CONTEST, contest=ContestConfig(scout_age=age))
+    names = ["a", "b", "c", "d"]
+    layer = ContestLayer(cfg, CORRAL, SIZE, SIZE, W, names, total_steps=700)
+    layer.potential.update(np.zeros((SIZE, SIZE), dtype=bool), 0)
+    layer.cow_cells = np.zeros((0, 2), dtype=np.int64)
+    return layer
+
+
+def test_the_scout_leaves_small_herds_for_the_square_seen_least_recently() -> None:
+    seen = np.full((SIZE, SIZE), 190, dtype=np.int32)
+    seen[20:30, 0:10] = 20  # a northern square: not seen for 180 steps (the enemy corral,
+    seen[30:40, 0:10] = 10  # in the north-east corner, does not count)
+    view = SimpleNamespace(
+        enemies=[],
+        obstacles=np.zeros((SIZE, SIZE), bool),
+        step=200,
+        last_seen=seen,
+        cow_positions=lambda max_age: np.zeros((0, 2), dtype=np.int64),
+    )
+    agents = {"a": (12, 28), "b": (14, 30), "c": (15, 25), "d": (20, 20)}
+    small = Herd.of(["1", "2"], np.array([(12, 27), (13, 27)]), np.array([1, 2]))
+    plan = _scout_layer(150).assign(view, [(small, (9.0, 30.0), 3)], agents)  # type: ignore[arg-type]
+    # "a" stands nearest the herd, but as the scout it leaves it to "c"
+    assert plan["a"].herd is None and plan["c"].herd == 0
+    assert plan["a"].target == (25.0, 5.0)
+    big = Herd.of([str(k) for k in range(8)], np.array([(12, 27)] * 8), np.arange(8))
+    plan = _scout_layer(150).assign(view, [(big, (9.0, 30.0), 3)], agents)  # type: ignore[arg-type]
+    assert plan["a"].herd == 0  # a herd of eight is worth the scout
+    # off, too young a square or too few agents: no scout
+    plan = _scout_layer(0).assign(view, [(small, (9.0, 30.0), 3)], agents)  # type: ignore[arg-type]
+    assert plan["a"].herd == 0
+    plan = _scout_layer(190).assign(view, [(small, (9.0, 30.0), 3)], agents)  # type: ignore[arg-type]
+    assert plan["a"].herd == 0
+    three = {k: agents[k] for k in "abc"}
+    plan = _scout_layer(150).assign(view, [(small, (9.0, 30.0), 3)], three)  # type: ignore[arg-type]
+    assert plan["a"].herd == 0
