@@ -79,8 +79,6 @@ BLOCKER_RADIUS = 2  # cells round such an agent that cows should not be pushed o
 BLOCKER_PENALTY = 3.0  # potential added there: the push predictor steers herds round it
 GUARD_MIN_COWS = 2  # cows of ours in the corral worth guarding
 MAX_GUARDS = 2
-SCOUT_JOINS = 8  # the scout joins a herd of this many cows or more
-SCOUT_TEAM = 4  # a scout only while this many agents are free to herd (guards not)
 GUARD_OFFSET = 3.0  # cells from the cows' centre towards the corral's opening
 GUARD_SPREAD = 2.0  # two guards stand this far to either side of that point
 OPEN_EDGE = 0.75  # share of free cells among those seen round a corral: an open one
@@ -147,7 +145,6 @@ class ContestLayer:
         self.explorers = {n: Explorer() for n in names}
         self.scout: str | None = None
         self.blocks = BlockMap(width, height, corral)
-        self.scout_blocks = BlockMap(width, height, corral)  # the enemy corral skipped too
         self._walks: dict[str, _WalkState] = {}
         self._entrances: tuple[Entrance, ...] = ()
         self._entrance_step = -(10**9)
@@ -258,22 +255,16 @@ class ContestLayer:
         out = dict(guards)
         herds = self._arriving(herds, view.step)
         free = sorted(set(positions) - set(out))
-        scout = self._scout(view, free)
         plans: list[HerdPlan] = []
         sight = self.cfg.engage
         for herd, goal, dist in herds:
-            n = herd.size
-            # the scout joins only a herd worth its walk (one it found, most likely)
             if not free:
                 break
-            pool = [a for a in free if a != scout or n >= SCOUT_JOINS]
-            if not pool:
-                continue
-            want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(pool))
+            n = herd.size
+            want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(free))
             gx, gy = herd.gcm
-            pool.sort(key=lambda a: (numerics.fixed_dist(positions[a], (gx, gy)), a))
-            team = pool[:want]
-            free = pool[want:] + [a for a in free if a not in pool]
+            free.sort(key=lambda a: (numerics.fixed_dist(positions[a], (gx, gy)), a))
+            team, free = free[:want], free[want:]
             k = len(plans)
             plans.append(HerdPlan(herd, goal, dist, tuple(sorted(team))))
             # slots on free cells of the grid (a slot off the map or in a wall is
@@ -294,7 +285,8 @@ class ContestLayer:
         out.update(keep)
         free = [a for a in free if a not in keep]
         claimed: list[Point] = [p.herd.gcm for p in plans]
-        for a in sorted(free, key=lambda a: a != scout):  # the scout claims its square first
+        scout = self._scout(view, free)
+        for a in free:
             t = self._explore_target(view, a, positions[a], claimed, scout=a == scout)
             claimed.append(t)
             out[a] = Assignment(None, False, t)
@@ -451,19 +443,17 @@ class ContestLayer:
         return (float(x), float(y))
 
     def _scout(self, view: TeamView, free: Sequence[str]) -> str | None:
-        """The agent of ``free`` (sorted) that explores the map's stalest square instead
-        of working the herds near home or taking the nearest remembered cow, while some
-        square has not been seen for ``scout_age`` steps and at least ``SCOUT_TEAM`` agents
-        are free; it joins only herds of ``SCOUT_JOINS`` cows or more. Kept while it stays
-        free, else the first free agent. Without one, the whole team works the small herds
-        near its corral on a large map while a corner's clump of 20 or more cows is never
-        seen (docs/contest.md, "The scout")."""
+        """The free agent that explores the map's stalest square even when the team
+        remembers cows nearer (``scout_age``): while some square has not been seen for
+        that many steps. Kept while it stays free, else the first free agent by name.
+        Without one, every free agent takes the nearest remembered cow, which on a large
+        map keeps the whole team near its corral while a corner's clump of 20 or more cows
+        is never seen (docs/contest.md, "The scout")."""
         age = self.cfg.scout_age
-        self.scout_blocks.skip = self.enemy.rect
-        if not age or len(free) < SCOUT_TEAM or self.scout_blocks.stalest_age(view) < age:
+        if not age or not free or self.blocks.stalest_age(view) < age:
             self.scout = None
         elif self.scout not in free:
-            self.scout = free[0]
+            self.scout = min(free)
         return self.scout
 
     def _explore_target(
@@ -492,8 +482,7 @@ class ContestLayer:
             else:
                 # the block seen least recently, the own corral and known walls counting
                 # as just seen (agents do not walk deep into the corral)
-                blocks = self.scout_blocks if scout else self.blocks
-                x, y = blocks.oldest(view, pos, [(c[0], c[1]) for c in claimed])
+                x, y = self.blocks.oldest(view, pos, [(c[0], c[1]) for c in claimed])
                 t = ExploreTarget(x, y, view.step, False)
             ex.target = t
         assert t is not None

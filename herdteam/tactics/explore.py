@@ -152,17 +152,15 @@ class BlockMap:
         self.shape = (math.ceil(width / block), math.ceil(height / block))
         self.cx = (np.arange(self.shape[0]) * block + block / 2.0).clip(0, width - 1)
         self.cy = (np.arange(self.shape[1]) * block + block / 2.0).clip(0, height - 1)
-        self.skip: Corral | None = None  # another rectangle counted as just seen
 
     def seen_steps(self, view: TeamView) -> npt.NDArray[np.int64]:
         """Per square, the step its least recently seen cell was last seen (-1: never;
-        the corral, ``skip`` and known walls count as seen this step)."""
+        the corral and known walls count as seen this step)."""
         w, h, c, b = self.width, self.height, self.corral, self.block
         nbx, nby = self.shape
         pad = np.full((nbx * b, nby * b), np.iinfo(np.int32).max, dtype=np.int64)
         pad[:w, :h] = view.last_seen
-        for r in (c,) if self.skip is None else (c, self.skip):
-            pad[r.x0 : r.x1 + 1, r.y0 : r.y1 + 1] = view.step
+        pad[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = view.step
         pad[:w, :h][view.obstacles] = view.step
         return pad.reshape(nbx, b, nby, b).min(axis=(1, 3))
 
