@@ -118,9 +118,7 @@ class ContestConfig:
     endgame_pace: steps a herd is taken to need per cell of corral-field distance; a herd
     farther than the steps left allow is not worked (0: every herd is worked to the end).
     keep_steps: in the simulation's last this many steps, agents without a herd that can
-    arrive keep the cows in our corral instead of exploring (0: off). scout_age: while
-    some 10x10 square of the map has not been seen for this many steps, one free agent
-    explores the stalest square instead of the nearest remembered cow (0: off).
+    arrive keep the cows in our corral instead of exploring (0: off).
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
@@ -136,7 +134,6 @@ class ContestConfig:
     yield_to: int = field(default=1, metadata=in_range(0))
     endgame_pace: int = field(default=4, metadata=in_range(0))
     keep_steps: int = field(default=100, metadata=in_range(0))
-    scout_age: int = field(default=0, metadata=in_range(0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

@@ -143,7 +143,6 @@ class ContestLayer:
         self.settle_depth = 0
         self.no_go = np.zeros((width, height), dtype=np.bool_)
         self.explorers = {n: Explorer() for n in names}
-        self.scout: str | None = None
         self.blocks = BlockMap(width, height, corral)
         self._walks: dict[str, _WalkState] = {}
         self._entrances: tuple[Entrance, ...] = ()
@@ -285,9 +284,8 @@ class ContestLayer:
         out.update(keep)
         free = [a for a in free if a not in keep]
         claimed: list[Point] = [p.herd.gcm for p in plans]
-        scout = self._scout(view, free)
         for a in free:
-            t = self._explore_target(view, a, positions[a], claimed, scout=a == scout)
+            t = self._explore_target(view, a, positions[a], claimed)
             claimed.append(t)
             out[a] = Assignment(None, False, t)
         self.herds = plans
@@ -442,41 +440,19 @@ class ContestLayer:
             return c.center
         return (float(x), float(y))
 
-    def _scout(self, view: TeamView, free: Sequence[str]) -> str | None:
-        """The free agent that explores the map's stalest square even when the team
-        remembers cows nearer (``scout_age``): while some square has not been seen for
-        that many steps. Kept while it stays free, else the first free agent by name.
-        Without one, every free agent takes the nearest remembered cow, which on a large
-        map keeps the whole team near its corral while a corner's clump of 20 or more cows
-        is never seen (docs/contest.md, "The scout")."""
-        age = self.cfg.scout_age
-        if not age or not free or self.blocks.stalest_age(view) < age:
-            self.scout = None
-        elif self.scout not in free:
-            self.scout = min(free)
-        return self.scout
-
     def _explore_target(
-        self,
-        view: TeamView,
-        name: str,
-        pos: tuple[int, int],
-        claimed: Sequence[Point],
-        scout: bool = False,
+        self, view: TeamView, name: str, pos: tuple[int, int], claimed: Sequence[Point]
     ) -> Point:
-        """Where free agent ``name`` heads: the nearest remembered cow no herd claims,
-        else (and always for the scout) the square seen least recently; kept for
-        ``KEEP_TARGET_STEPS`` steps unless reached or claimed."""
         ex = self.explorers[name]
         t = ex.target
         stale = t is None or view.step - t.chosen_step >= KEEP_TARGET_STEPS
         if t is not None and not stale:
             near_claim = any(max(abs(t.x - c[0]), abs(t.y - c[1])) <= CLAIM_RADIUS for c in claimed)
             near_it = numerics.fixed_dist((t.x, t.y), pos) <= numerics.fixed(2.0)
-            stale = near_it or (t.is_cow and (near_claim or scout))
+            stale = near_it or (t.is_cow and near_claim)
         if stale:
             cells = [(numerics.nearest_int(c[0]), numerics.nearest_int(c[1])) for c in claimed]
-            cow = None if scout else nearest_unclaimed_cow(view, pos, self.corral, cells)
+            cow = nearest_unclaimed_cow(view, pos, self.corral, cells)
             if cow is not None:
                 t = ExploreTarget(cow[0], cow[1], view.step, True)
             else:

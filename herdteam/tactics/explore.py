@@ -14,7 +14,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from herdteam import numerics
 from herdteam.protocol.messages import Direction
@@ -153,22 +152,6 @@ class BlockMap:
         self.cx = (np.arange(self.shape[0]) * block + block / 2.0).clip(0, width - 1)
         self.cy = (np.arange(self.shape[1]) * block + block / 2.0).clip(0, height - 1)
 
-    def seen_steps(self, view: TeamView) -> npt.NDArray[np.int64]:
-        """Per square, the step its least recently seen cell was last seen (-1: never;
-        the corral and known walls count as seen this step)."""
-        w, h, c, b = self.width, self.height, self.corral, self.block
-        nbx, nby = self.shape
-        pad = np.full((nbx * b, nby * b), np.iinfo(np.int32).max, dtype=np.int64)
-        pad[:w, :h] = view.last_seen
-        pad[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = view.step
-        pad[:w, :h][view.obstacles] = view.step
-        return pad.reshape(nbx, b, nby, b).min(axis=(1, 3))
-
-    def stalest_age(self, view: TeamView) -> int:
-        """Steps since the square seen least recently was seen (never seen: since step
-        -1)."""
-        return view.step - int(self.seen_steps(view).min())
-
     def oldest(
         self,
         view: TeamView,
@@ -179,8 +162,13 @@ class BlockMap:
         """Centre of the square seen least recently (ties: nearest ``pos``), skipping the
         squares of ``taken`` points and, with ``region`` (x0, y0, x1, y1), the squares
         whose centre lies outside it (unless that leaves none)."""
-        w, h = self.width, self.height
-        ages = self.seen_steps(view).astype(np.float64)
+        w, h, c, b = self.width, self.height, self.corral, self.block
+        nbx, nby = self.shape
+        pad = np.full((nbx * b, nby * b), np.iinfo(np.int32).max, dtype=np.int64)
+        pad[:w, :h] = view.last_seen
+        pad[c.x0 : c.x1 + 1, c.y0 : c.y1 + 1] = view.step
+        pad[:w, :h][view.obstacles] = view.step
+        ages = pad.reshape(nbx, b, nby, b).min(axis=(1, 3)).astype(np.float64)
         cx, cy = self.cx, self.cy
         for tx, ty in taken:
             ix = numerics.fixed_np(np.abs(cx - tx)).argmin()
