@@ -173,10 +173,12 @@ def test_the_bundled_plan_loads_and_names_its_maps() -> None:
     assert [m.label for m in plan.maps] == ["map2008", "contest70", "contest100"]
     assert plan.doc.steps == 700 and plan.snapshots_used
     assert load_plan(ROOT / "configs" / "train-contest.toml").digest() == plan.digest()
-    # the shipped tables were trained before the end game: the plan keeps it off, for the
-    # learner and its snapshots alike, so it still makes them (docs/learning.md)
+    # the shipped tables were trained before the end game and with settling 4 deep: the
+    # plan keeps both as they were, for the learner and its snapshots alike, so it still
+    # makes them (docs/learning.md)
     for played in (plan.learner, plan.contest):
         assert (played.contest.endgame_pace, played.contest.keep_steps) == (0, 0)
+        assert played.contest.settle_depth == 4
 
 
 def test_the_plan_trains_the_learning_policy_s_mode_unless_it_says_otherwise(

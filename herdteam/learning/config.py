@@ -130,7 +130,7 @@ class ContestConfig:
     lookahead: int = field(default=6, metadata=in_range(1))
     engage: int = field(default=8, metadata=in_range(0))
     slot_shaping: float = field(default=4.0, metadata=in_range(0.0))
-    settle_depth: int = field(default=4, metadata=in_range(0))
+    settle_depth: int = field(default=2, metadata=in_range(0))
     yield_to: int = field(default=1, metadata=in_range(0))
     endgame_pace: int = field(default=4, metadata=in_range(0))
     keep_steps: int = field(default=100, metadata=in_range(0))
