@@ -91,3 +91,11 @@ def test_corral_in_a_grid_corner() -> None:
     found = find_entrances(corral, obstacles, seen, reach)
     sides = {s for e in found for s in e.sides}
     assert sides == {Side.NORTH, Side.EAST}  # west and south face the grid's edge
+
+
+def test_a_corral_holds_the_rows_inside_its_bounds_edges_included() -> None:
+    c = Corral(2, 3, 5, 7)
+    cells = np.array([(2, 3), (5, 7), (1, 3), (6, 7), (3, 2), (4, 8), (3, 5)])
+    assert c.holds(cells).tolist() == [True, True, False, False, False, False, True]
+    assert c.holds(cells.astype(np.float64) + 0.5).tolist()[-1]
+    assert [c.contains(int(x), int(y)) for x, y in cells] == c.holds(cells).tolist()

@@ -141,7 +141,7 @@ class ContestPlay:
         seen_now = f.obs.team_cows()[0]
         known = maps.remembered(PLAN_MEMORY)[0] & ~seen_now
         xy = maps.cow_xy[0]
-        inside = self._in_corral(xy)
+        inside = self.state.settings.corrals[0].holds(xy)
         shallow_now = self._shallow(f.obs.cow_xy[0], seen_now & ~f.outside[0])
         shallow_then = self._shallow(xy, known & inside)
         keys = np.flatnonzero(
@@ -156,14 +156,7 @@ class ContestPlay:
         has not seen leave), however long ago."""
         maps = self.state.maps
         xy = maps.cow_xy[0]
-        return xy[(maps.cow_step[0] >= 0) & self._in_corral(xy)]
-
-    def _in_corral(self, xy: IntArray) -> BoolArray:
-        """Which of the cells ``xy`` lie in our corral."""
-        c = self.state.settings.corrals[0]
-        x, y = xy[:, 0], xy[:, 1]
-        inside: BoolArray = (x >= c.x0) & (x <= c.x1) & (y >= c.y0) & (y <= c.y1)
-        return inside
+        return xy[(maps.cow_step[0] >= 0) & self.state.settings.corrals[0].holds(xy)]
 
     def _shallow(self, xy: IntArray, cows: BoolArray) -> BoolArray:
         """Which of ``cows`` (at cells ``xy``) stand in the own corral less than the

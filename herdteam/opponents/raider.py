@@ -115,10 +115,7 @@ class RaiderPolicy(BrainbugPolicy):
             return None
         r = self.enemy.rect
         pos = view.cow_positions(max_age=STEAL_MAX_AGE)
-        inside = (
-            (pos[:, 0] >= r.x0) & (pos[:, 0] <= r.x1) & (pos[:, 1] >= r.y0) & (pos[:, 1] <= r.y1)
-        )
-        cows = pos[inside].astype(np.int64)
+        cows = pos[r.holds(pos)].astype(np.int64)
         if len(cows) < EXPEL_MIN:
             return None
         labels = cluster_labels(cows, 3)

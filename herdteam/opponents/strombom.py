@@ -59,9 +59,7 @@ def strombom_point(
     rel = h.positions.astype(np.float64) - np.asarray(h.gcm)
     dist = numerics.hypot_np(rel[:, 0], rel[:, 1])
     if home is not None:
-        xs, ys = h.positions[:, 0], h.positions[:, 1]
-        inside = (xs >= home.x0) & (xs <= home.x1) & (ys >= home.y0) & (ys <= home.y1)
-        dist = np.where(inside, -1.0, dist)
+        dist = np.where(home.holds(h.positions), -1.0, dist)
     far = int(np.argmax(numerics.fixed_np(dist)))
     # |far| <= r_a n^(2/3), cubed (no pow: its last bits differ between machines)
     reach = float(dist[far]) / r_a

@@ -20,6 +20,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -80,6 +81,12 @@ class Corral:
 
     def contains(self, x: float, y: float) -> bool:
         return self.x0 <= x <= self.x1 and self.y0 <= y <= self.y1
+
+    def holds(self, xy: npt.NDArray[np.number[Any]]) -> npt.NDArray[np.bool_]:
+        """Which rows of ``xy`` (n, 2), cells or points, lie in the corral."""
+        x, y = xy[:, 0], xy[:, 1]
+        inside: npt.NDArray[np.bool_] = (x >= self.x0) & (x <= self.x1)
+        return inside & (y >= self.y0) & (y <= self.y1)
 
     def beyond(self, side: Side, x: float, y: float) -> bool:
         """Is (x, y) in the open half-plane in front of ``side``?"""

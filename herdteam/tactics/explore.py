@@ -126,10 +126,7 @@ def nearest_unclaimed_cow(
     cows = view.cow_positions(max_age=max_age)
     if not len(cows):
         return None
-    c = corral
-    inside = (cows[:, 0] >= c.x0) & (cows[:, 0] <= c.x1)
-    inside &= (cows[:, 1] >= c.y0) & (cows[:, 1] <= c.y1)
-    cows = cows[~inside]
+    cows = cows[~corral.holds(cows)]
     if len(cows) and others:
         cl = np.asarray(others, dtype=np.float64).reshape(-1, 2)
         cheb = np.abs(cows[:, None, :] - cl[None, :, :]).max(axis=2)
