@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +55,7 @@ from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
+_T = TypeVar("_T", bound=np.generic)
 
 #: Below this length the vector counts as zero and the cow stays (the server's ``hyp < 0.01``).
 MIN_LENGTH = 0.01
@@ -222,6 +224,13 @@ class SightKernel:
         return numerics.rounding_np(v)
 
 
+def _read_only(a: npt.NDArray[_T]) -> npt.NDArray[_T]:
+    """A read-only contiguous copy (numba compiles once per set of flags)."""
+    out = np.array(a, copy=True, order="C")
+    out.flags.writeable = False
+    return out
+
+
 def exact_products(table: FloatArray, kernel: SightKernel) -> bool:
     """Are the coefficient sums over ``table``'s weights exact in floats (integer weights
     and sums below 2^53)? Then a BLAS product gives them bit for bit on every machine."""
@@ -329,6 +338,29 @@ class BoardSight:
         self.kernel = kernel
         self._cells = kernel.width * kernel.width
         self._exact = exact_products(self._table, kernel)
+        self._flat_tables: tuple[IntArray, IntArray, FloatArray, FloatArray] | None = None
+
+    @property
+    def exact(self) -> bool:
+        """Are the coefficient sums exact in floats (:func:`exact_products`)? Then any
+        order of summing gives them, a compiled loop's too."""
+        return self._exact
+
+    def flat_tables(
+        self,
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+        """For a compiled caller: the sight square's flat offsets from a cow's flat cell,
+        each cell's addend into the weight table (near or far), the weight table and the
+        kernel's coefficients (read-only, contiguous; made once)."""
+        got = self._flat_tables
+        if got is None:
+            got = self._flat_tables = (
+                _read_only(self._offsets.reshape(-1)),
+                _read_only(self._near_intp.reshape(-1)),
+                _read_only(self._table),
+                _read_only(self.kernel.coefficients),
+            )
+        return got
 
     def coefficients(self, xs: IntArray, ys: IntArray) -> FloatArray:
         """The integer coefficients (n, 2G) of the cows' vectors (:class:`SightKernel`)."""

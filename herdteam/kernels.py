@@ -5,9 +5,12 @@ Only where a benchmark shows the array code is not enough (docs/benchmarks.md, "
 kernels"): a breadth-first search over a whole 100x100 map costs one whole-array numpy pass
 per layer, 140 layers deep, a few milliseconds, where the queue of a compiled search visits
 each cell once; the contest mapper's push gains are some forty small numpy calls per agent
-and step. The search counts in integers; the push gains repeat the numpy path's float
-operations in its order (no fast-math: no reordering, no fused multiply-add), so both give
-the numpy path's results bit for bit (tests/test_kernels.py compares them).
+and step, and the mapper round them (each agent's feasible moves, its cows' coefficients on
+the board as the earlier agents left it) a fifth of the contest team's step. The search
+counts in integers; the push gains and the mapper repeat the numpy path's float operations
+in its order (no fast-math: no reordering, no fused multiply-add), and the cows'
+coefficients are sums of integers below 2^53, exact in any order, so all give the numpy
+path's results bit for bit (tests/test_kernels.py compares them).
 
 Without numba, or with ``HERDTEAM_NUMBA=0`` in the environment, every kernel is ``None``
 and the callers take their numpy path. The kernels compile when this module is imported
@@ -27,6 +30,15 @@ import numpy.typing as npt
 
 #: the environment variable that turns the kernels off ("0")
 SWITCH = "HERDTEAM_NUMBA"
+
+# herdteam.numerics' fixed point, as compile-time constants of the kernels
+_FIXED_UNITS = float(2**20)
+_INT64_MAX = np.iinfo(np.int64).max
+_INT64_MIN = np.iinfo(np.int64).min
+# the compiled _push_gains and _sight_coefficients, which the compiled _contest_moves
+# calls (numba resolves them as globals when it compiles; set by _compiled)
+_push_gains_compiled: Any = None
+_sight_compiled: Any = None
 
 
 def _numba_jit() -> Callable[..., Any] | None:
@@ -156,6 +168,144 @@ def _push_gains(
     return out
 
 
+def _sight_coefficients(
+    codes: npt.NDArray[np.uint8],
+    cell: int,
+    offsets: npt.NDArray[np.intp],
+    near_add: npt.NDArray[np.intp],
+    table: npt.NDArray[np.float64],
+    coefficients: npt.NDArray[np.float64],
+    out: npt.NDArray[np.float64],
+) -> None:
+    """``herdteam.cowmodel.BoardSight.coefficients`` of the cow on flat ``cell`` into
+    ``out``: integer-valued weights times integer coefficients, every partial sum below
+    2^53 (the sight checks it: ``BoardSight.exact``), so the sum is exact in any order."""
+    out[:] = 0.0
+    for j in range(len(offsets)):
+        w = table[codes[cell + offsets[j]] + near_add[j]]
+        if w != 0.0:
+            for c in range(out.shape[0]):
+                out[c] += w * coefficients[j, c]
+
+
+def _contest_moves(
+    codes: npt.NDArray[np.uint8],
+    rows: int,
+    pad: int,
+    no_go: npt.NDArray[np.bool_],
+    offsets_x: npt.NDArray[np.int64],
+    offsets_y: npt.NDArray[np.int64],
+    xs: npt.NDArray[np.int64],
+    ys: npt.NDArray[np.int64],
+    roam: npt.NDArray[np.bool_],
+    intent_x: npt.NDArray[np.float64],
+    intent_y: npt.NDArray[np.float64],
+    intent_weight: npt.NDArray[np.float64],
+    cows: npt.NDArray[np.int64],
+    due: npt.NDArray[np.float64],
+    sight_offsets: npt.NDArray[np.intp],
+    near_add: npt.NDArray[np.intp],
+    weight_table: npt.NDArray[np.float64],
+    coefficients: npt.NDArray[np.float64],
+    pull: npt.NDArray[np.float64],
+    pull_reach: int,
+    near_reach: int,
+    scales: npt.NDArray[np.float64],
+    sector: npt.NDArray[np.float64],
+    sector_table: npt.NDArray[np.intp],
+    blocking: int,
+    agent_bit: int,
+    pot: npt.NDArray[np.float64],
+    max_gain: float,
+    ways: npt.NDArray[np.intp],
+    totals: npt.NDArray[np.intp],
+) -> npt.NDArray[np.int64]:
+    """``herdteam.learning.contestmap.contest_moves`` for agents ``xs, ys`` in order: the
+    feasible moves (skip always; no cell blocked at the step's start or taken by an
+    earlier agent; no ``no_go`` cell unless the agent ``roam``s), the intent's distance
+    cost, the push gains of the cows within the cow sight + 1 (:func:`_push_gains` after
+    their coefficients on the board as the earlier agents left it), the best score in
+    fixed point (the first of equal ones); ``codes`` (the game's padded board, flat)
+    follows the agents' moves as the numpy path's does. The numpy path's operations in
+    its order, so the same moves."""
+    steps = offsets_x * rows + offsets_y
+    blocks = np.empty(len(codes), dtype=np.bool_)
+    for i in range(len(codes)):
+        blocks[i] = (codes[i] & blocking) != 0
+    groups2 = coefficients.shape[1]
+    reach = pull_reach
+    out = np.zeros(len(xs), dtype=np.int64)
+    moves = np.empty(9, dtype=np.int64)
+    score = np.empty(9, dtype=np.float64)
+    near = np.empty(len(cows), dtype=np.int64)
+    for a in range(len(xs)):
+        x, y = xs[a], ys[a]
+        here = (x + pad) * rows + y + pad
+        k = 0
+        for d in range(9):
+            t = here + steps[d]
+            if d == 0 or (not blocks[t] and (roam[a] or not no_go[t])):
+                moves[k] = d
+                k += 1
+        for j in range(k):
+            dx = float(x + offsets_x[moves[j]]) - intent_x[a]
+            dy = float(y + offsets_y[moves[j]]) - intent_y[a]
+            score[j] = -intent_weight[a] * np.sqrt(dx * dx + dy * dy)
+        n = 0
+        for i in range(len(cows)):
+            if abs(cows[i, 0] - x) <= near_reach and abs(cows[i, 1] - y) <= near_reach:
+                near[n] = i
+                n += 1
+        if n:
+            base = np.empty((n, groups2), dtype=np.float64)
+            c = np.empty((n, k, groups2), dtype=np.float64)
+            stay = np.zeros(k, dtype=np.bool_)
+            f_cow = np.empty(n, dtype=np.int64)
+            f_cand = np.empty(k, dtype=np.int64)
+            due_near = np.empty(n, dtype=np.float64)
+            for j in range(k):
+                stay[j] = moves[j] == 0
+                f_cand[j] = here + steps[moves[j]]
+            for q in range(n):
+                i = near[q]
+                cx, cy = cows[i, 0], cows[i, 1]
+                f_cow[q] = (cx + pad) * rows + cy + pad
+                due_near[q] = due[i]
+                _sight_compiled(
+                    codes, f_cow[q], sight_offsets, near_add, weight_table, coefficients, base[q]
+                )
+                ox, oy = x - cx + reach, y - cy + reach
+                for j in range(k):
+                    kx = x + offsets_x[moves[j]] - cx + reach
+                    ky = y + offsets_y[moves[j]] - cy + reach
+                    for g in range(groups2):
+                        c[q, j, g] = (base[q, g] - pull[ox, oy, g]) + pull[kx, ky, g]
+            gains = _push_gains_compiled(
+                c, stay, base, scales, sector, sector_table, steps, f_cow, here, f_cand,
+                codes, blocking, pot, max_gain, ways, totals, due_near,
+            )  # fmt: skip
+            for j in range(k):
+                score[j] += gains[j]
+        best, top = 0, 0
+        for j in range(k):
+            v = score[j]
+            if v != v or v == np.inf:
+                f = _INT64_MAX
+            elif v == -np.inf:
+                f = _INT64_MIN
+            else:
+                f = int(np.floor(v * _FIXED_UNITS + 0.5))
+            if j == 0 or f > top:
+                best, top = moves[j], f
+        out[a] = best
+        if best:
+            to = here + steps[best]
+            blocks[to] = True
+            codes[here] &= ~agent_bit & 0xFF
+            codes[to] |= agent_bit
+    return out
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -174,11 +324,28 @@ def _warm_push_gains(fn: Callable[..., Any]) -> None:
        np.ones(1))
 
 
-def _compiled() -> tuple[Callable[..., Any], Callable[..., Any]] | None:
+def _warm_contest_moves(fn: Callable[..., Any]) -> None:
+    """One call with the argument types of ``herdteam.learning.contestmap``'s compiled
+    mapper (see :func:`_warm_push_gains`): one agent beside one cow on a 7x7 board."""
+    f, i, b, p = np.zeros, np.int64, np.bool_, np.intp
+    fn(np.zeros(49, dtype=np.uint8), 7, 1, np.zeros(49, dtype=b), _frozen(np.zeros(9, dtype=i)),
+       _frozen(np.zeros(9, dtype=i)), np.array([3], dtype=i), np.array([3], dtype=i),
+       np.zeros(1, dtype=b), f(1), f(1), f(1), np.array([[3, 4]], dtype=i), np.ones(1),
+       _frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),
+       _frozen(f((1, 2))), _frozen(f((5, 5, 2))), 2, 1, _frozen(np.ones(1)),
+       _frozen(np.ones(4)), _frozen(np.zeros(12, dtype=p)), 1, 2, f(49), 3.0,
+       _frozen(np.zeros((256, 9), dtype=p)), _frozen(np.ones(256, dtype=p)))  # fmt: skip
+
+
+Kernels = tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any]]
+
+
+def _compiled() -> Kernels | None:
     """The compiled kernels, compiled (or read from the cache) now, at import, before any
     game: not inside the first decision of a live game, whose budget it would take. A
     numba that cannot compile them (a version that does not fit the numpy) leaves the
     numpy path, with a warning."""
+    global _push_gains_compiled, _sight_compiled
     jit = _numba_jit()
     if jit is None:
         return None
@@ -186,10 +353,14 @@ def _compiled() -> tuple[Callable[..., Any], Callable[..., Any]] | None:
         bfs, gains = jit(_layered_bfs), jit(_push_gains)
         bfs(np.ones((2, 2), dtype=np.bool_), np.eye(2, dtype=np.bool_), -1, -1, 0)
         _warm_push_gains(gains)
+        # the mapper calls these two; numba reads them as globals when it compiles it
+        _push_gains_compiled, _sight_compiled = gains, jit(_sight_coefficients)
+        moves = jit(_contest_moves)
+        _warm_contest_moves(moves)
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains
+    return bfs, gains, moves
 
 
 _KERNELS = _compiled()
@@ -197,5 +368,7 @@ _KERNELS = _compiled()
 layered_bfs: Callable[..., npt.NDArray[np.int32]] | None = _KERNELS[0] if _KERNELS else None
 #: the compiled :func:`_push_gains`, or None
 push_gains: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[1] if _KERNELS else None
+#: the compiled :func:`_contest_moves`, or None
+contest_moves: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[2] if _KERNELS else None
 
-__all__ = ["SWITCH", "layered_bfs", "push_gains"]
+__all__ = ["SWITCH", "contest_moves", "layered_bfs", "push_gains"]

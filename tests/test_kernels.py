@@ -12,10 +12,12 @@ import pytest
 
 from fake_massim.configs import resolve
 from fake_massim.tomlconfig import load_config
-from herdteam import kernels
+from herdteam import kernels, numerics
 from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, blocked_draw_ways
 from herdteam.drivers.inprocess import play_inprocess
+from herdteam.learning import contestmap
 from herdteam.learning.actionmap import CowBoard
+from herdteam.learning.contestmap import Intent, PushScene, contest_moves
 from herdteam.policies import make_policy
 from herdteam.tactics import navigation, push
 from herdteam.tactics.corral import Corral
@@ -61,6 +63,13 @@ def test_the_compiled_search_stops_as_the_dilation_does_at_a_source_and_off_the_
     assert int(field[3, 3]) == 1 and int(field[0, 0]) == UNREACHED
     assert int(distance_field(passable, (2, 2))[8, 8]) == UNREACHED
     assert np.array_equal(distance_field(passable, (20, 20)), np.full((9, 9), UNREACHED))
+
+
+def test_the_kernels_fixed_point_is_numerics_one() -> None:
+    """The mapper's kernel compares scores in herdteam.numerics' fixed point (a copy: the
+    kernels sit beside numerics in the layers and import nothing of herdteam)."""
+    assert float(numerics.FIXED_UNITS) == kernels._FIXED_UNITS
+    assert np.iinfo(np.int64).max == kernels._INT64_MAX
 
 
 def test_the_switch_turns_the_kernels_off() -> None:
@@ -130,14 +139,113 @@ def test_the_compiled_push_gains_are_the_numpy_path_s_bit_for_bit(
     assert draws  # some cow's wanted cell was taken: the blocked draw was compared too
 
 
+def _mapper_scene(
+    seed: int,
+) -> tuple[
+    list[str], dict[str, tuple[int, int]], dict[str, Intent], PushScene, frozenset[str], np.ndarray
+]:
+    """A crowded 30x30 board: cows round six agents, obstacles, a corral whose inside is
+    no-go for all but the roaming agents, intents near and far, due weights of 1, 0.3, 1/3."""
+    rng = np.random.default_rng(seed)
+    size = 30
+    obstacles = rng.random((size, size)) < 0.06
+    cells = rng.permutation(size * size)
+    agents = [(int(c // size), int(c % size)) for c in cells[:6]]
+    cows = [(int(c // size), int(c % size)) for c in cells[6 : 6 + int(rng.integers(0, 160))]]
+    for a in agents[:3]:  # some cows within every sight, blocked ones among them
+        cows += [(min(a[0] + dx, size - 1), a[1]) for dx in (1, 2)]
+    cows = sorted(set(cows) - set(agents))
+    obstacles[tuple(np.array(cows + agents).T)] = False
+    weights = CowWeights()
+    board = CowBoard.of(weights, obstacles, cows, agents)
+    pot = CorralPotential(Corral(0, 22, 7, 29), size, size, depth_cap=4)
+    pot.set_enemy(Corral(22, 0, 29, 7))
+    pot.update(obstacles, 0)
+    no_go = np.zeros((size, size), dtype=np.bool_)
+    no_go[0:5, 24:30] = True
+    due = rng.choice([1.0, 0.3, 1.0 / 3.0], size=len(cows))
+    scene = PushScene(
+        board,
+        pot.padded(board.pad),
+        np.array(cows, dtype=np.int64).reshape(-1, 2),
+        due,
+        no_go,
+        weights,
+        bool(seed % 2),
+    )
+    names = [f"a{i}" for i in range(6)]
+    order = [names[i] for i in rng.permutation(6)]
+    positions = dict(zip(names, agents, strict=True))
+    intents = {
+        n: Intent(
+            (float(x + rng.normal(0, 3)), float(y + rng.integers(-4, 5))),
+            float(rng.choice([0.0, 0.6, 3.0])),
+        )
+        for n, (x, y) in positions.items()
+    }
+    roam = frozenset(n for n in names if rng.random() < 0.3)
+    return order, positions, intents, scene, roam, board.codes.copy()
+
+
+@pytest.mark.skipif(
+    kernels.contest_moves is None, reason="numba is not installed (the 'fast' extra)"
+)
+@pytest.mark.parametrize("seed", range(24))
+def test_the_compiled_mapper_moves_as_the_numpy_path(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The contest mapper's kernel chooses every agent's move as the numpy path does and
+    leaves the board as it does (agents on their new cells)."""
+    order, positions, intents, scene, roam, codes = _mapper_scene(seed)
+    fast = contest_moves(order, positions, intents, scene, roam)
+    fast_codes = scene.board.codes.copy()
+    scene.board.codes[...] = codes
+    monkeypatch.setattr(kernels, "contest_moves", None)
+    assert contestmap._compiled_moves(order, positions, intents, scene, roam) is None
+    slow = contest_moves(order, positions, intents, scene, roam)
+    assert fast == slow
+    assert np.array_equal(fast_codes, scene.board.codes)
+    assert any(d.name != "SKIP" for d in slow.values())
+
+
+@pytest.mark.skipif(
+    kernels.contest_moves is None, reason="numba is not installed (the 'fast' extra)"
+)
+def test_a_contest_game_is_the_same_with_the_compiled_mapper(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """On a generated 100x100 map (the 2008 map is in the golden traces), 150 steps: the
+    same cells every step with the kernel and with the numpy path."""
+    cfg = load_config(resolve("contest100"))
+
+    def trail() -> list[bytes]:
+        seen: list[bytes] = []
+        teams = [make_policy("learning"), make_policy("baseline")]
+        play_inprocess(
+            cfg,
+            teams,
+            seeds=[3, 4],
+            steps=150,
+            on_step=lambda _, w: seen.append(w.agent_pos.tobytes() + w.cow_pos.tobytes()),
+        )
+        return seen
+
+    fast = trail()
+    monkeypatch.setattr(kernels, "contest_moves", None)
+    assert fast == trail()
+
+
 @pytest.mark.skipif(kernels.push_gains is None, reason="numba is not installed (the 'fast' extra)")
 def test_a_game_compiles_nothing_after_import() -> None:
     """The kernels are compiled at import for the argument types a game gives them: a
     contest game on a generated 100x100 map adds no specialisation (which would compile
     inside a live decision, for about a second)."""
-    assert kernels.push_gains is not None and kernels.layered_bfs is not None
-    before = (len(kernels.push_gains.signatures), len(kernels.layered_bfs.signatures))  # type: ignore[attr-defined]
+    compiled = (kernels.push_gains, kernels.layered_bfs, kernels.contest_moves)
+
+    def signatures() -> tuple[int, ...]:
+        return tuple(len(k.signatures) for k in compiled)  # type: ignore[union-attr]
+
+    before = signatures()
     cfg = load_config(resolve("contest100"))
     play_inprocess(cfg, [make_policy("learning"), make_policy("baseline")], seeds=[1, 2], steps=60)
-    after = (len(kernels.push_gains.signatures), len(kernels.layered_bfs.signatures))  # type: ignore[attr-defined]
-    assert after == before == (1, 1)
+    assert signatures() == before == (1, 1, 1)

@@ -185,6 +185,10 @@ class CowBoard:
     def kernel(self) -> SightKernel:
         return self._sight.kernel
 
+    @property
+    def sight(self) -> BoardSight:
+        return self._sight
+
     def coefficients(self, positions: npt.NDArray[np.int64]) -> FloatArray:
         """The cow model's integer coefficients (n, 2G) of cows at ``positions``
         (:class:`~herdteam.cowmodel.SightKernel`)."""

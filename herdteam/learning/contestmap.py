@@ -30,10 +30,17 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from herdteam import numerics
-from herdteam.cowmodel import CODE_AGENT, DIRECTION_OFFSETS, CowWeights
+from herdteam import kernels, numerics
+from herdteam.cowmodel import (
+    CODE_AGENT,
+    DIRECTION_OFFSETS,
+    CowWeights,
+    blocked_draw_tables,
+    pull_coefficients,
+    server_sector_tables,
+)
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
-from herdteam.tactics.push import BLOCKING, CodeBoard, PaddedPotential, push_gains
+from herdteam.tactics.push import BLOCKING, MAX_GAIN, CodeBoard, PaddedPotential, push_gains
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -74,6 +81,9 @@ def contest_moves(
 ) -> dict[str, Direction]:
     """One move per agent of ``order`` (decided in that order; see the module text); the
     agents in ``roam`` ignore ``no_go`` (the corral's guards)."""
+    fast = _compiled_moves(order, positions, intents, scene, roam)
+    if fast is not None:
+        return fast
     board = scene.board
     pad = board.pad
     rows = board.codes.shape[1]
@@ -120,3 +130,56 @@ def contest_moves(
             flat[here] &= _NOT_AGENT
             flat[to] |= _AGENT
     return out
+
+
+# The compass moves' offsets per axis, contiguous and read-only (the compiled mapper's
+# argument types stay the ones it was compiled for at import).
+_OFFSETS_X = np.ascontiguousarray(DIRECTION_OFFSETS[:, 0], dtype=np.int64)
+_OFFSETS_Y = np.ascontiguousarray(DIRECTION_OFFSETS[:, 1], dtype=np.int64)
+for _axis in (_OFFSETS_X, _OFFSETS_Y):
+    _axis.flags.writeable = False
+
+
+def _compiled_moves(
+    order: Sequence[str],
+    positions: Mapping[str, tuple[int, int]],
+    intents: Mapping[str, Intent],
+    scene: PushScene,
+    roam: frozenset[str],
+) -> dict[str, Direction] | None:
+    """:func:`contest_moves` by the compiled kernel of the ``fast`` extra (the same moves,
+    tests/test_kernels.py), or None where the numpy path must run: no kernel, the
+    determinism tests' other rounding, or a sight whose sums are not exact in any order."""
+    board = scene.board
+    kernel = kernels.contest_moves
+    sight = board.sight
+    pot = scene.potential
+    rows = board.codes.shape[1]
+    if kernel is None or numerics.perturbed() or not sight.exact:
+        return None
+    if pot.pad != board.pad or pot.rows != rows or not board.codes.flags.c_contiguous:
+        return None
+    offsets, near_add, table, coefficients = sight.flat_tables()
+    weights = scene.weights
+    pull_reach = weights.radius + 2
+    sector, sector_table = server_sector_tables()
+    ways, totals = blocked_draw_tables(scene.west_bug)
+    n = len(order)
+    xs = np.array([positions[a][0] for a in order], dtype=np.int64)
+    ys = np.array([positions[a][1] for a in order], dtype=np.int64)
+    point = np.array([intents[a].point for a in order], dtype=np.float64).reshape(n, 2)
+    moves = kernel(
+        board.codes.reshape(-1), rows, board.pad,
+        np.ascontiguousarray(np.pad(scene.no_go, board.pad).ravel()),
+        _OFFSETS_X, _OFFSETS_Y, xs, ys,
+        np.array([a in roam for a in order], dtype=np.bool_),
+        np.ascontiguousarray(point[:, 0]), np.ascontiguousarray(point[:, 1]),
+        np.array([intents[a].weight for a in order], dtype=np.float64),
+        np.array(scene.cows, dtype=np.int64, order="C").reshape(-1, 2),
+        np.array(scene.due, dtype=np.float64, order="C"),
+        offsets, near_add, table, coefficients,
+        pull_coefficients(sight.kernel, weights.agent - weights.empty, pull_reach),
+        pull_reach, weights.radius + 1, sight.kernel.scales, sector, sector_table,
+        int(BLOCKING), int(CODE_AGENT), pot.values, MAX_GAIN, ways, totals,
+    )  # fmt: skip
+    return {a: ALL_DIRECTIONS[int(m)] for a, m in zip(order, moves.tolist(), strict=True)}

@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam import numerics
-from herdteam.cowmodel import SightKernel
+from herdteam.cowmodel import BoardSight, SightKernel
 from herdteam.learning import core, decide
 from herdteam.learning.contest import Assignment, ContestLayer
 from herdteam.learning.contestmap import Intent, contest_moves
@@ -52,6 +52,10 @@ class GameBoard:
     @property
     def kernel(self) -> SightKernel:
         return self._board.kernel
+
+    @property
+    def sight(self) -> BoardSight:
+        return self._board.sight
 
     def coefficients(self, positions: IntArray) -> FloatArray:
         games = np.full(len(positions), self._game, dtype=np.int64)
@@ -144,9 +148,7 @@ class ContestPlay:
         inside = self.state.settings.corrals[0].holds(xy)
         shallow_now = self._shallow(f.obs.cow_xy[0], seen_now & ~f.outside[0])
         shallow_then = self._shallow(xy, known & inside)
-        keys = np.flatnonzero(
-            f.outside[0] | (known & ~inside) | shallow_now | shallow_then
-        )
+        keys = np.flatnonzero(f.outside[0] | (known & ~inside) | shallow_now | shallow_then)
         now = f.outside[0] | shallow_now
         cells = np.where(now[keys, None], f.obs.cow_xy[0, keys], xy[keys])
         return keys, cells

@@ -35,6 +35,7 @@ from herdteam.cowmodel import (
     CODE_OBSTACLE,
     CODE_OFFGRID,
     DIRECTION_OFFSETS,
+    BoardSight,
     CowWeights,
     SightKernel,
     blocked_draw_tables,
@@ -67,6 +68,11 @@ class CodeBoard(Protocol):
 
     @property
     def kernel(self) -> SightKernel: ...
+
+    @property
+    def sight(self) -> BoardSight:
+        """The board's cow sight (its tables, for a compiled caller)."""
+        ...
 
     def coefficients(self, positions: IntArray) -> FloatArray: ...
 
