@@ -244,7 +244,11 @@ def _contest_moves(
         k = 0
         for d in range(9):
             t = here + steps[d]
-            if d == 0 or (not blocks[t] and (roam[a] or not no_go[t])):
+            # a cell not blocked is on the map (the padding is off-grid, so blocked)
+            ok = d == 0 or not blocks[t]
+            if ok and d and not roam[a]:
+                ok = not no_go[x + offsets_x[d], y + offsets_y[d]]
+            if ok:
                 moves[k] = d
                 k += 1
         for j in range(k):
@@ -328,7 +332,7 @@ def _warm_contest_moves(fn: Callable[..., Any]) -> None:
     """One call with the argument types of ``herdteam.learning.contestmap``'s compiled
     mapper (see :func:`_warm_push_gains`): one agent beside one cow on a 7x7 board."""
     f, i, b, p = np.zeros, np.int64, np.bool_, np.intp
-    fn(np.zeros(49, dtype=np.uint8), 7, 1, np.zeros(49, dtype=b), _frozen(np.zeros(9, dtype=i)),
+    fn(np.zeros(49, dtype=np.uint8), 7, 1, np.zeros((5, 5), dtype=b), _frozen(np.zeros(9, dtype=i)),
        _frozen(np.zeros(9, dtype=i)), np.array([3], dtype=i), np.array([3], dtype=i),
        np.zeros(1, dtype=b), f(1), f(1), f(1), np.array([[3, 4]], dtype=i), np.ones(1),
        _frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),

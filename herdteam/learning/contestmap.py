@@ -170,7 +170,7 @@ def _compiled_moves(
     point = np.array([intents[a].point for a in order], dtype=np.float64).reshape(n, 2)
     moves = kernel(
         board.codes.reshape(-1), rows, board.pad,
-        np.ascontiguousarray(np.pad(scene.no_go, board.pad).ravel()),
+        np.ascontiguousarray(scene.no_go),
         _OFFSETS_X, _OFFSETS_Y, xs, ys,
         np.array([a in roam for a in order], dtype=np.bool_),
         np.ascontiguousarray(point[:, 0]), np.ascontiguousarray(point[:, 1]),
