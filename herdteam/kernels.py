@@ -35,10 +35,14 @@ SWITCH = "HERDTEAM_NUMBA"
 _FIXED_UNITS = float(2**20)
 _INT64_MAX = np.iinfo(np.int64).max
 _INT64_MIN = np.iinfo(np.int64).min
-# the compiled _push_gains and _sight_coefficients, which the compiled _contest_moves
-# calls (numba resolves them as globals when it compiles; set by _compiled)
+# the compiled helpers the kernels call (numba resolves them as globals when it compiles
+# a kernel; set by _compiled before it compiles the kernels)
 _push_gains_compiled: Any = None
 _sight_compiled: Any = None
+_vector_compiled: Any = None
+_sector_compiled: Any = None
+_atan2_compiled: Any = None
+_fixed_compiled: Any = None
 
 
 def _numba_jit() -> Callable[..., Any] | None:
@@ -92,6 +96,33 @@ def _layered_bfs(
     return dist
 
 
+def _vector(coef: npt.NDArray[np.float64], scales: npt.NDArray[np.float64]) -> tuple[float, float]:
+    """A cow's weighted vector from its integer coefficients (``SightKernel.combine``: the
+    groups summed in order)."""
+    vx = coef[0] * scales[0]
+    vy = coef[1] * scales[0]
+    for g in range(1, scales.shape[0]):
+        vx += coef[2 * g] * scales[g]
+        vy += coef[2 * g + 1] * scales[g]
+    return vx, vy
+
+
+def _sector(
+    vx: float, vy: float, sector: npt.NDArray[np.float64], table: npt.NDArray[np.intp]
+) -> int:
+    """The move a cow makes for its vector (``herdteam.cowmodel.direction_indices``):
+    ``sector`` holds sin 22.5, sin 67.5, the smallest positive float and the shortest
+    vector that moves; ``table`` the sector per code."""
+    hyp = np.sqrt(vx * vx + vy * vy)
+    if hyp < sector[3]:
+        return 0
+    sin = abs(vy) / max(hyp, sector[2])
+    code = int(vx > 0) + (int(vy < 0) << 1) + 8
+    code -= int(sin <= sector[0]) << 3
+    code -= int(sin >= sector[1]) << 2
+    return int(table[code])
+
+
 def _push_gains(
     c: npt.NDArray[np.float64],
     stay: npt.NDArray[np.bool_],
@@ -119,8 +150,6 @@ def _push_gains(
     ``max_gain``, summed over the cows weighted by ``due``: the numpy path's operations in
     its order, so the same bits."""
     n, k = c.shape[0], c.shape[1]
-    groups = scales.shape[0]
-    sin_low, sin_high, tiny, min_length = sector[0], sector[1], sector[2], sector[3]
     out = np.zeros(k, dtype=np.float64)
     g_nb = np.empty(9, dtype=np.float64)
     terms = np.empty(8, dtype=np.float64)
@@ -128,20 +157,8 @@ def _push_gains(
         fc = f_cow[i]
         p = pot[fc]
         for j in range(k):
-            coef = base[i] if stay[j] else c[i, j]
-            vx = coef[0] * scales[0]
-            vy = coef[1] * scales[0]
-            for g in range(1, groups):
-                vx += coef[2 * g] * scales[g]
-                vy += coef[2 * g + 1] * scales[g]
-            hyp = np.sqrt(vx * vx + vy * vy)
-            idx = 0
-            if not hyp < min_length:
-                sin = abs(vy) / max(hyp, tiny)
-                code = int(vx > 0) + (int(vy < 0) << 1) + 8
-                code -= int(sin <= sin_low) << 3
-                code -= int(sin >= sin_high) << 2
-                idx = table[code]
+            vx, vy = _vector_compiled(base[i] if stay[j] else c[i, j], scales)
+            idx = _sector_compiled(vx, vy, sector, table)
             gain = 0.0
             if idx != 0:
                 target = fc + steps[idx]
@@ -292,13 +309,7 @@ def _contest_moves(
                 score[j] += gains[j]
         best, top = 0, 0
         for j in range(k):
-            v = score[j]
-            if v != v or v == np.inf:
-                f = _INT64_MAX
-            elif v == -np.inf:
-                f = _INT64_MIN
-            else:
-                f = int(np.floor(v * _FIXED_UNITS + 0.5))
+            f = _fixed_compiled(score[j])
             if j == 0 or f > top:
                 best, top = moves[j], f
         out[a] = best
@@ -307,6 +318,159 @@ def _contest_moves(
             blocks[to] = True
             codes[here] &= ~agent_bit & 0xFF
             codes[to] |= agent_bit
+    return out
+
+
+def _atan2(y: float, x: float, c: npt.NDArray[np.float64]) -> float:
+    """``herdteam.numerics.atan2`` (Cephes' atan, the same operations in the same order;
+    ``c``: ``numerics.atan_constants()``)."""
+    if x == 0.0:
+        if y == 0.0:
+            return 0.0
+        return c[13] if y > 0.0 else -c[13]
+    t = abs(y) / abs(x)
+    if t > c[10]:
+        z, add, more = -1.0 / t, c[13], c[11]
+    elif t <= 0.66:
+        z, add, more = t, 0.0, 0.0
+    else:
+        z, add, more = (t - 1.0) / (t + 1.0), c[14], 0.5 * c[11]
+    zz = z * z
+    p = (((c[0] * zz + c[1]) * zz + c[2]) * zz + c[3]) * zz + c[4]
+    q = ((((zz + c[5]) * zz + c[6]) * zz + c[7]) * zz + c[8]) * zz
+    q += c[9]
+    a = z * (zz * p / q) + z
+    if add != 0.0:
+        a = add + (a + more)
+    if x < 0.0:
+        a = c[12] - a
+    if y != 0.0:
+        return a if y > 0.0 else -a
+    return a if x > 0.0 else c[12]
+
+
+def _fixed(v: float) -> int:
+    """``herdteam.numerics.fixed_np`` of one value (+inf and NaN the largest int64, -inf
+    the smallest)."""
+    if v != v or v == np.inf:
+        return _INT64_MAX
+    if v == -np.inf:
+        return _INT64_MIN
+    return int(np.floor(v * _FIXED_UNITS + 0.5))
+
+
+def _map_moves(
+    codes: npt.NDArray[np.uint8],
+    rows: int,
+    pad: int,
+    stride: int,
+    game: npt.NDArray[np.int64],
+    agent: npt.NDArray[np.int64],
+    gcm: npt.NDArray[np.float64],
+    target: npt.NDArray[np.float64],
+    member: npt.NDArray[np.bool_],
+    cow_xy: npt.NDArray[np.int64],
+    ideal: npt.NDArray[np.float64],
+    offsets_x: npt.NDArray[np.int64],
+    offsets_y: npt.NDArray[np.int64],
+    sight_offsets: npt.NDArray[np.intp],
+    near_add: npt.NDArray[np.intp],
+    weight_table: npt.NDArray[np.float64],
+    coefficients: npt.NDArray[np.float64],
+    pull: npt.NDArray[np.float64],
+    pull_reach: int,
+    sight_radius: int,
+    pull_weight: float,
+    scales: npt.NDArray[np.float64],
+    sector: npt.NDArray[np.float64],
+    sector_table: npt.NDArray[np.intp],
+    blocking: int,
+    atan: npt.NDArray[np.float64],
+    move_share: float,
+) -> npt.NDArray[np.int64]:
+    """``herdteam.learning.mapper.map_moves`` (the paper's action mapper, Section 3.3)
+    for every request: the herd's predicted shift per candidate (its cows within the cow
+    sight + 1 of the agent, each cow's move for the agent on the candidate's cell, in the
+    cow model's integer coefficients; candidate 0, the continuous move, with a float
+    pull), the changes of (D_at, D_ac, alpha) against the continuous move's, the
+    cheapest feasible compass move in fixed point (the first of equal ones). The numpy
+    path's operations in its order, so the same moves."""
+    n = len(game)
+    groups2 = coefficients.shape[1]
+    r, reach, half_pi = sight_radius, pull_reach, atan[13]
+    out = np.zeros(n, dtype=np.int64)
+    bo = np.empty(groups2, dtype=np.float64)
+    coeff = np.empty(groups2, dtype=np.float64)
+    cand = np.empty((10, 2), dtype=np.float64)
+    feats = np.empty((3, 10), dtype=np.float64)
+    for i in range(n):
+        g, ax, ay = game[i], agent[i, 0], agent[i, 1]
+        cand[0, 0], cand[0, 1] = float(ax) + ideal[i, 0], float(ay) + ideal[i, 1]
+        for d in range(9):
+            cand[d + 1, 0] = float(ax + offsets_x[d])
+            cand[d + 1, 1] = float(ay + offsets_y[d])
+        moved = np.zeros((10, 2), dtype=np.int64)
+        size = 0
+        for c in range(member.shape[1]):
+            if not member[i, c]:
+                continue
+            size += 1
+            px, py = cow_xy[g, c, 0], cow_xy[g, c, 1]
+            gx, gy = ax - px, ay - py
+            if abs(gx) > r + 1 or abs(gy) > r + 1:
+                continue
+            cell = (g * stride + px + pad) * rows + py + pad
+            _sight_compiled(codes, cell, sight_offsets, near_add, weight_table, coefficients, bo)
+            for q in range(groups2):
+                bo[q] -= pull[gx + reach, gy + reach, q]  # the board without the agent
+            for d in range(9):
+                for q in range(groups2):
+                    coeff[q] = pull[gx + offsets_x[d] + reach, gy + offsets_y[d] + reach, q] + bo[q]
+                vx, vy = _vector_compiled(coeff, scales)
+                idx = _sector_compiled(vx, vy, sector, sector_table)
+                moved[d + 1, 0] += offsets_x[idx]
+                moved[d + 1, 1] += offsets_y[idx]
+            dx, dy = cand[0, 0] - px, cand[0, 1] - py
+            length = np.sqrt(dx * dx + dy * dy)
+            nx, ny = 0.0, 0.0
+            if not (abs(dx) > r or abs(dy) > r or not length > 1e-9):
+                nx = pull_weight * dx / max(length, 1e-9)
+                ny = pull_weight * dy / max(length, 1e-9)
+            bx, by = _vector_compiled(bo, scales)
+            idx = _sector_compiled(nx + bx, ny + by, sector, sector_table)
+            moved[0, 0] += offsets_x[idx]
+            moved[0, 1] += offsets_y[idx]
+        share = move_share / float(size)
+        tx, ty = target[i, 0], target[i, 1]
+        for d in range(10):
+            hx = gcm[i, 0] + float(moved[d, 0] - moved[1, 0]) * share
+            hy = gcm[i, 1] + float(moved[d, 1] - moved[1, 1]) * share
+            v0x, v0y = cand[d, 0] - tx, cand[d, 1] - ty
+            vax, vay = cand[d, 0] - hx, cand[d, 1] - hy
+            vtx, vty = tx - hx, ty - hy
+            feats[0, d] = np.sqrt(v0x * v0x + v0y * v0y)
+            feats[1, d] = np.sqrt(vax * vax + vay * vay)
+            length = np.sqrt(vtx * vtx + vty * vty)
+            cross = vax * vty - vay * vtx
+            dot = vax * vtx + vay * vty
+            if feats[1, d] * length > 0:
+                feats[2, d] = _atan2_compiled(abs(cross), dot, atan)
+            else:
+                feats[2, d] = half_pi
+        arc = max(1.0, feats[1, 0])
+        best, top = 0, 0
+        for d in range(9):
+            t = (g * stride + pad + ax + offsets_x[d]) * rows + pad + ay + offsets_y[d]
+            if d and (codes[t] & blocking) != 0:
+                f = _INT64_MAX
+            else:
+                e0 = feats[0, d + 1] - feats[0, 0]
+                e1 = feats[1, d + 1] - feats[1, 0]
+                e2 = (feats[2, d + 1] - feats[2, 0]) * arc
+                f = _fixed_compiled(e0 * e0 + e1 * e1 + e2 * e2)
+            if d == 0 or f < top:
+                best, top = d, f
+        out[i] = best
     return out
 
 
@@ -332,8 +496,9 @@ def _warm_contest_moves(fn: Callable[..., Any]) -> None:
     """One call with the argument types of ``herdteam.learning.contestmap``'s compiled
     mapper (see :func:`_warm_push_gains`): one agent beside one cow on a 7x7 board."""
     f, i, b, p = np.zeros, np.int64, np.bool_, np.intp
-    fn(np.zeros(49, dtype=np.uint8), 7, 1, np.zeros((5, 5), dtype=b), _frozen(np.zeros(9, dtype=i)),
-       _frozen(np.zeros(9, dtype=i)), np.array([3], dtype=i), np.array([3], dtype=i),
+    fn(np.zeros(49, dtype=np.uint8), 7, 1, np.zeros((5, 5), dtype=b),
+       _frozen(np.zeros(9, dtype=i)), _frozen(np.zeros(9, dtype=i)), np.array([3], dtype=i),
+       np.array([3], dtype=i),
        np.zeros(1, dtype=b), f(1), f(1), f(1), np.array([[3, 4]], dtype=i), np.ones(1),
        _frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),
        _frozen(f((1, 2))), _frozen(f((5, 5, 2))), 2, 1, _frozen(np.ones(1)),
@@ -341,7 +506,20 @@ def _warm_contest_moves(fn: Callable[..., Any]) -> None:
        _frozen(np.zeros((256, 9), dtype=p)), _frozen(np.ones(256, dtype=p)))  # fmt: skip
 
 
-Kernels = tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any]]
+def _warm_map_moves(fn: Callable[..., Any]) -> None:
+    """One call with the argument types of ``herdteam.learning.mapper``'s compiled mapper
+    (see :func:`_warm_push_gains`): one agent beside one cow of its herd, one game."""
+    f, i, b, p = np.zeros, np.int64, np.bool_, np.intp
+    fn(np.zeros(49, dtype=np.uint8), 7, 1, 7, np.zeros(1, dtype=i), np.array([[3, 3]], dtype=i),
+       f((1, 2)), f((1, 2)), np.ones((1, 1), dtype=b), np.array([[[3, 4]]], dtype=i), f((1, 2)),
+       _frozen(np.zeros(9, dtype=i)), _frozen(np.zeros(9, dtype=i)),
+       _frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),
+       _frozen(f((1, 2))), _frozen(f((5, 5, 2))), 2, 1, -1.0, _frozen(np.ones(1)),
+       _frozen(np.ones(4)), _frozen(np.zeros(12, dtype=p)), 1, _frozen(np.ones(15)),
+       0.5)  # fmt: skip
+
+
+Kernels = tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any], Callable[..., Any]]
 
 
 def _compiled() -> Kernels | None:
@@ -349,22 +527,26 @@ def _compiled() -> Kernels | None:
     game: not inside the first decision of a live game, whose budget it would take. A
     numba that cannot compile them (a version that does not fit the numpy) leaves the
     numpy path, with a warning."""
-    global _push_gains_compiled, _sight_compiled
+    global _push_gains_compiled, _sight_compiled, _vector_compiled, _sector_compiled
+    global _atan2_compiled, _fixed_compiled
     jit = _numba_jit()
     if jit is None:
         return None
     try:
+        _vector_compiled, _sector_compiled = jit(_vector), jit(_sector)
         bfs, gains = jit(_layered_bfs), jit(_push_gains)
         bfs(np.ones((2, 2), dtype=np.bool_), np.eye(2, dtype=np.bool_), -1, -1, 0)
         _warm_push_gains(gains)
-        # the mapper calls these two; numba reads them as globals when it compiles it
+        # the mappers call these; numba reads them as globals when it compiles them
         _push_gains_compiled, _sight_compiled = gains, jit(_sight_coefficients)
-        moves = jit(_contest_moves)
+        _atan2_compiled, _fixed_compiled = jit(_atan2), jit(_fixed)
+        moves, paper_moves = jit(_contest_moves), jit(_map_moves)
         _warm_contest_moves(moves)
+        _warm_map_moves(paper_moves)
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves
+    return bfs, gains, moves, paper_moves
 
 
 _KERNELS = _compiled()
@@ -374,5 +556,7 @@ layered_bfs: Callable[..., npt.NDArray[np.int32]] | None = _KERNELS[0] if _KERNE
 push_gains: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[1] if _KERNELS else None
 #: the compiled :func:`_contest_moves`, or None
 contest_moves: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[2] if _KERNELS else None
+#: the compiled :func:`_map_moves`, or None
+map_moves: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[3] if _KERNELS else None
 
-__all__ = ["SWITCH", "contest_moves", "layered_bfs", "push_gains"]
+__all__ = ["SWITCH", "contest_moves", "layered_bfs", "map_moves", "push_gains"]

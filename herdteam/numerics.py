@@ -201,6 +201,15 @@ def atan2(y: float, x: float) -> float:
     return r if _OTHER is None else _shift(r)
 
 
+def atan_constants() -> FloatArray:
+    """:func:`atan2`'s constants for a compiled copy of it (``herdteam.kernels``): the five
+    P and five Q coefficients, tan(3 pi / 8), the extra bits of pi / 2, pi, pi / 2, pi / 4
+    (read-only)."""
+    out = np.array([*_ATAN_P, *_ATAN_Q, _T3P8, _MOREBITS, PI, HALF_PI, QUARTER_PI])
+    out.flags.writeable = False
+    return out
+
+
 def _atan_reduced_np(z: FloatArray) -> FloatArray:
     zz = z * z
     p = (((_ATAN_P[0] * zz + _ATAN_P[1]) * zz + _ATAN_P[2]) * zz + _ATAN_P[3]) * zz + _ATAN_P[4]

@@ -15,9 +15,13 @@ from fake_massim.tomlconfig import load_config
 from herdteam import kernels, numerics
 from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, blocked_draw_ways
 from herdteam.drivers.inprocess import play_inprocess
-from herdteam.learning import contestmap
+from herdteam.experiments.batchplay import play_learning_batch
+from herdteam.experiments.herding import VARIANTS, scenario_config
+from herdteam.learning import contestmap, core, mapper
 from herdteam.learning.actionmap import CowBoard
+from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
+from herdteam.learning.team import LearningTeamPolicy
 from herdteam.policies import make_policy
 from herdteam.tactics import navigation, push
 from herdteam.tactics.corral import Corral
@@ -235,12 +239,38 @@ def test_a_contest_game_is_the_same_with_the_compiled_mapper(
     assert fast == trail()
 
 
+@pytest.mark.skipif(kernels.map_moves is None, reason="numba is not installed (the 'fast' extra)")
+@pytest.mark.parametrize(("scenario", "variant"), [(2, "paper"), (3, "tuned")])
+def test_the_compiled_paper_mapper_moves_as_the_numpy_path(
+    scenario: int, variant: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every request of four games played as a batch (the Table 3 runner's path) maps to
+    the same compass move with the kernel and with the numpy path."""
+    compiled = kernels.map_moves
+    calls: list[int] = []
+
+    def both(*args: object) -> np.ndarray:
+        fast = mapper.map_moves(*args)  # type: ignore[arg-type]
+        monkeypatch.setattr(kernels, "map_moves", None)
+        slow = mapper.map_moves(*args)  # type: ignore[arg-type]
+        monkeypatch.setattr(kernels, "map_moves", compiled)
+        assert np.array_equal(fast, slow)
+        calls.append(len(fast))
+        return fast
+
+    monkeypatch.setattr(core, "map_moves", both)
+    configs = [scenario_config(scenario, seed, 200) for seed in range(4)]
+    options = {**VARIANTS[variant], "total_cows": len(configs[0].cows)}
+    play_learning_batch(configs, LearningConfig.from_mapping(options), list(range(4)))
+    assert len(calls) > 150 and sum(calls) > 600  # most steps, several herding agents
+
+
 @pytest.mark.skipif(kernels.push_gains is None, reason="numba is not installed (the 'fast' extra)")
 def test_a_game_compiles_nothing_after_import() -> None:
     """The kernels are compiled at import for the argument types a game gives them: a
     contest game on a generated 100x100 map adds no specialisation (which would compile
     inside a live decision, for about a second)."""
-    compiled = (kernels.push_gains, kernels.layered_bfs, kernels.contest_moves)
+    compiled = (kernels.push_gains, kernels.layered_bfs, kernels.contest_moves, kernels.map_moves)
 
     def signatures() -> tuple[int, ...]:
         return tuple(len(k.signatures) for k in compiled)  # type: ignore[union-attr]
@@ -248,4 +278,7 @@ def test_a_game_compiles_nothing_after_import() -> None:
     before = signatures()
     cfg = load_config(resolve("contest100"))
     play_inprocess(cfg, [make_policy("learning"), make_policy("baseline")], seeds=[1, 2], steps=60)
-    assert signatures() == before == (1, 1, 1)
+    paper = LearningConfig.from_mapping({**VARIANTS["paper"], "total_cows": 400})
+    play_inprocess(scenario_config(2, 1, 60), [LearningTeamPolicy(paper)])
+    play_learning_batch([scenario_config(2, s, 60) for s in range(3)], paper, [0, 1, 2])
+    assert signatures() == before == (1, 1, 1, 1)

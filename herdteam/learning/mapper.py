@@ -11,12 +11,20 @@ the requests carry their game, and the cow model reads the stacked step board
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
-from herdteam import numerics
-from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, direction_indices, pull_coefficients
-from herdteam.learning.teammap import StepBoard
+from herdteam import kernels, numerics
+from herdteam.cowmodel import (
+    DIRECTION_OFFSETS,
+    CowWeights,
+    direction_indices,
+    pull_coefficients,
+    server_sector_tables,
+)
+from herdteam.learning.teammap import BLOCKING, StepBoard
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -45,6 +53,9 @@ def map_moves(
     n = len(game)
     if not n:
         return np.zeros(0, dtype=np.int64)
+    fast = _compiled_moves(board, weights, game, agent, gcm, target, member, cow_xy, ideal)
+    if fast is not None:
+        return fast
     af = agent.astype(np.float64)
     cand = np.empty((n, 10, 2), dtype=np.float64)
     cand[:, 0] = af + ideal
@@ -131,3 +142,53 @@ def herd_shift(
     moved = moved.reshape(n, 10, 2)
     shift[...] = moved - moved[:, 1:2]
     return shift
+
+
+# The compass moves' offsets per axis, contiguous and read-only (the compiled mapper's
+# argument types stay the ones it was compiled for at import).
+_OFFSETS_X = np.ascontiguousarray(DIRECTION_OFFSETS[:, 0], dtype=np.int64)
+_OFFSETS_Y = np.ascontiguousarray(DIRECTION_OFFSETS[:, 1], dtype=np.int64)
+_ATAN = numerics.atan_constants()
+for _axis in (_OFFSETS_X, _OFFSETS_Y):
+    _axis.flags.writeable = False
+
+
+def _writable(a: npt.NDArray[Any], dtype: type) -> npt.NDArray[Any]:
+    """``a`` as a C-contiguous writable array of ``dtype`` (a copy only where needed)."""
+    out: npt.NDArray[Any] = np.ascontiguousarray(a, dtype=dtype)
+    return out if out.flags.writeable else out.copy()
+
+
+def _compiled_moves(
+    board: StepBoard,
+    weights: CowWeights,
+    game: IntArray,
+    agent: IntArray,
+    gcm: FloatArray,
+    target: FloatArray,
+    member: BoolArray,
+    cow_xy: IntArray,
+    ideal: FloatArray,
+) -> IntArray | None:
+    """:func:`map_moves` by the compiled kernel of the ``fast`` extra (the same moves,
+    tests/test_kernels.py), or None where the numpy path must run: no kernel, the
+    determinism tests' other rounding, a sight whose sums are not exact in any order, or
+    a request with an empty herd."""
+    kernel = kernels.map_moves
+    sight = board.sight
+    if kernel is None or numerics.perturbed() or not sight.exact or not member.any(axis=1).all():
+        return None
+    offsets, near_add, table, coefficients = sight.flat_tables()
+    reach = weights.radius + 2
+    dw = weights.agent - weights.empty
+    sector, sector_table = server_sector_tables()
+    moves: IntArray = kernel(
+        board.codes.reshape(-1), board.codes.shape[1], board.pad, board.stride,
+        _writable(game, np.int64), _writable(agent, np.int64), _writable(gcm, np.float64),
+        _writable(target, np.float64), _writable(member, np.bool_),
+        _writable(cow_xy, np.int64), _writable(ideal, np.float64), _OFFSETS_X, _OFFSETS_Y,
+        offsets, near_add, table, coefficients, pull_coefficients(board.kernel, dw, reach),
+        reach, weights.radius, dw, board.kernel.scales, sector, sector_table,
+        int(BLOCKING), _ATAN, _COW_MOVE_SHARE,
+    )  # fmt: skip
+    return moves
