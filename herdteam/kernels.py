@@ -43,6 +43,7 @@ _vector_compiled: Any = None
 _sector_compiled: Any = None
 _atan2_compiled: Any = None
 _fixed_compiled: Any = None
+_find_compiled: Any = None
 
 
 def _numba_jit() -> Callable[..., Any] | None:
@@ -474,6 +475,48 @@ def _map_moves(
     return out
 
 
+def _find(parent: npt.NDArray[np.int64], i: int) -> int:
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:  # path compression
+        parent[i], i = root, parent[i]
+    return root
+
+
+def _cluster_labels(pos: npt.NDArray[np.int64], threshold: int) -> npt.NDArray[np.int64]:
+    """``herdteam.tactics.herd.cluster_labels``: each cow's component under Chebyshev
+    distance <= ``threshold``, labelled by its smallest index (a union-find whose roots
+    are the smallest index; cows found through a grid of cell lists, each pair once)."""
+    n = len(pos)
+    parent = np.arange(n, dtype=np.int64)
+    if n <= 1:
+        return parent
+    t = threshold
+    x0, y0 = pos[:, 0].min() - t, pos[:, 1].min() - t
+    w, h = pos[:, 0].max() - x0 + t + 1, pos[:, 1].max() - y0 + t + 1
+    head = np.full(w * h, -1, dtype=np.int64)
+    chain = np.full(n, -1, dtype=np.int64)
+    for i in range(n):
+        cell = (pos[i, 0] - x0) * h + pos[i, 1] - y0
+        chain[i], head[cell] = head[cell], i
+    for i in range(n):
+        cx, cy = pos[i, 0] - x0, pos[i, 1] - y0
+        for dx in range(-t, t + 1):
+            for dy in range(-t, t + 1):
+                j = head[(cx + dx) * h + cy + dy]
+                while j >= 0:
+                    if j < i:
+                        a, b = _find_compiled(parent, i), _find_compiled(parent, j)
+                        if a != b:
+                            parent[max(a, b)] = min(a, b)
+                    j = chain[j]
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        out[i] = _find_compiled(parent, i)
+    return out
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -519,7 +562,7 @@ def _warm_map_moves(fn: Callable[..., Any]) -> None:
        0.5)  # fmt: skip
 
 
-Kernels = tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any], Callable[..., Any]]
+Kernels = tuple[Callable[..., Any], ...]
 
 
 def _compiled() -> Kernels | None:
@@ -528,7 +571,7 @@ def _compiled() -> Kernels | None:
     numba that cannot compile them (a version that does not fit the numpy) leaves the
     numpy path, with a warning."""
     global _push_gains_compiled, _sight_compiled, _vector_compiled, _sector_compiled
-    global _atan2_compiled, _fixed_compiled
+    global _atan2_compiled, _fixed_compiled, _find_compiled
     jit = _numba_jit()
     if jit is None:
         return None
@@ -543,10 +586,12 @@ def _compiled() -> Kernels | None:
         moves, paper_moves = jit(_contest_moves), jit(_map_moves)
         _warm_contest_moves(moves)
         _warm_map_moves(paper_moves)
+        _find_compiled, clusters = jit(_find), jit(_cluster_labels)
+        clusters(np.zeros((2, 2), dtype=np.int64), 1)
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves, paper_moves
+    return bfs, gains, moves, paper_moves, clusters
 
 
 _KERNELS = _compiled()
@@ -559,4 +604,7 @@ contest_moves: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[2] if _KER
 #: the compiled :func:`_map_moves`, or None
 map_moves: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[3] if _KERNELS else None
 
-__all__ = ["SWITCH", "contest_moves", "layered_bfs", "map_moves", "push_gains"]
+#: the compiled :func:`_cluster_labels`, or None
+cluster_labels: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[4] if _KERNELS else None
+
+__all__ = ["SWITCH", "cluster_labels", "contest_moves", "layered_bfs", "map_moves", "push_gains"]

@@ -23,7 +23,7 @@ from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
 from herdteam.learning.team import LearningTeamPolicy
 from herdteam.policies import make_policy
-from herdteam.tactics import navigation, push
+from herdteam.tactics import herd, navigation, push
 from herdteam.tactics.corral import Corral
 from herdteam.tactics.navigation import UNREACHED, dilation_field, distance_field
 from herdteam.tactics.push import CorralPotential, push_gains
@@ -239,7 +239,7 @@ def test_a_contest_game_is_the_same_with_the_compiled_mapper(
     assert fast == trail()
 
 
-@pytest.mark.skipif(kernels.map_moves is None, reason="numba is not installed (the 'fast' extra)")
+@needs_numba
 @pytest.mark.parametrize(("scenario", "variant"), [(2, "paper"), (3, "tuned")])
 def test_the_compiled_paper_mapper_moves_as_the_numpy_path(
     scenario: int, variant: str, monkeypatch: pytest.MonkeyPatch
@@ -265,12 +265,37 @@ def test_the_compiled_paper_mapper_moves_as_the_numpy_path(
     assert len(calls) > 150 and sum(calls) > 600  # most steps, several herding agents
 
 
+@needs_numba
+@pytest.mark.parametrize("seed", range(20))
+def test_the_compiled_clusters_are_the_numpy_path_s_labels(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Random cows (shared cells among them, negative cells, sparse and dense, thresholds
+    0 to 6): the same labels, the smallest index of each component."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.choice([2, 3, 17, 150, 900]))
+    span = int(rng.choice([3, 30, 200]))
+    pos = rng.integers(-5, span, size=(n, 2))
+    threshold = int(rng.integers(0, 7))
+    fast = herd.cluster_labels(pos, threshold)
+    monkeypatch.setattr(kernels, "cluster_labels", None)
+    slow = herd.cluster_labels(pos, threshold)
+    assert fast.dtype == slow.dtype and np.array_equal(fast, slow)
+    assert (fast <= np.arange(n)).all()
+
+
 @pytest.mark.skipif(kernels.push_gains is None, reason="numba is not installed (the 'fast' extra)")
 def test_a_game_compiles_nothing_after_import() -> None:
     """The kernels are compiled at import for the argument types a game gives them: a
     contest game on a generated 100x100 map adds no specialisation (which would compile
     inside a live decision, for about a second)."""
-    compiled = (kernels.push_gains, kernels.layered_bfs, kernels.contest_moves, kernels.map_moves)
+    compiled = (
+        kernels.push_gains,
+        kernels.layered_bfs,
+        kernels.contest_moves,
+        kernels.map_moves,
+        kernels.cluster_labels,
+    )
 
     def signatures() -> tuple[int, ...]:
         return tuple(len(k.signatures) for k in compiled)  # type: ignore[union-attr]
@@ -281,4 +306,4 @@ def test_a_game_compiles_nothing_after_import() -> None:
     paper = LearningConfig.from_mapping({**VARIANTS["paper"], "total_cows": 400})
     play_inprocess(scenario_config(2, 1, 60), [LearningTeamPolicy(paper)])
     play_learning_batch([scenario_config(2, s, 60) for s in range(3)], paper, [0, 1, 2])
-    assert signatures() == before == (1, 1, 1, 1)
+    assert signatures() == before == (1, 1, 1, 1, 1)
