@@ -517,6 +517,16 @@ def _cluster_labels(pos: npt.NDArray[np.int64], threshold: int) -> npt.NDArray[n
     return out
 
 
+def _atan2_array(
+    y: npt.NDArray[np.float64], x: npt.NDArray[np.float64], c: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """``herdteam.numerics.atan2_np`` of flat arrays (:func:`_atan2` element by element)."""
+    out = np.empty(len(y), dtype=np.float64)
+    for i in range(len(y)):
+        out[i] = _atan2_compiled(y[i], x[i], c)
+    return out
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -588,10 +598,12 @@ def _compiled() -> Kernels | None:
         _warm_map_moves(paper_moves)
         _find_compiled, clusters = jit(_find), jit(_cluster_labels)
         clusters(np.zeros((2, 2), dtype=np.int64), 1)
+        angles = jit(_atan2_array)
+        angles(np.ones(1), np.ones(1), _frozen(np.ones(15)))
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves, paper_moves, clusters
+    return bfs, gains, moves, paper_moves, clusters, angles
 
 
 _KERNELS = _compiled()
@@ -607,4 +619,15 @@ map_moves: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[3] if _KERNELS
 #: the compiled :func:`_cluster_labels`, or None
 cluster_labels: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[4] if _KERNELS else None
 
-__all__ = ["SWITCH", "cluster_labels", "contest_moves", "layered_bfs", "map_moves", "push_gains"]
+#: the compiled :func:`_atan2_array`, or None
+atan2: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[5] if _KERNELS else None
+
+__all__ = [
+    "SWITCH",
+    "atan2",
+    "cluster_labels",
+    "contest_moves",
+    "layered_bfs",
+    "map_moves",
+    "push_gains",
+]

@@ -34,7 +34,7 @@ from __future__ import annotations
 import contextlib
 import math
 import struct
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import numpy.typing as npt
@@ -210,6 +210,9 @@ def atan_constants() -> FloatArray:
     return out
 
 
+_ATAN_CONSTANTS = atan_constants()
+
+
 def _atan_reduced_np(z: FloatArray) -> FloatArray:
     zz = z * z
     p = (((_ATAN_P[0] * zz + _ATAN_P[1]) * zz + _ATAN_P[2]) * zz + _ATAN_P[3]) * zz + _ATAN_P[4]
@@ -224,11 +227,24 @@ def _atan_reduced_np(z: FloatArray) -> FloatArray:
 _SMALL = 24
 
 
-def atan2_np(y: npt.ArrayLike, x: npt.ArrayLike) -> FloatArray:
-    """Elementwise :func:`atan2` (the same values, element by element)."""
+#: A compiled elementwise atan2 (``herdteam.kernels.atan2``: flat y, flat x and
+#: :func:`atan_constants` in, the angles out), which callers may pass in.
+CompiledAtan2 = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
+
+
+def atan2_np(
+    y: npt.ArrayLike, x: npt.ArrayLike, compiled: CompiledAtan2 | None = None
+) -> FloatArray:
+    """Elementwise :func:`atan2` (the same values, element by element); by ``compiled``
+    where a caller passes it (this module imports no compiled code: the simulator uses it
+    and does not load numba), except inside :func:`other_rounding`."""
     yy = np.asarray(y, dtype=np.float64)
     xx = np.asarray(x, dtype=np.float64)
     yy, xx = np.broadcast_arrays(yy, xx)
+    if compiled is not None and _OTHER is None:
+        flat_y = np.array(yy, dtype=np.float64, order="C").reshape(-1)
+        flat_x = np.array(xx, dtype=np.float64, order="C").reshape(-1)
+        return compiled(flat_y, flat_x, _ATAN_CONSTANTS).reshape(yy.shape)
     if yy.size <= _SMALL:
         flat = [atan2(a, b) for a, b in zip(yy.ravel().tolist(), xx.ravel().tolist(), strict=True)]
         return np.array(flat, dtype=np.float64).reshape(yy.shape)
@@ -268,11 +284,17 @@ def signed_angle(ax: float, ay: float, bx: float, by: float) -> float:
     return turn if fixed(cross) >= 0 else -turn
 
 
-def angle_at_np(ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray) -> FloatArray:
-    """Elementwise :func:`angle_between` in radians."""
+def angle_at_np(
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+    compiled: CompiledAtan2 | None = None,
+) -> FloatArray:
+    """Elementwise :func:`angle_between` in radians (``compiled``: see :func:`atan2_np`)."""
     cross = ax * by - ay * bx
     dot = ax * bx + ay * by
-    return atan2_np(np.abs(cross), dot)
+    return atan2_np(np.abs(cross), dot, compiled)
 
 
 def _poly6(c: tuple[float, ...], x: float) -> float:

@@ -76,6 +76,28 @@ def test_the_kernels_fixed_point_is_numerics_one() -> None:
     assert np.iinfo(np.int64).max == kernels._INT64_MAX
 
 
+@needs_numba
+def test_the_compiled_atan2_is_numerics_atan2_bit_for_bit() -> None:
+    """Random angles of every size, the axes, signed zeros and infinities: the kernel's
+    values are the scalar atan2's and the numpy path's."""
+    rng = np.random.default_rng(5)
+    special = [0.0, -0.0, 1.0, -1.0, 1e-300, np.inf, -np.inf]
+    y = np.concatenate([rng.normal(size=3000) * 10.0 ** rng.integers(-3, 4, 3000), special * 7])
+    x = np.concatenate([rng.normal(size=3000) * 10.0 ** rng.integers(-3, 4, 3000),
+                        np.repeat(special, 7)])  # fmt: skip
+    fast = numerics.atan2_np(y, x, kernels.atan2)
+    scalar = np.array([numerics.atan2(a, b) for a, b in zip(y.tolist(), x.tolist(), strict=True)])
+    slow = numerics.atan2_np(y, x)
+    # NaN (both infinite) carries no sign IEEE would fix: equal as NaN, the rest bit for bit
+    nan = np.isnan(scalar)
+    assert nan.sum() == 4 and np.isnan(fast[nan]).all() and np.isnan(slow[nan]).all()
+    assert fast[~nan].tobytes() == slow[~nan].tobytes() == scalar[~nan].tobytes()
+    assert numerics.atan2_np(y[:5].reshape(5, 1), x[:3], kernels.atan2).shape == (5, 3)
+    with numerics.other_rounding(1):  # the determinism tests' other machine: numpy's path
+        other = numerics.atan2_np(y, x, kernels.atan2)
+    assert other[~nan].tobytes() != fast[~nan].tobytes()
+
+
 def test_the_switch_turns_the_kernels_off() -> None:
     env = {**os.environ, kernels.SWITCH: "0"}
     code = "from herdteam import kernels; print(kernels.layered_bfs is None)"
@@ -295,6 +317,7 @@ def test_a_game_compiles_nothing_after_import() -> None:
         kernels.contest_moves,
         kernels.map_moves,
         kernels.cluster_labels,
+        kernels.atan2,
     )
 
     def signatures() -> tuple[int, ...]:
@@ -306,4 +329,4 @@ def test_a_game_compiles_nothing_after_import() -> None:
     paper = LearningConfig.from_mapping({**VARIANTS["paper"], "total_cows": 400})
     play_inprocess(scenario_config(2, 1, 60), [LearningTeamPolicy(paper)])
     play_learning_batch([scenario_config(2, s, 60) for s in range(3)], paper, [0, 1, 2])
-    assert signatures() == before == (1, 1, 1, 1, 1)
+    assert signatures() == before == (1, 1, 1, 1, 1, 1)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from herdteam import numerics
+from herdteam import kernels, numerics
 from herdteam.learning.actionmap import REL_FORWARD, REL_SKIP
 from herdteam.learning.heuristics import STANDOFF
 
@@ -42,7 +42,7 @@ def features(agent: FloatArray, gcm: FloatArray, target: FloatArray) -> FloatArr
     tc = target - gcm
     d_at = numerics.hypot_np(at[:, 0], at[:, 1])
     d_ac = numerics.hypot_np(ac[:, 0], ac[:, 1])
-    angle = numerics.angle_at_np(ac[:, 0], ac[:, 1], tc[:, 0], tc[:, 1])
+    angle = numerics.angle_at_np(ac[:, 0], ac[:, 1], tc[:, 0], tc[:, 1], kernels.atan2)
     degenerate = ((ac[:, 0] == 0) & (ac[:, 1] == 0)) | ((tc[:, 0] == 0) & (tc[:, 1] == 0))
     angle = np.where(degenerate, 0.0, angle * numerics.DEGREES_PER_RADIAN)
     return np.stack([d_at, d_ac, angle], axis=1)
@@ -120,7 +120,7 @@ def relative_of(v: FloatArray, forward: FloatArray, inward: FloatArray) -> IntAr
     """The relative heading (1..8) nearest each world vector (skip for zero)."""
     f = v[:, 0] * forward[:, 0] + v[:, 1] * forward[:, 1]
     i = v[:, 0] * inward[:, 0] + v[:, 1] * inward[:, 1]
-    theta = np.mod(numerics.atan2_np(i, f) * numerics.DEGREES_PER_RADIAN, 360.0)
+    theta = np.mod(numerics.atan2_np(i, f, kernels.atan2) * numerics.DEGREES_PER_RADIAN, 360.0)
     rel = np.floor((theta + 22.5) / 45.0).astype(np.int64) % 8 + 1
     out: IntArray = np.where((f == 0.0) & (i == 0.0), REL_SKIP, rel)
     return out
