@@ -44,6 +44,7 @@ _sector_compiled: Any = None
 _atan2_compiled: Any = None
 _fixed_compiled: Any = None
 _find_compiled: Any = None
+_cluster_compiled: Any = None
 
 
 def _numba_jit() -> Callable[..., Any] | None:
@@ -527,6 +528,127 @@ def _atan2_array(
     return out
 
 
+def _team_herds(
+    visible: npt.NDArray[np.bool_],
+    cow_xy: npt.NDArray[np.int64],
+    agents: npt.NDArray[np.int64],
+    able: npt.NDArray[np.bool_],
+    threshold: int,
+    width: int,
+    cooperate: bool,
+    radius: int,
+) -> tuple[Any, ...]:
+    """``herdteam.learning.herds.team_herds`` (G games of N agents, C cow keys): the team's
+    cows clustered per game (labels: the flat index, game-major, of a cluster's first cow),
+    each able agent's cluster with the most cows it sees (then the nearest centre in fixed
+    point, then the lowest label), the groups (allies within ``radius`` on the same
+    cluster; led by the lowest index), the herds (a group's union) and their shapes.
+    Returns (member, has, label, leader, size, gcm, radius, count) as that function's."""
+    g_n, n_n, c_n = visible.shape
+    k_n = g_n * n_n
+    flat = np.full((g_n, c_n), -1, dtype=np.int64)
+    pos = np.empty((g_n * c_n, 2), dtype=np.int64)
+    f_n = 0
+    for g in range(g_n):
+        for c in range(c_n):
+            for a in range(n_n):
+                if visible[g, a, c]:
+                    flat[g, c] = f_n
+                    pos[f_n, 0] = cow_xy[g, c, 0] + g * (width + threshold + 1)
+                    pos[f_n, 1] = cow_xy[g, c, 1]
+                    f_n += 1
+                    break
+    labels = _cluster_compiled(pos[:f_n].copy(), threshold)
+    chosen = np.full(k_n, -1, dtype=np.int64)
+    labs = np.empty(c_n, dtype=np.int64)
+    cows = np.empty(c_n, dtype=np.int64)
+    for k in range(k_n):
+        g, a = k // n_n, k % n_n
+        if not able[g, a]:
+            continue
+        m = 0
+        for c in range(c_n):
+            if visible[g, a, c]:
+                labs[m], cows[m] = labels[flat[g, c]], c
+                m += 1
+        if m == 0:
+            continue
+        order = np.argsort(labs[:m], kind="mergesort")
+        best_label, best_count, best_near = -1, 0, 0
+        start = 0
+        while start < m:
+            lab = labs[order[start]]
+            end, sx, sy = start, 0.0, 0.0
+            while end < m and labs[order[end]] == lab:
+                sx += float(cow_xy[g, cows[order[end]], 0])
+                sy += float(cow_xy[g, cows[order[end]], 1])
+                end += 1
+            seen = end - start
+            dx = sx / seen - agents[g, a, 0]
+            dy = sy / seen - agents[g, a, 1]
+            near = _fixed_compiled(dx * dx + dy * dy)
+            if seen > best_count or (seen == best_count and near < best_near):
+                best_label, best_count, best_near = lab, seen, near
+            start = end
+        chosen[k] = best_label
+    leader = np.empty(k_n, dtype=np.int64)
+    for k in range(k_n):
+        leader[k] = k % n_n
+    if cooperate:
+        for g in range(g_n):  # min-label propagation over the links: at most N rounds
+            for _ in range(n_n):
+                changed = False
+                for i in range(n_n):
+                    for j in range(n_n):
+                        ki, kj = g * n_n + i, g * n_n + j
+                        if chosen[ki] < 0 or chosen[ki] != chosen[kj]:
+                            continue
+                        gap = max(abs(agents[g, i, 0] - agents[g, j, 0]),
+                                  abs(agents[g, i, 1] - agents[g, j, 1]))  # fmt: skip
+                        if gap <= radius and leader[kj] < leader[ki]:
+                            leader[ki] = leader[kj]
+                            changed = True
+                if not changed:
+                    break
+    # each herd: the cows its group's members chose (alone: its own)
+    member = np.zeros((k_n, c_n), dtype=np.bool_)
+    has = chosen >= 0
+    size = np.zeros(k_n, dtype=np.int64)
+    for k in range(k_n):
+        if not has[k]:
+            continue
+        g = k // n_n
+        for j in range(g * n_n, (g + 1) * n_n):
+            if leader[j] != leader[k]:
+                continue
+            size[k] += 1
+            if chosen[j] < 0:
+                continue
+            a = j % n_n
+            for c in range(c_n):
+                if visible[g, a, c] and labels[flat[g, c]] == chosen[j] and able[g, a]:
+                    member[k, c] = True
+    gcm = np.zeros((k_n, 2), dtype=np.float64)
+    far = np.zeros(k_n, dtype=np.float64)
+    count = np.zeros(k_n, dtype=np.int64)
+    for k in range(k_n):
+        g = k // n_n
+        sx, sy = 0.0, 0.0
+        for c in range(c_n):
+            if member[k, c]:
+                sx += float(cow_xy[g, c, 0])
+                sy += float(cow_xy[g, c, 1])
+                count[k] += 1
+        safe = max(count[k], 1)
+        gcm[k, 0], gcm[k, 1] = sx / safe, sy / safe
+        for c in range(c_n):
+            if member[k, c]:
+                dx = float(cow_xy[g, c, 0]) - gcm[k, 0]
+                dy = float(cow_xy[g, c, 1]) - gcm[k, 1]
+                far[k] = max(far[k], dx * dx + dy * dy)
+    return member, has, chosen, leader, size, gcm, np.sqrt(far), count
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -581,7 +703,7 @@ def _compiled() -> Kernels | None:
     numba that cannot compile them (a version that does not fit the numpy) leaves the
     numpy path, with a warning."""
     global _push_gains_compiled, _sight_compiled, _vector_compiled, _sector_compiled
-    global _atan2_compiled, _fixed_compiled, _find_compiled
+    global _atan2_compiled, _fixed_compiled, _find_compiled, _cluster_compiled
     jit = _numba_jit()
     if jit is None:
         return None
@@ -598,12 +720,15 @@ def _compiled() -> Kernels | None:
         _warm_map_moves(paper_moves)
         _find_compiled, clusters = jit(_find), jit(_cluster_labels)
         clusters(np.zeros((2, 2), dtype=np.int64), 1)
+        _cluster_compiled, herds = clusters, jit(_team_herds)
+        herds(np.ones((1, 1, 1), dtype=np.bool_), np.zeros((1, 1, 2), dtype=np.int64),
+              np.zeros((1, 1, 2), dtype=np.int64), np.ones((1, 1), dtype=np.bool_), 3, 5, True, 4)
         angles = jit(_atan2_array)
         angles(np.ones(1), np.ones(1), _frozen(np.ones(15)))
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves, paper_moves, clusters, angles
+    return bfs, gains, moves, paper_moves, clusters, angles, herds
 
 
 _KERNELS = _compiled()
@@ -622,6 +747,9 @@ cluster_labels: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[4] if _KE
 #: the compiled :func:`_atan2_array`, or None
 atan2: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[5] if _KERNELS else None
 
+#: the compiled :func:`_team_herds`, or None
+team_herds: Callable[..., tuple[Any, ...]] | None = _KERNELS[6] if _KERNELS else None
+
 __all__ = [
     "SWITCH",
     "atan2",
@@ -630,4 +758,5 @@ __all__ = [
     "layered_bfs",
     "map_moves",
     "push_gains",
+    "team_herds",
 ]

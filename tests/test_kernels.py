@@ -17,7 +17,7 @@ from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, blocked_draw_ways
 from herdteam.drivers.inprocess import play_inprocess
 from herdteam.experiments.batchplay import play_learning_batch
 from herdteam.experiments.herding import VARIANTS, scenario_config
-from herdteam.learning import contestmap, core, mapper
+from herdteam.learning import contestmap, core, herds, mapper
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
@@ -263,11 +263,12 @@ def test_a_contest_game_is_the_same_with_the_compiled_mapper(
 
 @needs_numba
 @pytest.mark.parametrize(("scenario", "variant"), [(2, "paper"), (3, "tuned")])
-def test_the_compiled_paper_mapper_moves_as_the_numpy_path(
+def test_the_compiled_paper_mapper_and_herds_are_the_numpy_path_s(
     scenario: int, variant: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Every request of four games played as a batch (the Table 3 runner's path) maps to
-    the same compass move with the kernel and with the numpy path."""
+    the same compass move with the kernel and with the numpy path, and every step's herds
+    are the same."""
     compiled = kernels.map_moves
     calls: list[int] = []
 
@@ -280,11 +281,52 @@ def test_the_compiled_paper_mapper_moves_as_the_numpy_path(
         calls.append(len(fast))
         return fast
 
+    def both_herds(*args: object) -> herds.Herds:
+        fast = herds.team_herds(*args)  # type: ignore[arg-type]
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "team_herds", None)
+            assert _herds_equal(fast, herds.team_herds(*args))  # type: ignore[arg-type]
+        return fast
+
     monkeypatch.setattr(core, "map_moves", both)
+    monkeypatch.setattr(core, "team_herds", both_herds)
     configs = [scenario_config(scenario, seed, 200) for seed in range(4)]
     options = {**VARIANTS[variant], "total_cows": len(configs[0].cows)}
     play_learning_batch(configs, LearningConfig.from_mapping(options), list(range(4)))
     assert len(calls) > 150 and sum(calls) > 600  # most steps, several herding agents
+
+
+def _herds_equal(a: herds.Herds, b: herds.Herds) -> bool:
+    fields = ("member", "has", "label", "leader", "size", "gcm", "radius", "count")
+    return all(
+        getattr(a, f).dtype == getattr(b, f).dtype
+        and getattr(a, f).tobytes() == getattr(b, f).tobytes()
+        for f in fields
+    )
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", range(16))
+def test_the_compiled_team_herds_are_the_numpy_path_s(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Random sightings of 1-5 games of six agents (crowded and sparse, agents unable to
+    detect, shared cells, both cooperation settings): the same herds, groups and shapes."""
+    rng = np.random.default_rng(seed)
+    g_n, n_n, c_n = int(rng.integers(1, 6)), 6, int(rng.choice([1, 20, 200]))
+    span = int(rng.choice([8, 30, 100]))
+    cow_xy = rng.integers(0, span, size=(g_n, c_n, 2))
+    agents = rng.integers(0, span, size=(g_n, n_n, 2))
+    visible = rng.random((g_n, n_n, c_n)) < rng.uniform(0.05, 0.9)
+    able = rng.random((g_n, n_n)) < 0.85
+    for cooperate in (True, False):
+        args = (visible, cow_xy, agents, able, int(rng.integers(0, 5)), span, cooperate, 8)
+        fast = herds.team_herds(*args)
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "team_herds", None)
+            slow = herds.team_herds(*args)
+        assert _herds_equal(fast, slow), (cooperate, fast, slow)
+        assert fast.has.any() or not (visible & able[:, :, None]).any()
 
 
 @needs_numba
@@ -318,6 +360,7 @@ def test_a_game_compiles_nothing_after_import() -> None:
         kernels.map_moves,
         kernels.cluster_labels,
         kernels.atan2,
+        kernels.team_herds,
     )
 
     def signatures() -> tuple[int, ...]:
@@ -329,4 +372,4 @@ def test_a_game_compiles_nothing_after_import() -> None:
     paper = LearningConfig.from_mapping({**VARIANTS["paper"], "total_cows": 400})
     play_inprocess(scenario_config(2, 1, 60), [LearningTeamPolicy(paper)])
     play_learning_batch([scenario_config(2, s, 60) for s in range(3)], paper, [0, 1, 2])
-    assert signatures() == before == (1, 1, 1, 1, 1, 1)
+    assert signatures() == before == (1, 1, 1, 1, 1, 1, 1)

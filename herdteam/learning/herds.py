@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from herdteam import numerics
+from herdteam import kernels, numerics
 from herdteam.tactics.herd import cluster_labels
 
 IntArray = npt.NDArray[np.int64]
@@ -135,6 +135,13 @@ def team_herds(
     radius: int,
 ) -> Herds:
     """The step's herds (see the module text); ``cooperate``: form the paper's groups."""
+    if kernels.team_herds is not None:  # the same herds (integers, exact sums)
+        parts = kernels.team_herds(
+            _contiguous(visible, np.bool_), _contiguous(cow_xy, np.int64),
+            _contiguous(agents, np.int64), _contiguous(able, np.bool_),
+            int(threshold), int(width), bool(cooperate), int(radius),
+        )  # fmt: skip
+        return Herds(*parts)
     g_n, n_n, c_n = visible.shape
     team = np.asarray(visible.any(axis=1), dtype=np.bool_)
     labels = cluster_team_cows(cow_xy, team, threshold, width)
@@ -177,3 +184,9 @@ def herd_shape(
     far = np.zeros(k)
     np.maximum.at(far, row, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     return gcm, np.sqrt(far), count.astype(np.int64)
+
+
+def _contiguous(a: npt.NDArray[np.generic], dtype: type) -> npt.NDArray[np.generic]:
+    """``a`` as the compiled kernel was compiled for it: C-contiguous and writable."""
+    out: npt.NDArray[np.generic] = np.ascontiguousarray(a, dtype=dtype)
+    return out if out.flags.writeable else out.copy()
