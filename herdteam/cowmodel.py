@@ -231,6 +231,23 @@ def _read_only(a: npt.NDArray[_T]) -> npt.NDArray[_T]:
     return out
 
 
+CompiledTables = tuple[
+    IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, IntArray
+]
+
+
+def compiled_tables(sight: BoardSight, weights: CowWeights) -> CompiledTables:
+    """The cow model as the compiled mappers read it (``herdteam.kernels.CowTables``):
+    the sight's flat tables (:meth:`BoardSight.flat_tables`), the agent's pull per offset
+    up to the cow sight + 2 each way (:func:`pull_coefficients`, the agent's weight less
+    an empty cell's), the sight kernel's scales and the server's sector rule
+    (:func:`server_sector_tables`); all read-only."""
+    offsets, near_add, table, coefficients = sight.flat_tables()
+    pull = pull_coefficients(sight.kernel, weights.agent - weights.empty, weights.radius + 2)
+    sector, sector_table = server_sector_tables()
+    return offsets, near_add, table, coefficients, pull, sight.kernel.scales, sector, sector_table
+
+
 def exact_products(table: FloatArray, kernel: SightKernel) -> bool:
     """Are the coefficient sums over ``table``'s weights exact in floats (integer weights
     and sums below 2^53)? Then a BLAS product gives them bit for bit on every machine."""

@@ -31,6 +31,12 @@ import numpy.typing as npt
 #: the environment variable that turns the kernels off ("0")
 SWITCH = "HERDTEAM_NUMBA"
 
+#: The cow model's tables as the mappers' kernels read them
+#: (``herdteam.cowmodel.compiled_tables``): the sight square's flat offsets, each cell's
+#: near/far addend, the weight table, the sight kernel's coefficients, the agent's pull
+#: per offset, the kernel's scales, the server's sector constants and its sector table.
+CowTables = tuple[Any, Any, Any, Any, Any, Any, Any, Any]
+
 # herdteam.numerics' fixed point, as compile-time constants of the kernels
 _FIXED_UNITS = float(2**20)
 _INT64_MAX = np.iinfo(np.int64).max
@@ -45,6 +51,14 @@ _atan2_compiled: Any = None
 _fixed_compiled: Any = None
 _find_compiled: Any = None
 _cluster_compiled: Any = None
+
+
+def argument(a: npt.ArrayLike, dtype: type) -> npt.NDArray[Any]:
+    """``a`` as the kernels were compiled to take arrays (numba compiles once per dtype,
+    layout and writability): C-contiguous, writable, of ``dtype``; a copy only where
+    needed."""
+    out: npt.NDArray[Any] = np.ascontiguousarray(a, dtype=dtype)
+    return out if out.flags.writeable else out.copy()
 
 
 def _numba_jit() -> Callable[..., Any] | None:
@@ -188,17 +202,12 @@ def _push_gains(
 
 
 def _sight_coefficients(
-    codes: npt.NDArray[np.uint8],
-    cell: int,
-    offsets: npt.NDArray[np.intp],
-    near_add: npt.NDArray[np.intp],
-    table: npt.NDArray[np.float64],
-    coefficients: npt.NDArray[np.float64],
-    out: npt.NDArray[np.float64],
+    codes: npt.NDArray[np.uint8], cell: int, model: CowTables, out: npt.NDArray[np.float64]
 ) -> None:
     """``herdteam.cowmodel.BoardSight.coefficients`` of the cow on flat ``cell`` into
     ``out``: integer-valued weights times integer coefficients, every partial sum below
     2^53 (the sight checks it: ``BoardSight.exact``), so the sum is exact in any order."""
+    offsets, near_add, table, coefficients = model[0], model[1], model[2], model[3]
     out[:] = 0.0
     for j in range(len(offsets)):
         w = table[codes[cell + offsets[j]] + near_add[j]]
@@ -222,16 +231,9 @@ def _contest_moves(
     intent_weight: npt.NDArray[np.float64],
     cows: npt.NDArray[np.int64],
     due: npt.NDArray[np.float64],
-    sight_offsets: npt.NDArray[np.intp],
-    near_add: npt.NDArray[np.intp],
-    weight_table: npt.NDArray[np.float64],
-    coefficients: npt.NDArray[np.float64],
-    pull: npt.NDArray[np.float64],
+    model: CowTables,
     pull_reach: int,
     near_reach: int,
-    scales: npt.NDArray[np.float64],
-    sector: npt.NDArray[np.float64],
-    sector_table: npt.NDArray[np.intp],
     blocking: int,
     agent_bit: int,
     pot: npt.NDArray[np.float64],
@@ -251,7 +253,8 @@ def _contest_moves(
     blocks = np.empty(len(codes), dtype=np.bool_)
     for i in range(len(codes)):
         blocks[i] = (codes[i] & blocking) != 0
-    groups2 = coefficients.shape[1]
+    pull, scales, sector, sector_table = model[4], model[5], model[6], model[7]
+    groups2 = pull.shape[2]
     reach = pull_reach
     out = np.zeros(len(xs), dtype=np.int64)
     moves = np.empty(9, dtype=np.int64)
@@ -294,9 +297,7 @@ def _contest_moves(
                 cx, cy = cows[i, 0], cows[i, 1]
                 f_cow[q] = (cx + pad) * rows + cy + pad
                 due_near[q] = due[i]
-                _sight_compiled(
-                    codes, f_cow[q], sight_offsets, near_add, weight_table, coefficients, base[q]
-                )
+                _sight_compiled(codes, f_cow[q], model, base[q])
                 ox, oy = x - cx + reach, y - cy + reach
                 for j in range(k):
                     kx = x + offsets_x[moves[j]] - cx + reach
@@ -375,17 +376,10 @@ def _map_moves(
     ideal: npt.NDArray[np.float64],
     offsets_x: npt.NDArray[np.int64],
     offsets_y: npt.NDArray[np.int64],
-    sight_offsets: npt.NDArray[np.intp],
-    near_add: npt.NDArray[np.intp],
-    weight_table: npt.NDArray[np.float64],
-    coefficients: npt.NDArray[np.float64],
-    pull: npt.NDArray[np.float64],
+    model: CowTables,
     pull_reach: int,
     sight_radius: int,
     pull_weight: float,
-    scales: npt.NDArray[np.float64],
-    sector: npt.NDArray[np.float64],
-    sector_table: npt.NDArray[np.intp],
     blocking: int,
     atan: npt.NDArray[np.float64],
     move_share: float,
@@ -398,7 +392,8 @@ def _map_moves(
     cheapest feasible compass move in fixed point (the first of equal ones). The numpy
     path's operations in its order, so the same moves."""
     n = len(game)
-    groups2 = coefficients.shape[1]
+    pull, scales, sector, sector_table = model[4], model[5], model[6], model[7]
+    groups2 = pull.shape[2]
     r, reach, half_pi = sight_radius, pull_reach, atan[13]
     out = np.zeros(n, dtype=np.int64)
     bo = np.empty(groups2, dtype=np.float64)
@@ -422,7 +417,7 @@ def _map_moves(
             if abs(gx) > r + 1 or abs(gy) > r + 1:
                 continue
             cell = (g * stride + px + pad) * rows + py + pad
-            _sight_compiled(codes, cell, sight_offsets, near_add, weight_table, coefficients, bo)
+            _sight_compiled(codes, cell, model, bo)
             for q in range(groups2):
                 bo[q] -= pull[gx + reach, gy + reach, q]  # the board without the agent
             for d in range(9):
@@ -667,6 +662,14 @@ def _warm_push_gains(fn: Callable[..., Any]) -> None:
        np.ones(1))
 
 
+def _warm_tables() -> CowTables:
+    """Tables of :data:`CowTables`' types (all read-only, as the cow model keeps them)."""
+    f, p = np.zeros, np.intp
+    return (_frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),
+            _frozen(f((1, 2))), _frozen(f((5, 5, 2))), _frozen(np.ones(1)), _frozen(np.ones(4)),
+            _frozen(np.zeros(12, dtype=p)))  # fmt: skip
+
+
 def _warm_contest_moves(fn: Callable[..., Any]) -> None:
     """One call with the argument types of ``herdteam.learning.contestmap``'s compiled
     mapper (see :func:`_warm_push_gains`): one agent beside one cow on a 7x7 board."""
@@ -675,23 +678,18 @@ def _warm_contest_moves(fn: Callable[..., Any]) -> None:
        _frozen(np.zeros(9, dtype=i)), _frozen(np.zeros(9, dtype=i)), np.array([3], dtype=i),
        np.array([3], dtype=i),
        np.zeros(1, dtype=b), f(1), f(1), f(1), np.array([[3, 4]], dtype=i), np.ones(1),
-       _frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),
-       _frozen(f((1, 2))), _frozen(f((5, 5, 2))), 2, 1, _frozen(np.ones(1)),
-       _frozen(np.ones(4)), _frozen(np.zeros(12, dtype=p)), 1, 2, f(49), 3.0,
-       _frozen(np.zeros((256, 9), dtype=p)), _frozen(np.ones(256, dtype=p)))  # fmt: skip
+       _warm_tables(), 2, 1, 1, 2, f(49), 3.0, _frozen(np.zeros((256, 9), dtype=p)),
+       _frozen(np.ones(256, dtype=p)))  # fmt: skip
 
 
 def _warm_map_moves(fn: Callable[..., Any]) -> None:
     """One call with the argument types of ``herdteam.learning.mapper``'s compiled mapper
     (see :func:`_warm_push_gains`): one agent beside one cow of its herd, one game."""
-    f, i, b, p = np.zeros, np.int64, np.bool_, np.intp
+    f, i, b = np.zeros, np.int64, np.bool_
     fn(np.zeros(49, dtype=np.uint8), 7, 1, 7, np.zeros(1, dtype=i), np.array([[3, 3]], dtype=i),
        f((1, 2)), f((1, 2)), np.ones((1, 1), dtype=b), np.array([[[3, 4]]], dtype=i), f((1, 2)),
-       _frozen(np.zeros(9, dtype=i)), _frozen(np.zeros(9, dtype=i)),
-       _frozen(np.zeros(1, dtype=p)), _frozen(np.zeros(1, dtype=p)), _frozen(f(1)),
-       _frozen(f((1, 2))), _frozen(f((5, 5, 2))), 2, 1, -1.0, _frozen(np.ones(1)),
-       _frozen(np.ones(4)), _frozen(np.zeros(12, dtype=p)), 1, _frozen(np.ones(15)),
-       0.5)  # fmt: skip
+       _frozen(np.zeros(9, dtype=i)), _frozen(np.zeros(9, dtype=i)), _warm_tables(), 2, 1,
+       -1.0, 1, _frozen(np.ones(15)), 0.5)  # fmt: skip
 
 
 Kernels = tuple[Callable[..., Any], ...]
@@ -752,6 +750,7 @@ team_herds: Callable[..., tuple[Any, ...]] | None = _KERNELS[6] if _KERNELS else
 
 __all__ = [
     "SWITCH",
+    "argument",
     "atan2",
     "cluster_labels",
     "contest_moves",

@@ -118,6 +118,21 @@ def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(
         assert kernels._compiled() is None
 
 
+def _crowded(
+    obstacles: np.ndarray, cows: list[tuple[int, int]], agents: list[tuple[int, int]],
+    weights: CowWeights,
+) -> tuple[CowBoard, CorralPotential]:
+    """The board of ``cows`` and ``agents`` (their cells cleared of obstacles) and the
+    corral potential of a 30x30 map, our corral south-west, theirs north-east."""
+    size = obstacles.shape[0]
+    obstacles[tuple(np.array(cows + agents).T)] = False
+    board = CowBoard.of(weights, obstacles, cows, agents)
+    pot = CorralPotential(Corral(0, 22, 7, 29), size, size, depth_cap=4)
+    pot.set_enemy(Corral(22, 0, 29, 7))
+    pot.update(obstacles, 0)
+    return board, pot
+
+
 @pytest.mark.skipif(kernels.push_gains is None, reason="numba is not installed (the 'fast' extra)")
 @pytest.mark.parametrize("seed", range(16))
 def test_the_compiled_push_gains_are_the_numpy_path_s_bit_for_bit(
@@ -136,12 +151,8 @@ def test_the_compiled_push_gains_are_the_numpy_path_s_bit_for_bit(
     others = [(int(c // size), int(c % size)) for c in cells[200:205]]
     agents = [here] + [a for a in others if a != here]
     cows = [c for c in cows if c != here]
-    obstacles[tuple(np.array(cows + agents).T)] = False
     weights = CowWeights()
-    board = CowBoard.of(weights, obstacles, cows, agents)
-    pot = CorralPotential(Corral(0, 22, 7, 29), size, size, depth_cap=4)
-    pot.set_enemy(Corral(22, 0, 29, 7))
-    pot.update(obstacles, 0)
+    board, pot = _crowded(obstacles, cows, agents, weights)
     padded = pot.padded(board.pad)
     cands = np.array([(here[0] + dx, here[1] + dy) for dx, dy in DIRECTION_OFFSETS])
     cands = np.clip(cands, 0, size - 1)
@@ -181,12 +192,8 @@ def _mapper_scene(
     for a in agents[:3]:  # some cows within every sight, blocked ones among them
         cows += [(min(a[0] + dx, size - 1), a[1]) for dx in (1, 2)]
     cows = sorted(set(cows) - set(agents))
-    obstacles[tuple(np.array(cows + agents).T)] = False
     weights = CowWeights()
-    board = CowBoard.of(weights, obstacles, cows, agents)
-    pot = CorralPotential(Corral(0, 22, 7, 29), size, size, depth_cap=4)
-    pot.set_enemy(Corral(22, 0, 29, 7))
-    pot.update(obstacles, 0)
+    board, pot = _crowded(obstacles, cows, agents, weights)
     no_go = np.zeros((size, size), dtype=np.bool_)
     no_go[0:5, 24:30] = True
     due = rng.choice([1.0, 0.3, 1.0 / 3.0], size=len(cows))

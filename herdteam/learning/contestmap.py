@@ -36,8 +36,7 @@ from herdteam.cowmodel import (
     DIRECTION_OFFSETS,
     CowWeights,
     blocked_draw_tables,
-    pull_coefficients,
-    server_sector_tables,
+    compiled_tables,
 )
 from herdteam.protocol.messages import ALL_DIRECTIONS, Direction
 from herdteam.tactics.push import BLOCKING, MAX_GAIN, CodeBoard, PaddedPotential, push_gains
@@ -159,27 +158,20 @@ def _compiled_moves(
         return None
     if pot.pad != board.pad or pot.rows != rows or not board.codes.flags.c_contiguous:
         return None
-    offsets, near_add, table, coefficients = sight.flat_tables()
     weights = scene.weights
-    pull_reach = weights.radius + 2
-    sector, sector_table = server_sector_tables()
     ways, totals = blocked_draw_tables(scene.west_bug)
     n = len(order)
     xs = np.array([positions[a][0] for a in order], dtype=np.int64)
     ys = np.array([positions[a][1] for a in order], dtype=np.int64)
     point = np.array([intents[a].point for a in order], dtype=np.float64).reshape(n, 2)
     moves = kernel(
-        board.codes.reshape(-1), rows, board.pad,
-        np.ascontiguousarray(scene.no_go),
-        _OFFSETS_X, _OFFSETS_Y, xs, ys,
-        np.array([a in roam for a in order], dtype=np.bool_),
-        np.ascontiguousarray(point[:, 0]), np.ascontiguousarray(point[:, 1]),
+        board.codes.reshape(-1), rows, board.pad, kernels.argument(scene.no_go, np.bool_),
+        _OFFSETS_X, _OFFSETS_Y, xs, ys, np.array([a in roam for a in order], dtype=np.bool_),
+        kernels.argument(point[:, 0], np.float64), kernels.argument(point[:, 1], np.float64),
         np.array([intents[a].weight for a in order], dtype=np.float64),
-        np.array(scene.cows, dtype=np.int64, order="C").reshape(-1, 2),
-        np.array(scene.due, dtype=np.float64, order="C"),
-        offsets, near_add, table, coefficients,
-        pull_coefficients(sight.kernel, weights.agent - weights.empty, pull_reach),
-        pull_reach, weights.radius + 1, sight.kernel.scales, sector, sector_table,
-        int(BLOCKING), int(CODE_AGENT), pot.values, MAX_GAIN, ways, totals,
+        kernels.argument(np.reshape(scene.cows, (-1, 2)), np.int64),
+        kernels.argument(scene.due, np.float64), compiled_tables(sight, weights),
+        weights.radius + 2, weights.radius + 1, int(BLOCKING), int(CODE_AGENT), pot.values,
+        MAX_GAIN, ways, totals,
     )  # fmt: skip
     return {a: ALL_DIRECTIONS[int(m)] for a, m in zip(order, moves.tolist(), strict=True)}

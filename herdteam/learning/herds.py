@@ -137,8 +137,8 @@ def team_herds(
     """The step's herds (see the module text); ``cooperate``: form the paper's groups."""
     if kernels.team_herds is not None:  # the same herds (integers, exact sums)
         parts = kernels.team_herds(
-            _contiguous(visible, np.bool_), _contiguous(cow_xy, np.int64),
-            _contiguous(agents, np.int64), _contiguous(able, np.bool_),
+            kernels.argument(visible, np.bool_), kernels.argument(cow_xy, np.int64),
+            kernels.argument(agents, np.int64), kernels.argument(able, np.bool_),
             int(threshold), int(width), bool(cooperate), int(radius),
         )  # fmt: skip
         return Herds(*parts)
@@ -185,8 +185,3 @@ def herd_shape(
     np.maximum.at(far, row, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     return gcm, np.sqrt(far), count.astype(np.int64)
 
-
-def _contiguous(a: npt.NDArray[np.generic], dtype: type) -> npt.NDArray[np.generic]:
-    """``a`` as the compiled kernel was compiled for it: C-contiguous and writable."""
-    out: npt.NDArray[np.generic] = np.ascontiguousarray(a, dtype=dtype)
-    return out if out.flags.writeable else out.copy()

@@ -11,8 +11,6 @@ the requests carry their game, and the cow model reads the stacked step board
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import numpy.typing as npt
 
@@ -20,9 +18,9 @@ from herdteam import kernels, numerics
 from herdteam.cowmodel import (
     DIRECTION_OFFSETS,
     CowWeights,
+    compiled_tables,
     direction_indices,
     pull_coefficients,
-    server_sector_tables,
 )
 from herdteam.learning.teammap import BLOCKING, StepBoard
 
@@ -153,12 +151,6 @@ for _axis in (_OFFSETS_X, _OFFSETS_Y):
     _axis.flags.writeable = False
 
 
-def _writable(a: npt.NDArray[Any], dtype: type) -> npt.NDArray[Any]:
-    """``a`` as a C-contiguous writable array of ``dtype`` (a copy only where needed)."""
-    out: npt.NDArray[Any] = np.ascontiguousarray(a, dtype=dtype)
-    return out if out.flags.writeable else out.copy()
-
-
 def _compiled_moves(
     board: StepBoard,
     weights: CowWeights,
@@ -178,17 +170,14 @@ def _compiled_moves(
     sight = board.sight
     if kernel is None or numerics.perturbed() or not sight.exact or not member.any(axis=1).all():
         return None
-    offsets, near_add, table, coefficients = sight.flat_tables()
     reach = weights.radius + 2
-    dw = weights.agent - weights.empty
-    sector, sector_table = server_sector_tables()
     moves: IntArray = kernel(
         board.codes.reshape(-1), board.codes.shape[1], board.pad, board.stride,
-        _writable(game, np.int64), _writable(agent, np.int64), _writable(gcm, np.float64),
-        _writable(target, np.float64), _writable(member, np.bool_),
-        _writable(cow_xy, np.int64), _writable(ideal, np.float64), _OFFSETS_X, _OFFSETS_Y,
-        offsets, near_add, table, coefficients, pull_coefficients(board.kernel, dw, reach),
-        reach, weights.radius, dw, board.kernel.scales, sector, sector_table,
+        *(kernels.argument(a, np.int64) for a in (game, agent)),
+        *(kernels.argument(a, np.float64) for a in (gcm, target)),
+        kernels.argument(member, np.bool_), kernels.argument(cow_xy, np.int64),
+        kernels.argument(ideal, np.float64), _OFFSETS_X, _OFFSETS_Y,
+        compiled_tables(sight, weights), reach, weights.radius, weights.agent - weights.empty,
         int(BLOCKING), _ATAN, _COW_MOVE_SHARE,
     )  # fmt: skip
     return moves

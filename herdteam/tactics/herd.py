@@ -85,7 +85,7 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
     pos = np.asarray(positions, dtype=np.int64).reshape(-1, 2)
     n = len(pos)
     if n > 1 and kernels.cluster_labels is not None:  # the same labels (integers)
-        return kernels.cluster_labels(_writable_rows(pos), int(threshold))
+        return kernels.cluster_labels(kernels.argument(pos, np.int64), int(threshold))
     labels = np.arange(n, dtype=np.int64)
     if n <= 1:
         return labels
@@ -118,13 +118,6 @@ def cluster_labels(positions: npt.ArrayLike, threshold: int) -> IntArray:
         if not (new != labels).any():  # np.array_equal's test without its checks
             return labels
         labels = new
-
-
-def _writable_rows(pos: IntArray) -> IntArray:
-    """``pos`` as the compiled kernel was compiled for it: C-contiguous and writable."""
-    if pos.flags.c_contiguous and pos.flags.writeable:
-        return pos
-    return np.array(pos, dtype=np.int64, order="C")
 
 
 _OFFSET_CACHE: dict[tuple[int, int], IntArray] = {}
