@@ -39,6 +39,7 @@ CowTables = tuple[Any, Any, Any, Any, Any, Any, Any, Any]
 
 # herdteam.numerics' fixed point, as compile-time constants of the kernels
 _FIXED_UNITS = float(2**20)
+_FIXED_UNITS_INT = 2**20
 _INT64_MAX = np.iinfo(np.int64).max
 _INT64_MIN = np.iinfo(np.int64).min
 # the compiled helpers the kernels call (numba resolves them as globals when it compiles
@@ -644,6 +645,85 @@ def _team_herds(
     return member, has, chosen, leader, size, gcm, np.sqrt(far), count
 
 
+def _classify(
+    agent: npt.NDArray[np.float64],
+    gcm: npt.NDArray[np.float64],
+    target: npt.NDArray[np.float64],
+    leader: npt.NDArray[np.int64],
+    group: npt.NDArray[np.bool_],
+    work: npt.NDArray[np.bool_],
+    zone_b: npt.NDArray[np.bool_],
+    previous: npt.NDArray[np.int64],
+    n_agents: int,
+    limits: npt.NDArray[np.float64],
+    bins: npt.NDArray[np.int64],
+    atan: npt.NDArray[np.float64],
+    degrees: float,
+) -> tuple[Any, Any, Any, Any]:
+    """``herdteam.learning.core.classify`` but for the Q-values (K agent rows, games of
+    ``n_agents``): Eq. 3's features (``learning.decide.features``), Eq. 4's sums over each
+    agent's group (``core.group_sums``: members in index order), the behaviour with its
+    hysteresis (``limits``: the threshold, minus and plus the hysteresis), the state
+    (``bins``: d, a, the distance and angle bins) and the herd frame
+    (``decide.frames``). Returns (behaviour, state, forward, inward), 0 where not
+    ``work``. The numpy path's operations in its order, so the same results."""
+    k_n = len(agent)
+    feats = np.empty((k_n, 3), dtype=np.float64)
+    for k in range(k_n):
+        acx, acy = agent[k, 0] - gcm[k, 0], agent[k, 1] - gcm[k, 1]
+        tcx, tcy = target[k, 0] - gcm[k, 0], target[k, 1] - gcm[k, 1]
+        atx, aty = agent[k, 0] - target[k, 0], agent[k, 1] - target[k, 1]
+        feats[k, 0] = np.sqrt(atx * atx + aty * aty)
+        feats[k, 1] = np.sqrt(acx * acx + acy * acy)
+        if (acx == 0 and acy == 0) or (tcx == 0 and tcy == 0):
+            feats[k, 2] = 0.0
+        else:
+            cross = acx * tcy - acy * tcx
+            dot = acx * tcx + acy * tcy
+            feats[k, 2] = _atan2_compiled(abs(cross), dot, atan) * degrees
+    behaviour = np.zeros(k_n, dtype=np.int64)
+    state = np.zeros(k_n, dtype=np.int64)
+    forward = np.empty((k_n, 2), dtype=np.float64)
+    inward = np.empty((k_n, 2), dtype=np.float64)
+    sums = np.empty(3, dtype=np.float64)
+    for k in range(k_n):
+        g0 = (k // n_agents) * n_agents
+        grouped = group[k] and work[k]
+        members = 0
+        sums[:] = 0.0
+        for j in range(g0, g0 + n_agents):
+            if (j == k and not grouped) or (
+                grouped and group[j] and work[j] and leader[j] == leader[k]
+            ):
+                members += 1
+                for q in range(3):
+                    sums[q] += feats[j, q]
+        members = max(members, 1)
+        kind_prev = previous[k] // 2 if previous[k] >= 0 else -1
+        limit = limits[1] if kind_prev == 0 else (limits[2] if kind_prev == 1 else limits[0])
+        herding = _fixed_compiled(sums[2] / members) > _fixed_compiled(limit)
+        kind = 2 if zone_b[k] else (0 if herding else 1)
+        unit = _FIXED_UNITS_INT * members
+        bt = min(max(_fixed_compiled(sums[0]) // (unit * bins[0]), 0), bins[2] - 1)
+        bc = min(max(_fixed_compiled(sums[1]) // (unit * bins[0]), 0), bins[2] - 1)
+        ba = min(max(_fixed_compiled(sums[2]) // (unit * bins[1]), 0), bins[3] - 1)
+        if work[k]:
+            behaviour[k] = 2 * kind + int(grouped)
+            state[k] = (bt * bins[2] + bc) * bins[3] + ba
+        fx, fy = target[k, 0] - gcm[k, 0], target[k, 1] - gcm[k, 1]
+        n = np.sqrt(fx * fx + fy * fy)
+        if n == 0.0:
+            fx, fy = gcm[k, 0] - agent[k, 0], gcm[k, 1] - agent[k, 1]
+            n = np.sqrt(fx * fx + fy * fy)
+        if n == 0.0:
+            fx, fy, n = 1.0, 0.0, 1.0
+        side = (agent[k, 1] - gcm[k, 1]) * fx - (agent[k, 0] - gcm[k, 0]) * fy
+        sign = -1.0 if _fixed_compiled(side) > 0 else 1.0
+        forward[k, 0], forward[k, 1] = fx / n, fy / n
+        inward[k, 0], inward[k, 1] = -sign * forward[k, 1], sign * forward[k, 0]
+    return behaviour, state, forward, inward
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -692,6 +772,15 @@ def _warm_map_moves(fn: Callable[..., Any]) -> None:
        -1.0, 1, _frozen(np.ones(15)), 0.5)  # fmt: skip
 
 
+def _warm_classify(fn: Callable[..., Any]) -> None:
+    """One call with the argument types of ``herdteam.learning.core``'s compiled step
+    (see :func:`_warm_push_gains`): one agent of one game."""
+    f, i, b = np.zeros, np.int64, np.bool_
+    fn(f((1, 2)), f((1, 2)), f((1, 2)), np.zeros(1, dtype=i), np.zeros(1, dtype=b),
+       np.ones(1, dtype=b), np.zeros(1, dtype=b), np.zeros(1, dtype=i), 1, f(3),
+       np.ones(4, dtype=i), _frozen(np.ones(15)), 1.0)  # fmt: skip
+
+
 Kernels = tuple[Callable[..., Any], ...]
 
 
@@ -723,10 +812,12 @@ def _compiled() -> Kernels | None:
               np.zeros((1, 1, 2), dtype=np.int64), np.ones((1, 1), dtype=np.bool_), 3, 5, True, 4)
         angles = jit(_atan2_array)
         angles(np.ones(1), np.ones(1), _frozen(np.ones(15)))
+        plans = jit(_classify)
+        _warm_classify(plans)
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves, paper_moves, clusters, angles, herds
+    return bfs, gains, moves, paper_moves, clusters, angles, herds, plans
 
 
 _KERNELS = _compiled()
@@ -745,6 +836,8 @@ cluster_labels: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[4] if _KE
 #: the compiled :func:`_atan2_array`, or None
 atan2: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[5] if _KERNELS else None
 
+#: the compiled :func:`_classify`, or None
+classify: Callable[..., tuple[Any, ...]] | None = _KERNELS[7] if _KERNELS else None
 #: the compiled :func:`_team_herds`, or None
 team_herds: Callable[..., tuple[Any, ...]] | None = _KERNELS[6] if _KERNELS else None
 
@@ -752,6 +845,7 @@ __all__ = [
     "SWITCH",
     "argument",
     "atan2",
+    "classify",
     "cluster_labels",
     "contest_moves",
     "layered_bfs",

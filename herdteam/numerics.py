@@ -210,7 +210,8 @@ def atan_constants() -> FloatArray:
     return out
 
 
-_ATAN_CONSTANTS = atan_constants()
+#: :func:`atan_constants`, made once
+ATAN_CONSTANTS = atan_constants()
 
 
 def _atan_reduced_np(z: FloatArray) -> FloatArray:
@@ -244,7 +245,7 @@ def atan2_np(
     if compiled is not None and _OTHER is None:
         flat_y = np.array(yy, dtype=np.float64, order="C").reshape(-1)
         flat_x = np.array(xx, dtype=np.float64, order="C").reshape(-1)
-        return compiled(flat_y, flat_x, _ATAN_CONSTANTS).reshape(yy.shape)
+        return compiled(flat_y, flat_x, ATAN_CONSTANTS).reshape(yy.shape)
     if yy.size <= _SMALL:
         flat = [atan2(a, b) for a, b in zip(yy.ravel().tolist(), xx.ravel().tolist(), strict=True)]
         return np.array(flat, dtype=np.float64).reshape(yy.shape)
@@ -391,6 +392,7 @@ def fixed_floor_div(x: float, unit: float) -> int:
 
 
 __all__ = [
+    "ATAN_CONSTANTS",
     "DEGREES_PER_RADIAN",
     "FIXED_UNITS",
     "HALF_PI",

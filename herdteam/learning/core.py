@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from herdteam import numerics
+from herdteam import kernels, numerics
 from herdteam.learning import decide
 from herdteam.learning.config import CreditKind, RewardKind
 from herdteam.learning.decide import FOLLOWING, TRANSFERRING
@@ -253,6 +253,11 @@ def classify(
 ) -> HerdPlan:
     """Line 21-22 for every agent in ``work``: behaviour (with its hysteresis) and state
     (Eq. 3 alone, Eq. 4 in a group), and the frame of its relative actions."""
+    fast = _compiled_plan(state, f, herds, work, target, zone_b)
+    if fast is not None:
+        b, st, forward, inward = fast
+        values = state.q.values(f.game, _agent_index(state, f), b, st)
+        return HerdPlan(b, st, np.zeros(len(b), np.int64), potential, values, forward, inward)
     s = state.settings
     cfg = s.config
     agent = f.pos.astype(np.float64)
@@ -270,6 +275,34 @@ def classify(
     values = state.q.values(f.game, _agent_index(state, f), b, st)
     forward, inward = decide.frames(agent, herds.gcm, target)
     return HerdPlan(b, st, np.zeros(len(b), np.int64), potential, values, forward, inward)
+
+
+def _compiled_plan(
+    state: TeamState,
+    f: StepFacts,
+    herds: Herds,
+    work: BoolArray,
+    target: FloatArray,
+    zone_b: BoolArray,
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray] | None:
+    """:func:`classify`'s behaviours, states and frames by the compiled kernel of the
+    ``fast`` extra (the same values, tests/test_kernels.py), or None for the numpy path
+    (no kernel, or the determinism tests' other rounding)."""
+    kernel = kernels.classify
+    if kernel is None or numerics.perturbed():
+        return None
+    cfg, space = state.settings.config, state.settings.space
+    threshold, hysteresis = cfg.angle_threshold, cfg.angle_hysteresis
+    arg = kernels.argument
+    b, st, forward, inward = kernel(
+        arg(f.pos, np.float64), arg(herds.gcm, np.float64), arg(target, np.float64),
+        arg(herds.leader, np.int64), arg(herds.group, np.bool_), arg(work, np.bool_),
+        arg(zone_b, np.bool_), arg(state.behaviour, np.int64), state.agents,
+        np.array([threshold, threshold - hysteresis, threshold + hysteresis]),
+        np.array([space.d, space.a, space.n_dist, space.n_angle], dtype=np.int64),
+        numerics.ATAN_CONSTANTS, numerics.DEGREES_PER_RADIAN,
+    )  # fmt: skip
+    return b, st, forward, inward
 
 
 def _agent_index(state: TeamState, f: StepFacts) -> IntArray:

@@ -146,7 +146,6 @@ def herd_shift(
 # argument types stay the ones it was compiled for at import).
 _OFFSETS_X = np.ascontiguousarray(DIRECTION_OFFSETS[:, 0], dtype=np.int64)
 _OFFSETS_Y = np.ascontiguousarray(DIRECTION_OFFSETS[:, 1], dtype=np.int64)
-_ATAN = numerics.atan_constants()
 for _axis in (_OFFSETS_X, _OFFSETS_Y):
     _axis.flags.writeable = False
 
@@ -178,6 +177,6 @@ def _compiled_moves(
         kernels.argument(member, np.bool_), kernels.argument(cow_xy, np.int64),
         kernels.argument(ideal, np.float64), _OFFSETS_X, _OFFSETS_Y,
         compiled_tables(sight, weights), reach, weights.radius, weights.agent - weights.empty,
-        int(BLOCKING), _ATAN, _COW_MOVE_SHARE,
+        int(BLOCKING), numerics.ATAN_CONSTANTS, _COW_MOVE_SHARE,
     )  # fmt: skip
     return moves
