@@ -52,6 +52,7 @@ _atan2_compiled: Any = None
 _fixed_compiled: Any = None
 _find_compiled: Any = None
 _cluster_compiled: Any = None
+_relative_compiled: Any = None
 
 
 def argument(a: npt.ArrayLike, dtype: type) -> npt.NDArray[Any]:
@@ -724,6 +725,89 @@ def _classify(
     return behaviour, state, forward, inward
 
 
+def _relative_of(
+    vx: float, vy: float, fx: float, fy: float, ix: float, iy: float,
+    atan: npt.NDArray[np.float64], degrees: float,
+) -> int:
+    """``herdteam.learning.decide.relative_of`` of one vector: the relative heading
+    (1..8) nearest it in the frame (forward, inward), 0 (skip) for the zero vector."""
+    f = vx * fx + vy * fy
+    i = vx * ix + vy * iy
+    if f == 0.0 and i == 0.0:
+        return 0
+    # numpy's mod by 360 of an angle in [-180, 180] degrees: fmod leaves it as it is, and
+    # a negative one takes the divisor's sign (plus 360)
+    theta = _atan2_compiled(i, f, atan) * degrees
+    if theta < 0.0:
+        theta += 360.0
+    return int(np.floor((theta + 22.5) / 45.0)) % 8 + 1
+
+
+def _select(
+    rows: npt.NDArray[np.float64],
+    behaviour: npt.NDArray[np.int64],
+    coin: npt.NDArray[np.float64],
+    draw: npt.NDArray[np.float64],
+    epsilon: npt.NDArray[np.float64],
+    agent: npt.NDArray[np.float64],
+    gcm: npt.NDArray[np.float64],
+    radius: npt.NDArray[np.float64],
+    forward: npt.NDArray[np.float64],
+    inward: npt.NDArray[np.float64],
+    heuristics: bool,
+    haql: float,
+    standoff: float,
+    atan: npt.NDArray[np.float64],
+    degrees: float,
+) -> npt.NDArray[np.int64]:
+    """``herdteam.learning.core.select`` (lines 24-28) for every row: the epsilon coin
+    (``coin < epsilon``), the Section 3.4 hint (the middle action; for a following agent
+    the rotational motion, ``decide.rotational``), exploring by the hint or uniformly
+    (``draw``), else greedy over the fixed-point values (HAQL: ``haql`` more on the hint),
+    ties by the pick-th of them (``draw``). The numpy path's operations in its order."""
+    k_n, a_n = rows.shape
+    out = np.zeros(k_n, dtype=np.int64)
+    values = np.empty(a_n, dtype=np.int64)
+    for k in range(k_n):
+        kind = behaviour[k] // 2
+        uniform = min(int(draw[k] * a_n), a_n - 1)
+        hint = 1  # REL_FORWARD
+        if kind == 1:  # following: circle the GCM to the herd's back
+            vx, vy = agent[k, 0] - gcm[k, 0], agent[k, 1] - gcm[k, 1]
+            dist = np.sqrt(vx * vx + vy * vy)
+            bx, by = -forward[k, 0], -forward[k, 1]
+            if dist == 0.0:
+                wx, wy = bx, by
+            else:
+                ux, uy = vx / dist, vy / dist
+                tx, ty = -uy, ux
+                if tx * bx + ty * by < 0:
+                    tx, ty = -tx, -ty
+                err = min(max(radius[k] + standoff - dist, -2.0), 2.0)
+                wx, wy = tx + (0.5 * err) * ux, ty + (0.5 * err) * uy
+            hint = _relative_compiled(wx, wy, forward[k, 0], forward[k, 1], inward[k, 0],
+                                inward[k, 1], atan, degrees)  # fmt: skip
+        if coin[k] < epsilon[k]:
+            out[k] = hint if heuristics and kind != 2 else uniform
+            continue
+        top = _INT64_MIN
+        for a in range(a_n):
+            v = rows[k, a] + haql if haql > 0.0 and kind != 2 and a == hint else rows[k, a]
+            values[a] = _fixed_compiled(v)
+            top = max(top, values[a])
+        ties = 0
+        for a in range(a_n):
+            ties += values[a] == top
+        pick = min(int(draw[k] * ties), ties - 1)
+        for a in range(a_n):
+            if values[a] == top:
+                if pick == 0:
+                    out[k] = a
+                    break
+                pick -= 1
+    return out
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -781,6 +865,14 @@ def _warm_classify(fn: Callable[..., Any]) -> None:
        np.ones(4, dtype=i), _frozen(np.ones(15)), 1.0)  # fmt: skip
 
 
+def _warm_select(fn: Callable[..., Any]) -> None:
+    """One call with the argument types of ``herdteam.learning.core``'s compiled choice
+    (see :func:`_warm_push_gains`): one following agent."""
+    f = np.zeros
+    fn(f((1, 9)), np.full(1, 2, dtype=np.int64), f(1), f(1), f(1), f((1, 2)), f((1, 2)), f(1),
+       np.ones((1, 2)), f((1, 2)), True, 0.5, 3.0, _frozen(np.ones(15)), 1.0)  # fmt: skip
+
+
 Kernels = tuple[Callable[..., Any], ...]
 
 
@@ -791,6 +883,7 @@ def _compiled() -> Kernels | None:
     numpy path, with a warning."""
     global _push_gains_compiled, _sight_compiled, _vector_compiled, _sector_compiled
     global _atan2_compiled, _fixed_compiled, _find_compiled, _cluster_compiled
+    global _relative_compiled
     jit = _numba_jit()
     if jit is None:
         return None
@@ -814,10 +907,12 @@ def _compiled() -> Kernels | None:
         angles(np.ones(1), np.ones(1), _frozen(np.ones(15)))
         plans = jit(_classify)
         _warm_classify(plans)
+        _relative_compiled, choices = jit(_relative_of), jit(_select)
+        _warm_select(choices)
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves, paper_moves, clusters, angles, herds, plans
+    return bfs, gains, moves, paper_moves, clusters, angles, herds, plans, choices
 
 
 _KERNELS = _compiled()
@@ -838,6 +933,8 @@ atan2: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[5] if _KERNELS e
 
 #: the compiled :func:`_classify`, or None
 classify: Callable[..., tuple[Any, ...]] | None = _KERNELS[7] if _KERNELS else None
+#: the compiled :func:`_select`, or None
+select: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[8] if _KERNELS else None
 #: the compiled :func:`_team_herds`, or None
 team_herds: Callable[..., tuple[Any, ...]] | None = _KERNELS[6] if _KERNELS else None
 
@@ -851,5 +948,6 @@ __all__ = [
     "layered_bfs",
     "map_moves",
     "push_gains",
+    "select",
     "team_herds",
 ]

@@ -269,13 +269,16 @@ def test_a_contest_game_is_the_same_with_the_compiled_mapper(
 
 
 @needs_numba
-@pytest.mark.parametrize(("scenario", "variant"), [(2, "paper"), (3, "tuned")])
+@pytest.mark.parametrize(
+    ("scenario", "variant", "extra"),
+    [(2, "paper", {}), (3, "tuned", {}), (1, "tuned", {"haql": 0.5, "heuristics": False})],
+)
 def test_the_compiled_paper_step_is_the_numpy_path_s(
-    scenario: int, variant: str, monkeypatch: pytest.MonkeyPatch
+    scenario: int, variant: str, extra: dict[str, object], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Every request of four games played as a batch (the Table 3 runner's path) maps to
     the same compass move with the kernel and with the numpy path, and every step's herds,
-    behaviours, states and frames are the same."""
+    behaviours, states, frames and chosen actions are the same."""
     compiled = kernels.map_moves
     calls: list[int] = []
 
@@ -307,12 +310,22 @@ def test_the_compiled_paper_step_is_the_numpy_path_s(
         plans.append(int((fast.behaviour % 2).sum()))  # agents in a group
         return fast
 
+    select = core.select
+
+    def both_choices(*args: object) -> np.ndarray:
+        fast = select(*args)  # type: ignore[arg-type]
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "select", None)
+            assert np.array_equal(fast, select(*args))  # type: ignore[arg-type]
+        return fast
+
     plans: list[int] = []
+    monkeypatch.setattr(core, "select", both_choices)
     monkeypatch.setattr(core, "map_moves", both)
     monkeypatch.setattr(core, "team_herds", both_herds)
     monkeypatch.setattr(core, "classify", both_plans)
     configs = [scenario_config(scenario, seed, 200) for seed in range(4)]
-    options = {**VARIANTS[variant], "total_cows": len(configs[0].cows)}
+    options = {**VARIANTS[variant], "total_cows": len(configs[0].cows), **extra}
     play_learning_batch(configs, LearningConfig.from_mapping(options), list(range(4)))
     assert len(calls) > 150 and sum(calls) > 600  # most steps, several herding agents
     assert len(plans) > 150 and sum(plans) > 0  # groups (Eq. 4) among them
@@ -384,6 +397,7 @@ def test_a_game_compiles_nothing_after_import() -> None:
         kernels.atan2,
         kernels.team_herds,
         kernels.classify,
+        kernels.select,
     )
 
     def signatures() -> tuple[int, ...]:
@@ -395,4 +409,4 @@ def test_a_game_compiles_nothing_after_import() -> None:
     paper = LearningConfig.from_mapping({**VARIANTS["paper"], "total_cows": 400})
     play_inprocess(scenario_config(2, 1, 60), [LearningTeamPolicy(paper)])
     play_learning_batch([scenario_config(2, s, 60) for s in range(3)], paper, [0, 1, 2])
-    assert signatures() == before == (1, 1, 1, 1, 1, 1, 1, 1)
+    assert signatures() == before == (1, 1, 1, 1, 1, 1, 1, 1, 1)

@@ -36,6 +36,7 @@ from herdteam.learning import decide
 from herdteam.learning.config import CreditKind, RewardKind
 from herdteam.learning.decide import FOLLOWING, TRANSFERRING
 from herdteam.learning.herds import Herds, team_herds
+from herdteam.learning.heuristics import STANDOFF
 from herdteam.learning.mapper import N_MOVES, map_moves
 from herdteam.learning.player import PUSH_GAP
 from herdteam.learning.qstore import Cells
@@ -469,6 +470,17 @@ def select(
     when herding, rotational motion when following; transferring explores uniformly) or a
     uniform action; else greedy (HAQL: plus xi on the heuristic's action)."""
     cfg = state.settings.config
+    kernel = kernels.select
+    if kernel is not None and not numerics.perturbed() and rows.shape[1] == N_MOVES:
+        arg = kernels.argument  # the compiled choice of the fast extra: the same actions
+        chosen: IntArray = kernel(
+            arg(rows, np.float64), arg(plan.behaviour, np.int64), arg(f.draw[:, 0], np.float64),
+            arg(f.draw[:, 1], np.float64), arg(f.epsilon[f.game], np.float64),
+            arg(f.pos, np.float64), arg(herds.gcm, np.float64), arg(herds.radius, np.float64),
+            arg(plan.forward, np.float64), arg(plan.inward, np.float64), bool(cfg.heuristics),
+            float(cfg.haql), STANDOFF, numerics.ATAN_CONSTANTS, numerics.DEGREES_PER_RADIAN,
+        )  # fmt: skip
+        return chosen
     kind = plan.behaviour // 2
     coin = f.draw[:, 0] < f.epsilon[f.game]
     random_rel = decide.random_index(f.draw[:, 1], N_MOVES)
