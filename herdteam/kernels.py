@@ -808,6 +808,64 @@ def _select(
     return out
 
 
+def _fold_maps(
+    seen: npt.NDArray[np.bool_],
+    obstacles_seen: npt.NDArray[np.bool_],
+    present: npt.NDArray[np.bool_],
+    pos: npt.NDArray[np.int64],
+    cow_seen: npt.NDArray[np.bool_],
+    cow_cells: npt.NDArray[np.int64],
+    step: int,
+    stamp: int,
+    last_seen: npt.NDArray[np.int32],
+    obstacles: npt.NDArray[np.bool_],
+    seen_in: npt.NDArray[np.int32],
+    cow_in: npt.NDArray[np.int32],
+    cow_xy: npt.NDArray[np.int64],
+    cow_step: npt.NDArray[np.int64],
+    ever: npt.NDArray[np.bool_],
+) -> None:
+    """``herdteam.learning.teammap.TeamMaps.update`` after its room for the cow keys, in
+    place: every window cell an agent perceived is seen at ``step`` (and an obstacle if
+    it holds one), stamped ``stamp``; the cows the team sees are where they are now;
+    remembered cows not seen again whose cell was seen without a cow are forgotten."""
+    g_n, n_n, side = seen.shape[0], seen.shape[1], seen.shape[2]
+    width, height = last_seen.shape[1], last_seen.shape[2]
+    r = side // 2
+    c_n = cow_seen.shape[2]
+    for g in range(g_n):
+        for a in range(n_n):
+            if not present[g, a]:
+                continue
+            x0, y0 = pos[g, a, 0] - r, pos[g, a, 1] - r
+            for i in range(side):
+                for j in range(side):
+                    x, y = x0 + i, y0 + j
+                    # off-grid cells are never seen; the test keeps a slip in bounds
+                    if seen[g, a, i, j] and 0 <= x < width and 0 <= y < height:
+                        last_seen[g, x, y] = step
+                        seen_in[g, x, y] = stamp
+                        if obstacles_seen[g, a, i, j]:
+                            obstacles[g, x, y] = True
+        for c in range(c_n):
+            for a in range(n_n):
+                if cow_seen[g, a, c]:
+                    cow_in[g, cow_cells[g, c, 0], cow_cells[g, c, 1]] = stamp
+                    break
+        for c in range(c_n):
+            sighted = False
+            for a in range(n_n):
+                sighted = sighted or cow_seen[g, a, c]
+            if sighted:
+                cow_xy[g, c, 0], cow_xy[g, c, 1] = cow_cells[g, c, 0], cow_cells[g, c, 1]
+                cow_step[g, c] = step
+                ever[g, c] = True
+            elif cow_step[g, c] >= 0:
+                x, y = cow_xy[g, c, 0], cow_xy[g, c, 1]
+                if seen_in[g, x, y] == stamp and cow_in[g, x, y] != stamp:
+                    cow_step[g, c] = -1
+
+
 def _frozen(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
     a.flags.writeable = False
     return a
@@ -873,6 +931,18 @@ def _warm_select(fn: Callable[..., Any]) -> None:
        np.ones((1, 2)), f((1, 2)), True, 0.5, 3.0, _frozen(np.ones(15)), 1.0)  # fmt: skip
 
 
+def _warm_fold_maps(fn: Callable[..., Any]) -> None:
+    """One call with the argument types of ``herdteam.learning.teammap``'s compiled update
+    (see :func:`_warm_push_gains`): one agent of one game on a 3x3 map."""
+    b, i, i32 = np.bool_, np.int64, np.int32
+    fn(np.ones((1, 1, 3, 3), dtype=b), np.zeros((1, 1, 3, 3), dtype=b), np.ones((1, 1), dtype=b),
+       np.ones((1, 1, 2), dtype=i), np.ones((1, 1, 1), dtype=b), np.ones((1, 1, 2), dtype=i), 1,
+       1, np.zeros((1, 3, 3), dtype=i32), np.zeros((1, 3, 3), dtype=b),
+       np.zeros((1, 3, 3), dtype=i32), np.zeros((1, 3, 3), dtype=i32),
+       np.zeros((1, 1, 2), dtype=i), np.zeros((1, 1), dtype=i),
+       np.zeros((1, 1), dtype=b))  # fmt: skip
+
+
 Kernels = tuple[Callable[..., Any], ...]
 
 
@@ -909,10 +979,12 @@ def _compiled() -> Kernels | None:
         _warm_classify(plans)
         _relative_compiled, choices = jit(_relative_of), jit(_select)
         _warm_select(choices)
+        maps = jit(_fold_maps)
+        _warm_fold_maps(maps)
     except Exception as exc:  # numba's errors have no common base class of their own
         warnings.warn(f"herdteam: numba kernels off, numpy path instead ({exc})", stacklevel=2)
         return None
-    return bfs, gains, moves, paper_moves, clusters, angles, herds, plans, choices
+    return bfs, gains, moves, paper_moves, clusters, angles, herds, plans, choices, maps
 
 
 _KERNELS = _compiled()
@@ -933,6 +1005,8 @@ atan2: Callable[..., npt.NDArray[np.float64]] | None = _KERNELS[5] if _KERNELS e
 
 #: the compiled :func:`_classify`, or None
 classify: Callable[..., tuple[Any, ...]] | None = _KERNELS[7] if _KERNELS else None
+#: the compiled :func:`_fold_maps`, or None
+fold_maps: Callable[..., None] | None = _KERNELS[9] if _KERNELS else None
 #: the compiled :func:`_select`, or None
 select: Callable[..., npt.NDArray[np.int64]] | None = _KERNELS[8] if _KERNELS else None
 #: the compiled :func:`_team_herds`, or None
@@ -945,6 +1019,7 @@ __all__ = [
     "classify",
     "cluster_labels",
     "contest_moves",
+    "fold_maps",
     "layered_bfs",
     "map_moves",
     "push_gains",

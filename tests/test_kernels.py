@@ -3,6 +3,7 @@ the switch turns them off."""
 
 from __future__ import annotations
 
+import copy
 import os
 import subprocess
 import sys
@@ -17,7 +18,7 @@ from herdteam.cowmodel import DIRECTION_OFFSETS, CowWeights, blocked_draw_ways
 from herdteam.drivers.inprocess import play_inprocess
 from herdteam.experiments.batchplay import play_learning_batch
 from herdteam.experiments.herding import VARIANTS, scenario_config
-from herdteam.learning import contestmap, core, herds, mapper
+from herdteam.learning import contestmap, core, herds, mapper, teammap
 from herdteam.learning.actionmap import CowBoard
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene, contest_moves
@@ -278,7 +279,7 @@ def test_the_compiled_paper_step_is_the_numpy_path_s(
 ) -> None:
     """Every request of four games played as a batch (the Table 3 runner's path) maps to
     the same compass move with the kernel and with the numpy path, and every step's herds,
-    behaviours, states, frames and chosen actions are the same."""
+    behaviours, states, frames and chosen actions, and the team's maps, are the same."""
     compiled = kernels.map_moves
     calls: list[int] = []
 
@@ -319,7 +320,21 @@ def test_the_compiled_paper_step_is_the_numpy_path_s(
             assert np.array_equal(fast, select(*args))  # type: ignore[arg-type]
         return fast
 
+    update = teammap.TeamMaps.update
+    folded: list[int] = []
+
+    def both_maps(self: teammap.TeamMaps, obs: object) -> None:
+        twin = copy.deepcopy(self)
+        update(self, obs)  # type: ignore[arg-type]
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "fold_maps", None)
+            update(twin, obs)  # type: ignore[arg-type]
+        for name in ("obstacles", "last_seen", "cow_xy", "cow_step", "ever", "_seen_in", "_cow_in"):
+            assert np.array_equal(getattr(self, name), getattr(twin, name)), name
+        folded.append(int((self.cow_step >= 0).sum()))
+
     plans: list[int] = []
+    monkeypatch.setattr(teammap.TeamMaps, "update", both_maps)
     monkeypatch.setattr(core, "select", both_choices)
     monkeypatch.setattr(core, "map_moves", both)
     monkeypatch.setattr(core, "team_herds", both_herds)
@@ -329,6 +344,7 @@ def test_the_compiled_paper_step_is_the_numpy_path_s(
     play_learning_batch(configs, LearningConfig.from_mapping(options), list(range(4)))
     assert len(calls) > 150 and sum(calls) > 600  # most steps, several herding agents
     assert len(plans) > 150 and sum(plans) > 0  # groups (Eq. 4) among them
+    assert len(folded) == 200 and folded[-1] > 0  # every step's maps, cows remembered
 
 
 def _herds_equal(a: herds.Herds, b: herds.Herds) -> bool:
@@ -398,6 +414,7 @@ def test_a_game_compiles_nothing_after_import() -> None:
         kernels.team_herds,
         kernels.classify,
         kernels.select,
+        kernels.fold_maps,
     )
 
     def signatures() -> tuple[int, ...]:
@@ -409,4 +426,4 @@ def test_a_game_compiles_nothing_after_import() -> None:
     paper = LearningConfig.from_mapping({**VARIANTS["paper"], "total_cows": 400})
     play_inprocess(scenario_config(2, 1, 60), [LearningTeamPolicy(paper)])
     play_learning_batch([scenario_config(2, s, 60) for s in range(3)], paper, [0, 1, 2])
-    assert signatures() == before == (1, 1, 1, 1, 1, 1, 1, 1, 1)
+    assert signatures() == before == (1,) * 10

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from herdteam import kernels
 from herdteam.cowmodel import (
     CODE_AGENT,
     CODE_COW,
@@ -86,6 +87,15 @@ class TeamMaps:
         self.step = step = obs.step
         self._stamp += 1
         stamp = self._stamp
+        if kernels.fold_maps is not None:  # the same maps (integers), compiled
+            arg = kernels.argument
+            kernels.fold_maps(
+                arg(obs.seen, np.bool_), arg(obs.obstacles, np.bool_), arg(obs.present, np.bool_),
+                arg(obs.pos, np.int64), arg(obs.cow_seen, np.bool_), arg(obs.cow_xy, np.int64),
+                step, stamp, self.last_seen, self.obstacles, self._seen_in, self._cow_in,
+                self.cow_xy, self.cow_step, self.ever,
+            )  # fmt: skip
+            return
         cells, obst = self.window_cells(obs)
         self.last_seen.reshape(-1)[cells] = step
         self.obstacles.reshape(-1)[cells[obst]] = True
