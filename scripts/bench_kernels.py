@@ -57,8 +57,9 @@ from herdteam.learning.team import LearningTeamPolicy  # noqa: E402
 from herdteam.policies import make_policy  # noqa: E402
 from herdteam.typedconfig import load_toml  # noqa: E402
 
-KERNELS = ("contest_moves", "map_moves", "cluster_labels", "atan2", "team_herds",
-           "push_gains", "layered_bfs")  # fmt: skip
+#: every kernel (the first ones those of 2026-12-25; the last two older)
+KERNELS = ("contest_moves", "map_moves", "cluster_labels", "atan2", "team_herds", "classify",
+           "select", "fold_maps", "push_gains", "layered_bfs")  # fmt: skip
 
 
 @contextmanager
