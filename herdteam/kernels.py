@@ -2,20 +2,31 @@
 results.
 
 Only where a benchmark shows the array code is not enough (docs/benchmarks.md, "Compiled
-kernels"): a breadth-first search over a whole 100x100 map costs one whole-array numpy pass
-per layer, 140 layers deep, a few milliseconds, where the queue of a compiled search visits
-each cell once; the contest mapper's push gains are some forty small numpy calls per agent
-and step, and the mapper round them (each agent's feasible moves, its cows' coefficients on
-the board as the earlier agents left it) a fifth of the contest team's step. The search
-counts in integers; the push gains and the mapper repeat the numpy path's float operations
-in its order (no fast-math: no reordering, no fused multiply-add), and the cows'
-coefficients are sums of integers below 2^53, exact in any order, so all give the numpy
-path's results bit for bit (tests/test_kernels.py compares them).
+kernels"): a breadth-first search over a whole 100x100 map costs one whole-array numpy
+pass per layer, where a compiled queue visits each cell once; elsewhere a step of the
+team is a few hundred small numpy calls on arrays of six to a few hundred elements, whose
+fixed cost a loop does not pay: the contest mapper with its push gains, the paper's
+action mapper, the cows' clusters, the team's herds and maps, the learning core's
+classification and action choice, atan2.
+
+The same results: integers where the numpy path counts (the search, the clusters, the
+herds, the maps); the cows' coefficients are sums of integers below 2^53, exact in any
+order; every float operation in the numpy path's order (no fast-math: no reordering, no
+fused multiply-add), compared in the same fixed point (tests/test_kernels.py compares
+every kernel with its numpy path). Each caller checks ``herdteam.numerics.perturbed()``
+where its results are floats and takes the numpy path inside the determinism tests'
+other rounding.
 
 Without numba, or with ``HERDTEAM_NUMBA=0`` in the environment, every kernel is ``None``
 and the callers take their numpy path. The kernels compile when this module is imported
-(with the team's code, before a game starts: about a second the first time, then read
-from numba's cache next to this file, or in ``NUMBA_CACHE_DIR``, in about 0.3 s).
+(with the team's code, before a game starts, never inside a live decision: about 20 s the
+first time on a slow machine, then read from numba's cache next to this file, or in
+``NUMBA_CACHE_DIR``, in under 2 s).
+
+One module, for all its length: numba's cache is kept per source file and checked
+against that file only, so a kernel calling a helper of another file would keep its
+compiled copy of the old helper after that file changed (an upgrade, an edit). Here a
+change anywhere recompiles everything.
 """
 
 from __future__ import annotations
