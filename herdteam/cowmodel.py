@@ -578,6 +578,11 @@ DIRECTION_OFFSETS: npt.NDArray[np.intp] = np.array(
     [d.offset for d in ALL_DIRECTIONS], dtype=np.intp
 )
 DIRECTION_OFFSETS.flags.writeable = False
+#: Its two columns, each contiguous int64 and read-only (for compiled callers: numba
+#: compiles once per layout and writability).
+DIRECTION_XS: npt.NDArray[np.int64] = np.ascontiguousarray(DIRECTION_OFFSETS[:, 0], np.int64)
+DIRECTION_YS: npt.NDArray[np.int64] = np.ascontiguousarray(DIRECTION_OFFSETS[:, 1], np.int64)
+DIRECTION_XS.flags.writeable = DIRECTION_YS.flags.writeable = False
 
 #: Per entry of :data:`ALL_DIRECTIONS`: the westward moves, whose names the real server
 #: misspells in a blocked cow's draw ("weast", "southweast", "northweast").

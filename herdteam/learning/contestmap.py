@@ -34,6 +34,8 @@ from herdteam import kernels, numerics
 from herdteam.cowmodel import (
     CODE_AGENT,
     DIRECTION_OFFSETS,
+    DIRECTION_XS,
+    DIRECTION_YS,
     CowWeights,
     blocked_draw_tables,
     compiled_tables,
@@ -131,14 +133,6 @@ def contest_moves(
     return out
 
 
-# The compass moves' offsets per axis, contiguous and read-only (the compiled mapper's
-# argument types stay the ones it was compiled for at import).
-_OFFSETS_X = np.ascontiguousarray(DIRECTION_OFFSETS[:, 0], dtype=np.int64)
-_OFFSETS_Y = np.ascontiguousarray(DIRECTION_OFFSETS[:, 1], dtype=np.int64)
-for _axis in (_OFFSETS_X, _OFFSETS_Y):
-    _axis.flags.writeable = False
-
-
 def _compiled_moves(
     order: Sequence[str],
     positions: Mapping[str, tuple[int, int]],
@@ -166,7 +160,7 @@ def _compiled_moves(
     point = np.array([intents[a].point for a in order], dtype=np.float64).reshape(n, 2)
     moves = kernel(
         board.codes.reshape(-1), rows, board.pad, kernels.argument(scene.no_go, np.bool_),
-        _OFFSETS_X, _OFFSETS_Y, xs, ys, np.array([a in roam for a in order], dtype=np.bool_),
+        DIRECTION_XS, DIRECTION_YS, xs, ys, np.array([a in roam for a in order], dtype=np.bool_),
         kernels.argument(point[:, 0], np.float64), kernels.argument(point[:, 1], np.float64),
         np.array([intents[a].weight for a in order], dtype=np.float64),
         kernels.argument(np.reshape(scene.cows, (-1, 2)), np.int64),

@@ -184,4 +184,3 @@ def herd_shape(
     far = np.zeros(k)
     np.maximum.at(far, row, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     return gcm, np.sqrt(far), count.astype(np.int64)
-

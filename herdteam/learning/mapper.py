@@ -17,6 +17,8 @@ import numpy.typing as npt
 from herdteam import kernels, numerics
 from herdteam.cowmodel import (
     DIRECTION_OFFSETS,
+    DIRECTION_XS,
+    DIRECTION_YS,
     CowWeights,
     compiled_tables,
     direction_indices,
@@ -142,14 +144,6 @@ def herd_shift(
     return shift
 
 
-# The compass moves' offsets per axis, contiguous and read-only (the compiled mapper's
-# argument types stay the ones it was compiled for at import).
-_OFFSETS_X = np.ascontiguousarray(DIRECTION_OFFSETS[:, 0], dtype=np.int64)
-_OFFSETS_Y = np.ascontiguousarray(DIRECTION_OFFSETS[:, 1], dtype=np.int64)
-for _axis in (_OFFSETS_X, _OFFSETS_Y):
-    _axis.flags.writeable = False
-
-
 def _compiled_moves(
     board: StepBoard,
     weights: CowWeights,
@@ -175,7 +169,7 @@ def _compiled_moves(
         *(kernels.argument(a, np.int64) for a in (game, agent)),
         *(kernels.argument(a, np.float64) for a in (gcm, target)),
         kernels.argument(member, np.bool_), kernels.argument(cow_xy, np.int64),
-        kernels.argument(ideal, np.float64), _OFFSETS_X, _OFFSETS_Y,
+        kernels.argument(ideal, np.float64), DIRECTION_XS, DIRECTION_YS,
         compiled_tables(sight, weights), reach, weights.radius, weights.agent - weights.empty,
         int(BLOCKING), numerics.ATAN_CONSTANTS, _COW_MOVE_SHARE,
     )  # fmt: skip
