@@ -7,6 +7,8 @@ import copy
 import os
 import subprocess
 import sys
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -280,46 +282,34 @@ def test_the_compiled_paper_step_is_the_numpy_path_s(
     """Every request of four games played as a batch (the Table 3 runner's path) maps to
     the same compass move with the kernel and with the numpy path, and every step's herds,
     behaviours, states, frames and chosen actions, and the team's maps, are the same."""
-    compiled = kernels.map_moves
-    calls: list[int] = []
+    def twice(fn: Callable[..., Any], kernel: str, same: Callable[[Any, Any], bool],
+              seen: list[Any]) -> Callable[..., Any]:  # fmt: skip
+        """``fn`` by the kernel, then by the numpy path, the two results compared."""
 
-    def both(*args: object) -> np.ndarray:
-        fast = mapper.map_moves(*args)  # type: ignore[arg-type]
-        monkeypatch.setattr(kernels, "map_moves", None)
-        slow = mapper.map_moves(*args)  # type: ignore[arg-type]
-        monkeypatch.setattr(kernels, "map_moves", compiled)
-        assert np.array_equal(fast, slow)
-        calls.append(len(fast))
-        return fast
+        def both(*args: object) -> Any:
+            fast = fn(*args)
+            with monkeypatch.context() as m:
+                m.setattr(kernels, kernel, None)
+                assert same(fast, fn(*args)), kernel
+            seen.append(fast)
+            return fast
 
-    def both_herds(*args: object) -> herds.Herds:
-        fast = herds.team_herds(*args)  # type: ignore[arg-type]
-        with monkeypatch.context() as m:
-            m.setattr(kernels, "team_herds", None)
-            assert _herds_equal(fast, herds.team_herds(*args))  # type: ignore[arg-type]
-        return fast
+        return both
 
-    classify = core.classify
+    def same_plans(a: core.HerdPlan, b: core.HerdPlan) -> bool:
+        fields = ("behaviour", "state", "values", "forward", "inward")
+        return all(getattr(a, n).tobytes() == getattr(b, n).tobytes() for n in fields)
 
-    def both_plans(*args: object) -> core.HerdPlan:
-        fast = classify(*args)  # type: ignore[arg-type]
-        with monkeypatch.context() as m:
-            m.setattr(kernels, "classify", None)
-            slow = classify(*args)  # type: ignore[arg-type]
-        for name in ("behaviour", "state", "values", "forward", "inward"):
-            assert getattr(fast, name).tobytes() == getattr(slow, name).tobytes(), name
-        plans.append(int((fast.behaviour % 2).sum()))  # agents in a group
-        return fast
-
-    select = core.select
-
-    def both_choices(*args: object) -> np.ndarray:
-        fast = select(*args)  # type: ignore[arg-type]
-        with monkeypatch.context() as m:
-            m.setattr(kernels, "select", None)
-            assert np.array_equal(fast, select(*args))  # type: ignore[arg-type]
-        return fast
-
+    calls: list[np.ndarray] = []
+    plans: list[core.HerdPlan] = []
+    unused: list[object] = []
+    for name, fn, same, seen in (
+        ("map_moves", mapper.map_moves, np.array_equal, calls),
+        ("team_herds", herds.team_herds, _herds_equal, unused),
+        ("classify", core.classify, same_plans, plans),
+        ("select", core.select, np.array_equal, unused),
+    ):
+        monkeypatch.setattr(core, name, twice(fn, name, same, seen))
     update = teammap.TeamMaps.update
     folded: list[int] = []
 
@@ -333,17 +323,12 @@ def test_the_compiled_paper_step_is_the_numpy_path_s(
             assert np.array_equal(getattr(self, name), getattr(twin, name)), name
         folded.append(int((self.cow_step >= 0).sum()))
 
-    plans: list[int] = []
     monkeypatch.setattr(teammap.TeamMaps, "update", both_maps)
-    monkeypatch.setattr(core, "select", both_choices)
-    monkeypatch.setattr(core, "map_moves", both)
-    monkeypatch.setattr(core, "team_herds", both_herds)
-    monkeypatch.setattr(core, "classify", both_plans)
     configs = [scenario_config(scenario, seed, 200) for seed in range(4)]
     options = {**VARIANTS[variant], "total_cows": len(configs[0].cows), **extra}
     play_learning_batch(configs, LearningConfig.from_mapping(options), list(range(4)))
-    assert len(calls) > 150 and sum(calls) > 600  # most steps, several herding agents
-    assert len(plans) > 150 and sum(plans) > 0  # groups (Eq. 4) among them
+    assert len(calls) > 150 and sum(map(len, calls)) > 600  # most steps, several herders
+    assert len(plans) > 150 and any((p.behaviour % 2).any() for p in plans)  # Eq. 4 groups
     assert len(folded) == 200 and folded[-1] > 0  # every step's maps, cows remembered
 
 
