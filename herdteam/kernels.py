@@ -64,6 +64,10 @@ _fixed_compiled: Any = None
 _find_compiled: Any = None
 _cluster_compiled: Any = None
 _relative_compiled: Any = None
+_chosen_compiled: Any = None
+_leaders_compiled: Any = None
+_shapes_compiled: Any = None
+_cow_moves_compiled: Any = None
 
 
 def argument(a: npt.ArrayLike, dtype: type) -> npt.NDArray[Any]:
@@ -375,6 +379,48 @@ def _fixed(v: float) -> int:
     return int(np.floor(v * _FIXED_UNITS + 0.5))
 
 
+def _cow_moves(
+    bo: npt.NDArray[np.float64],
+    gx: int,
+    gy: int,
+    dx: float,
+    dy: float,
+    model: CowTables,
+    reach: int,
+    r: int,
+    pull_weight: float,
+    offsets_x: npt.NDArray[np.int64],
+    offsets_y: npt.NDArray[np.int64],
+    moved: npt.NDArray[np.int64],
+) -> None:
+    """One cow's predicted move for each of a request's ten candidates, added to
+    ``moved`` (10, 2): ``bo`` its coefficients on the board with the agent on its cell
+    (``gx, gy`` from the cow), less the agent's pull (changed in place); the compass moves
+    move the agent's pull in the integer coefficients, the continuous move (candidate 0,
+    ``dx, dy`` from the cow) adds a float pull of ``pull_weight``."""
+    pull, scales, sector, sector_table = model[4], model[5], model[6], model[7]
+    groups2 = pull.shape[2]
+    coeff = np.empty(groups2, dtype=np.float64)
+    for q in range(groups2):
+        bo[q] -= pull[gx + reach, gy + reach, q]  # the board without the agent
+    for d in range(9):
+        for q in range(groups2):
+            coeff[q] = pull[gx + offsets_x[d] + reach, gy + offsets_y[d] + reach, q] + bo[q]
+        vx, vy = _vector_compiled(coeff, scales)
+        idx = _sector_compiled(vx, vy, sector, sector_table)
+        moved[d + 1, 0] += offsets_x[idx]
+        moved[d + 1, 1] += offsets_y[idx]
+    length = np.sqrt(dx * dx + dy * dy)
+    nx, ny = 0.0, 0.0
+    if not (abs(dx) > r or abs(dy) > r or not length > 1e-9):
+        nx = pull_weight * dx / max(length, 1e-9)
+        ny = pull_weight * dy / max(length, 1e-9)
+    bx, by = _vector_compiled(bo, scales)
+    idx = _sector_compiled(nx + bx, ny + by, sector, sector_table)
+    moved[0, 0] += offsets_x[idx]
+    moved[0, 1] += offsets_y[idx]
+
+
 def _map_moves(
     codes: npt.NDArray[np.uint8],
     rows: int,
@@ -405,12 +451,11 @@ def _map_moves(
     cheapest feasible compass move in fixed point (the first of equal ones). The numpy
     path's operations in its order, so the same moves."""
     n = len(game)
-    pull, scales, sector, sector_table = model[4], model[5], model[6], model[7]
+    pull = model[4]
     groups2 = pull.shape[2]
     r, reach, half_pi = sight_radius, pull_reach, atan[13]
     out = np.zeros(n, dtype=np.int64)
     bo = np.empty(groups2, dtype=np.float64)
-    coeff = np.empty(groups2, dtype=np.float64)
     cand = np.empty((10, 2), dtype=np.float64)
     feats = np.empty((3, 10), dtype=np.float64)
     for i in range(n):
@@ -431,25 +476,8 @@ def _map_moves(
                 continue
             cell = (g * stride + px + pad) * rows + py + pad
             _sight_compiled(codes, cell, model, bo)
-            for q in range(groups2):
-                bo[q] -= pull[gx + reach, gy + reach, q]  # the board without the agent
-            for d in range(9):
-                for q in range(groups2):
-                    coeff[q] = pull[gx + offsets_x[d] + reach, gy + offsets_y[d] + reach, q] + bo[q]
-                vx, vy = _vector_compiled(coeff, scales)
-                idx = _sector_compiled(vx, vy, sector, sector_table)
-                moved[d + 1, 0] += offsets_x[idx]
-                moved[d + 1, 1] += offsets_y[idx]
-            dx, dy = cand[0, 0] - px, cand[0, 1] - py
-            length = np.sqrt(dx * dx + dy * dy)
-            nx, ny = 0.0, 0.0
-            if not (abs(dx) > r or abs(dy) > r or not length > 1e-9):
-                nx = pull_weight * dx / max(length, 1e-9)
-                ny = pull_weight * dy / max(length, 1e-9)
-            bx, by = _vector_compiled(bo, scales)
-            idx = _sector_compiled(nx + bx, ny + by, sector, sector_table)
-            moved[0, 0] += offsets_x[idx]
-            moved[0, 1] += offsets_y[idx]
+            _cow_moves_compiled(bo, gx, gy, cand[0, 0] - px, cand[0, 1] - py, model,
+                                reach, r, pull_weight, offsets_x, offsets_y, moved)  # fmt: skip
         share = move_share / float(size)
         tx, ty = target[i, 0], target[i, 1]
         for d in range(10):
@@ -536,55 +564,30 @@ def _atan2_array(
     return out
 
 
-def _team_herds(
+def _chosen_clusters(
     visible: npt.NDArray[np.bool_],
+    cow_label: npt.NDArray[np.int64],
     cow_xy: npt.NDArray[np.int64],
     agents: npt.NDArray[np.int64],
     able: npt.NDArray[np.bool_],
-    threshold: int,
-    width: int,
-    cooperate: bool,
-    radius: int,
-) -> tuple[Any, ...]:
-    """``herdteam.learning.herds.team_herds`` (G games of N agents, C cow keys): the team's
-    cows clustered per game (labels: the flat index, game-major, of a cluster's first cow),
-    each able agent's cluster with the most cows it sees (then the nearest centre in fixed
-    point, then the lowest label), the groups (allies within ``radius`` on the same
-    cluster; led by the lowest index), the herds (a group's union) and their shapes.
-    Returns (member, has, label, leader, size, gcm, radius, count) as that function's."""
+) -> npt.NDArray[np.int64]:
+    """Each able agent's cluster (``cow_label``, -1 for cows nobody sees): the most cows it
+    sees, then the nearest centre of them in fixed point, then the lowest label; -1 for
+    none (``herdteam.learning.herds.choose_herds``)."""
     g_n, n_n, c_n = visible.shape
-    k_n = g_n * n_n
-    flat = np.full((g_n, c_n), -1, dtype=np.int64)
-    pos = np.empty((g_n * c_n, 2), dtype=np.int64)
-    f_n = 0
-    for g in range(g_n):
-        for c in range(c_n):
-            for a in range(n_n):
-                if visible[g, a, c]:
-                    flat[g, c] = f_n
-                    pos[f_n, 0] = cow_xy[g, c, 0] + g * (width + threshold + 1)
-                    pos[f_n, 1] = cow_xy[g, c, 1]
-                    f_n += 1
-                    break
-    labels = _cluster_compiled(pos[:f_n].copy(), threshold)
-    chosen = np.full(k_n, -1, dtype=np.int64)
+    chosen = np.full(g_n * n_n, -1, dtype=np.int64)
     labs = np.empty(c_n, dtype=np.int64)
     cows = np.empty(c_n, dtype=np.int64)
-    for k in range(k_n):
+    for k in range(g_n * n_n):
         g, a = k // n_n, k % n_n
-        if not able[g, a]:
-            continue
         m = 0
         for c in range(c_n):
-            if visible[g, a, c]:
-                labs[m], cows[m] = labels[flat[g, c]], c
+            if able[g, a] and visible[g, a, c]:
+                labs[m], cows[m] = cow_label[g, c], c
                 m += 1
-        if m == 0:
-            continue
         order = np.argsort(labs[:m], kind="mergesort")
-        best_label, best_count, best_near = -1, 0, 0
-        start = 0
-        while start < m:
+        best_count, best_near, start = 0, 0, 0
+        while start < m:  # the runs of one label
             lab = labs[order[start]]
             end, sx, sy = start, 0.0, 0.0
             while end < m and labs[order[end]] == lab:
@@ -596,51 +599,50 @@ def _team_herds(
             dy = sy / seen - agents[g, a, 1]
             near = _fixed_compiled(dx * dx + dy * dy)
             if seen > best_count or (seen == best_count and near < best_near):
-                best_label, best_count, best_near = lab, seen, near
+                chosen[k], best_count, best_near = lab, seen, near
             start = end
-        chosen[k] = best_label
-    leader = np.empty(k_n, dtype=np.int64)
-    for k in range(k_n):
+    return chosen
+
+
+def _group_leaders(
+    chosen: npt.NDArray[np.int64], agents: npt.NDArray[np.int64], radius: int, cooperate: bool
+) -> npt.NDArray[np.int64]:
+    """Each agent's group leader, the lowest agent index of its component: allies on the
+    same cluster within ``radius`` (Chebyshev) are linked (``herds.groups``); itself
+    without ``cooperate``."""
+    g_n, n_n = agents.shape[0], agents.shape[1]
+    leader = np.empty(g_n * n_n, dtype=np.int64)
+    for k in range(g_n * n_n):
         leader[k] = k % n_n
-    if cooperate:
-        for g in range(g_n):  # min-label propagation over the links: at most N rounds
-            for _ in range(n_n):
-                changed = False
-                for i in range(n_n):
-                    for j in range(n_n):
-                        ki, kj = g * n_n + i, g * n_n + j
-                        if chosen[ki] < 0 or chosen[ki] != chosen[kj]:
-                            continue
-                        gap = max(abs(agents[g, i, 0] - agents[g, j, 0]),
-                                  abs(agents[g, i, 1] - agents[g, j, 1]))  # fmt: skip
-                        if gap <= radius and leader[kj] < leader[ki]:
-                            leader[ki] = leader[kj]
-                            changed = True
-                if not changed:
-                    break
-    # each herd: the cows its group's members chose (alone: its own)
-    member = np.zeros((k_n, c_n), dtype=np.bool_)
-    has = chosen >= 0
-    size = np.zeros(k_n, dtype=np.int64)
-    for k in range(k_n):
-        if not has[k]:
-            continue
-        g = k // n_n
-        for j in range(g * n_n, (g + 1) * n_n):
-            if leader[j] != leader[k]:
-                continue
-            size[k] += 1
-            if chosen[j] < 0:
-                continue
-            a = j % n_n
-            for c in range(c_n):
-                if visible[g, a, c] and labels[flat[g, c]] == chosen[j] and able[g, a]:
-                    member[k, c] = True
+    for g in range(g_n if cooperate else 0):  # min-label propagation: at most N rounds
+        for _ in range(n_n):
+            changed = False
+            for i in range(n_n):
+                for j in range(n_n):
+                    ki, kj = g * n_n + i, g * n_n + j
+                    if chosen[ki] < 0 or chosen[ki] != chosen[kj]:
+                        continue
+                    gap = max(abs(agents[g, i, 0] - agents[g, j, 0]),
+                              abs(agents[g, i, 1] - agents[g, j, 1]))  # fmt: skip
+                    if gap <= radius and leader[kj] < leader[ki]:
+                        leader[ki] = leader[kj]
+                        changed = True
+            if not changed:
+                break
+    return leader
+
+
+def _herd_shapes(
+    member: npt.NDArray[np.bool_], cow_xy: npt.NDArray[np.int64], n_agents: int
+) -> tuple[Any, Any, Any]:
+    """Centre, radius and size of every agent's herd (``herds.herd_shape``): exact sums
+    of integers over the count, the square root of the largest squared distance."""
+    k_n, c_n = member.shape
     gcm = np.zeros((k_n, 2), dtype=np.float64)
     far = np.zeros(k_n, dtype=np.float64)
     count = np.zeros(k_n, dtype=np.int64)
     for k in range(k_n):
-        g = k // n_n
+        g = k // n_agents
         sx, sy = 0.0, 0.0
         for c in range(c_n):
             if member[k, c]:
@@ -654,7 +656,58 @@ def _team_herds(
                 dx = float(cow_xy[g, c, 0]) - gcm[k, 0]
                 dy = float(cow_xy[g, c, 1]) - gcm[k, 1]
                 far[k] = max(far[k], dx * dx + dy * dy)
-    return member, has, chosen, leader, size, gcm, np.sqrt(far), count
+    return gcm, np.sqrt(far), count
+
+
+def _team_herds(
+    visible: npt.NDArray[np.bool_],
+    cow_xy: npt.NDArray[np.int64],
+    agents: npt.NDArray[np.int64],
+    able: npt.NDArray[np.bool_],
+    threshold: int,
+    width: int,
+    cooperate: bool,
+    radius: int,
+) -> tuple[Any, ...]:
+    """``herdteam.learning.herds.team_herds`` (G games of N agents, C cow keys): the team's
+    cows clustered per game (labels: the flat index, game-major, of a cluster's first cow;
+    the games apart along x), each agent's cluster (:func:`_chosen_clusters`), the groups
+    (:func:`_group_leaders`), the herds (a group's union) and their shapes. Returns
+    (member, has, label, leader, size, gcm, radius, count) as that function does."""
+    g_n, n_n, c_n = visible.shape
+    k_n = g_n * n_n
+    flat = np.full((g_n, c_n), -1, dtype=np.int64)
+    pos = np.empty((g_n * c_n, 2), dtype=np.int64)
+    f_n = 0
+    for g in range(g_n):
+        for c in range(c_n):
+            if visible[g, :, c].any():
+                flat[g, c] = f_n
+                pos[f_n, 0] = cow_xy[g, c, 0] + g * (width + threshold + 1)
+                pos[f_n, 1] = cow_xy[g, c, 1]
+                f_n += 1
+    labels = _cluster_compiled(pos[:f_n].copy(), threshold)
+    cow_label = np.full((g_n, c_n), -1, dtype=np.int64)
+    for g in range(g_n):
+        for c in range(c_n):
+            if flat[g, c] >= 0:
+                cow_label[g, c] = labels[flat[g, c]]
+    chosen = _chosen_compiled(visible, cow_label, cow_xy, agents, able)
+    leader = _leaders_compiled(chosen, agents, radius, cooperate)
+    # each herd: the cows its group's members chose (alone: its own)
+    member = np.zeros((k_n, c_n), dtype=np.bool_)
+    size = np.zeros(k_n, dtype=np.int64)
+    for k in range(k_n):
+        g = k // n_n
+        for j in range(g * n_n, (g + 1) * n_n):
+            if chosen[k] < 0 or leader[j] != leader[k]:
+                continue
+            size[k] += 1
+            for c in range(c_n):
+                if chosen[j] >= 0 and visible[g, j % n_n, c] and cow_label[g, c] == chosen[j]:
+                    member[k, c] = True
+    gcm, rad, count = _shapes_compiled(member, cow_xy, n_n)
+    return member, chosen >= 0, chosen, leader, size, gcm, rad, count
 
 
 def _classify(
@@ -964,7 +1017,8 @@ def _compiled() -> Kernels | None:
     numpy path, with a warning."""
     global _push_gains_compiled, _sight_compiled, _vector_compiled, _sector_compiled
     global _atan2_compiled, _fixed_compiled, _find_compiled, _cluster_compiled
-    global _relative_compiled
+    global _relative_compiled, _chosen_compiled, _leaders_compiled, _shapes_compiled
+    global _cow_moves_compiled
     jit = _numba_jit()
     if jit is None:
         return None
@@ -976,12 +1030,15 @@ def _compiled() -> Kernels | None:
         # the mappers call these; numba reads them as globals when it compiles them
         _push_gains_compiled, _sight_compiled = gains, jit(_sight_coefficients)
         _atan2_compiled, _fixed_compiled = jit(_atan2), jit(_fixed)
+        _cow_moves_compiled = jit(_cow_moves)
         moves, paper_moves = jit(_contest_moves), jit(_map_moves)
         _warm_contest_moves(moves)
         _warm_map_moves(paper_moves)
         _find_compiled, clusters = jit(_find), jit(_cluster_labels)
         clusters(np.zeros((2, 2), dtype=np.int64), 1)
-        _cluster_compiled, herds = clusters, jit(_team_herds)
+        _chosen_compiled, _leaders_compiled = jit(_chosen_clusters), jit(_group_leaders)
+        _cluster_compiled, _shapes_compiled = clusters, jit(_herd_shapes)
+        herds = jit(_team_herds)
         herds(np.ones((1, 1, 1), dtype=np.bool_), np.zeros((1, 1, 2), dtype=np.int64),
               np.zeros((1, 1, 2), dtype=np.int64), np.ones((1, 1), dtype=np.bool_), 3, 5, True, 4)
         angles = jit(_atan2_array)
