@@ -254,11 +254,23 @@ def classify(
 ) -> HerdPlan:
     """Line 21-22 for every agent in ``work``: behaviour (with its hysteresis) and state
     (Eq. 3 alone, Eq. 4 in a group), and the frame of its relative actions."""
-    fast = _compiled_plan(state, f, herds, work, target, zone_b)
-    if fast is not None:
-        b, st, forward, inward = fast
-        values = state.q.values(f.game, _agent_index(state, f), b, st)
-        return HerdPlan(b, st, np.zeros(len(b), np.int64), potential, values, forward, inward)
+    parts = _compiled_plan(state, f, herds, work, target, zone_b)
+    if parts is None:
+        parts = _numpy_plan(state, f, herds, work, target, zone_b)
+    b, st, forward, inward = parts
+    values = state.q.values(f.game, _agent_index(state, f), b, st)
+    return HerdPlan(b, st, np.zeros(len(b), np.int64), potential, values, forward, inward)
+
+
+def _numpy_plan(
+    state: TeamState,
+    f: StepFacts,
+    herds: Herds,
+    work: BoolArray,
+    target: FloatArray,
+    zone_b: BoolArray,
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """:func:`classify`'s behaviours and states (0 where not ``work``) and frames."""
     s = state.settings
     cfg = s.config
     agent = f.pos.astype(np.float64)
@@ -271,11 +283,8 @@ def classify(
     )
     space = s.space
     st = decide.state_index(sums, members, space.d, space.a, space.n_dist, space.n_angle)
-    b = np.where(work, b, 0)
-    st = np.where(work, st, 0)
-    values = state.q.values(f.game, _agent_index(state, f), b, st)
     forward, inward = decide.frames(agent, herds.gcm, target)
-    return HerdPlan(b, st, np.zeros(len(b), np.int64), potential, values, forward, inward)
+    return np.where(work, b, 0), np.where(work, st, 0), forward, inward
 
 
 def _compiled_plan(
