@@ -83,8 +83,9 @@ def _cmd_tables(args: argparse.Namespace) -> int:
         print(json.dumps(info))
         return 0
     prov = k.provenance
+    crew = " and the contest layer's crew table" if info["crew_table"] else ""
     print(f"{path}: {len(k.entries)} table set(s) (grid sides "
-          f"{', '.join(map(str, info['grid_sides'])) or 'none'}), {info['visited_cells']} "
+          f"{', '.join(map(str, info['grid_sides'])) or 'none'}{crew}), {info['visited_cells']} "
           f"visited cells, {k.trained_steps} steps learned, contest epsilon "
           f"{k.contest_epsilon if k.contest_epsilon is not None else 'none'}")
     if prov:

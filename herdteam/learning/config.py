@@ -119,6 +119,9 @@ class ContestConfig:
     farther than the steps left allow is not worked (0: every herd is worked to the end).
     keep_steps: in the simulation's last this many steps, agents without a herd that can
     arrive keep the cows in our corral instead of exploring (0: off).
+    crews: the crew table decides how many agents each herd gets (learnt crews,
+    :mod:`herdteam.learning.crews`; false: the hand rule by herd size). crew_cost: the price
+    of an agent's step in a crew's value (cells of corral potential times cows).
     """
 
     intent: float = field(default=0.6, metadata=in_range(0.0))
@@ -134,6 +137,8 @@ class ContestConfig:
     yield_to: int = field(default=1, metadata=in_range(0))
     endgame_pace: int = field(default=4, metadata=in_range(0))
     keep_steps: int = field(default=100, metadata=in_range(0))
+    crews: bool = False
+    crew_cost: float = field(default=1.0, metadata=in_range(0.0))
 
     def __post_init__(self) -> None:
         check_ranges(self, "policy.contest")

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +34,7 @@ from herdteam import numerics
 from herdteam.cowmodel import CowWeights
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene
+from herdteam.learning.crews import rule_crew
 from herdteam.tactics.corral import (
     UNREACHED_FROM,
     Corral,
@@ -83,6 +85,13 @@ GUARD_OFFSET = 3.0  # cells from the cows' centre towards the corral's opening
 GUARD_SPREAD = 2.0  # two guards stand this far to either side of that point
 OPEN_EDGE = 0.75  # share of free cells among those seen round a corral: an open one
 RING_SEEN = 0.25  # share of the cells round the corral seen before it is judged
+
+
+class CrewPicker(Protocol):
+    """How many agents (0-3, at most ``free``) a herd gets: the learnt crews
+    (:mod:`herdteam.learning.crews`) through the contest play."""
+
+    def __call__(self, herd: Herd, distance: int, rivals: int, nearest: int, free: int) -> int: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,7 +146,8 @@ class ContestLayer:
         # settles its shallow cows deeper (ContestConfig.settle_depth) where the corral
         # is open along most of its edge (a fenced one holds them at its fence).
         east_half = corral.x0 + corral.x1 >= width - 1
-        self._settle = 0 if (self.cfg.west_bug and east_half) else self.cfg.settle_depth
+        self.leaks = not (self.cfg.west_bug and east_half)
+        self._settle = 0 if not self.leaks else self.cfg.settle_depth
         self._ring = _ring_cells(corral, width, height)
         self._ring_size = int(self._ring.sum())
         self.settle_depth = 0
@@ -246,10 +256,12 @@ class ContestLayer:
         herds: list[tuple[Herd, Point, int]],
         positions: Mapping[str, tuple[int, int]],
         held: IntArray | None = None,
+        crew: CrewPicker | None = None,
     ) -> dict[str, Assignment]:
         """This step's herds (:meth:`rank_herds`) and every present agent's assignment;
         ``held``: the cells of our cows in the corral, seen now or remembered there (the
-        end game's keepers, :meth:`_keepers`)."""
+        end game's keepers, :meth:`_keepers`); ``crew``: how many agents each herd gets
+        (None: :func:`~herdteam.learning.crews.rule_crew` of its size)."""
         guards = self._guards(view.enemies, positions)
         out = dict(guards)
         herds = self._arriving(herds, view.step)
@@ -259,10 +271,16 @@ class ContestLayer:
         for herd, goal, dist in herds:
             if not free:
                 break
-            n = herd.size
-            want = min(1 if n <= 2 else (2 if n <= 6 else 3), len(free))
             gx, gy = herd.gcm
             free.sort(key=lambda a: (numerics.fixed_dist(positions[a], (gx, gy)), a))
+            if crew is None:
+                want = min(rule_crew(herd.size), len(free))
+            else:
+                nearest = _chebyshev(positions[free[0]], herd.gcm)
+                rivals = _rivals_at(herd, view.enemies)
+                want = crew(herd, dist, rivals, nearest, len(free))
+            if want <= 0:
+                continue  # left this step: its agents go to the next herd
             team, free = free[:want], free[want:]
             k = len(plans)
             plans.append(HerdPlan(herd, goal, dist, tuple(sorted(team))))
@@ -617,6 +635,12 @@ def herd_cell(herd: Herd, field: npt.NDArray[np.int32]) -> tuple[int, int]:
     d2 = off[:, 0] * off[:, 0] + off[:, 1] * off[:, 1]
     k = int(np.lexsort((pos[:, 1], pos[:, 0], d2))[0])
     return (int(pos[k, 0]), int(pos[k, 1]))
+
+
+def _chebyshev(cell: tuple[int, int], point: Point) -> int:
+    """Whole cells (Chebyshev, rounded down in fixed point) from ``cell`` to ``point``."""
+    far = max(abs(numerics.fixed(cell[0] - point[0])), abs(numerics.fixed(cell[1] - point[1])))
+    return far // numerics.FIXED_UNITS
 
 
 def _rivals_at(herd: Herd, enemies: Sequence[tuple[int, int]]) -> int:

@@ -22,15 +22,16 @@ import numpy.typing as npt
 from herdteam import numerics
 from herdteam.cowmodel import BoardSight, SightKernel
 from herdteam.learning import core, decide
-from herdteam.learning.contest import Assignment, ContestLayer
+from herdteam.learning.contest import Assignment, ContestLayer, CrewPicker
 from herdteam.learning.contestmap import Intent, contest_moves
+from herdteam.learning.crews import EXPLORE_PERIOD, CrewChoice, CrewTable, crew_state
 from herdteam.learning.herds import Herds
 from herdteam.learning.mapper import N_MOVES
 from herdteam.learning.teammap import StepBoard
 from herdteam.learning.teamobs import TeamObservation
 from herdteam.learning.teamstate import TeamState
 from herdteam.protocol.messages import ALL_DIRECTIONS
-from herdteam.tactics.herd import cluster_labels
+from herdteam.tactics.herd import Herd, cluster_labels
 from herdteam.tactics.push import CodeBoard
 from herdteam.teamview import TeamView
 
@@ -74,6 +75,16 @@ class ContestPlay:
         self.layer = ContestLayer(
             s.config, s.corrals[0], s.width, s.height, s.weights, names, s.total_steps
         )
+        cfg = s.config
+        # the crews' own generator (its tie order and coins), so the step's draws stay
+        self._crew_rng = state.rngs[0].spawn(1)[0]
+        self.crews = CrewTable(None, None, self._crew_rng, cfg.contest.crew_cost, cfg.learn)
+
+    def load_crews(self, q: FloatArray, m: IntArray) -> None:
+        """Start from a crew table (``N_STATES`` x ``N_CREWS`` values and visits)."""
+        self.crews = CrewTable(
+            q, m, self._crew_rng, self.crews.cost, self.crews.learn
+        )
 
     def role(self, name: str) -> tuple[str, tuple[int, int] | None]:
         """An agent's role in the last step's plan and the cell it was sent to."""
@@ -116,7 +127,12 @@ class ContestPlay:
         ranked = layer.rank_herds(out_keys, out_cells, labels, view.enemies)
         present = np.flatnonzero(f.present)
         positions = {self.names[i]: (int(f.pos[i, 0]), int(f.pos[i, 1])) for i in present}
-        plan = layer.assign(view, ranked, positions, self._held_cows())
+        cells = state.maps.cow_xy[0]  # every cow's last known cell
+        self.crews.settle(state.step, cells, layer.potential.values)
+        choices: list[CrewChoice] = []
+        picker = self._crew_picker(f, choices) if cfg.contest.crews else None
+        plan = layer.assign(view, ranked, positions, self._held_cows(), picker)
+        self.crews.record(state.step, choices, cells)
         herds, goal, slot = self._herds(plan, f)
         work = herds.has & f.present
         _, zone_b = core.targets(state, f.game, herds.gcm)
@@ -134,6 +150,21 @@ class ContestPlay:
         core.apply_update(state, update)
         core.remember(state, decided, herds, work, goal)
         return self._moves(view, f, plan, decided, work)
+
+    def _crew_picker(self, f: core.StepFacts, choices: list[CrewChoice]) -> CrewPicker:
+        """The layer's crew choice from the table, each choice kept in ``choices``."""
+        crews, leaks = self.crews, self.layer.leaks
+        if (self.state.step - 2) % EXPLORE_PERIOD == 0:  # the layer's first step is 2
+            crews.explore(self._crew_rng, float(f.epsilon[0]))
+
+        def pick(herd: Herd, distance: int, rivals: int, nearest: int, free: int) -> int:
+            s = crew_state(herd.size, distance, rivals, nearest, leaks)
+            crew = crews.choose(s, free)
+            assert herd.keys is not None
+            choices.append(CrewChoice(s, crew, herd.keys))
+            return crew
+
+        return pick
 
     def _known_cows(self, f: core.StepFacts) -> tuple[IntArray, IntArray]:
         """The cows the plan works with: those the team sees outside its corral now, and

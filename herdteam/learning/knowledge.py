@@ -73,6 +73,8 @@ class TableKey:
     agents: int
 
     def describe(self) -> str:
+        if self.grid_side == 0:
+            return f"the crew table ({self.n_states} states, {self.n_actions} crews)"
         return (
             f"grid side {self.grid_side} (d={self.d}, a={self.a}, {self.n_states} states, "
             f"{self.agents} agents)"
@@ -147,12 +149,16 @@ class Knowledge:
         team size; a knowledge made with other settings (d, a, behaviours ...) is an error
         naming the field, as it would never fit."""
         found = self.entries.get(key)
-        if found is not None or not self.entries:
+        # the contest layer's crew table (one behaviour, grid side 0) and the behaviour
+        # tables are looked up apart: neither is a misfit of the other
+        crew = key.grid_side == 0
+        others = [k for k in self.entries if (k.grid_side == 0) == crew]
+        if found is not None or not others:
             return found
         want = dict(key.settings())
-        if any(dict(k.settings()) == want for k in self.entries):
+        if any(dict(k.settings()) == want for k in others):
             return None  # the same team settings, only not for this grid or team size
-        got = next(iter(self.entries))
+        got = others[0]
         for name, value in got.settings():
             if value != want[name]:
                 raise QTableFileError(
@@ -170,7 +176,8 @@ class Knowledge:
         return {
             "trained_steps": self.trained_steps,
             "contest_epsilon": self.contest_epsilon,
-            "grid_sides": sorted(k.grid_side for k in self.entries),
+            "grid_sides": sorted(k.grid_side for k in self.entries if k.grid_side),
+            "crew_table": any(k.grid_side == 0 for k in self.entries),
             "visited_cells": self.visited(),
             "git_commit": self.provenance.get("git_commit"),
             "command": self.provenance.get("command"),

@@ -32,6 +32,7 @@ from herdteam.learning.behaviours import BEHAVIOURS
 from herdteam.learning.config import LearningConfig, PlayMode
 from herdteam.learning.contestplay import ContestPlay
 from herdteam.learning.core import paper_step
+from herdteam.learning.crews import crew_key
 from herdteam.learning.knowledge import Knowledge, TableKey, TableSet, key_of
 from herdteam.learning.mapper import N_MOVES
 from herdteam.learning.teamobs import CowKeys, from_perceptions
@@ -93,6 +94,10 @@ class LearningTeamPolicy:
         self._contest = None
         if cfg.mode is PlayMode.CONTEST:
             self._contest = ContestPlay(team, self.agent_names)
+            assert self.knowledge is not None  # _load made it
+            crews = self.knowledge.lookup(self._crew_key())
+            if crews is not None:
+                self._contest.load_crews(crews.q[0, 0], crews.m[0, 0])
 
     def end(self, score: int | None) -> None:
         """Keep the tables for the next simulation; save them where the config says."""
@@ -190,6 +195,9 @@ class LearningTeamPolicy:
         assert self.team is not None
         return key_of(self._meta(), self.team.settings.space.size)
 
+    def _crew_key(self) -> TableKey:
+        return crew_key(self.config.d, self.config.a)
+
     def _load(self) -> bool:
         """Fill the tables from the knowledge (read from ``config.qtables`` at the first
         start); False if it has none for this simulation's state space."""
@@ -226,6 +234,9 @@ class LearningTeamPolicy:
         q, m = self.tables()
         self.knowledge.put(self._key(), TableSet(q, m))
         self._kept.add(self._key())
+        if self._contest is not None:
+            crews = self._contest.crews
+            self.knowledge.put(self._crew_key(), TableSet(crews.q[None, None], crews.m[None, None]))
         self.knowledge.trained_steps = self.trained_steps
 
     def save(self, path: Path) -> None:
