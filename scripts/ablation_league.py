@@ -6,7 +6,8 @@ written into docs/tournament.md (the ``ablation`` block).
 
 Every variant (default: ``learning``, the shipped tables; ``learning-fresh``, empty tables;
 ``learning-frozen``, the shipped tables without updates; ``learning-notransfer``, the
-shipped tables without the Eq. 5 merge; ``learning-blank``, empty tables frozen) plays
+shipped tables without the Eq. 5 merge; ``learning-blank``, empty tables frozen;
+``learning-rulecrews``, the shipped tables with the hand rule's crews) plays
 ``herdteam tournament --policy VARIANT --policy baseline`` on the same seeds, both sides
 (a league per variant, in ``OUT/<variant>``, resumable: a rerun plays only what is
 missing). The games' seeds depend only on the map, the league seed and the side, so every
@@ -41,6 +42,7 @@ VARIANTS = {
     "learning-frozen": "shipped tables, frozen",
     "learning-notransfer": "shipped tables, no Eq. 5 transfer",
     "learning-blank": "empty tables, frozen (the layer around the tables alone)",
+    "learning-rulecrews": "shipped tables, the hand rule's crews instead of the crew table",
 }
 AGAINST = "baseline"
 
@@ -126,7 +128,7 @@ def _sides(names: list[str], scores: dict[str, dict[tuple[str, int, int], tuple[
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--variant", action="append", help="default: all five of VARIANTS")
+    p.add_argument("--variant", action="append", help="default: all of VARIANTS")
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--steps", type=int, default=700)
     p.add_argument("--config", default="map2008")

@@ -71,6 +71,7 @@ def _cmd_tables(args: argparse.Namespace) -> int:
     import json
 
     from herdteam.errors import QTableFileError
+    from herdteam.learning import crews
     from herdteam.learning import knowledge as knowledge_io
     from herdteam.learning.shipped import shipped_path
 
@@ -88,6 +89,9 @@ def _cmd_tables(args: argparse.Namespace) -> int:
           f"{', '.join(map(str, info['grid_sides'])) or 'none'}{crew}), {info['visited_cells']} "
           f"visited cells, {k.trained_steps} steps learned, contest epsilon "
           f"{k.contest_epsilon if k.contest_epsilon is not None else 'none'}")
+    for key, tables in k.entries.items():
+        if key.behaviours == (crews.CREW_TABLE,) and key.n_states == crews.N_STATES:
+            print("\n".join(crews.summary(tables.q[0, 0], tables.m[0, 0])))
     if prov:
         dirty = " (with uncommitted changes)" if prov.get("git_dirty") else ""
         print(f"made by: {prov.get('command')} at commit {prov.get('git_commit')}{dirty}")

@@ -34,7 +34,7 @@ from herdteam import numerics
 from herdteam.cowmodel import CowWeights
 from herdteam.learning.config import LearningConfig
 from herdteam.learning.contestmap import Intent, PushScene
-from herdteam.learning.crews import rule_crew
+from herdteam.learning.crews import COVER_REACH, HerdScene, rule_crew
 from herdteam.tactics.corral import (
     UNREACHED_FROM,
     Corral,
@@ -91,7 +91,7 @@ class CrewPicker(Protocol):
     """How many agents (0-3, at most ``free``) a herd gets: the learnt crews
     (:mod:`herdteam.learning.crews`) through the contest play."""
 
-    def __call__(self, herd: Herd, distance: int, rivals: int, nearest: int, free: int) -> int: ...
+    def __call__(self, herd: Herd, scene: HerdScene) -> int: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -276,9 +276,14 @@ class ContestLayer:
             if crew is None:
                 want = min(rule_crew(herd.size), len(free))
             else:
-                nearest = _chebyshev(positions[free[0]], herd.gcm)
-                rivals = _rivals_at(herd, view.enemies)
-                want = crew(herd, dist, rivals, nearest, len(free))
+                busy = [positions[a] for a in out]
+                want = crew(herd, HerdScene(
+                    dist,
+                    _rivals_at(herd, view.enemies),
+                    _chebyshev(positions[free[0]], herd.gcm),
+                    any(_chebyshev(p, herd.gcm) <= COVER_REACH for p in busy),
+                    len(free),
+                ))  # fmt: skip
             if want <= 0:
                 continue  # left this step: its agents go to the next herd
             team, free = free[:want], free[want:]

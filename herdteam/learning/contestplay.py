@@ -24,7 +24,13 @@ from herdteam.cowmodel import BoardSight, SightKernel
 from herdteam.learning import core, decide
 from herdteam.learning.contest import Assignment, ContestLayer, CrewPicker
 from herdteam.learning.contestmap import Intent, contest_moves
-from herdteam.learning.crews import EXPLORE_PERIOD, CrewChoice, CrewTable, crew_state
+from herdteam.learning.crews import (
+    EXPLORE_PERIOD,
+    CrewChoice,
+    CrewTable,
+    HerdScene,
+    crew_state,
+)
 from herdteam.learning.herds import Herds
 from herdteam.learning.mapper import N_MOVES
 from herdteam.learning.teammap import StepBoard
@@ -157,9 +163,9 @@ class ContestPlay:
         if (self.state.step - 2) % EXPLORE_PERIOD == 0:  # the layer's first step is 2
             crews.explore(self._crew_rng, float(f.epsilon[0]))
 
-        def pick(herd: Herd, distance: int, rivals: int, nearest: int, free: int) -> int:
-            s = crew_state(herd.size, distance, rivals, nearest, leaks)
-            crew = crews.choose(s, free)
+        def pick(herd: Herd, scene: HerdScene) -> int:
+            s = crew_state(herd.size, scene, leaks)
+            crew = crews.choose(s, scene.free)
             assert herd.keys is not None
             choices.append(CrewChoice(s, crew, herd.keys))
             return crew

@@ -4,8 +4,9 @@ The contest layer ranks the herds and gives each, best first, its nearest free a
 many was a hand rule (one for a lone cow or two, two up to six cows, three beyond). Here
 a table decides it: per herd and step, the choice of a *crew* of 0-3 agents (0: leave the
 herd this step, its agents go to the next one) in a state of the herd's size, its corral
-field distance, the enemy agents working it, the nearest free agent's distance and whether
-our corral leaks (docs/contest.md, "Learnt crews").
+field distance, the enemy agents working it, the nearest free agent's distance, whether an
+agent sent to another herd already stands near it and whether our corral leaks
+(docs/contest.md, "Learnt crews").
 
 What a choice earns: the progress its herd's cows made down the corral potential over the
 next ``HORIZON`` steps (the cells of the team's map, as last seen; a cow scored counts its
@@ -42,15 +43,16 @@ SIZE_EDGES = (3, 7, 13)  # cows: 1-2, 3-6, 7-12, 13+ (the hand rule's steps at 2
 DISTANCE_EDGES = (10, 25, 50)  # corral field distance (cells)
 RIVAL_EDGES = (1, 3)  # enemy agents working the herd: 0, 1-2, 3+
 NEAR_EDGES = (10, 25)  # Chebyshev cells from the herd's centre to the nearest free agent
+COVER_REACH = 8  # Chebyshev cells: a herd this near an agent sent elsewhere is covered
 HORIZON = 100  # steps over which a choice's progress is measured
 EXPLORE_PERIOD = 100  # steps an exploring state keeps its crew
 N_STATES = (
     (len(SIZE_EDGES) + 1) * (len(DISTANCE_EDGES) + 1) * (len(RIVAL_EDGES) + 1)
-    * (len(NEAR_EDGES) + 1) * 2
+    * (len(NEAR_EDGES) + 1) * 4
 )
 N_CREWS = len(CREWS)
 #: what a crew table's cells mean (the table file's ``action_frame`` of its entry)
-CREW_FRAME = "crew-v1"
+CREW_FRAME = "crew-v2"
 CREW_TABLE = "crew"  # the entry's one "behaviour" name
 
 
@@ -65,15 +67,58 @@ def rule_crew(size: int) -> int:
     return 1 if size <= 2 else (2 if size <= 6 else 3)
 
 
-def crew_state(size: int, distance: int, rivals: int, nearest: int, leaks: bool) -> int:
+@dataclass(frozen=True, slots=True)
+class HerdScene:
+    """What the crew choice of one herd sees (besides the herd's size)."""
+
+    distance: int  # the herd's corral field distance (cells)
+    rivals: int  # enemy agents working it
+    nearest: int  # Chebyshev cells from its centre to the nearest free agent
+    covered: bool  # an agent of ours already sent elsewhere stands within COVER_REACH
+    free: int  # free agents left
+
+
+def crew_state(size: int, scene: HerdScene, leaks: bool) -> int:
     """The state of a herd's crew choice (an index below ``N_STATES``)."""
     s = int(np.searchsorted(SIZE_EDGES, size, side="right"))
-    d = int(np.searchsorted(DISTANCE_EDGES, distance, side="right"))
-    r = int(np.searchsorted(RIVAL_EDGES, rivals, side="right"))
-    n = int(np.searchsorted(NEAR_EDGES, nearest, side="right"))
+    d = int(np.searchsorted(DISTANCE_EDGES, scene.distance, side="right"))
+    r = int(np.searchsorted(RIVAL_EDGES, scene.rivals, side="right"))
+    n = int(np.searchsorted(NEAR_EDGES, scene.nearest, side="right"))
     index = (((s * (len(DISTANCE_EDGES) + 1) + d) * (len(RIVAL_EDGES) + 1) + r)
-             * (len(NEAR_EDGES) + 1) + n) * 2 + int(leaks)  # fmt: skip
+             * (len(NEAR_EDGES) + 1) + n) * 4 + 2 * int(scene.covered) + int(leaks)  # fmt: skip
     return index
+
+
+def summary(q: FloatArray, m: IntArray) -> list[str]:
+    """What a crew table plays, in words: per herd size and field distance (herds no
+    enemy works), the crew of the best visit-weighted mean value over the other features
+    (the nearest agent's distance, covered, whether the corral leaks) and the choices
+    behind it."""
+    shape = (len(SIZE_EDGES) + 1, len(DISTANCE_EDGES) + 1, len(RIVAL_EDGES) + 1,
+             len(NEAR_EDGES) + 1, 4, N_CREWS)  # fmt: skip
+    qs = np.asarray(q, np.float64).reshape(shape)[:, :, 0]
+    ms = np.asarray(m, np.int64).reshape(shape)[:, :, 0]
+    visits = ms.sum(axis=(2, 3))
+    mean = np.divide((qs * ms).sum(axis=(2, 3)), visits, out=np.zeros(visits.shape),
+                     where=visits > 0)  # fmt: skip
+    sizes = _bin_names(SIZE_EDGES, "cows")
+    dists = _bin_names(DISTANCE_EDGES, "cells")
+    lines = ["crews of herds no enemy works (crew, choices), by size and corral distance:",
+             "  " + " | ".join(["size \\ distance", *dists])]  # fmt: skip
+    for i, size in enumerate(sizes):
+        cells = []
+        for j in range(len(dists)):
+            n = int(visits[i, j].sum())
+            best = int(np.argmax(numerics.fixed_np(mean[i, j]))) if n else None
+            cells.append("-" if best is None else f"{CREWS[best]} ({n})")
+        lines.append("  " + " | ".join([size, *cells]))
+    return lines
+
+
+def _bin_names(edges: tuple[int, ...], unit: str) -> list[str]:
+    lows = (0, *edges) if unit == "cells" else (1, *edges)
+    names = [f"{lo}-{hi - 1}" for lo, hi in zip(lows, edges, strict=False)]
+    return [*names, f"{edges[-1]}+ {unit}"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,6 +201,7 @@ class CrewTable:
 
 
 __all__ = [
+    "COVER_REACH",
     "CREWS",
     "CREW_FRAME",
     "CREW_TABLE",
@@ -164,7 +210,9 @@ __all__ = [
     "N_STATES",
     "CrewChoice",
     "CrewTable",
+    "HerdScene",
     "crew_key",
     "crew_state",
     "rule_crew",
+    "summary",
 ]
