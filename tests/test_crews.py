@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from herdteam.cli import main
 from herdteam.cowmodel import CowWeights
 from herdteam.learning import knowledge as knowledge_io
 from herdteam.learning.config import LearningConfig, PlayMode
@@ -180,7 +181,7 @@ def _game(policy: LearningTeamPolicy, seed: int = 9) -> None:
 
 
 def test_a_game_learns_the_crew_table_into_the_knowledge_and_a_file_keeps_it(
-    tmp_path: Path,
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     policy = _policy()
     _game(policy)
@@ -198,6 +199,9 @@ def test_a_game_learns_the_crew_table_into_the_knowledge_and_a_file_keeps_it(
     crew = loaded.lookup(key)
     assert crew is not None and np.array_equal(crew.q, got.q)
     assert loaded.summary()["crew_table"] and 0 not in loaded.summary()["grid_sides"]
+    assert main(["tables", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "and the contest layer's crew table" in out and "crews of herds" in out
     # the next game starts from it
     on = LearningTeamPolicy(dataclasses.replace(policy.config, qtables=path, learn=False))
     _game(on, seed=10)

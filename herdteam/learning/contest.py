@@ -495,25 +495,28 @@ class ContestLayer:
         seen: npt.NDArray[np.bool_],
     ) -> tuple[FloatArray, FloatArray]:
         """Own-herd credit and shaping on the corral potential, per row of ``member`` (the
-        cows of each agent's pending herd, by key, at their cells ``old``): (cows of it
-        now in the corral, their summed progress down the potential, clipped per cow as
-        the mapper's). ``now`` and ``seen``: the cows' cells this step and whether the team
-        sees them (corral ones included). A cow out of sight counts nothing unless it
+        cows of each agent's pending herd, by key): (cows of it now in the corral, their
+        summed progress down the potential, clipped per cow as the mapper's). ``old``,
+        ``now``: every cow's cell (by key) then and this step; ``seen``: whether the team
+        sees it now (corral ones included). A cow out of sight counts nothing unless it
         stood next to the corral (taken as captured: under the documents' scoring a cow
-        in the corral vanishes)."""
+        in the corral vanishes). Each cow's part is worked out once and summed per row (whole
+        numbers: exact in any order)."""
         pot, inside = self.potential.values, self.potential.inside
         c = self.corral
-        ox, oy = old[..., 0], old[..., 1]
-        nx, ny = now[..., 0], now[..., 1]
-        near = (ox >= c.x0 - 1) & (ox <= c.x1 + 1) & (oy >= c.y0 - 1) & (oy <= c.y1 + 1)
-        p_old = pot[np.clip(ox, 0, self.width - 1), np.clip(oy, 0, self.height - 1)]
-        ok = seen[None, :] & member
-        p_now = pot[np.clip(nx, 0, self.width - 1), np.clip(ny, 0, self.height - 1)]
-        lost = member & ~seen[None, :] & near
-        caught = (ok & inside[np.clip(nx, 0, self.width - 1), np.clip(ny, 0, self.height - 1)])
-        gain = np.where(ok, np.clip(p_old - p_now, -MAX_GAIN, MAX_GAIN), 0.0)
+        ox, oy = np.clip(old[:, 0], 0, self.width - 1), np.clip(old[:, 1], 0, self.height - 1)
+        nx, ny = np.clip(now[:, 0], 0, self.width - 1), np.clip(now[:, 1], 0, self.height - 1)
+        near = (
+            (old[:, 0] >= c.x0 - 1) & (old[:, 0] <= c.x1 + 1)
+            & (old[:, 1] >= c.y0 - 1) & (old[:, 1] <= c.y1 + 1)
+        )  # fmt: skip
+        p_old = pot[ox, oy]
+        lost = ~seen & near
+        counted = (seen & inside[nx, ny]) | lost
+        gain = np.where(seen, np.clip(p_old - pot[nx, ny], -MAX_GAIN, MAX_GAIN), 0.0)
         gain = gain + np.where(lost, np.minimum(MAX_GAIN, p_old + 1.0), 0.0)
-        return (caught | lost).sum(axis=1).astype(np.float64), gain.sum(axis=1)
+        caught = (member & counted[None, :]).sum(axis=1).astype(np.float64)
+        return caught, np.where(member, gain[None, :], 0.0).sum(axis=1)
 
     # --- walking ------------------------------------------------------------------------------
 

@@ -247,9 +247,7 @@ class ContestPlay:
 
         def progress(rows: IntArray) -> tuple[FloatArray, FloatArray]:
             member = state.pend_member[rows]
-            old = np.broadcast_to(state.prev_cow_xy[0], (len(rows), *state.prev_cow_xy.shape[1:]))
-            now = np.broadcast_to(f.obs.cow_xy[0], old.shape)
-            return layer.herd_progress(member, old, now, seen)
+            return layer.herd_progress(member, state.prev_cow_xy[0], f.obs.cow_xy[0], seen)
 
         return progress
 
