@@ -226,5 +226,12 @@ def test_with_crews_off_the_table_is_neither_used_nor_learnt() -> None:
     policy = _policy(contest_crews=False)
     _game(policy)
     assert policy.knowledge is not None
-    got = policy.knowledge.get(crew_key(policy.config.d, policy.config.a))
-    assert got is not None and got.m.sum() == 0
+    key = crew_key(policy.config.d, policy.config.a)
+    assert policy.knowledge.get(key) is None  # no empty crew table in its file
+    # tables that have one keep it as it was
+    crews = TableSet.empty(key)
+    crews.q[0, 0, 3] = [1.0, 2.0, 3.0, 4.0]
+    policy.knowledge.put(key, crews)
+    _game(policy, seed=11)
+    kept = policy.knowledge.get(key)
+    assert kept is not None and kept.m.sum() == 0 and kept.q[0, 0, 3].tolist() == [1, 2, 3, 4]

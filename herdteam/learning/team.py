@@ -234,7 +234,9 @@ class LearningTeamPolicy:
         q, m = self.tables()
         self.knowledge.put(self._key(), TableSet(q, m))
         self._kept.add(self._key())
-        if self._contest is not None:
+        kept = self.knowledge.get(self._crew_key()) is not None
+        if self._contest is not None and (self.config.contest.crews or kept):
+            # a team without learnt crews writes no crew table (it would stay empty)
             crews = self._contest.crews
             self.knowledge.put(self._crew_key(), TableSet(crews.q[None, None], crews.m[None, None]))
         self.knowledge.trained_steps = self.trained_steps
