@@ -377,12 +377,14 @@ def fixed_dist(p: tuple[float, float], q: tuple[float, float]) -> int:
     return fixed(hypot(p[0] - q[0], p[1] - q[1]))
 
 
+_HALF_UNIT = FIXED_UNITS // 2
+
+
 def nearest_int(x: float) -> int:
     """``round(x)`` (halves to even) decided in fixed point: a point on a cell's edge in
     exact arithmetic (a slot at x.5) goes to the same cell on every machine."""
-    q, r = divmod(fixed(x), FIXED_UNITS)
-    half = FIXED_UNITS // 2
-    return q + 1 if r > half or (r == half and q & 1) else q
+    q, r = divmod(math.floor(x * FIXED_UNITS + 0.5), FIXED_UNITS)  # fixed(x), inlined: hot
+    return q + 1 if r > _HALF_UNIT or (r == _HALF_UNIT and q & 1) else q
 
 
 def fixed_floor_div(x: float, unit: float) -> int:

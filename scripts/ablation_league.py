@@ -6,8 +6,7 @@ written into docs/tournament.md (the ``ablation`` block).
 
 Every variant (default: ``learning``, the shipped tables; ``learning-fresh``, empty tables;
 ``learning-frozen``, the shipped tables without updates; ``learning-notransfer``, the
-shipped tables without the Eq. 5 merge; ``learning-blank``, empty tables frozen;
-``learning-rulecrews``, the shipped tables with the hand rule's crews) plays
+shipped tables without the Eq. 5 merge; ``learning-blank``, empty tables frozen) plays
 ``herdteam tournament --policy VARIANT --policy baseline`` on the same seeds, both sides
 (a league per variant, in ``OUT/<variant>``, resumable: a rerun plays only what is
 missing). The games' seeds depend only on the map, the league seed and the side, so every
@@ -42,7 +41,6 @@ VARIANTS = {
     "learning-frozen": "shipped tables, frozen",
     "learning-notransfer": "shipped tables, no Eq. 5 transfer",
     "learning-blank": "empty tables, frozen (the layer around the tables alone)",
-    "learning-rulecrews": "shipped tables, the hand rule's crews instead of the crew table",
 }
 AGAINST = "baseline"
 

@@ -133,6 +133,17 @@ def test_numerics_are_accurate_and_symmetric() -> None:
     assert numerics.angle_between(2.0, 2.0, 1.0, 1.0) == 0.0
 
 
+def test_nearest_int_rounds_halves_to_even_in_fixed_point() -> None:
+    rng = np.random.default_rng(21)
+    xs = rng.normal(size=3000) * 40.0
+    assert [numerics.nearest_int(float(x)) for x in xs] == [round(float(x)) for x in xs]
+    halves = np.arange(-6, 7) + 0.5
+    assert [numerics.nearest_int(float(x)) for x in halves] == [round(float(x)) for x in halves]
+    # within the fixed point's half unit of a half it is that half; beyond it, not
+    assert [numerics.nearest_int(x) for x in (2.5 + 2.0**-22, 3.5 - 2.0**-22)] == [2, 4]
+    assert [numerics.nearest_int(x) for x in (2.5 + 2.0**-19, 3.5 - 2.0**-19)] == [3, 3]
+
+
 def test_other_rounding_moves_last_bits_only_and_keeps_ties() -> None:
     x = np.linspace(0.5, 50.0, 1000)
     plain = numerics.hypot_np(x, x)
