@@ -82,15 +82,14 @@ class ContestPlay:
             s.config, s.corrals[0], s.width, s.height, s.weights, names, s.total_steps
         )
         cfg = s.config
-        # the crews' own generator (its tie order and coins), so the step's draws stay
+        # the crews' own generator (the tie order and the exploring crews): the step's
+        # draws from the game's generator stay as they were
         self._crew_rng = state.rngs[0].spawn(1)[0]
         self.crews = CrewTable(None, None, self._crew_rng, cfg.contest.crew_cost, cfg.learn)
 
     def load_crews(self, q: FloatArray, m: IntArray) -> None:
         """Start from a crew table (``N_STATES`` x ``N_CREWS`` values and visits)."""
-        self.crews = CrewTable(
-            q, m, self._crew_rng, self.crews.cost, self.crews.learn
-        )
+        self.crews = CrewTable(q, m, self._crew_rng, self.crews.cost, self.crews.learn)
 
     def role(self, name: str) -> tuple[str, tuple[int, int] | None]:
         """An agent's role in the last step's plan and the cell it was sent to."""
