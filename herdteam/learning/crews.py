@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from herdteam import numerics
-from herdteam.learning.knowledge import TableKey
+from herdteam.learning.knowledge import EVERY_GRID, TableKey
 
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
@@ -46,10 +46,12 @@ NEAR_EDGES = (10, 25)  # Chebyshev cells from the herd's centre to the nearest f
 COVER_REACH = 8  # Chebyshev cells: a herd this near an agent sent elsewhere is covered
 HORIZON = 100  # steps over which a choice's progress is measured
 EXPLORE_PERIOD = 100  # steps an exploring state keeps its crew
-N_STATES = (
-    (len(SIZE_EDGES) + 1) * (len(DISTANCE_EDGES) + 1) * (len(RIVAL_EDGES) + 1)
-    * (len(NEAR_EDGES) + 1) * 4
-)
+#: the state's axes: size, distance, rivals, nearest agent, covered, leaks
+STATE_SHAPE = (
+    len(SIZE_EDGES) + 1, len(DISTANCE_EDGES) + 1, len(RIVAL_EDGES) + 1, len(NEAR_EDGES) + 1,
+    2, 2,
+)  # fmt: skip
+N_STATES = int(np.prod(STATE_SHAPE))
 N_CREWS = len(CREWS)
 #: what a crew table's cells mean (the table file's ``action_frame`` of its entry)
 CREW_FRAME = "crew-v2"
@@ -59,7 +61,7 @@ CREW_TABLE = "crew"  # the entry's one "behaviour" name
 def crew_key(d: int, a: int) -> TableKey:
     """The crew table's entry in the team's knowledge: one table for every map and
     team (its state does not depend on the grid), stored as one agent's one behaviour."""
-    return TableKey(d, a, 0, N_STATES, (CREW_TABLE,), N_CREWS, CREW_FRAME, 1)
+    return TableKey(d, a, EVERY_GRID, N_STATES, (CREW_TABLE,), N_CREWS, CREW_FRAME, 1)
 
 
 def rule_crew(size: int) -> int:
@@ -84,9 +86,7 @@ def crew_state(size: int, scene: HerdScene, leaks: bool) -> int:
     d = int(np.searchsorted(DISTANCE_EDGES, scene.distance, side="right"))
     r = int(np.searchsorted(RIVAL_EDGES, scene.rivals, side="right"))
     n = int(np.searchsorted(NEAR_EDGES, scene.nearest, side="right"))
-    index = (((s * (len(DISTANCE_EDGES) + 1) + d) * (len(RIVAL_EDGES) + 1) + r)
-             * (len(NEAR_EDGES) + 1) + n) * 4 + 2 * int(scene.covered) + int(leaks)  # fmt: skip
-    return index
+    return int(np.ravel_multi_index((s, d, r, n, int(scene.covered), int(leaks)), STATE_SHAPE))
 
 
 def summary(q: FloatArray, m: IntArray) -> list[str]:
@@ -94,12 +94,12 @@ def summary(q: FloatArray, m: IntArray) -> list[str]:
     enemy works), the crew of the best visit-weighted mean value over the other features
     (the nearest agent's distance, covered, whether the corral leaks) and the choices
     behind it."""
-    shape = (len(SIZE_EDGES) + 1, len(DISTANCE_EDGES) + 1, len(RIVAL_EDGES) + 1,
-             len(NEAR_EDGES) + 1, 4, N_CREWS)  # fmt: skip
-    qs = np.asarray(q, np.float64).reshape(shape)[:, :, 0]
+    shape = (*STATE_SHAPE, N_CREWS)
+    qs = np.asarray(q, np.float64).reshape(shape)[:, :, 0]  # rivals 0
     ms = np.asarray(m, np.int64).reshape(shape)[:, :, 0]
-    visits = ms.sum(axis=(2, 3))
-    mean = np.divide((qs * ms).sum(axis=(2, 3)), visits, out=np.zeros(visits.shape),
+    others = (2, 3, 4)  # nearest agent, covered, leaks
+    visits = ms.sum(axis=others)
+    mean = np.divide((qs * ms).sum(axis=others), visits, out=np.zeros(visits.shape),
                      where=visits > 0)  # fmt: skip
     sizes = _bin_names(SIZE_EDGES, "cows")
     dists = _bin_names(DISTANCE_EDGES, "cells")
@@ -185,19 +185,22 @@ class CrewTable:
         """Credit the choices made ``HORIZON`` steps ago: ``cells`` is every cow's last
         known cell now, ``potential`` the corral potential grid now (both ends of a cow's
         way on the same field: a wall seen meanwhile is no progress)."""
-        w, h = potential.shape
         while self._pending and step - self._pending[0].step >= HORIZON:
             done = self._pending.popleft()
             for c in done.choices:
-                then, now = done.cells[c.cows], cells[c.cows]
-                p_then = potential[np.clip(then[:, 0], 0, w - 1), np.clip(then[:, 1], 0, h - 1)]
-                p_now = potential[np.clip(now[:, 0], 0, w - 1), np.clip(now[:, 1], 0, h - 1)]
+                p_then, p_now = _at(potential, done.cells[c.cows]), _at(potential, cells[c.cows])
                 moved = np.clip(p_then - p_now, -HORIZON, HORIZON)
                 self._update(c.state, c.crew, float(moved.sum()) - self.cost * c.crew * HORIZON)
 
     def _update(self, state: int, crew: int, reward: float) -> None:
         self.m[state, crew] += 1
         self.q[state, crew] += (reward - self.q[state, crew]) / float(self.m[state, crew])
+
+
+def _at(grid: FloatArray, cells: IntArray) -> FloatArray:
+    """``grid`` at ``cells``, each clipped into the grid."""
+    w, h = grid.shape
+    return grid[np.clip(cells[:, 0], 0, w - 1), np.clip(cells[:, 1], 0, h - 1)]
 
 
 __all__ = [
@@ -208,6 +211,7 @@ __all__ = [
     "HORIZON",
     "N_CREWS",
     "N_STATES",
+    "STATE_SHAPE",
     "CrewChoice",
     "CrewTable",
     "HerdScene",

@@ -45,6 +45,8 @@ FORMAT_VERSION = 2
 HEADER = "header"
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed: the same tables give the same bytes
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
+#: the grid side of a table that fits every map (TableKey.every_grid)
+EVERY_GRID = 0
 #: provenance key: the epsilon clock when the team saved the tables after playing on
 PLAYED_TO = "learned_in_play_to_step"
 
@@ -72,8 +74,15 @@ class TableKey:
     action_frame: str
     agents: int
 
+    @property
+    def every_grid(self) -> bool:
+        """A table for every map (grid side ``EVERY_GRID``): the contest layer's crew
+        table, whose states do not depend on the grid. It is looked up apart from the
+        behaviour tables (neither is a misfit of the other)."""
+        return self.grid_side == EVERY_GRID
+
     def describe(self) -> str:
-        if self.grid_side == 0:
+        if self.every_grid:
             return f"the crew table ({self.n_states} states, {self.n_actions} crews)"
         return (
             f"grid side {self.grid_side} (d={self.d}, a={self.a}, {self.n_states} states, "
@@ -149,10 +158,7 @@ class Knowledge:
         team size; a knowledge made with other settings (d, a, behaviours ...) is an error
         naming the field, as it would never fit."""
         found = self.entries.get(key)
-        # the contest layer's crew table (one behaviour, grid side 0) and the behaviour
-        # tables are looked up apart: neither is a misfit of the other
-        crew = key.grid_side == 0
-        others = [k for k in self.entries if (k.grid_side == 0) == crew]
+        others = [k for k in self.entries if k.every_grid == key.every_grid]
         if found is not None or not others:
             return found
         want = dict(key.settings())
@@ -176,8 +182,8 @@ class Knowledge:
         return {
             "trained_steps": self.trained_steps,
             "contest_epsilon": self.contest_epsilon,
-            "grid_sides": sorted(k.grid_side for k in self.entries if k.grid_side),
-            "crew_table": any(k.grid_side == 0 for k in self.entries),
+            "grid_sides": sorted(k.grid_side for k in self.entries if not k.every_grid),
+            "crew_table": any(k.every_grid for k in self.entries),
             "visited_cells": self.visited(),
             "git_commit": self.provenance.get("git_commit"),
             "command": self.provenance.get("command"),
